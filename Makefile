@@ -1,0 +1,65 @@
+# Two commands for a fresh machine: `make demo` and `make test`; everything else is for developers.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+PIP    := $(VENV)/bin/pip
+TORCH  := torch==2.13.0
+STAMP  := $(VENV)/.installed
+# RPLAN is read from a path, never shipped: the environment wins, else the shared copy if present.
+ERGOSHORT_RPLAN ?= $(firstword $(wildcard ../shared/rplan/rplan_tell2design.zip))
+export ERGOSHORT_RPLAN
+DATA   ?= data/rplan
+JOBS   ?= 2
+
+.PHONY: setup demo test test-fast notebooks figures data train-cpu clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+	$(PIP) install --quiet $(TORCH)
+	$(PIP) install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+demo: setup
+	$(PY) -m ergoshort demo
+
+test: setup
+	MPLBACKEND=Agg $(PY) -m pytest -n $(JOBS) tests
+	$(MAKE) notebooks
+
+test-fast: setup
+	MPLBACKEND=Agg $(PY) -m pytest -n $(JOBS) -m "not slow and not rplan" tests
+
+# CI mechanics from DESIGN.md: py:percent -> ipynb -> papermill (smoke) -> nbval-lax.
+notebooks: setup
+	@mkdir -p build/notebooks
+	@for nb in notebooks/[0-9]*.py; do \
+	  [ -e "$$nb" ] || continue; \
+	  name=$$(basename $$nb .py); \
+	  $(VENV)/bin/jupytext --quiet --to ipynb -o build/notebooks/$$name.src.ipynb $$nb || exit 1; \
+	  MPLBACKEND=Agg $(VENV)/bin/papermill --no-progress-bar build/notebooks/$$name.src.ipynb build/notebooks/$$name.ipynb \
+	    -p smoke True -k python3 --cwd notebooks || exit 1; \
+	done
+	@if ls build/notebooks/[0-9]*[!c].ipynb >/dev/null 2>&1; then \
+	  MPLBACKEND=Agg $(PY) -m pytest --nbval-lax -p no:randomly -o addopts="" $$(ls build/notebooks/*.ipynb | grep -v '\.src\.ipynb$$'); \
+	fi
+
+figures: setup
+	@mkdir -p build/notebooks
+	@for nb in notebooks/[0-9]*.py; do \
+	  name=$$(basename $$nb .py); \
+	  $(VENV)/bin/jupytext --quiet --to ipynb -o build/notebooks/$$name.src.ipynb $$nb || exit 1; \
+	  MPLBACKEND=Agg $(VENV)/bin/papermill build/notebooks/$$name.src.ipynb build/notebooks/$$name.ipynb -k python3 --cwd notebooks || exit 1; \
+	done
+
+data: setup
+	@if [ -z "$(ERGOSHORT_RPLAN)" ]; then \
+	  echo "RPLAN not found. Request it from the RPLAN authors (http://staff.ustc.edu.cn/~fuxm/projects/DeepLayout/)"; \
+	  echo "and set ERGOSHORT_RPLAN to the Tell2Design colour zip, a raw RPLAN PNG folder or Graph2Plan's data.mat."; \
+	  exit 2; fi
+	$(PY) -m data_prep rplan --source "$(ERGOSHORT_RPLAN)" --out $(DATA) --workers $(JOBS)
+
+clean:
+	rm -rf build .pytest_cache

@@ -1,0 +1,117 @@
+"""Whole-dataset conversion: source -> vector plans -> filters -> dedupe -> seeded split -> files."""
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from tqdm.auto import tqdm
+
+from ergoshort.plan import atomic_write_text
+from .readers import Source, SourceError, open_source
+from .vectorize import Rejected, vectorise
+
+SPLITS = (("train", 0.90), ("valid", 0.05), ("test", 0.05))
+
+_SOURCE: Source | None = None
+
+
+def _init(source: Source):
+    global _SOURCE
+    source.reopen()
+    _SOURCE = source
+
+
+def convert_item(item: str, source: Source | None = None) -> tuple[str, str, dict | None, str]:
+    """(plan id, image digest, plan dict or None, drop reason or "")."""
+    src = source or _SOURCE
+    pid = Path(item).stem
+    try:
+        pid, cat = src.load(item)
+        digest = hashlib.blake2b(cat.tobytes(), digest_size=12).hexdigest()
+    except SourceError as e:
+        return pid, "", None, f"unreadable: {e}"
+    except Exception as e:  # a broken archive member, say
+        return pid, "", None, f"unreadable: {item}: {type(e).__name__}: {e}"
+    try:
+        return pid, digest, vectorise(cat, pid).to_dict(), ""
+    except Rejected as e:
+        return pid, digest, None, e.reason
+    except Exception as e:  # a bug must not lose the other 80k plans; it is counted and shown
+        return pid, digest, None, f"internal_error: {type(e).__name__}: {e}"
+
+
+def _convert_chunk(items: list[str]):
+    return [convert_item(it) for it in items]
+
+
+def split_of(digest: str, seed: int) -> str:
+    """Split from a seeded hash of the image digest: copies of one image share a split, and a
+    plan's split does not depend on which other plans are in the run."""
+    u = int.from_bytes(hashlib.blake2b(f"{seed}:{digest}".encode(), digest_size=8).digest(), "big") / 2 ** 64
+    acc = 0.0
+    for name, frac in SPLITS:
+        acc += frac
+        if u < acc:
+            return name
+    return SPLITS[-1][0]
+
+
+def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, workers: int = 1,
+            seed: int = 0, chunk: int = 64, progress: bool = True) -> dict:
+    """Convert a source into out/{train,valid,test}.jsonl, out/dropped.jsonl and out/manifest.json."""
+    t0 = time.time()
+    source = open_source(source_path)
+    items = source.items()
+    if limit:
+        items = items[:limit]
+    chunks = [items[i:i + chunk] for i in range(0, len(items), chunk)]
+    results = []
+    bar = tqdm(total=len(items), desc="vectorising", unit="plan", disable=not progress)
+    if workers > 1:
+        with ProcessPoolExecutor(workers, initializer=_init, initargs=(source,)) as pool:
+            for res in pool.map(_convert_chunk, chunks):
+                results += res
+                bar.update(len(res))
+    else:
+        _init(source)
+        for c in chunks:
+            res = _convert_chunk(c)
+            results += res
+            bar.update(len(res))
+    bar.close()
+
+    dropped, examples = Counter(), {}
+    splits = {name: [] for name, _ in SPLITS}
+    seen_digest = Counter(d for _, d, _, _ in results if d)
+    drop_lines = []
+    for pid, digest, plan, reason in results:
+        if plan is None:
+            key = reason.split(":")[0]
+            dropped[key] += 1
+            examples.setdefault(key, [])
+            if len(examples[key]) < 5:
+                examples[key].append(pid if ":" not in reason else f"{pid} ({reason})")
+            drop_lines.append(json.dumps({"id": pid, "reason": reason}) + "\n")
+            continue
+        splits[split_of(digest, seed)].append(json.dumps(plan, separators=(",", ":")) + "\n")
+    out = Path(out)
+    for name, lines in splits.items():
+        atomic_write_text(out / f"{name}.jsonl", lines)
+    atomic_write_text(out / "dropped.jsonl", drop_lines)
+    kept = sum(len(v) for v in splits.values())
+    kept_digests = Counter(d for _, d, p, _ in results if p is not None)
+    manifest = {
+        "source": str(source_path), "source_kind": source.kind, "seed": seed,
+        "total": len(results), "kept": kept, "dropped": dict(sorted(dropped.items())),
+        "drop_examples": examples,
+        "duplicates": sum(c - 1 for c in seen_digest.values()),
+        "duplicates_kept": sum(c - 1 for c in kept_digests.values()),
+        "splits": {name: len(v) for name, v in splits.items()},
+        "seconds": round(time.time() - t0, 1), "workers": workers,
+    }
+    atomic_write_text(out / "manifest.json", [json.dumps(manifest, indent=2) + "\n"])
+    return manifest

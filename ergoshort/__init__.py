@@ -1,0 +1,10 @@
+"""ergoshort: ergonomics-guided apartment layout generation (GPT-2 over plan token sequences)."""
+from .plan import FloorPlan, FrontDoor, PlanError, Room, RoomType, read_jsonl, write_jsonl  # noqa: F401
+
+__version__ = "0.1.0"
+
+
+def load_pretrained(name: str = "ergo", device: str = "cpu"):
+    """A shipped model by name ('ergo' or 'ce'), or a run folder path."""
+    from .model import load_model
+    return load_model(name, device=device)

@@ -1,0 +1,91 @@
+"""Draw plans in the paper's colours: rooms, boundary, front door, optional labels."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+import matplotlib
+import matplotlib.pyplot as plt
+from matplotlib.patches import Patch, Polygon as MplPolygon
+
+from .plan import GRID, FloorPlan, RoomType
+
+DOOR_COLOR = "#D62728"
+
+
+def draw_plan(plan: FloorPlan, ax=None, labels: bool = False, title: str | None = None,
+              legend: bool = False, walls: bool = True):
+    """Draw one plan on `ax` (a new figure if None), image orientation (y grows downwards)."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(3, 3))
+    for r in plan.rooms:
+        ax.add_patch(MplPolygon(r.polygon, closed=True, facecolor=RoomType(r.type).color,
+                                edgecolor="#444444" if walls else "none", linewidth=0.8))
+        if labels:
+            from shapely.geometry import Polygon
+            c = Polygon(r.polygon).representative_point() if len(r.polygon) >= 3 else None
+            if c is not None and not c.is_empty:
+                ax.text(c.x, c.y, RoomType(r.type).label, ha="center", va="center", fontsize=5)
+    if len(plan.boundary) >= 2:
+        ax.add_patch(MplPolygon(plan.boundary, closed=True, fill=False, edgecolor="black", linewidth=2.0))
+    (x0, y0), (x1, y1) = plan.door.points
+    ax.plot([x0, x1], [y0, y1], color=DOOR_COLOR, linewidth=4, solid_capstyle="butt")
+    xs = [p[0] for p in plan.boundary] or [0, GRID]
+    ys = [p[1] for p in plan.boundary] or [0, GRID]
+    pad = 6
+    ax.set_xlim(min(xs) - pad, max(xs) + pad)
+    ax.set_ylim(max(ys) + pad, min(ys) - pad)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    if title:
+        ax.set_title(title, fontsize=8)
+    if legend:
+        ax.legend(handles=legend_handles(sorted({r.type for r in plan.rooms})), fontsize=5,
+                  loc="upper left", bbox_to_anchor=(1, 1), frameon=False)
+    return ax
+
+
+def legend_handles(types: Sequence[RoomType] = tuple(RoomType)):
+    return [Patch(facecolor=RoomType(t).color, edgecolor="#444444", label=RoomType(t).label) for t in types] + \
+           [Patch(facecolor=DOOR_COLOR, label="front door")]
+
+
+def draw_grid(plans: Sequence[FloorPlan | None], ncols: int = 4, titles: Sequence[str] | None = None,
+              labels: bool = False, size: float = 2.4, legend: bool = True):
+    """A grid of plans; None leaves a cell empty (e.g. an unparsable generation)."""
+    n = max(len(plans), 1)
+    ncols = min(ncols, n)
+    nrows = math.ceil(n / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(size * ncols, size * nrows), squeeze=False)
+    for i, ax in enumerate(axes.flat):
+        if i < len(plans) and plans[i] is not None:
+            draw_plan(plans[i], ax, labels=labels, title=titles[i] if titles else None)
+        else:
+            ax.axis("off")
+            if titles and i < len(titles):
+                ax.set_title(titles[i], fontsize=8)
+    if legend:
+        types = sorted({r.type for p in plans if p is not None for r in p.rooms})
+        fig.legend(handles=legend_handles(types), loc="lower center", ncol=min(len(types) + 1, 7),
+                   fontsize=7, frameon=False)
+        fig.tight_layout(rect=(0, 0.06, 1, 1))
+    else:
+        fig.tight_layout()
+    return fig
+
+
+def save_figure(fig, path: str | Path, dpi: int = 150) -> list[Path]:
+    """Save to `path`; with no suffix, both PNG and SVG. Returns the written paths."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    targets = [path] if path.suffix else [path.with_suffix(".png"), path.with_suffix(".svg")]
+    for t in targets:
+        fig.savefig(t, dpi=dpi, bbox_inches="tight")
+    return targets
+
+
+def use_headless_backend():
+    """Agg for scripts and CI (no display); notebooks keep their inline backend."""
+    if "inline" not in matplotlib.get_backend().lower():
+        matplotlib.use("Agg")

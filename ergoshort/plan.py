@@ -1,0 +1,317 @@
+"""The floor plan model: rooms, front door and boundary on RPLAN's integer grid.
+
+A plan is plain data (tuples of integer points); geometry questions are answered by shapely
+polygons built on demand, in grid units or in metres (256 grid units = 18 m).
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from enum import IntEnum
+from pathlib import Path
+from typing import Iterable, Iterator
+
+GRID = 256                      # coordinates are integers in 0..GRID-1
+METRES_PER_UNIT = 18.0 / GRID   # RPLAN: 256 grid units span 18 m
+
+Point = tuple[int, int]
+
+
+class RoomType(IntEnum):
+    """RPLAN's 13 room categories, in RPLAN's order."""
+    LIVING = 0
+    MASTER = 1
+    KITCHEN = 2
+    BATHROOM = 3
+    DINING = 4
+    CHILD = 5
+    STUDY = 6
+    SECOND = 7
+    GUEST = 8
+    BALCONY = 9
+    ENTRANCE = 10
+    STORAGE = 11
+    WALL_IN = 12
+
+    @property
+    def label(self) -> str:
+        return _LABELS[self]
+
+    @property
+    def color(self) -> str:
+        return _COLORS[self]
+
+
+_LABELS = {
+    RoomType.LIVING: "living room", RoomType.MASTER: "master room", RoomType.KITCHEN: "kitchen",
+    RoomType.BATHROOM: "bathroom", RoomType.DINING: "dining room", RoomType.CHILD: "child room",
+    RoomType.STUDY: "study room", RoomType.SECOND: "second room", RoomType.GUEST: "guest room",
+    RoomType.BALCONY: "balcony", RoomType.ENTRANCE: "entrance", RoomType.STORAGE: "storage",
+    RoomType.WALL_IN: "wall-in",
+}
+# The paper's \definecolor lines (what_a_comfortable_world.tex, lines 38-50).
+_COLORS = {
+    RoomType.LIVING: "#A6C8E0", RoomType.MASTER: "#F4B6A6", RoomType.KITCHEN: "#B8D8BA",
+    RoomType.BATHROOM: "#F2C1C1", RoomType.DINING: "#C6B7E2", RoomType.CHILD: "#D3B8AE",
+    RoomType.STUDY: "#F0CDE3", RoomType.SECOND: "#CFCFCF", RoomType.GUEST: "#D8E2A8",
+    RoomType.BALCONY: "#BFE4E8", RoomType.ENTRANCE: "#E1ECF7", RoomType.STORAGE: "#FFE0B5",
+    RoomType.WALL_IN: "#CFEBC7",
+}
+
+
+class PlanError(ValueError):
+    """A plan that breaks the format; the message names the plan, the file and the reason."""
+
+
+def signed_area2(points: Iterable[Point]) -> int:
+    """Twice the shoelace area; positive for the project's canonical orientation.
+
+    >>> signed_area2([(0, 0), (2, 0), (2, 1), (0, 1)])
+    4
+    >>> signed_area2([])
+    0
+    """
+    pts = list(points)
+    return sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(pts, pts[1:] + pts[:1]))
+
+
+def canonical_polygon(points: Iterable[Iterable[int]]) -> tuple[Point, ...]:
+    """Drop a repeated closing vertex and repeated neighbours, orient to positive area and start
+    at the smallest (x, y) vertex. Geometry is unchanged.
+
+    >>> canonical_polygon([(2, 0), (0, 0), (0, 1), (2, 1), (2, 0)])
+    ((0, 0), (2, 0), (2, 1), (0, 1))
+    >>> canonical_polygon([])
+    ()
+    """
+    pts = [(int(p[0]), int(p[1])) for p in points]
+    pts = [p for i, p in enumerate(pts) if i == 0 or p != pts[i - 1]]
+    while len(pts) > 1 and pts[0] == pts[-1]:
+        pts.pop()
+    if not pts:
+        return ()
+    if signed_area2(pts) < 0:
+        pts.reverse()
+    k = pts.index(min(pts))
+    return tuple(pts[k:] + pts[:k])
+
+
+def canonical_door(a: Iterable[int], b: Iterable[int]) -> tuple[Point, Point]:
+    pa, pb = (int(a[0]), int(a[1])), (int(b[0]), int(b[1]))
+    return (pa, pb) if pa <= pb else (pb, pa)
+
+
+@dataclass(frozen=True)
+class Room:
+    type: RoomType
+    polygon: tuple[Point, ...]
+
+    def canonical(self) -> "Room":
+        return Room(self.type, canonical_polygon(self.polygon))
+
+
+@dataclass(frozen=True)
+class FrontDoor:
+    a: Point
+    b: Point
+
+    @property
+    def points(self) -> tuple[Point, Point]:
+        return (self.a, self.b)
+
+    def canonical(self) -> "FrontDoor":
+        return FrontDoor(*canonical_door(self.a, self.b))
+
+
+@dataclass(frozen=True)
+class FloorPlan:
+    boundary: tuple[Point, ...]
+    door: FrontDoor
+    rooms: tuple[Room, ...] = ()
+    id: str = ""
+    extra: dict = field(default_factory=dict, compare=False, repr=False)  # round-tripped keys
+
+    # --- construction -------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "") -> "FloorPlan":
+        """Build and validate a plan from its JSON form; errors name the plan and `where`."""
+        pid = str(d.get("id", "")) if isinstance(d, dict) else ""
+        try:
+            if not isinstance(d, dict):
+                raise PlanError(f"a plan is a JSON object, got {type(d).__name__}")
+            for key in ("boundary", "door"):
+                if key not in d:
+                    raise PlanError(f"missing key {key!r}")
+            door = d["door"]
+            if not isinstance(door, (list, tuple)) or len(door) != 2:
+                raise PlanError(f"the front door must be two points, got {_short(door)}")
+            rooms = []
+            for i, r in enumerate(d.get("rooms", [])):
+                if not isinstance(r, dict) or "type" not in r or "polygon" not in r:
+                    raise PlanError(f"room {i} must have 'type' and 'polygon'")
+                t = r["type"]
+                if isinstance(t, bool) or not isinstance(t, int) or not 0 <= t < len(RoomType):
+                    raise PlanError(f"room {i} has unknown room type {t!r} (0..{len(RoomType) - 1})")
+                rooms.append(Room(RoomType(t), _points(r["polygon"], f"room {i}")))
+            a, b = _points(door, "front door")
+            extra = {k: v for k, v in d.items() if k not in ("id", "boundary", "door", "rooms")}
+            plan = cls(_points(d["boundary"], "boundary"), FrontDoor(a, b), tuple(rooms), pid, extra)
+        except PlanError as e:
+            raise PlanError(_where(pid, where) + str(e)) from None
+        problems = plan.problems()
+        if problems:
+            raise PlanError(_where(pid, where) + "; ".join(problems))
+        return plan
+
+    def to_dict(self) -> dict:
+        d = {"id": self.id, "boundary": [list(p) for p in self.boundary],
+             "door": [list(self.door.a), list(self.door.b)],
+             "rooms": [{"type": int(r.type), "polygon": [list(p) for p in r.polygon]} for r in self.rooms]}
+        d.update(self.extra)
+        return d
+
+    def canonical(self) -> "FloorPlan":
+        return FloorPlan(canonical_polygon(self.boundary), self.door.canonical(),
+                         tuple(r.canonical() for r in self.rooms), self.id, self.extra)
+
+    def replace(self, **kw) -> "FloorPlan":
+        fields = dict(boundary=self.boundary, door=self.door, rooms=self.rooms, id=self.id, extra=self.extra)
+        fields.update(kw)
+        return FloorPlan(**fields)
+
+    # --- validation ---------------------------------------------------------------------
+    def problems(self) -> list[str]:
+        """What breaks the format (not geometric validity, which metrics judge)."""
+        out = []
+        out += _point_problems(self.boundary, "boundary", min_vertices=3)
+        out += _point_problems(self.door.points, "front door", min_vertices=2)
+        for i, r in enumerate(self.rooms):
+            if not isinstance(r.type, RoomType):
+                out.append(f"room {i} has unknown room type {r.type!r}")
+            out += _point_problems(r.polygon, f"room {i} ({RoomType(r.type).label})", min_vertices=3)
+        return out
+
+    # --- geometry -----------------------------------------------------------------------
+    def boundary_polygon(self, unit: str = "grid"):
+        return _shapely_polygon(self.boundary, unit)
+
+    def room_polygons(self, unit: str = "grid") -> list:
+        return [_shapely_polygon(r.polygon, unit) for r in self.rooms]
+
+    def door_segment(self, unit: str = "grid"):
+        from shapely.geometry import LineString
+        s = _scale(unit)
+        return LineString([(x * s, y * s) for x, y in self.door.points])
+
+    def rooms_of(self, *types: RoomType) -> list[Room]:
+        return [r for r in self.rooms if r.type in types]
+
+
+def _scale(unit: str) -> float:
+    if unit == "grid":
+        return 1.0
+    if unit in ("m", "metres", "meters"):
+        return METRES_PER_UNIT
+    raise ValueError(f"unknown unit {unit!r}: use 'grid' or 'm'")
+
+
+def _shapely_polygon(points, unit):
+    from shapely.geometry import Polygon
+    s = _scale(unit)
+    return Polygon([(x * s, y * s) for x, y in points])
+
+
+def _short(v, n=60) -> str:
+    t = json.dumps(v) if not isinstance(v, str) else v
+    return t if len(t) <= n else t[: n - 3] + "..."
+
+
+def _where(pid: str, where: str) -> str:
+    parts = [p for p in (where, f"plan {pid!r}" if pid else "") if p]
+    return (", ".join(parts) + ": ") if parts else ""
+
+
+def _points(raw, what: str) -> tuple[Point, ...]:
+    if not isinstance(raw, (list, tuple)):
+        raise PlanError(f"{what} must be a list of [x, y] points, got {_short(raw)}")
+    pts = []
+    for k, p in enumerate(raw):
+        if not isinstance(p, (list, tuple)) or len(p) != 2:
+            raise PlanError(f"{what} point {k} must be [x, y], got {_short(p)}")
+        for v in p:
+            if isinstance(v, bool) or not (isinstance(v, int) or (isinstance(v, float) and v.is_integer())):
+                raise PlanError(f"{what} point {k} has non-integer coordinate {v!r}")
+        pts.append((int(p[0]), int(p[1])))
+    return tuple(pts)
+
+
+def _point_problems(pts, what: str, min_vertices: int) -> list[str]:
+    out = []
+    if what == "front door" and len(pts) != 2:
+        out.append(f"front door must be two points, got {len(pts)}")
+    elif len(pts) < min_vertices:
+        out.append(f"{what} has {len(pts)} vertices, needs at least {min_vertices}")
+    for k, (x, y) in enumerate(pts):
+        if not (0 <= x < GRID and 0 <= y < GRID):
+            out.append(f"{what} point {k} ({x}, {y}) is outside the grid 0..{GRID - 1}")
+            break
+    return out
+
+
+# --- JSON Lines ---------------------------------------------------------------------------
+
+def iter_records(path: str | os.PathLike) -> Iterator[tuple[int, dict | None, str | None]]:
+    """(line number, parsed object or None, error or None) for every non-empty line."""
+    with open(path, encoding="utf-8") as f:
+        for n, line in enumerate(f, 1):
+            if not line.strip():
+                continue
+            try:
+                yield n, json.loads(line), None
+            except json.JSONDecodeError as e:
+                yield n, None, f"{path}:{n}: malformed JSON ({e.msg} at column {e.colno})"
+
+
+def read_jsonl(path: str | os.PathLike, skip_errors: bool = False, errors: list | None = None) -> list[FloorPlan]:
+    """Read plans; a bad line raises PlanError naming file, line and plan, or with
+    `skip_errors` is appended to `errors` (if given) and skipped. Lines of generated files that
+    carry an "error" (unparsable sequences) are skipped the same way."""
+    plans = []
+    for n, obj, err in iter_records(path):
+        if err is None and isinstance(obj, dict) and "error" in obj:
+            err = f"{path}:{n}: plan {obj.get('id', '')!r} did not parse: {obj['error']}"
+        elif err is None:
+            try:
+                plans.append(FloorPlan.from_dict(obj, where=f"{path}:{n}"))
+                continue
+            except PlanError as e:
+                err = str(e)
+        if not skip_errors:
+            raise PlanError(err)
+        if errors is not None:
+            errors.append(err)
+    return plans
+
+
+def atomic_write_text(path: str | os.PathLike, lines: Iterable[str]) -> Path:
+    """Write lines to a temp file beside `path`, then rename: readers never see half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            for line in lines:
+                f.write(line)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_jsonl(path: str | os.PathLike, plans: Iterable[FloorPlan | dict]) -> Path:
+    return atomic_write_text(path, (json.dumps(p.to_dict() if isinstance(p, FloorPlan) else p,
+                                               separators=(",", ":")) + "\n" for p in plans))

@@ -1,0 +1,181 @@
+"""Plan <-> token sequence, with the xy-index and vertex-index that the model embeds.
+
+Sequence (DESIGN.md): BOS, BOUNDARY, x1, y1, ..., DOOR, x1, y1, x2, y2, ROOM<t>, x, y, ..., EOS.
+xy-index: 1 on x, 2 on y, 0 elsewhere. Vertex-index: k on both coordinates of the k-th vertex of
+a segment, 0 on every other token.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from .plan import GRID, FloorPlan, FrontDoor, PlanError, Room, RoomType
+
+PAD, BOS, EOS, BOUNDARY, DOOR = 0, 1, 2, 3, 4
+ROOM_BASE = 5                              # ROOM<t> = ROOM_BASE + t
+N_ROOM_TYPES = len(RoomType)
+COORD_BASE = ROOM_BASE + N_ROOM_TYPES      # coordinate v = COORD_BASE + v
+VOCAB_SIZE = COORD_BASE + GRID             # 274
+SPECIAL_NAMES = {PAD: "PAD", BOS: "BOS", EOS: "EOS", BOUNDARY: "BOUNDARY", DOOR: "DOOR"}
+
+
+def room_token(t: int) -> int:
+    return ROOM_BASE + int(t)
+
+
+def coord_token(v: int) -> int:
+    return COORD_BASE + int(v)
+
+
+def is_coord(ids):
+    return (ids >= COORD_BASE) & (ids < VOCAB_SIZE)
+
+
+def is_room_type(ids):
+    return (ids >= ROOM_BASE) & (ids < COORD_BASE)
+
+
+def token_name(t: int) -> str:
+    if t in SPECIAL_NAMES:
+        return SPECIAL_NAMES[t]
+    if ROOM_BASE <= t < COORD_BASE:
+        return f"ROOM<{RoomType(t - ROOM_BASE).name.lower()}>"
+    if COORD_BASE <= t < VOCAB_SIZE:
+        return str(t - COORD_BASE)
+    return f"<unknown {t}>"
+
+
+class Encoded(NamedTuple):
+    ids: np.ndarray      # int64 token ids
+    xy: np.ndarray       # 0 / 1 (x) / 2 (y)
+    vertex: np.ndarray   # 0 on non-coordinates, k on the k-th vertex of its segment
+
+
+class ParseError(ValueError):
+    """A token sequence that is not a plan. `code` is a stable reason name, `position` the index."""
+
+    def __init__(self, code: str, message: str, position: int | None = None):
+        super().__init__(message if position is None else f"{message} (at token {position})")
+        self.code, self.position = code, position
+
+
+def _segment(kind: int, points) -> list[int]:
+    out = [kind]
+    for x, y in points:
+        out += [coord_token(x), coord_token(y)]
+    return out
+
+
+def encode_ids(plan: FloorPlan, rooms: bool = True, eos: bool = True) -> list[int]:
+    """Token ids of a plan (as stored: call `plan.canonical()` first for canonical order).
+    With rooms=False, eos=False it is the prompt: boundary and front door only."""
+    ids = [BOS] + _segment(BOUNDARY, plan.boundary) + _segment(DOOR, plan.door.points)
+    if rooms:
+        for r in plan.rooms:
+            ids += _segment(room_token(r.type), r.polygon)
+    if eos:
+        ids.append(EOS)
+    return ids
+
+
+def indices(ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """xy-index and vertex-index of any id array (last axis = sequence), vectorised.
+
+    >>> xy, v = indices(np.array([BOS, BOUNDARY, 18, 19, 20, 21, EOS]))
+    >>> xy.tolist(), v.tolist()
+    ([0, 0, 1, 2, 1, 2, 0], [0, 0, 1, 1, 2, 2, 0])
+    """
+    ids = np.asarray(ids)
+    coord = is_coord(ids)
+    pos = np.arange(ids.shape[-1])
+    # index of the last non-coordinate token at or before each position
+    last_break = np.maximum.accumulate(np.where(coord, -1, pos), axis=-1)
+    k = pos - last_break                       # 1, 2, 3, ... within a run of coordinates
+    xy = np.where(coord, 2 - (k % 2), 0)
+    vertex = np.where(coord, (k + 1) // 2, 0)
+    return xy.astype(np.int64), vertex.astype(np.int64)
+
+
+def encode(plan: FloorPlan, rooms: bool = True, eos: bool = True) -> Encoded:
+    ids = np.asarray(encode_ids(plan, rooms, eos), dtype=np.int64)
+    xy, vertex = indices(ids)
+    return Encoded(ids, xy, vertex)
+
+
+def decode(ids: Sequence[int], plan_id: str = "") -> FloorPlan:
+    """Parse a token sequence into a plan or raise ParseError with a precise reason.
+    Trailing PAD is ignored; the sequence must run BOS ... EOS."""
+    seq = [int(t) for t in np.asarray(ids).reshape(-1)]
+    while seq and seq[-1] == PAD:
+        seq.pop()
+    for i, t in enumerate(seq):
+        if not 0 <= t < VOCAB_SIZE:
+            raise ParseError("unknown_token", f"token id {t} is outside the vocabulary 0..{VOCAB_SIZE - 1}", i)
+    if not seq:
+        raise ParseError("empty", "empty sequence")
+    if seq[0] != BOS:
+        raise ParseError("missing_bos", f"sequence starts with {token_name(seq[0])}, not BOS", 0)
+    if EOS not in seq:
+        raise ParseError("missing_eos", f"no EOS in {len(seq)} tokens (sequence cut off?)")
+    end = seq.index(EOS)
+    if end != len(seq) - 1:
+        raise ParseError("after_eos", f"{token_name(seq[end + 1])} after EOS", end + 1)
+
+    segments: list[tuple[int, int, list[int]]] = []   # (type token, position, coordinate values)
+    for i in range(1, end):
+        t = seq[i]
+        if COORD_BASE <= t:
+            if not segments:
+                raise ParseError("misplaced_token", f"coordinate {t - COORD_BASE} before any segment", i)
+            segments[-1][2].append(t - COORD_BASE)
+        elif t in (BOUNDARY, DOOR) or ROOM_BASE <= t < COORD_BASE:
+            segments.append((t, i, []))
+        else:
+            raise ParseError("misplaced_token", f"{token_name(t)} inside the sequence", i)
+
+    if not segments or segments[0][0] != BOUNDARY:
+        got = token_name(segments[0][0]) if segments else "EOS"
+        raise ParseError("missing_boundary", f"expected BOUNDARY first, got {got}", 1)
+    if len(segments) < 2 or segments[1][0] != DOOR:
+        got = token_name(segments[1][0]) if len(segments) > 1 else "EOS"
+        pos = segments[1][1] if len(segments) > 1 else end
+        raise ParseError("missing_door", f"expected DOOR after the boundary, got {got}", pos)
+    for t, i, _ in segments[2:]:
+        if t in (BOUNDARY, DOOR):
+            raise ParseError("misplaced_token", f"second {token_name(t)} segment", i)
+
+    def points(t, i, vals):
+        name = "boundary" if t == BOUNDARY else "front door" if t == DOOR else f"room {token_name(t)}"
+        if len(vals) % 2:
+            raise ParseError("odd_coordinates", f"{name} has an odd number of coordinates ({len(vals)})", i)
+        pts = tuple(zip(vals[0::2], vals[1::2]))
+        if t == DOOR and len(pts) != 2:
+            raise ParseError("door_points", f"front door has {len(pts)} points, needs exactly 2", i)
+        if t != DOOR and len(pts) < 3:
+            raise ParseError("too_few_vertices", f"{name} has {len(pts)} vertices, needs at least 3", i)
+        return pts
+
+    boundary = points(*segments[0])
+    door = points(*segments[1])
+    rooms = tuple(Room(RoomType(t - ROOM_BASE), points(t, i, v)) for t, i, v in segments[2:])
+    if not rooms:
+        raise ParseError("no_rooms", "plan has no rooms", end)
+    plan = FloorPlan(boundary, FrontDoor(*door), rooms, plan_id)
+    problems = plan.problems()
+    if problems:  # unreachable by construction; kept so decode never raises anything else
+        raise ParseError("invalid_plan", "; ".join(problems))
+    return plan
+
+
+def try_decode(ids: Sequence[int], plan_id: str = "") -> dict:
+    """A plan's JSON dict, or {"id", "error"} when it does not parse (the generated-file format)."""
+    try:
+        return decode(ids, plan_id).to_dict()
+    except ParseError as e:
+        return {"id": plan_id, "error": f"{e.code}: {e}"}
+
+
+__all__ = ["PAD", "BOS", "EOS", "BOUNDARY", "DOOR", "ROOM_BASE", "COORD_BASE", "VOCAB_SIZE",
+           "Encoded", "ParseError", "PlanError", "encode", "encode_ids", "decode", "try_decode",
+           "indices", "room_token", "coord_token", "token_name", "is_coord", "is_room_type"]

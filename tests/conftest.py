@@ -1,0 +1,37 @@
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+from ergoshort import paths  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def rplan_zip() -> Path:
+    p = paths.rplan_source()
+    if p is None or not p.exists():
+        pytest.skip("RPLAN not available: set ERGOSHORT_RPLAN (CI has ../shared/rplan/rplan_tell2design.zip)")
+    return p
+
+
+@pytest.fixture(scope="session")
+def rplan_raw0() -> Path:
+    src = paths.rplan_source()
+    p = (src.parent / "raw" / "0.png") if src else None
+    if p is None or not p.exists():
+        pytest.skip("raw RPLAN plan 0 not available (../shared/rplan/raw/0.png)")
+    return p
+
+
+@pytest.fixture(scope="session")
+def real_plans(rplan_zip, tmp_path_factory):
+    """A few hundred real plans converted here (kept small so the suite stays fast)."""
+    from data_prep.pipeline import prepare
+    out = tmp_path_factory.mktemp("rplan")
+    prepare(rplan_zip, out, limit=400, workers=1, progress=False)
+    from ergoshort.plan import read_jsonl
+    return [p for s in ("train", "valid", "test") for p in read_jsonl(out / f"{s}.jsonl")]

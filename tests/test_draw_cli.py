@@ -1,0 +1,30 @@
+import random
+import subprocess
+import sys
+
+from ergoshort.draw import draw_grid, draw_plan, save_figure
+from ergoshort.plan import write_jsonl
+from synthetic import guillotine_plan, l_shaped_plan
+
+
+def test_draw_plan_paints_each_room_in_its_colour():
+    ax = draw_plan(l_shaped_plan(), labels=True)
+    faces = {tuple(round(c, 3) for c in p.get_facecolor()[:3]) for p in ax.patches if p.get_fill()}
+    from matplotlib.colors import to_rgb
+    assert {tuple(round(c, 3) for c in to_rgb(r.type.color)) for r in l_shaped_plan().rooms} <= faces
+
+
+def test_grid_png_and_svg(tmp_path):
+    fig = draw_grid([l_shaped_plan(), None, guillotine_plan(random.Random(0))], ncols=2, titles=["a", "b", "c"])
+    out = save_figure(fig, tmp_path / "grid")
+    assert [p.suffix for p in out] == [".png", ".svg"] and all(p.stat().st_size > 1000 for p in out)
+
+
+def test_cli_help_lists_commands_and_draw_works(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "ergoshort", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "draw" in r.stdout and "demo" in r.stdout
+    f = write_jsonl(tmp_path / "p.jsonl", [l_shaped_plan(), guillotine_plan(random.Random(2))])
+    r = subprocess.run([sys.executable, "-m", "ergoshort", "draw", str(f), "--out", str(tmp_path / "d.png")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "d.png").stat().st_size > 1000
