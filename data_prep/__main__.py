@@ -18,17 +18,19 @@ def main(argv=None) -> int:
     r.add_argument("--limit", type=int, default=None, help="only the first N plans")
     r.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     r.add_argument("--seed", type=int, default=0, help="split seed")
+    r.add_argument("--drop-imperfect", action="store_true",
+                   help="also drop plans without a kitchen (kept and flagged by default, as the paper keeps them)")
     a = ap.parse_args(argv)
     if not a.source:
         ap.error("no source: pass --source or set ERGOSHORT_RPLAN (RPLAN is not shipped; see README)")
     from .pipeline import prepare
     from .readers import SourceError
     try:
-        m = prepare(a.source, a.out, a.limit, a.workers, a.seed)
+        m = prepare(a.source, a.out, a.limit, a.workers, a.seed, drop_imperfect=a.drop_imperfect)
     except SourceError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    print(json.dumps({k: m[k] for k in ("total", "kept", "dropped", "duplicates", "splits", "seconds")}, indent=2))
+    print(json.dumps({k: m[k] for k in ("total", "kept", "dropped", "imperfect_kept", "duplicates", "splits", "seconds")}, indent=2))
     return 0
 
 

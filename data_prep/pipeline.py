@@ -6,6 +6,7 @@ import json
 import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 
 from tqdm.auto import tqdm
@@ -25,7 +26,7 @@ def _init(source: Source):
     _SOURCE = source
 
 
-def convert_item(item: str, source: Source | None = None) -> tuple[str, str, dict | None, str]:
+def convert_item(item: str, source: Source | None = None, drop_imperfect: bool = False) -> tuple[str, str, dict | None, str]:
     """(plan id, image digest, plan dict or None, drop reason or "")."""
     src = source or _SOURCE
     pid = Path(item).stem
@@ -37,15 +38,15 @@ def convert_item(item: str, source: Source | None = None) -> tuple[str, str, dic
     except Exception as e:  # a broken archive member, say
         return pid, "", None, f"unreadable: {item}: {type(e).__name__}: {e}"
     try:
-        return pid, digest, vectorise(cat, pid).to_dict(), ""
+        return pid, digest, vectorise(cat, pid, drop_imperfect=drop_imperfect).to_dict(), ""
     except Rejected as e:
         return pid, digest, None, e.reason
     except Exception as e:  # a bug must not lose the other 80k plans; it is counted and shown
         return pid, digest, None, f"internal_error: {type(e).__name__}: {e}"
 
 
-def _convert_chunk(items: list[str]):
-    return [convert_item(it) for it in items]
+def _convert_chunk(items: list[str], drop_imperfect: bool = False):
+    return [convert_item(it, drop_imperfect=drop_imperfect) for it in items]
 
 
 def split_of(digest: str, seed: int) -> str:
@@ -61,7 +62,7 @@ def split_of(digest: str, seed: int) -> str:
 
 
 def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, workers: int = 1,
-            seed: int = 0, chunk: int = 64, progress: bool = True) -> dict:
+            seed: int = 0, chunk: int = 64, progress: bool = True, drop_imperfect: bool = False) -> dict:
     """Convert a source into out/{train,valid,test}.jsonl, out/dropped.jsonl and out/manifest.json."""
     t0 = time.time()
     source = open_source(source_path)
@@ -73,18 +74,18 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
     bar = tqdm(total=len(items), desc="vectorising", unit="plan", disable=not progress)
     if workers > 1:
         with ProcessPoolExecutor(workers, initializer=_init, initargs=(source,)) as pool:
-            for res in pool.map(_convert_chunk, chunks):
+            for res in pool.map(partial(_convert_chunk, drop_imperfect=drop_imperfect), chunks):
                 results += res
                 bar.update(len(res))
     else:
         _init(source)
         for c in chunks:
-            res = _convert_chunk(c)
+            res = _convert_chunk(c, drop_imperfect)
             results += res
             bar.update(len(res))
     bar.close()
 
-    dropped, examples = Counter(), {}
+    dropped, examples, imperfect = Counter(), {}, Counter()
     splits = {name: [] for name, _ in SPLITS}
     seen_digest = Counter(d for _, d, _, _ in results if d)
     drop_lines = []
@@ -97,6 +98,8 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
                 examples[key].append(pid if ":" not in reason else f"{pid} ({reason})")
             drop_lines.append(json.dumps({"id": pid, "reason": reason}) + "\n")
             continue
+        if "imperfect" in plan:
+            imperfect[plan["imperfect"]] += 1
         splits[split_of(digest, seed)].append(json.dumps(plan, separators=(",", ":")) + "\n")
     out = Path(out)
     for name, lines in splits.items():
@@ -108,6 +111,7 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
         "source": str(source_path), "source_kind": source.kind, "seed": seed,
         "total": len(results), "kept": kept, "dropped": dict(sorted(dropped.items())),
         "drop_examples": examples,
+        "imperfect_kept": dict(imperfect),
         "duplicates": sum(c - 1 for c in seen_digest.values()),
         "duplicates_kept": sum(c - 1 for c in kept_digests.values()),
         "splits": {name: len(v) for name, v in splits.items()},

@@ -220,7 +220,10 @@ def rasterise_graph2plan(boundary, rtype, rboundary, name: str = "", size: int =
     (x0, y0), (x1, y1) = boundary[0, :2], boundary[1, :2]
     door = np.zeros_like(inside)
     xa, xb, ya, yb = int(min(x0, x1)), int(max(x0, x1)), int(min(y0, y1)), int(max(y0, y1))
-    door[max(ya - 1, 0):yb + 1, max(xa - 1, 0):xb + 1] = True
+    if ya == yb:     # horizontal door: ring pixels just above or below the edge y = ya
+        door[max(ya - 1, 0):ya + 1, xa:xb] = True
+    else:            # vertical door: ring pixels just left or right of x = xa
+        door[ya:yb, max(xa - 1, 0):xa + 1] = True
     cat[door & ring] = FRONT_DOOR
     return cat
 

@@ -227,7 +227,7 @@ def sequence_length(boundary, rooms) -> int:
 
 
 def vectorise(cat: np.ndarray, plan_id: str = "", min_room_area: int = MIN_ROOM_AREA,
-              wall_max: int = WALL_MAX, max_tokens: int = MAX_TOKENS) -> FloorPlan:
+              wall_max: int = WALL_MAX, max_tokens: int = MAX_TOKENS, drop_imperfect: bool = False) -> FloorPlan:
     """Category map -> FloorPlan, or Rejected(reason). Filters run in a fixed order, so the
     reason is the first problem found."""
     ring = (cat == EXTERIOR_WALL) | (cat == FRONT_DOOR)
@@ -269,8 +269,11 @@ def vectorise(cat: np.ndarray, plan_id: str = "", min_room_area: int = MIN_ROOM_
     present = {r.type for r in rooms}
     if RoomType.BATHROOM not in present:
         raise Rejected("no_bathroom")
-    if RoomType.KITCHEN not in present:
-        raise Rejected("no_kitchen")
+    extra = {}
+    if RoomType.KITCHEN not in present:   # the paper's "imperfect" plans: kept, flagged, counted apart
+        if drop_imperfect:
+            raise Rejected("no_kitchen")
+        extra["imperfect"] = "no_kitchen"
     for poly in [boundary] + [r.polygon for r in rooms]:
         for (xa, ya), (xb, yb) in zip(poly, poly[1:] + poly[:1]):
             if xa != xb and ya != yb:
@@ -280,10 +283,10 @@ def vectorise(cat: np.ndarray, plan_id: str = "", min_room_area: int = MIN_ROOM_
     n = sequence_length(boundary, rooms)
     if n > max_tokens:
         raise Rejected("too_long", f"{n} tokens > {max_tokens}")
-    return _shift(FloorPlan(boundary, FrontDoor(*door).canonical(), tuple(rooms), plan_id), ox, oy)
+    return _shift(FloorPlan(boundary, FrontDoor(*door).canonical(), tuple(rooms), plan_id, extra), ox, oy)
 
 
 def _shift(plan: FloorPlan, dx: int, dy: int) -> FloorPlan:
     move = lambda pts: tuple((x + dx, y + dy) for x, y in pts)
     return FloorPlan(move(plan.boundary), FrontDoor(*move(plan.door.points)),
-                     tuple(Room(r.type, move(r.polygon)) for r in plan.rooms), plan.id)
+                     tuple(Room(r.type, move(r.polygon)) for r in plan.rooms), plan.id, plan.extra)

@@ -5,6 +5,14 @@ import argparse
 import sys
 
 
+def _draw_args(p):
+    p.add_argument("plans", help="plans .jsonl")
+    p.add_argument("--out", default="figures/plans.png", help="PNG/SVG path (no suffix: both)")
+    p.add_argument("--limit", type=int, default=16)
+    p.add_argument("--cols", type=int, default=4)
+    p.add_argument("--labels", action="store_true")
+
+
 def _draw(a) -> int:
     from .draw import draw_grid, save_figure, use_headless_backend
     from .plan import read_jsonl
@@ -19,35 +27,62 @@ def _draw(a) -> int:
     return 0
 
 
+def _evaluate_args(p):
+    p.add_argument("plans", nargs="+", help="one or more plans .jsonl (generated or ground truth)")
+    p.add_argument("--json", default=None, help="write the metrics as JSON here")
+
+
+def _evaluate(a) -> int:
+    import json
+    from pathlib import Path
+
+    from .metrics import evaluate, format_table, load_for_evaluation
+    from .plan import atomic_write_text
+    tables = {}
+    for path in a.plans:
+        problems: list[str] = []
+        plans = load_for_evaluation(path, problems)
+        for p in problems[:10]:
+            print(f"warning: {p} (counted as unparsable)", file=sys.stderr)
+        if len(problems) > 10:
+            print(f"warning: {len(problems) - 10} more malformed lines", file=sys.stderr)
+        tables[Path(path).stem if len(a.plans) > 1 else "plans"] = evaluate(plans)
+    print(format_table(tables))
+    if a.json:
+        data = next(iter(tables.values())).as_dict() if len(tables) == 1 else {k: t.as_dict() for k, t in tables.items()}
+        atomic_write_text(a.json, [json.dumps(data, indent=2) + "\n"])
+    return 0
+
+
+def _demo_args(p):
+    p.add_argument("--out", default=None, help="figure path (default figures/demo.png)")
+    p.add_argument("--n", type=int, default=8, help="number of plans")
+
+
 def _demo(a) -> int:
     from .demo import run_demo
     return run_demo(a)
 
 
 COMMANDS = {
-    "draw": ("draw plans from a JSON Lines file to PNG/SVG", _draw),
-    "demo": ("the README's main job", _demo),
+    "demo": ("the README's main job", _demo_args, _demo),
+    "draw": ("draw plans from a JSON Lines file to PNG/SVG", _draw_args, _draw),
+    "evaluate": ("the paper's metrics (Table 1 columns) for plan files", _evaluate_args, _evaluate),
 }
+
+
+def register(name: str, help_: str, add_args, run) -> None:
+    COMMANDS[name] = (help_, add_args, run)
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m ergoshort", description=__doc__)
     sub = ap.add_subparsers(dest="cmd", required=True, metavar="command")
-    d = sub.add_parser("draw", help=COMMANDS["draw"][0])
-    d.add_argument("plans", help="plans .jsonl")
-    d.add_argument("--out", default="figures/plans.png")
-    d.add_argument("--limit", type=int, default=16)
-    d.add_argument("--cols", type=int, default=4)
-    d.add_argument("--labels", action="store_true")
-    m = sub.add_parser("demo", help=COMMANDS["demo"][0])
-    m.add_argument("--out", default=None, help="figure path (default figures/demo.png)")
-    m.add_argument("--n", type=int, default=8, help="number of plans")
-    for name, (help_, _) in COMMANDS.items():
-        if name not in sub.choices:
-            sub.add_parser(name, help=help_)
+    for name, (help_, add_args, _) in COMMANDS.items():
+        add_args(sub.add_parser(name, help=help_, description=help_))
     return ap
 
 
 def main(argv=None) -> int:
     a = build_parser().parse_args(argv)
-    return COMMANDS[a.cmd][1](a)
+    return COMMANDS[a.cmd][2](a)

@@ -1,0 +1,162 @@
+"""The paper's Table 1 metrics over a set of plans (generated or ground truth).
+
+Cascade of denominators (the paper's protocol): parsability over all plans; validity over the
+parsed ones; coverage, overlap and the ergonomic figures over the valid ones.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+import shapely
+
+from .ergonomics import ergonomic_costs
+from .plan import FloorPlan, PlanError, iter_records
+
+AREA_EPS = 1e-6   # grid units^2; integer vertices make exact areas, this only absorbs float noise
+
+
+def polygons(rings: Sequence[Sequence[tuple[int, int]]]) -> np.ndarray:
+    """Many shapely polygons from vertex lists in one vectorised call (rings close themselves)."""
+    if not rings:
+        return np.empty(0, dtype=object)
+    coords = np.concatenate([np.asarray(r, float).reshape(-1, 2) for r in rings])
+    idx = np.repeat(np.arange(len(rings)), [len(r) for r in rings])
+    return shapely.polygons(shapely.linearrings(coords, indices=idx))
+
+
+@dataclass
+class PlanGeometry:
+    valid: bool
+    coverage: float      # area(boundary & union of rooms) / area(boundary)
+    overlap: float       # (sum of room areas - area of their union) / sum of room areas
+    fully_covered: bool
+    no_overlap: bool
+
+
+def plan_geometry(plans: Sequence[FloorPlan]) -> list[PlanGeometry]:
+    if not plans:
+        return []
+    boundaries = polygons([p.boundary for p in plans])
+    counts = [len(p.rooms) for p in plans]
+    rooms = polygons([r.polygon for p in plans for r in p.rooms])
+    valid_rooms = shapely.is_valid(rooms)
+    valid_b = shapely.is_valid(boundaries)
+    areas = shapely.area(rooms)
+    out, k = [], 0
+    for i, n in enumerate(counts):
+        rs = rooms[k:k + n]
+        valid = bool(valid_b[i] and valid_rooms[k:k + n].all()) and n > 0
+        if valid:
+            union = shapely.union_all(rs)
+            b = boundaries[i]
+            ba, ua, sa = b.area, union.area, float(areas[k:k + n].sum())
+            inter = shapely.intersection(b, union).area
+            cov = inter / ba if ba > 0 else 0.0
+            ov = (sa - ua) / sa if sa > 0 else 0.0
+            full = (ba - inter) <= AREA_EPS and (ua - inter) <= AREA_EPS
+            out.append(PlanGeometry(True, cov, ov, full, (sa - ua) <= AREA_EPS))
+        else:
+            out.append(PlanGeometry(False, math.nan, math.nan, False, False))
+        k += n
+    return out
+
+
+@dataclass
+class Table:
+    plans: int
+    parsability: float
+    validity: float
+    fully_covered: float
+    no_overlap: float
+    ergonomic_cost_m: float
+    perfect_ergonomic_pct: float
+    no_cost_plans: int
+    mean_coverage: float
+    mean_overlap: float
+    parsed: int
+    valid: int
+
+    def as_dict(self) -> dict:
+        return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(self).items()}
+
+
+def _pct(a: int, b: int) -> float:
+    return 100.0 * a / b if b else math.nan
+
+
+def evaluate(plans: Sequence[FloorPlan | None]) -> Table:
+    """None entries stand for unparsable sequences."""
+    parsed = [p for p in plans if p is not None]
+    geo = plan_geometry(parsed)
+    valid = [p for p, g in zip(parsed, geo) if g.valid]
+    vgeo = [g for g in geo if g.valid]
+    costs = [c.total for c in ergonomic_costs(valid)]
+    defined = [c for c in costs if not math.isnan(c)]
+    return Table(
+        plans=len(plans),
+        parsability=_pct(len(parsed), len(plans)),
+        validity=_pct(len(valid), len(parsed)),
+        fully_covered=_pct(sum(g.fully_covered for g in vgeo), len(vgeo)),
+        no_overlap=_pct(sum(g.no_overlap for g in vgeo), len(vgeo)),
+        ergonomic_cost_m=float(np.mean(defined)) if defined else math.nan,
+        perfect_ergonomic_pct=_pct(sum(c == 0.0 for c in defined), len(defined)),
+        no_cost_plans=len(costs) - len(defined),
+        mean_coverage=float(np.mean([g.coverage for g in vgeo])) if vgeo else math.nan,
+        mean_overlap=float(np.mean([g.overlap for g in vgeo])) if vgeo else math.nan,
+        parsed=len(parsed), valid=len(valid),
+    )
+
+
+def load_for_evaluation(path: str | Path, problems: list[str] | None = None) -> list[FloorPlan | None]:
+    """Plans of a JSONL file; lines with "error" become None (unparsable); a malformed line is
+    reported in `problems` with its line number and also counted as unparsable."""
+    out: list[FloorPlan | None] = []
+    for n, obj, err in iter_records(path):
+        if err is None and isinstance(obj, dict) and "error" in obj:
+            out.append(None)
+            continue
+        if err is None:
+            try:
+                out.append(FloorPlan.from_dict(obj, where=f"{path}:{n}"))
+                continue
+            except PlanError as e:
+                err = str(e)
+        if problems is not None:
+            problems.append(err)
+        out.append(None)
+    return out
+
+
+ROWS = [("parsability", "Parsability [%]"), ("validity", "Validity [%]"), ("fully_covered", "Fully covered [%]"),
+        ("no_overlap", "No room overlapping [%]"), ("ergonomic_cost_m", "Ergonomic cost [m]"),
+        ("perfect_ergonomic_pct", "Perfect ergonomic cost [%]")]
+
+
+def format_table(tables: dict[str, Table], fmt: str = "text") -> str:
+    """Metric rows x one column per named table (text or Markdown)."""
+    names = list(tables)
+    head = ["Metric"] + names
+    body = []
+    for key, label in ROWS + [("plans", "Plans"), ("no_cost_plans", "Plans with no cost")]:
+        vals = []
+        for n in names:
+            v = getattr(tables[n], key)
+            vals.append("-" if isinstance(v, float) and math.isnan(v) else
+                        (f"{v:.3f}" if key == "ergonomic_cost_m" else f"{v:.1f}" if isinstance(v, float) else str(v)))
+        body.append([label] + vals)
+    if fmt == "markdown":
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        lines += ["| " + " | ".join(r) + " |" for r in body]
+        return "\n".join(lines)
+    w = [max(len(r[i]) for r in [head] + body) for i in range(len(head))]
+    return "\n".join("  ".join(c.ljust(w[i]) if i == 0 else c.rjust(w[i]) for i, c in enumerate(r)) for r in [head] + body)
+
+
+def write_table_json(path: str | Path, tables: dict[str, Table]) -> None:
+    from .plan import atomic_write_text
+    atomic_write_text(path, [json.dumps({k: t.as_dict() for k, t in tables.items()}, indent=2) + "\n"])
