@@ -86,3 +86,37 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     a = build_parser().parse_args(argv)
     return COMMANDS[a.cmd][2](a)
+
+
+def _parse_sets(items):
+    out = {}
+    for s in items or []:
+        if "=" not in s:
+            raise SystemExit(f"--set expects key=value, got {s!r}")
+        k, v = s.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def _train_args(p):
+    p.add_argument("--preset", default="cpu", help="smoke | cpu | paper")
+    p.add_argument("--objective", default="ce", choices=["ce", "ergo"])
+    p.add_argument("--data", default="data/rplan", help="folder with train.jsonl and valid.jsonl")
+    p.add_argument("--out", required=True, help="run folder (resumes if it holds a checkpoint)")
+    p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="override settings, e.g. max_steps=500 model.n_layer=6 (unknown keys are errors)")
+
+
+def _train(a) -> int:
+    from .train import make_config, train
+    try:
+        cfg = make_config(a.preset, _parse_sets(a.set), objective=a.objective, data=a.data, out=a.out)
+    except (KeyError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    run = train(cfg)
+    print(f"run folder: {run}")
+    return 0
+
+
+register("train", "train a model (objective ce or ergo) on prepared data", _train_args, _train)

@@ -274,12 +274,15 @@ def iter_records(path: str | os.PathLike) -> Iterator[tuple[int, dict | None, st
                 yield n, None, f"{path}:{n}: malformed JSON ({e.msg} at column {e.colno})"
 
 
-def read_jsonl(path: str | os.PathLike, skip_errors: bool = False, errors: list | None = None) -> list[FloorPlan]:
+def read_jsonl(path: str | os.PathLike, skip_errors: bool = False, errors: list | None = None,
+               limit: int | None = None) -> list[FloorPlan]:
     """Read plans; a bad line raises PlanError naming file, line and plan, or with
     `skip_errors` is appended to `errors` (if given) and skipped. Lines of generated files that
     carry an "error" (unparsable sequences) are skipped the same way."""
     plans = []
     for n, obj, err in iter_records(path):
+        if limit is not None and len(plans) >= limit:
+            break
         if err is None and isinstance(obj, dict) and "error" in obj:
             err = f"{path}:{n}: plan {obj.get('id', '')!r} did not parse: {obj['error']}"
         elif err is None:

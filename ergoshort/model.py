@@ -1,0 +1,126 @@
+"""Hugging Face GPT-2 with learned xy-index and vertex-index embeddings (paper section 4.1).
+
+The index embeddings are added to the token embeddings and handed to GPT-2 as `inputs_embeds`
+(GPT-2 adds its position embeddings), so training and cached generation share one path.
+A checkpoint is a normal Hugging Face folder (config.json + model.safetensors); the
+project's own settings ride along in the config (`ergoshort_preset`) and `ergoshort.json`.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from torch import nn
+from transformers import GPT2Config, GPT2LMHeadModel
+
+from . import tokens as tk
+
+
+@dataclass
+class ModelConfig:
+    n_layer: int = 4
+    n_head: int = 4
+    n_embd: int = 128
+    n_positions: int = 320
+    dropout: float = 0.0
+
+    def gpt2_config(self) -> GPT2Config:
+        return GPT2Config(vocab_size=tk.VOCAB_SIZE, n_positions=self.n_positions, n_embd=self.n_embd,
+                          n_layer=self.n_layer, n_head=self.n_head, resid_pdrop=self.dropout,
+                          embd_pdrop=self.dropout, attn_pdrop=self.dropout, bos_token_id=tk.BOS,
+                          eos_token_id=tk.EOS, pad_token_id=tk.PAD, n_xy=3,
+                          n_vertex=self.n_positions // 2 + 2, tie_word_embeddings=True)
+
+
+MODEL_PRESETS = {
+    "smoke": ModelConfig(n_layer=2, n_head=2, n_embd=32),
+    "cpu": ModelConfig(n_layer=4, n_head=4, n_embd=128),
+    "paper": ModelConfig(n_layer=25, n_head=16, n_embd=256, dropout=0.1),  # the paper's GPT-2, ~20M
+}
+
+
+class PlanGPT(GPT2LMHeadModel):
+    """GPT2LMHeadModel whose input embedding is token + xy-index + vertex-index (+ position)."""
+
+    def __init__(self, config: GPT2Config):
+        super().__init__(config)
+        self.xy_embedding = nn.Embedding(getattr(config, "n_xy", 3), config.n_embd)
+        self.vertex_embedding = nn.Embedding(getattr(config, "n_vertex", config.n_positions // 2 + 2), config.n_embd)
+        nn.init.normal_(self.xy_embedding.weight, std=0.02)
+        nn.init.normal_(self.vertex_embedding.weight, std=0.02)
+
+    def embed(self, ids, xy, vertex):
+        vertex = vertex.clamp_max(self.vertex_embedding.num_embeddings - 1)
+        return self.transformer.wte(ids) + self.xy_embedding(xy) + self.vertex_embedding(vertex)
+
+    def forward(self, input_ids=None, xy_ids=None, vertex_ids=None, inputs_embeds=None, **kw):
+        if inputs_embeds is None:
+            if xy_ids is None or vertex_ids is None:
+                from .loss import token_indices
+                xy_ids, vertex_ids = token_indices(input_ids)
+            inputs_embeds = self.embed(input_ids, xy_ids, vertex_ids)
+        return super().forward(inputs_embeds=inputs_embeds, **kw)
+
+
+def build_model(cfg: ModelConfig) -> PlanGPT:
+    return PlanGPT(cfg.gpt2_config())
+
+
+def n_parameters(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())
+
+
+def save_model(model: PlanGPT, folder: str | Path, extra: dict | None = None, half: bool = False) -> Path:
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    if half:
+        model = copy.deepcopy(model).to(torch.float16)
+    model.save_pretrained(folder, safe_serialization=True)
+    if extra is not None:
+        (folder / "ergoshort.json").write_text(json.dumps(extra, indent=2) + "\n")
+    return folder
+
+
+class CheckpointError(RuntimeError):
+    pass
+
+
+def resolve(name_or_path: str | Path) -> Path:
+    """A shipped model name ('ergo', 'ce'), a run folder (its model/ inside) or a model folder."""
+    from . import paths
+    p = Path(name_or_path)
+    if not p.exists() and (paths.PRETRAINED / str(name_or_path)).exists():
+        p = paths.PRETRAINED / str(name_or_path)
+    if (p / "model" / "config.json").exists():
+        p = p / "model"
+    if not (p / "config.json").exists():
+        shipped = sorted(x.name for x in paths.PRETRAINED.iterdir()) if paths.PRETRAINED.exists() else []
+        raise CheckpointError(f"{name_or_path}: not a model folder (no config.json); shipped models: {shipped}")
+    return p
+
+
+def load_model(name_or_path: str | Path, device: str = "cpu", dtype=torch.float32) -> PlanGPT:
+    p = resolve(name_or_path)
+    try:
+        cfg = json.loads((p / "config.json").read_text())
+    except json.JSONDecodeError as e:
+        raise CheckpointError(f"{p}/config.json is not valid JSON ({e})") from None
+    if cfg.get("model_type") != "gpt2" or "n_vertex" not in cfg:
+        raise CheckpointError(f"{p}: not an ergoshort checkpoint (model_type={cfg.get('model_type')!r}, "
+                              f"no vertex-index embedding in its config)")
+    if not (p / "model.safetensors").exists():
+        raise CheckpointError(f"{p}: model.safetensors is missing")
+    try:
+        model = PlanGPT.from_pretrained(p, dtype=dtype)
+    except Exception as e:  # a truncated file surfaces as one of several library errors
+        raise CheckpointError(f"{p}: cannot load the weights ({type(e).__name__}: {e})") from None
+    return model.to(device).eval()
+
+
+def model_config_from(d: dict) -> ModelConfig:
+    known = {f.name for f in dataclasses.fields(ModelConfig)}
+    return ModelConfig(**{k: v for k, v in d.items() if k in known})

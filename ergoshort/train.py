@@ -1,0 +1,262 @@
+"""Training: AdamW, cyclic or linear LR, on-the-fly augmentation, Accelerate for devices and mixed
+precision, periodic validation, checkpoints that resume with no lost steps, a JSONL metrics log.
+
+A run folder holds: config.json (resolved TrainConfig), metrics.jsonl, model/ (the newest
+weights, a Hugging Face folder), checkpoint/ (weights + optimizer + step, for resuming).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import signal
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import torch
+from tqdm.auto import tqdm
+
+from .data import PlanBatches, collate
+from .loss import make_objective
+from .model import MODEL_PRESETS, ModelConfig, PlanGPT, build_model, n_parameters, save_model
+from .plan import atomic_write_text, read_jsonl
+from . import tokens as tk
+
+
+@dataclass
+class TrainConfig:
+    preset: str = "cpu"
+    objective: str = "ce"            # ce | ergo
+    data: str = "data/rplan"
+    out: str = "runs/cpu-ce"
+    model: ModelConfig = field(default_factory=ModelConfig)
+    seed: int = 0
+    batch_size: int = 32
+    max_steps: int = 3000
+    max_minutes: float = 0.0         # stop (and save) after this long; 0 = no limit
+    lr: float = 1e-3
+    lr_min: float = 1e-5
+    schedule: str = "linear"         # linear (warm-up then linear decay) | cyclic (paper: triangular)
+    cycles: int = 3
+    warmup: int = 100
+    weight_decay: float = 0.01
+    grad_clip: float = 1.0
+    augmentation: str = "random"     # random | fixed | none
+    beta: float = 10.0
+    sigma: float = 1.0
+    gamma: float = 30.0
+    eval_every: int = 250
+    eval_plans: int = 256
+    ckpt_every: int = 250
+    log_every: int = 10
+    limit_train: int = 0             # use only the first N training plans (0 = all)
+    mixed_precision: str = "no"      # no | bf16 | fp16 (Accelerate)
+    threads: int = 0                 # torch CPU threads (0 = torch's default)
+
+
+TRAIN_PRESETS = {
+    "smoke": dict(model=MODEL_PRESETS["smoke"], batch_size=8, max_steps=24, warmup=4, eval_every=12,
+                  eval_plans=16, ckpt_every=12, log_every=4, limit_train=64, lr=3e-3),
+    # ~50 minutes per objective with one core each (two runs side by side on a 2-core machine)
+    "cpu": dict(model=MODEL_PRESETS["cpu"], batch_size=32, max_steps=3600, lr=1e-3, warmup=100,
+                eval_every=400, eval_plans=256, ckpt_every=200, max_minutes=58.0),
+    "paper": dict(model=MODEL_PRESETS["paper"], batch_size=32, max_steps=150 * 159_000 // 32, lr=1e-5,
+                  lr_min=1e-12, schedule="cyclic", cycles=3, warmup=0, eval_every=2000, eval_plans=1024,
+                  ckpt_every=2000, log_every=50, mixed_precision="bf16"),
+}
+
+
+def _coerce(value: str, like):
+    if isinstance(like, bool):
+        if value.lower() in ("1", "true", "yes"):
+            return True
+        if value.lower() in ("0", "false", "no"):
+            return False
+        raise ValueError(f"expected a boolean, got {value!r}")
+    return type(like)(value)
+
+
+def make_config(preset: str, overrides: dict[str, str] | None = None, **fixed) -> TrainConfig:
+    """Preset + fixed fields + `key=value` overrides (model fields as model.n_layer=...); an
+    unknown key is an error naming the known ones."""
+    if preset not in TRAIN_PRESETS:
+        raise ValueError(f"unknown preset {preset!r}: {sorted(TRAIN_PRESETS)}")
+    p = dict(TRAIN_PRESETS[preset])
+    p["model"] = dataclasses.replace(p.get("model", ModelConfig()))
+    cfg = TrainConfig(preset=preset, **p, **fixed)
+    for key, value in (overrides or {}).items():
+        target, name = (cfg.model, key.split(".", 1)[1]) if key.startswith("model.") else (cfg, key)
+        names = {f.name for f in dataclasses.fields(target)} - {"model"}
+        if name not in names:
+            raise KeyError(f"unknown setting {key!r}; known: {sorted(names)} and model.{{{', '.join(sorted(f.name for f in dataclasses.fields(ModelConfig)))}}}")
+        setattr(target, name, _coerce(value, getattr(target, name)))
+    return cfg
+
+
+def config_from_dict(d: dict) -> TrainConfig:
+    d = dict(d)
+    d["model"] = ModelConfig(**d.get("model", {}))
+    known = {f.name for f in dataclasses.fields(TrainConfig)}
+    return TrainConfig(**{k: v for k, v in d.items() if k in known})
+
+
+def lr_at(cfg: TrainConfig, step: int) -> float:
+    if cfg.schedule == "linear":
+        if step < cfg.warmup:
+            return cfg.lr * (step + 1) / cfg.warmup
+        frac = (step - cfg.warmup) / max(cfg.max_steps - cfg.warmup, 1)
+        return cfg.lr_min + (cfg.lr - cfg.lr_min) * max(1.0 - frac, 0.0)
+    if cfg.schedule == "cyclic":   # triangular cycles between lr_min and lr
+        period = max(cfg.max_steps / cfg.cycles, 1)
+        phase = (step % period) / period
+        return cfg.lr_min + (cfg.lr - cfg.lr_min) * (1 - abs(2 * phase - 1))
+    raise ValueError(f"unknown schedule {cfg.schedule!r}: linear or cyclic")
+
+
+class Callback:
+    """Hook points for notebooks and tools: on_log(record) after each logged step or eval."""
+
+    def on_log(self, record: dict) -> None:
+        pass
+
+
+@torch.no_grad()
+def validate(model: PlanGPT, objective, plans, batch_size: int, device) -> dict:
+    model.eval()
+    sums, n = {}, 0
+    for i in range(0, len(plans), batch_size):
+        b = collate([torch.tensor(tk.encode_ids(p)).numpy() for p in plans[i:i + batch_size]])
+        b = {k: v.to(device) for k, v in b.items()}
+        out = objective(model(**b).logits, b["input_ids"])
+        k = b["input_ids"].shape[0]
+        for key, v in out.logs().items():
+            sums[key] = sums.get(key, 0.0) + v * k
+        n += k
+    model.train()
+    return {f"val_{k}": v / n for k, v in sums.items()}
+
+
+def _save_checkpoint(run: Path, model, optimizer, step: int, cfg: TrainConfig):
+    ck = run / "checkpoint"
+    tmp = run / "checkpoint.tmp"
+    if tmp.exists():
+        import shutil
+        shutil.rmtree(tmp)
+    save_model(model, tmp)
+    torch.save({"optimizer": optimizer.state_dict(), "step": step}, tmp / "state.pt")
+    (tmp / "COMPLETE").write_text(str(step))
+    if ck.exists():
+        import shutil
+        shutil.rmtree(ck)
+    os.replace(tmp, ck)
+    save_model(model, run / "model", extra={"train_config": asdict(cfg), "step": step})
+
+
+def _load_checkpoint(run: Path, model, optimizer) -> int:
+    from .model import CheckpointError, load_model
+    ck = run / "checkpoint"
+    if not ck.exists():
+        return 0
+    if not (ck / "COMPLETE").exists() or not (ck / "state.pt").exists():
+        raise CheckpointError(f"{ck}: incomplete checkpoint (killed while saving?); remove it to start over")
+    loaded = load_model(ck)
+    model.load_state_dict(loaded.state_dict())
+    try:
+        state = torch.load(ck / "state.pt", map_location="cpu", weights_only=True)
+    except Exception as e:
+        raise CheckpointError(f"{ck}/state.pt: cannot read the optimizer state ({type(e).__name__}: {e})") from None
+    optimizer.load_state_dict(state["optimizer"])
+    return int(state["step"])
+
+
+def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: bool = True) -> Path:
+    from accelerate import Accelerator
+    from accelerate.utils import set_seed
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
+    run = Path(cfg.out)
+    run.mkdir(parents=True, exist_ok=True)
+    cfg_path = run / "config.json"
+    if cfg_path.exists():
+        old = json.loads(cfg_path.read_text())
+        for key in ("objective", "seed", "model", "batch_size", "data"):
+            if old.get(key) != asdict(cfg).get(key):
+                raise ValueError(f"{run} holds a run with {key}={old.get(key)!r}, not {asdict(cfg).get(key)!r}; "
+                                 "use another --out or remove it")
+    atomic_write_text(cfg_path, [json.dumps(asdict(cfg), indent=2) + "\n"])
+    acc = Accelerator(mixed_precision=cfg.mixed_precision, cpu=not torch.cuda.is_available())
+    set_seed(cfg.seed)
+    data = Path(cfg.data)
+    train_plans = read_jsonl(data / "train.jsonl", limit=cfg.limit_train or None)
+    val_plans = read_jsonl(data / "valid.jsonl")[:cfg.eval_plans]
+    batches = PlanBatches(train_plans, cfg.batch_size, cfg.seed, cfg.augmentation)
+    model = build_model(cfg.model)
+    decay = [p for n, p in model.named_parameters() if p.ndim >= 2]
+    no_decay = [p for n, p in model.named_parameters() if p.ndim < 2]
+    opt = torch.optim.AdamW([{"params": decay, "weight_decay": cfg.weight_decay},
+                             {"params": no_decay, "weight_decay": 0.0}], lr=cfg.lr, betas=(0.9, 0.95))
+    start = _load_checkpoint(run, model, opt)
+    model, opt = acc.prepare(model, opt)
+    objective = make_objective(cfg.objective, cfg.beta, cfg.sigma, cfg.gamma)
+    log = open(run / "metrics.jsonl", "a", encoding="utf-8")
+    if start == 0:
+        log.write(json.dumps({"event": "start", "params": n_parameters(model), "train_plans": len(train_plans),
+                              "device": str(acc.device)}) + "\n")
+    stop = {"now": False}
+    old_handler = signal.getsignal(signal.SIGTERM)
+    try:
+        signal.signal(signal.SIGTERM, lambda *_: stop.__setitem__("now", True))
+    except ValueError:       # not in the main thread (e.g. a notebook worker)
+        old_handler = None
+    t0 = time.time()
+    bar = tqdm(total=cfg.max_steps, initial=start, desc=f"train {cfg.objective}", disable=not (progress and acc.is_main_process))
+    step = start
+    model.train()
+    try:
+        while step < cfg.max_steps and not stop["now"]:
+            for g in opt.param_groups:
+                g["lr"] = lr_at(cfg, step)
+            b = {k: v.to(acc.device) for k, v in batches.batch(step).items()}
+            with acc.autocast():
+                logits = model(**b).logits
+            out = objective(logits.float(), b["input_ids"])
+            opt.zero_grad(set_to_none=True)
+            acc.backward(out.loss)
+            if cfg.grad_clip:
+                acc.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            opt.step()
+            step += 1
+            bar.update(1)
+            if step % cfg.log_every == 0 or step == cfg.max_steps:
+                rec = {"step": step, "lr": lr_at(cfg, step - 1), "elapsed_s": round(time.time() - t0, 1), **out.logs()}
+                log.write(json.dumps(rec) + "\n")
+                log.flush()
+                bar.set_postfix(ce=f"{rec['ce']:.3f}", le=f"{rec['le']:.2f}")
+                for c in callbacks or []:
+                    c.on_log(rec)
+            if step % cfg.eval_every == 0 or step == cfg.max_steps:
+                rec = {"step": step, **validate(acc.unwrap_model(model), objective, val_plans, cfg.batch_size, acc.device)}
+                log.write(json.dumps(rec) + "\n")
+                log.flush()
+                for c in callbacks or []:
+                    c.on_log(rec)
+            if step % cfg.ckpt_every == 0:
+                _save_checkpoint(run, acc.unwrap_model(model), opt, step, cfg)
+            if cfg.max_minutes and (time.time() - t0) / 60 > cfg.max_minutes:
+                log.write(json.dumps({"event": "time_limit", "step": step}) + "\n")
+                break
+    finally:
+        bar.close()
+        _save_checkpoint(run, acc.unwrap_model(model), opt, step, cfg)
+        log.write(json.dumps({"event": "stop", "step": step, "elapsed_s": round(time.time() - t0, 1)}) + "\n")
+        log.close()
+        if old_handler is not None:
+            signal.signal(signal.SIGTERM, old_handler)
+    return run
+
+
+def read_metrics(run: str | Path) -> list[dict]:
+    with open(Path(run) / "metrics.jsonl", encoding="utf-8") as f:
+        return [json.loads(line) for line in f if line.strip()]
