@@ -120,3 +120,50 @@ def _train(a) -> int:
 
 
 register("train", "train a model (objective ce or ergo) on prepared data", _train_args, _train)
+
+
+def _generate_args(p):
+    p.add_argument("run", help="a shipped model name (ergo, ce), a run folder or a model folder")
+    p.add_argument("--prompts", default=None, help="plans .jsonl whose boundary + door start each sequence "
+                                                  "(omit for whole plans from nothing)")
+    p.add_argument("--n", type=int, default=16, help="plans from nothing when there are no prompts")
+    p.add_argument("--out", required=True, help="generated plans .jsonl")
+    p.add_argument("--decoding", default="greedy", choices=["greedy", "sample", "constrained"])
+    p.add_argument("--limit", type=int, default=None, help="only the first N prompts")
+    p.add_argument("--batch-size", type=int, default=64)
+    p.add_argument("--temperature", type=float, default=1.0)
+    p.add_argument("--top-p", type=float, default=0.9)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--device", default="cuda" if _cuda() else "cpu")
+
+
+def _cuda() -> bool:
+    try:
+        import torch
+        return torch.cuda.is_available()
+    except Exception:
+        return False
+
+
+def _generate(a) -> int:
+    from .generate import generate, write_generated
+    from .model import CheckpointError, load_model
+    from .plan import read_jsonl
+    try:
+        model = load_model(a.run, device=a.device)
+    except CheckpointError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    prompts = read_jsonl(a.prompts, limit=a.limit) if a.prompts else None
+    if a.decoding == "constrained" and prompts is None:
+        print("error: constrained decoding needs --prompts (boundary + door)", file=sys.stderr)
+        return 2
+    recs = generate(model, prompts, n=a.n, decoding=a.decoding, batch_size=a.batch_size,
+                    temperature=a.temperature, top_p=a.top_p, seed=a.seed)
+    write_generated(a.out, recs)
+    ok = sum("error" not in r for r in recs)
+    print(f"wrote {a.out}: {len(recs)} plans, {ok} parsed ({100 * ok / max(len(recs), 1):.1f}%)")
+    return 0
+
+
+register("generate", "generate plans from a trained model (greedy, sample or constrained)", _generate_args, _generate)

@@ -1,0 +1,172 @@
+import json
+import random
+
+import pytest
+import torch
+from transformers import GPT2LMHeadModel
+
+from ergoshort import tokens as tk
+from ergoshort.generate import RoomConstraint, boundary_grid_mask, generate, generate_ids
+from ergoshort.model import MODEL_PRESETS, CheckpointError, build_model, load_model, save_model
+from ergoshort.plan import write_jsonl
+from ergoshort.train import lr_at, make_config, read_metrics, train
+from synthetic import guillotine_plan, l_shaped_plan
+
+
+def tiny():
+    torch.manual_seed(0)
+    return build_model(MODEL_PRESETS["smoke"]).eval()
+
+
+def test_parity_with_plain_hugging_face_gpt2_when_index_embeddings_are_zero():
+    m = tiny()
+    with torch.no_grad():
+        m.xy_embedding.weight.zero_()
+        m.vertex_embedding.weight.zero_()
+    ref = GPT2LMHeadModel(m.config).eval()
+    ref.load_state_dict({k: v for k, v in m.state_dict().items() if not k.startswith(("xy_", "vertex_"))})
+    ids = torch.tensor([tk.encode_ids(l_shaped_plan())])
+    assert torch.allclose(m(input_ids=ids).logits, ref(input_ids=ids).logits, atol=1e-6)
+    g1 = generate_ids(m, [ids[0, :12].tolist()], max_len=40)[0]
+    g2 = ref.generate(ids[:, :12], max_length=40, do_sample=False, eos_token_id=tk.EOS, pad_token_id=tk.PAD)[0].tolist()
+    assert g1 == g2[:len(g1)]
+
+
+def test_index_embeddings_matter_and_the_cache_gives_the_same_logits():
+    m = tiny()
+    ids = torch.tensor([tk.encode_ids(l_shaped_plan())])
+    full = m(input_ids=ids).logits
+    xy, vx = tk.indices(ids.numpy())
+    shifted = m(input_ids=ids, xy_ids=torch.from_numpy(xy), vertex_ids=torch.from_numpy(vx).roll(1, -1)).logits
+    assert not torch.allclose(full, shifted, atol=1e-4)             # vertex index changes the output
+    k = 20
+    out = m(input_ids=ids[:, :k], use_cache=True)
+    cache, step_logits = out.cache, [out.logits[:, -1]]
+    for t in range(k, ids.shape[1]):
+        o = m(input_ids=ids[:, t:t + 1], xy_ids=torch.from_numpy(xy[:, t:t + 1]),
+              vertex_ids=torch.from_numpy(vx[:, t:t + 1]), cache=cache, use_cache=True)
+        cache = o.cache
+        step_logits.append(o.logits[:, -1])
+    assert torch.allclose(torch.stack(step_logits[:-1], 1), full[:, k - 1:-1], atol=1e-5)
+
+
+def test_left_padded_batch_decodes_like_single_prompts():
+    m = tiny()
+    a = tk.encode_ids(l_shaped_plan(), rooms=False, eos=False)
+    b = tk.encode_ids(guillotine_plan(random.Random(1)), rooms=False, eos=False)[:9]
+    both = generate_ids(m, [a, b], max_len=60)
+    assert both[0] == generate_ids(m, [a], max_len=60)[0]
+    assert both[1] == generate_ids(m, [b], max_len=60)[0]
+
+
+def test_constrained_decoding_only_makes_rectilinear_rooms_inside_the_boundary():
+    m = tiny()
+    prompts = [l_shaped_plan(str(i)) for i in range(3)]
+    recs = generate(m, prompts, decoding="constrained", progress=False, max_len=200)
+    inside = boundary_grid_mask(prompts[0].boundary)
+    for r in recs:   # an untrained model may run out of length, but never breaks the grammar
+        if "error" in r:
+            assert r["error"].startswith("missing_eos"), r["error"]
+            continue
+        for room in r["rooms"]:
+            poly = room["polygon"]
+            assert len(poly) >= 4 and len(poly) % 2 == 0
+            for (xa, ya), (xb, yb) in zip(poly, poly[1:] + poly[:1]):
+                assert xa == xb or ya == yb
+            assert all(inside[y, x] for x, y in poly)
+    ids = generate_ids(m, [tk.encode_ids(prompts[0], rooms=False, eos=False)], "constrained", max_len=200,
+                       boundaries=[prompts[0].boundary])[0]
+    n_prompt = len(tk.encode_ids(prompts[0], rooms=False, eos=False))
+    assert tk.is_room_type(ids[n_prompt]) and len(ids) <= 200     # the first new token opens a room
+
+
+def test_constraint_mask_of_a_fresh_room():
+    c = RoomConstraint([l_shaped_plan().boundary], "cpu")
+    ok = c.allowed()[0]
+    assert ok[tk.ROOM_BASE:tk.COORD_BASE].all() and not ok[tk.EOS] and not ok[tk.COORD_BASE:].any()
+    c.update(torch.tensor([tk.room_token(3)]))
+    ok = c.allowed()[0]
+    xs = (ok[tk.COORD_BASE:]).nonzero().flatten()
+    assert int(xs.min()) == 20 and int(xs.max()) == 120 and not ok[tk.EOS]
+
+
+def test_boundary_mask():
+    m = boundary_grid_mask(l_shaped_plan().boundary)
+    assert m[20, 20] and m[120, 20] and m[60, 120] and not m[100, 100] and not m[10, 10]
+
+
+def test_lr_schedules():
+    cfg = make_config("smoke", {"schedule": "cyclic", "max_steps": "300", "cycles": "3", "lr": "1e-3", "lr_min": "0"})
+    assert lr_at(cfg, 0) == 0 and lr_at(cfg, 50) == pytest.approx(1e-3) and lr_at(cfg, 100) == pytest.approx(0, abs=1e-12)
+    lin = make_config("smoke", {"max_steps": "100", "warmup": "10"})
+    assert lr_at(lin, 9) == pytest.approx(lin.lr) and lr_at(lin, 100) == pytest.approx(lin.lr_min)
+
+
+def test_unknown_settings_are_errors():
+    with pytest.raises(KeyError, match="unknown setting 'bogus'"):
+        make_config("smoke", {"bogus": "1"})
+    with pytest.raises(KeyError):
+        make_config("smoke", {"model.n_experts": "4"})
+    assert make_config("smoke", {"model.n_layer": "3"}).model.n_layer == 3
+
+
+@pytest.fixture(scope="module")
+def smoke_data(tmp_path_factory):
+    d = tmp_path_factory.mktemp("syn")
+    rng = random.Random(0)
+    write_jsonl(d / "train.jsonl", [guillotine_plan(rng, rng.randrange(3, 7), str(i)) for i in range(64)])
+    write_jsonl(d / "valid.jsonl", [guillotine_plan(rng, 4, f"v{i}") for i in range(16)])
+    return d
+
+
+@pytest.mark.parametrize("objective", ["ce", "ergo"])
+def test_smoke_training_resume_and_generation(smoke_data, tmp_path, objective):
+    run = tmp_path / objective
+    cfg = make_config("smoke", {"max_steps": "12"}, objective=objective, data=str(smoke_data), out=str(run))
+    train(cfg, progress=False)
+    cfg2 = make_config("smoke", {"max_steps": "24"}, objective=objective, data=str(smoke_data), out=str(run))
+    train(cfg2, progress=False)                          # resumes from step 12
+    steps = [r["step"] for r in read_metrics(run) if "loss" in r]
+    assert steps == sorted(steps) and steps[-1] == 24 and len(steps) == len(set(steps))
+    assert json.loads((run / "config.json").read_text())["objective"] == objective
+    recs = generate(load_model(run), [l_shaped_plan()], progress=False, max_len=80)
+    assert len(recs) == 1 and ("error" in recs[0] or recs[0]["rooms"])
+
+
+class _Kill(Exception):
+    pass
+
+
+class _KillAt:
+    def __init__(self, step):
+        self.step = step
+
+    def on_log(self, rec):
+        if rec.get("step") == self.step and "loss" in rec:
+            raise _Kill()
+
+
+def test_a_killed_and_resumed_run_ends_with_the_same_weights(smoke_data, tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    settings = {"max_steps": "8", "ckpt_every": "100", "log_every": "1", "eval_every": "100"}
+    train(make_config("smoke", settings, data=str(smoke_data), out=str(a)), progress=False)
+    with pytest.raises(_Kill):
+        train(make_config("smoke", settings, data=str(smoke_data), out=str(b)), callbacks=[_KillAt(4)], progress=False)
+    train(make_config("smoke", settings, data=str(smoke_data), out=str(b)), progress=False)
+    wa, wb = load_model(a).state_dict(), load_model(b).state_dict()
+    assert all(torch.allclose(wa[k], wb[k], atol=1e-6) for k in wa)
+    losses_b = [r["loss"] for r in read_metrics(b) if "loss" in r]
+    assert len(losses_b) == 8                                      # no step lost, none repeated
+
+
+def test_foreign_and_truncated_checkpoints_are_clear_errors(tmp_path):
+    with pytest.raises(CheckpointError, match="not a model folder"):
+        load_model(tmp_path)
+    (tmp_path / "config.json").write_text(json.dumps({"model_type": "bert"}))
+    with pytest.raises(CheckpointError, match="not an ergoshort checkpoint"):
+        load_model(tmp_path)
+    d = save_model(tiny(), tmp_path / "m")
+    data = (d / "model.safetensors").read_bytes()
+    (d / "model.safetensors").write_bytes(data[: len(data) // 2])
+    with pytest.raises(CheckpointError, match="cannot load"):
+        load_model(d)
