@@ -6,7 +6,7 @@ PIP    := $(VENV)/bin/pip
 TORCH  := torch==2.13.0
 STAMP  := $(VENV)/.installed
 # RPLAN is read from a path, never shipped: the environment wins, else the shared copy if present.
-ERGOSHORT_RPLAN ?= $(firstword $(wildcard ../shared/rplan/rplan_tell2design.zip))
+ERGOSHORT_RPLAN ?= $(abspath $(firstword $(wildcard ../shared/rplan/rplan_tell2design.zip)))
 export ERGOSHORT_RPLAN
 DATA   ?= data/rplan
 JOBS   ?= 2
@@ -34,25 +34,11 @@ test-fast: setup
 
 # CI mechanics from DESIGN.md: py:percent -> ipynb -> papermill (smoke) -> nbval-lax.
 notebooks: setup
-	@mkdir -p build/notebooks
-	@for nb in notebooks/[0-9]*.py; do \
-	  [ -e "$$nb" ] || continue; \
-	  name=$$(basename $$nb .py); \
-	  $(VENV)/bin/jupytext --quiet --to ipynb -o build/notebooks/$$name.src.ipynb $$nb || exit 1; \
-	  MPLBACKEND=Agg $(VENV)/bin/papermill --no-progress-bar build/notebooks/$$name.src.ipynb build/notebooks/$$name.ipynb \
-	    -p smoke True -k python3 --cwd notebooks || exit 1; \
-	done
-	@if ls build/notebooks/[0-9]*[!c].ipynb >/dev/null 2>&1; then \
-	  MPLBACKEND=Agg $(PY) -m pytest --nbval-lax -p no:randomly -o addopts="" $$(ls build/notebooks/*.ipynb | grep -v '\.src\.ipynb$$'); \
-	fi
+	VENV=$(VENV) notebooks/run_all.sh smoke
 
+# Full settings: executed notebooks in build/notebooks-full, figures refreshed in figures/.
 figures: setup
-	@mkdir -p build/notebooks
-	@for nb in notebooks/[0-9]*.py; do \
-	  name=$$(basename $$nb .py); \
-	  $(VENV)/bin/jupytext --quiet --to ipynb -o build/notebooks/$$name.src.ipynb $$nb || exit 1; \
-	  MPLBACKEND=Agg $(VENV)/bin/papermill build/notebooks/$$name.src.ipynb build/notebooks/$$name.ipynb -k python3 --cwd notebooks || exit 1; \
-	done
+	VENV=$(VENV) notebooks/run_all.sh full
 
 data: setup
 	@if [ -z "$(ERGOSHORT_RPLAN)" ]; then \

@@ -22,6 +22,6 @@ dependencies:
       - jupytext==1.19.7
       - papermill==2.7.0
       - nbval==0.11.0
-      - ipykernel==7.4.0
+      - ipykernel==6.29.5
       - ipywidgets==8.1.9
       - -e .

@@ -20,7 +20,11 @@ def main(argv=None) -> int:
     r.add_argument("--seed", type=int, default=0, help="split seed")
     r.add_argument("--drop-imperfect", action="store_true",
                    help="also drop plans without a kitchen (kept and flagged by default, as the paper keeps them)")
+    c = sub.add_parser("check", help="geometric quality of a prepared folder (validity, exact tiling)")
+    c.add_argument("dir", help="folder with train/valid/test.jsonl")
     a = ap.parse_args(argv)
+    if a.cmd == "check":
+        return _check(a.dir)
     if not a.source:
         ap.error("no source: pass --source or set ERGOSHORT_RPLAN (RPLAN is not shipped; see README)")
     from .pipeline import prepare
@@ -31,6 +35,23 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     print(json.dumps({k: m[k] for k in ("total", "kept", "dropped", "imperfect_kept", "duplicates", "splits", "seconds")}, indent=2))
+    return 0
+
+
+def _check(folder: str) -> int:
+    from pathlib import Path
+
+    from ergoshort.metrics import plan_geometry
+    from ergoshort.plan import read_jsonl
+    out = {}
+    for split in ("train", "valid", "test"):
+        plans = read_jsonl(Path(folder) / f"{split}.jsonl")
+        geo = plan_geometry(plans)
+        n = len(plans)
+        out[split] = {"plans": n, "valid_pct": 100 * sum(g.valid for g in geo) / n,
+                      "exact_tiling_pct": 100 * sum(g.valid and g.fully_covered and g.no_overlap for g in geo) / n,
+                      "imperfect_no_kitchen": sum(p.extra.get("imperfect") == "no_kitchen" for p in plans)}
+    print(json.dumps(out, indent=2))
     return 0
 
 

@@ -119,3 +119,22 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
     }
     atomic_write_text(out / "manifest.json", [json.dumps(manifest, indent=2) + "\n"])
     return manifest
+
+
+def real_plans(split: str = "test", limit: int | None = None, workdir: str | Path | None = None):
+    """Real plans for notebooks and tools: the prepared folder's split when `make data` has run,
+    else the first `limit` RPLAN plans converted now (all splits together)."""
+    from ergoshort import paths
+    from ergoshort.plan import read_jsonl
+    full = paths.prepared_data()
+    if full is not None:
+        return read_jsonl(full / f"{split}.jsonl", limit=limit)
+    source = paths.rplan_source()
+    if source is None:
+        raise SourceError("RPLAN not found: set ERGOSHORT_RPLAN to the Tell2Design zip (see README)")
+    work = Path(workdir or paths.BUILD / "sample")
+    n = limit or 200
+    manifest = work / "manifest.json"
+    if not manifest.exists() or json.loads(manifest.read_text()).get("total") != n:
+        prepare(source, work, limit=n, workers=1, progress=False)
+    return [p for s in ("train", "valid", "test") for p in read_jsonl(work / f"{s}.jsonl")]

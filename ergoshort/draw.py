@@ -89,3 +89,32 @@ def use_headless_backend():
     """Agg for scripts and CI (no display); notebooks keep their inline backend."""
     if "inline" not in matplotlib.get_backend().lower():
         matplotlib.use("Agg")
+
+
+def draw_sources_and_plans(images: Sequence, plans: Sequence[FloorPlan | None], titles: Sequence[str],
+                           ncols: int = 4, size: float = 2.0):
+    """Pairs of (source image, vector plan) side by side, `ncols` pairs a row."""
+    import numpy as np
+    n = len(plans)
+    nrows = math.ceil(n / ncols)
+    fig, axes = plt.subplots(nrows, 2 * ncols, figsize=(size * 2 * ncols, size * nrows), squeeze=False)
+    for ax in axes.flat:
+        ax.axis("off")
+    for k, (img, plan, title) in enumerate(zip(images, plans, titles)):
+        r, c = divmod(k, ncols)
+        a, b = axes[r, 2 * c], axes[r, 2 * c + 1]
+        img = np.asarray(img)
+        if plan is not None and plan.boundary:
+            xs = [p[0] for p in plan.boundary]
+            ys = [p[1] for p in plan.boundary]
+            pad = 6
+            a.imshow(img, extent=(0, img.shape[1], img.shape[0], 0), interpolation="nearest")
+            a.set_xlim(min(xs) - pad, max(xs) + pad)
+            a.set_ylim(max(ys) + pad, min(ys) - pad)
+            draw_plan(plan, b)
+        else:
+            a.imshow(img, interpolation="nearest")
+        a.set_title(title, fontsize=7)
+        b.set_title("vector", fontsize=7)
+    fig.tight_layout()
+    return fig

@@ -32,7 +32,7 @@ class ErgonomicCost:
     total: float                                    # metres; NaN when no room has a cost
     terms: dict[str, float]                         # mean per term (NaN when it does not apply)
     rooms: list[tuple[int, str, float]] = field(default_factory=list)  # (room index, term, metres)
-    assignments: list[tuple[int, int, float]] = field(default_factory=list)  # (from, to, metres); to=-1: door
+    assignments: list[tuple[int, int, float, str]] = field(default_factory=list)  # (from, to, metres, term); to=-1: door
 
     @property
     def defined(self) -> bool:
@@ -76,7 +76,7 @@ def _combine(idx, neighbours, d) -> ErgonomicCost:
     rooms, assignments = [], []
     for i in idx[T.ENTRANCE]:
         rooms.append((i, "entrance", d[(i, -1)]))
-        assignments.append((i, -1, d[(i, -1)]))
+        assignments.append((i, -1, d[(i, -1)], "entrance"))
     for term, users, target in (("kitchen", KITCHEN_USERS, T.KITCHEN), ("bathroom", BATHROOM_USERS, T.BATHROOM)):
         if not idx[target]:
             continue
@@ -85,7 +85,7 @@ def _combine(idx, neighbours, d) -> ErgonomicCost:
             for i in idx[t]:
                 j = min(idx[target], key=lambda j: (d[(i, j)], j))   # nearest; ties to the first
                 assigned.setdefault(j, []).append(d[(i, j)])
-                assignments.append((i, j, d[(i, j)]))
+                assignments.append((i, j, d[(i, j)], term))
         for j in idx[target]:
             if j in assigned:
                 rooms.append((j, term, sum(assigned[j]) / len(assigned[j])))
@@ -93,7 +93,7 @@ def _combine(idx, neighbours, d) -> ErgonomicCost:
         for i in idx[T.BALCONY]:
             j = min(neighbours, key=lambda j: (d[(i, j)], j))
             rooms.append((i, "balcony", d[(i, j)]))
-            assignments.append((i, j, d[(i, j)]))
+            assignments.append((i, j, d[(i, j)], "balcony"))
     terms = {}
     for term in TERMS:
         v = [c for _, t, c in rooms if t == term]

@@ -25,3 +25,10 @@ def prepared_data() -> Path | None:
     """A prepared data folder ($ERGOSHORT_DATA or data/rplan) if it holds the splits."""
     d = Path(os.environ.get("ERGOSHORT_DATA", DATA))
     return d if (d / "test.jsonl").exists() else None
+
+
+def figure_dir(smoke: bool) -> Path:
+    """Full runs refresh figures/; smoke runs (CI) write beside the build so they never clobber it."""
+    d = BUILD / "figures-smoke" if smoke else FIGURES
+    d.mkdir(parents=True, exist_ok=True)
+    return d
