@@ -121,9 +121,11 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
     return manifest
 
 
-def real_plans(split: str = "test", limit: int | None = None, workdir: str | Path | None = None):
+def real_plans(split: str = "test", limit: int | None = None, workdir: str | Path | None = None,
+               strict: bool = False):
     """Real plans for notebooks and tools: the prepared folder's split when `make data` has run,
-    else the first `limit` RPLAN plans converted now (all splits together)."""
+    else the first `limit` RPLAN plans converted now (all splits together, or with `strict`
+    only those that fall in `split`, so a test split is never mixed with training plans)."""
     from ergoshort import paths
     from ergoshort.plan import read_jsonl
     full = paths.prepared_data()
@@ -137,4 +139,4 @@ def real_plans(split: str = "test", limit: int | None = None, workdir: str | Pat
     manifest = work / "manifest.json"
     if not manifest.exists() or json.loads(manifest.read_text()).get("total") != n:
         prepare(source, work, limit=n, workers=1, progress=False)
-    return [p for s in ("train", "valid", "test") for p in read_jsonl(work / f"{s}.jsonl")]
+    return [p for s in ((split,) if strict else ("train", "valid", "test")) for p in read_jsonl(work / f"{s}.jsonl")]

@@ -56,7 +56,8 @@ def _evaluate(a) -> int:
 
 def _demo_args(p):
     p.add_argument("--out", default=None, help="figure path (default figures/demo.png)")
-    p.add_argument("--n", type=int, default=8, help="number of plans")
+    p.add_argument("--n", type=int, default=4, help="plans generated from nothing per model")
+    p.add_argument("--eval-limit", type=int, default=256, help="real test prompts evaluated when RPLAN is available")
 
 
 def _demo(a) -> int:
@@ -167,3 +168,34 @@ def _generate(a) -> int:
 
 
 register("generate", "generate plans from a trained model (greedy, sample or constrained)", _generate_args, _generate)
+
+
+def _export_args(p):
+    p.add_argument("run", help="a run folder")
+    p.add_argument("name", help="shipped model name, e.g. ergo or ce (written to ergoshort/pretrained/NAME)")
+
+
+def _export(a) -> int:
+    """Half-precision weights + config + the run's metrics log, loadable by name."""
+    import json
+    import shutil
+    from pathlib import Path
+
+    from . import paths
+    from .model import load_model, save_model
+    run = Path(a.run)
+    model = load_model(run)
+    extra = json.loads((run / "model" / "ergoshort.json").read_text()) if (run / "model" / "ergoshort.json").exists() else {}
+    dest = paths.PRETRAINED / a.name
+    if dest.exists():
+        shutil.rmtree(dest)
+    save_model(model, dest, extra=extra, half=True)
+    if (run / "metrics.jsonl").exists():
+        shutil.copy(run / "metrics.jsonl", dest / "metrics.jsonl")
+    (dest / "generation_config.json").unlink(missing_ok=True)
+    size = sum(f.stat().st_size for f in dest.iterdir()) / 1e6
+    print(f"exported {run} -> {dest} ({size:.1f} MB)")
+    return 0
+
+
+register("export", "ship a run's weights in half precision as a named model", _export_args, _export)

@@ -1,43 +1,87 @@
-"""The README's main job (`make demo`)."""
+"""The README's main job (`make demo`): the shipped baseline and ergonomic models side by side.
+
+Prompts are boundaries the project defines itself (below), plus plans from nothing; with RPLAN
+available (ERGOSHORT_RPLAN) the metric table is computed on real test prompts instead.
+"""
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from . import paths
+from .plan import FloorPlan, FrontDoor, canonical_polygon
+
+# Apartment outlines of the project's own (grid units; 256 = 18 m), each with a front door.
+DEMO_BOUNDARIES = {
+    "rectangle": ([(48, 64), (208, 64), (208, 192), (48, 192)], ((120, 64), (136, 64))),
+    "L-shape": ([(40, 40), (200, 40), (200, 128), (128, 128), (128, 216), (40, 216)], ((200, 60), (200, 76))),
+    "T-shape": ([(32, 48), (224, 48), (224, 120), (168, 120), (168, 208), (88, 208), (88, 120), (32, 120)],
+                ((120, 208), (136, 208))),
+    "U-shape": ([(40, 56), (104, 56), (104, 120), (152, 120), (152, 56), (216, 56), (216, 200), (40, 200)],
+                ((120, 200), (136, 200))),
+    "stepped": ([(40, 80), (120, 80), (120, 40), (216, 40), (216, 168), (168, 168), (168, 216), (40, 216)],
+                ((40, 120), (40, 136))),
+    "wide": ([(24, 80), (232, 80), (232, 176), (24, 176)], ((232, 112), (232, 128))),
+}
+
+
+def demo_prompts() -> list[FloorPlan]:
+    return [FloorPlan(canonical_polygon(b), FrontDoor(*d).canonical(), (), name)
+            for name, (b, d) in DEMO_BOUNDARIES.items()]
 
 
 def run_demo(a) -> int:
     from .draw import use_headless_backend
     use_headless_backend()
     import matplotlib.pyplot as plt
-    import numpy as np
-    from tqdm.auto import tqdm
 
-    from .draw import draw_plan, save_figure
-    src_path = paths.rplan_source()
-    if src_path is None or not Path(src_path).exists():
-        print("RPLAN not found: set ERGOSHORT_RPLAN to the Tell2Design colour zip (see README).", file=sys.stderr)
+    from .draw import draw_plan, legend_handles, save_figure
+    from .generate import generate
+    from .metrics import evaluate, format_table
+    from .model import CheckpointError, load_model
+    from .plan import FloorPlan as FP
+
+    try:
+        models = {"baseline (ce)": load_model("ce"), "ergonomic (ergo)": load_model("ergo")}
+    except CheckpointError as e:
+        print(f"error: {e}", file=sys.stderr)
         return 2
-    from data_prep.readers import open_source
-    from data_prep.vectorize import Rejected, vectorise
-    from PIL import Image
-    import io
-    src = open_source(src_path)
-    items = src.items()[: a.n]
-    fig, axes = plt.subplots(2, len(items), figsize=(2.2 * len(items), 4.6), squeeze=False)
-    for k, it in enumerate(tqdm(items, desc="vectorising RPLAN plans")):
-        pid, cat = src.load(it)
-        axes[0, k].imshow(np.asarray(Image.open(io.BytesIO(src.raw_bytes(it))).convert("RGB")))
-        axes[0, k].set_title(f"RPLAN {pid}", fontsize=8)
-        axes[0, k].axis("off")
-        try:
-            draw_plan(vectorise(cat, pid), axes[1, k], title="vector plan")
-        except Rejected as e:
-            axes[1, k].axis("off")
-            axes[1, k].set_title(f"dropped: {e.reason}", fontsize=7)
-    fig.tight_layout()
+    prompts = demo_prompts()
+    gen = {name: generate(m, prompts, decoding="greedy", progress=True) for name, m in models.items()}
+    scratch = {name: generate(m, None, n=a.n, decoding="sample", seed=1, progress=True) for name, m in models.items()}
+    rows = [(p.id, {n: g[i] for n, g in gen.items()}) for i, p in enumerate(prompts)]
+    rows += [(f"from nothing {i + 1}", {n: g[i] for n, g in scratch.items()}) for i in range(min(a.n, 4))]
+    fig, axes = plt.subplots(len(rows), 2, figsize=(5.4, 2.6 * len(rows)), squeeze=False)
+    for r, (label, recs) in enumerate(rows):
+        for c, (name, rec) in enumerate(recs.items()):
+            ax = axes[r, c]
+            if "error" in rec:
+                ax.axis("off")
+                ax.set_title(f"{label}: unparsable\n({rec['error'][:40]})", fontsize=7)
+            else:
+                from .ergonomics import ergonomic_cost
+                plan = FP.from_dict(rec)
+                cost = ergonomic_cost(plan).total
+                draw_plan(plan, ax, title=f"{name}\n{label}, cost {cost:.2f} m")
+    fig.legend(handles=legend_handles(), loc="lower center", ncol=5, fontsize=6, frameon=False)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
     out = a.out or paths.FIGURES / "demo.png"
     for p in save_figure(fig, out):
         print(f"wrote {p}")
+
+    source = paths.rplan_source()
+    if source is not None and source.exists():
+        from data_prep.pipeline import real_plans
+        test = real_plans("test", limit=a.eval_limit) if paths.prepared_data() else \
+            real_plans("test", limit=20 * a.eval_limit, strict=True)[: a.eval_limit]
+        print(f"\nmetrics on {len(test)} real RPLAN prompts (greedy), ground truth beside:")
+        tables = {name: evaluate([FP.from_dict(r) if "error" not in r else None
+                                  for r in generate(m, test, decoding="greedy", progress=True)])
+                  for name, m in models.items()}
+        tables["RPLAN"] = evaluate(test)
+    else:
+        print("\nmetrics on the demo's own boundaries and the plans from nothing "
+              "(set ERGOSHORT_RPLAN for the real test split):")
+        tables = {name: evaluate([FP.from_dict(r) if "error" not in r else None for r in gen[name] + scratch[name]])
+                  for name in models}
+    print(format_table(tables))
     return 0

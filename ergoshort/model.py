@@ -79,6 +79,8 @@ def save_model(model: PlanGPT, folder: str | Path, extra: dict | None = None, ha
     folder.mkdir(parents=True, exist_ok=True)
     if half:
         model = copy.deepcopy(model).to(torch.float16)
+    from transformers.utils import logging as hf_logging
+    hf_logging.disable_progress_bar()
     model.save_pretrained(folder, safe_serialization=True)
     if extra is not None:
         (folder / "ergoshort.json").write_text(json.dumps(extra, indent=2) + "\n")
@@ -114,6 +116,8 @@ def load_model(name_or_path: str | Path, device: str = "cpu", dtype=torch.float3
                               f"no vertex-index embedding in its config)")
     if not (p / "model.safetensors").exists():
         raise CheckpointError(f"{p}: model.safetensors is missing")
+    from transformers.utils import logging as hf_logging
+    hf_logging.disable_progress_bar()
     try:
         model = PlanGPT.from_pretrained(p, dtype=dtype)
     except Exception as e:  # a truncated file surfaces as one of several library errors

@@ -1,0 +1,44 @@
+"""Generate-and-evaluate for named models on a prompt set, cached on disk (notebooks 05-07)."""
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Sequence
+
+from . import paths
+from .metrics import Table, evaluate
+from .plan import FloorPlan, iter_records
+
+
+def prompts_key(prompts: Sequence[FloorPlan]) -> str:
+    h = hashlib.blake2b(digest_size=6)
+    for p in prompts:
+        h.update(json.dumps([p.id, p.boundary, p.door.points]).encode())
+    return h.hexdigest()
+
+
+def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "greedy",
+              cache: Path | None = None, batch_size: int = 64, progress: bool = True) -> list[dict]:
+    """Generated records for the prompts, from `build/generated` when the same model file and
+    prompts were already decoded."""
+    from .generate import generate, write_generated
+    from .model import load_model, resolve
+    folder = resolve(model_name)
+    weights = (folder / "model.safetensors").stat()
+    tag = f"{Path(str(model_name)).name}_{decoding}_{len(prompts)}_{prompts_key(prompts)}_{int(weights.st_mtime)}"
+    cache = cache or paths.BUILD / "generated"
+    path = cache / f"{tag}.jsonl"
+    if path.exists():
+        return [obj for _, obj, _ in iter_records(path)]
+    recs = generate(load_model(model_name), prompts, decoding=decoding, batch_size=batch_size, progress=progress)
+    write_generated(path, recs)
+    return recs
+
+
+def as_plans(records: Sequence[dict]) -> list[FloorPlan | None]:
+    return [None if "error" in r else FloorPlan.from_dict(r) for r in records]
+
+
+def table_for(records: Sequence[dict]) -> Table:
+    return evaluate(as_plans(records))

@@ -1,0 +1,77 @@
+# %% [markdown]
+# # 06 · Teaser: ergonomic model beside the baseline, and the rules as a graph
+#
+# Left: for the same real boundary and front door, the plan the ergonomic model writes beside
+# the baseline's (greedy). Shown are the test prompts where the ergonomic cost drops the most
+# while both plans are valid: the figure illustrates the effect, Table 1 (notebook 05) measures
+# it over all prompts. Right: the desired proximities of paper section 3 as a graph.
+
+# %% tags=["parameters"]
+smoke: bool = False  # CI mode: a handful of prompts, figure to build/figures-smoke
+n_prompts: int = 0  # test prompts searched (0 = the whole test split)
+n_pairs: int = 3  # plan pairs shown
+
+# %%
+import math
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from data_prep.pipeline import real_plans
+from ergoshort import paths
+from ergoshort.draw import draw_plan, save_figure
+from ergoshort.ergonomics import BALCONY_NEIGHBOURS, BATHROOM_USERS, KITCHEN_USERS, ergonomic_costs
+from ergoshort.experiment import as_plans, generated
+from ergoshort.metrics import plan_geometry
+from ergoshort.plan import RoomType as T
+
+FIG = paths.figure_dir(smoke)
+limit = 12 if smoke else (n_prompts or None)
+test = real_plans("test", limit=limit if paths.prepared_data() else 20 * (limit or 200), strict=True)[:limit]
+ours = as_plans(generated("ergo", test, "greedy", progress=not smoke))
+base = as_plans(generated("ce", test, "greedy", progress=not smoke))
+
+
+def cost_if_valid(plans):
+    ok = [p for p in plans if p is not None]
+    geo = dict(zip(map(id, ok), plan_geometry(ok)))
+    costs = dict(zip(map(id, ok), (c.total for c in ergonomic_costs(ok))))
+    return [costs[id(p)] if p is not None and geo[id(p)].valid else math.nan for p in plans]
+
+
+gain = np.array(cost_if_valid(base)) - np.array(cost_if_valid(ours))
+order = [i for i in np.argsort(-np.nan_to_num(gain, nan=-np.inf)) if not math.isnan(gain[i])][:n_pairs]
+print(f"{len(test)} prompts; cost gain (baseline - ours) over valid pairs: mean {np.nanmean(gain):.3f} m")
+
+# %%
+EDGES = [(T.ENTRANCE, "front door")] + [(u, T.KITCHEN) for u in KITCHEN_USERS] + \
+        [(u, T.BATHROOM) for u in BATHROOM_USERS] + [(T.BALCONY, n) for n in BALCONY_NEIGHBOURS]
+
+
+def draw_rule_graph(ax):
+    nodes = sorted({n for e in EDGES for n in e}, key=str)
+    angle = {n: 2 * math.pi * k / len(nodes) for k, n in enumerate(nodes)}
+    xy = {n: (math.cos(a), math.sin(a)) for n, a in angle.items()}
+    for a, b in EDGES:
+        ax.plot(*zip(xy[a], xy[b]), color="#777", lw=1.2, zorder=1)
+    for n, (x, y) in xy.items():
+        colour = "#D62728" if n == "front door" else T(n).color
+        ax.scatter([x], [y], s=900, color=colour, edgecolor="#333", zorder=2)
+        ax.text(x, y, n if isinstance(n, str) else T(n).label.replace(" room", ""), ha="center", va="center", fontsize=6, zorder=3)
+    ax.set_xlim(-1.35, 1.35)
+    ax.set_ylim(-1.35, 1.35)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.set_title("desired proximities", fontsize=9)
+
+
+fig = plt.figure(figsize=(3 * (2 * max(len(order), 1)) / 2 + 4, 6))
+gs = fig.add_gridspec(2, max(len(order), 1) + 1, width_ratios=[1] * max(len(order), 1) + [1.6])
+costs_o, costs_b = cost_if_valid(ours), cost_if_valid(base)
+for k, i in enumerate(order):
+    draw_plan(ours[i], fig.add_subplot(gs[0, k]), title=f"ours, {costs_o[i]:.2f} m (test {test[i].id})")
+    draw_plan(base[i], fig.add_subplot(gs[1, k]), title=f"baseline, {costs_b[i]:.2f} m")
+draw_rule_graph(fig.add_subplot(gs[:, -1]))
+fig.tight_layout()
+save_figure(fig, FIG / "figure_teaser.png")
+plt.show()

@@ -1,0 +1,73 @@
+# %% [markdown]
+# # 07 · Qualitative comparison: ours / baseline / RPLAN
+#
+# The paper's Fig. 3 has three groups of rows. Here each row is chosen by a computed criterion
+# (`ergoshort.criteria`), never by hand, over the test prompts where both models give valid plans:
+#
+# * **inaccessible bathroom**: the baseline has more bathrooms that share under 0.8 m of wall
+#   with any living room, entrance or dining room than ours; ranked by that difference, then by
+#   the bathroom cost difference;
+# * **blind corridor**: the baseline's living room and entrance have more area in parts narrower
+#   than 1.2 m than ours; ranked by that area difference;
+# * **better room arrangement**: the largest drops in ergonomic cost from baseline to ours.
+#
+# The RPLAN column is the ground-truth plan for the same boundary.
+
+# %% tags=["parameters"]
+smoke: bool = False  # CI mode: a handful of prompts, figure to build/figures-smoke
+n_prompts: int = 0  # test prompts searched (0 = the whole test split)
+rows_per_group: int = 3  # rows in each of the three groups
+
+# %%
+import math
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from data_prep.pipeline import real_plans
+from ergoshort import paths
+from ergoshort.criteria import blind_corridor_area, inaccessible_bathrooms
+from ergoshort.draw import draw_plan, legend_handles, save_figure
+from ergoshort.ergonomics import ergonomic_costs
+from ergoshort.experiment import as_plans, generated
+from ergoshort.metrics import plan_geometry
+
+FIG = paths.figure_dir(smoke)
+limit = 12 if smoke else (n_prompts or None)
+test = real_plans("test", limit=limit if paths.prepared_data() else 20 * (limit or 200), strict=True)[:limit]
+ours = as_plans(generated("ergo", test, "greedy", progress=not smoke))
+base = as_plans(generated("ce", test, "greedy", progress=not smoke))
+pairs = [i for i in range(len(test)) if ours[i] is not None and base[i] is not None]
+valid = {id(p): g.valid for p, g in zip([ours[i] for i in pairs] + [base[i] for i in pairs],
+                                         plan_geometry([ours[i] for i in pairs] + [base[i] for i in pairs]))}
+pairs = [i for i in pairs if valid[id(ours[i])] and valid[id(base[i])]]
+cost = lambda plans: np.array([c.total for c in ergonomic_costs(plans)])
+c_o, c_b = cost([ours[i] for i in pairs]), cost([base[i] for i in pairs])
+bath = np.array([inaccessible_bathrooms(base[i]) - inaccessible_bathrooms(ours[i]) for i in pairs])
+blind = np.array([blind_corridor_area(base[i]) - blind_corridor_area(ours[i]) for i in pairs])
+gain = np.nan_to_num(c_b - c_o, nan=-np.inf)
+groups = {
+    "inaccessible bathroom": [k for k in np.lexsort((-gain, -bath)) if bath[k] > 0][:rows_per_group],
+    "blind corridor": [k for k in np.argsort(-blind) if blind[k] > 0][:rows_per_group],
+    "better room arrangement": [k for k in np.argsort(-gain) if gain[k] > 0][:rows_per_group],
+}
+for g, ks in groups.items():
+    print(f"{g}: {len(ks)} rows; candidates {int((bath > 0).sum()) if 'bath' in g else int((blind > 0).sum()) if 'blind' in g else int((gain > 0).sum())} of {len(pairs)} valid pairs")
+
+# %%
+n_rows = max(sum(len(v) for v in groups.values()), 1)
+fig, axes = plt.subplots(n_rows, 3, figsize=(7.2, 2.4 * n_rows), squeeze=False)
+for ax in axes.flat:
+    ax.axis("off")
+r = 0
+for g, ks in groups.items():
+    for k in ks:
+        i = pairs[k]
+        draw_plan(ours[i], axes[r, 0], title=f"{g}\nours, {c_o[k]:.2f} m" if k == ks[0] else f"ours, {c_o[k]:.2f} m")
+        draw_plan(base[i], axes[r, 1], title=f"baseline, {c_b[k]:.2f} m")
+        draw_plan(test[i], axes[r, 2], title=f"RPLAN {test[i].id}")
+        r += 1
+fig.legend(handles=legend_handles(), loc="lower center", ncol=5, fontsize=6, frameon=False)
+fig.tight_layout(rect=(0, 0.02, 1, 1))
+save_figure(fig, FIG / "figure_qualitative.png")
+plt.show()
