@@ -26,7 +26,7 @@ demo: setup
 	$(PY) -m ergoshort demo
 
 test: setup
-	MPLBACKEND=Agg $(PY) -m pytest -n $(JOBS) tests
+	MPLBACKEND=Agg $(PY) -m pytest -n $(JOBS) --doctest-modules ergoshort data_prep tests
 	$(MAKE) notebooks
 
 test-fast: setup

@@ -44,6 +44,7 @@ class RoomConstraint:
         self.n_coord, self.n_v, self.n_rooms = z(), z(), z()    # coords / vertices in this room, rooms
         self.cx, self.px, self.py, self.fx, self.fy = z(), z(), z(), z(), z()
         self.in_room = torch.zeros(B, dtype=torch.bool, device=device)
+        self.sx, self.sy = z(), z()                             # direction signs of the last edge
         self.done = torch.zeros(B, dtype=torch.bool, device=device)
         self.ar = torch.arange(B, device=device)
         self.v = torch.arange(N, device=device)
@@ -60,7 +61,7 @@ class RoomConstraint:
         pending_y = self.in_room & (self.n_coord % 2 == 1)
         first_x = self.in_room & (self.n_coord == 0)
         after_vertex = self.in_room & (self.n_coord % 2 == 0) & (self.n_v > 0)
-        can_close = after_vertex & (self.n_v >= 4) & (self.n_v % 2 == 0) & ((self.px == self.fx) | (self.py == self.fy))
+        can_close = after_vertex & (self.n_v >= 4) & ((self.px == self.fx) | (self.py == self.fy))
         can_end_segment = (~self.in_room) | can_close
         ok[:, room_types] = (can_end_segment & (remaining >= 10))[:, None]
         ok[:, tk.EOS] = can_end_segment & ((self.n_rooms > 0) & self.in_room | (self.n_rooms > 0) & ~self.in_room)
@@ -68,12 +69,17 @@ class RoomConstraint:
         x_first = self.col_any & first_x[:, None]
         # x of a later vertex: same x as before (vertical edge) or a point (x, py) inside (horizontal)
         row_py = self.inside[self.ar, self.py]                                   # (B, x)
-        x_next = ((self.v[None] == self.px[:, None]) | row_py) & after_vertex[:, None]
+        same = self.v[None] == self.px[:, None]
+        # no spike: a horizontal edge may not double back over the previous horizontal one
+        back_x = torch.sign(self.v[None] - self.px[:, None]) == -self.sx[:, None]
+        x_next = (same | (row_py & ~(back_x & (self.sx != 0)[:, None]))) & after_vertex[:, None]
         # y: inside at (cx, y); rectilinear: y == py unless x == px, then y must move
         col_cx = self.inside[self.ar, :, self.cx]                                # (B, y)
         same_x = self.cx == self.px
+        back_y = (torch.sign(self.v[None] - self.py[:, None]) == -self.sy[:, None]) & (self.sy != 0)[:, None]
         rect = torch.where((self.n_v == 0)[:, None], torch.ones_like(col_cx),
-                           torch.where(same_x[:, None], self.v[None] != self.py[:, None], self.v[None] == self.py[:, None]))
+                           torch.where(same_x[:, None], (self.v[None] != self.py[:, None]) & ~back_y,
+                                       self.v[None] == self.py[:, None]))
         y_ok = col_cx & rect & pending_y[:, None]
         x_next = x_next & ~(can_close & (remaining < 3))[:, None]   # budget gone: close what can close
         ok[:, coords] = x_first | x_next | y_ok
@@ -91,6 +97,9 @@ class RoomConstraint:
         first = y_step & (self.n_v == 0)
         self.fx = torch.where(first, self.cx, self.fx)
         self.fy = torch.where(first, val, self.fy)
+        later = y_step & (self.n_v > 0)
+        self.sx = torch.where(later, torch.sign(self.cx - self.px), torch.where(is_room, 0, self.sx))
+        self.sy = torch.where(later, torch.sign(val - self.py), torch.where(is_room, 0, self.sy))
         self.px = torch.where(y_step, self.cx, self.px)
         self.py = torch.where(y_step, val, self.py)
         self.n_v = torch.where(y_step, self.n_v + 1, torch.where(is_room, 0, self.n_v))

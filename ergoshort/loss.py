@@ -49,8 +49,8 @@ def soft_distance(a: torch.Tensor, b: torch.Tensor, beta: float = 10.0,
     vertices. Returns (...). Two rooms sharing a vertex give 0 as beta grows.
 
     >>> sq = torch.tensor([[0., 0.], [1., 0.], [1., 1.], [0., 1.]])
-    >>> float(soft_distance(sq, sq + torch.tensor([3., 0.]), beta=50.0))  # doctest: +ELLIPSIS
-    2.0...
+    >>> round(float(soft_distance(sq, sq + torch.tensor([3., 0.]), beta=50.0)), 4)
+    2.0
     """
     a_mask = torch.ones(a.shape[:-1], dtype=torch.bool, device=a.device) if a_mask is None else a_mask
     b_mask = torch.ones(b.shape[:-1], dtype=torch.bool, device=b.device) if b_mask is None else b_mask
@@ -198,8 +198,8 @@ class ObjectiveOutput:
     n_replacements: torch.Tensor  # (B,)
 
     def logs(self) -> dict:
-        return {"loss": float(self.loss), "ce": float(self.ce.mean()), "le": float(self.le.mean()),
-                "alpha": float(self.alpha.mean()), "le_gt": float(self.le_gt.mean())}
+        return {"loss": float(self.loss.detach()), "ce": float(self.ce.detach().mean()), "le": float(self.le.detach().mean()),
+                "alpha": float(self.alpha.detach().mean()), "le_gt": float(self.le_gt.detach().mean())}
 
 
 def cross_entropy_per_plan(logits: torch.Tensor, ids: torch.Tensor) -> torch.Tensor:
