@@ -45,13 +45,16 @@ class RoomConstraint:
         self.cx, self.px, self.py, self.fx, self.fy = z(), z(), z(), z(), z()
         self.in_room = torch.zeros(B, dtype=torch.bool, device=device)
         self.sx, self.sy = z(), z()                             # direction signs of the last edge
+        self.closing = torch.zeros(B, dtype=torch.bool, device=device)
         self.done = torch.zeros(B, dtype=torch.bool, device=device)
         self.ar = torch.arange(B, device=device)
         self.v = torch.arange(N, device=device)
 
-    def allowed(self, remaining: torch.Tensor | None = None) -> torch.Tensor:
+    def allowed(self, remaining: torch.Tensor | None = None, wants_end: torch.Tensor | None = None) -> torch.Tensor:
         """Tokens allowed next; `remaining` = tokens left before max_len (no room is started
-        that cannot be finished, and a closable room closes when the budget runs out)."""
+        that cannot be finished, and a closable room closes when the budget runs out).
+        `wants_end`: where the model would end the room but the polygon cannot close yet, only
+        the moves that make it closable next are left (towards the first vertex's x or y)."""
         B = self.ar.shape[0]
         if remaining is None:
             remaining = torch.full((B,), 10 ** 6, device=self.inside.device)
@@ -69,10 +72,20 @@ class RoomConstraint:
         x_first = self.col_any & first_x[:, None]
         # x of a later vertex: same x as before (vertical edge) or a point (x, py) inside (horizontal)
         row_py = self.inside[self.ar, self.py]                                   # (B, x)
-        same = self.v[None] == self.px[:, None]
+        same_raw = self.v[None] == self.px[:, None]
+        # a vertical move is only offered where some y can follow it (no dead end)
+        col_px = self.inside[self.ar, :, self.px]
+        back_y_px = (torch.sign(self.v[None] - self.py[:, None]) == -self.sy[:, None]) & (self.sy != 0)[:, None]
+        vertical_ok = (col_px & (self.v[None] != self.py[:, None]) & ~back_y_px).any(1)
+        same = same_raw & vertical_ok[:, None]
         # no spike: a horizontal edge may not double back over the previous horizontal one
         back_x = torch.sign(self.v[None] - self.px[:, None]) == -self.sx[:, None]
-        x_next = (same | (row_py & ~(back_x & (self.sx != 0)[:, None]))) & after_vertex[:, None]
+        x_next = (same | (row_py & ~same_raw & ~(back_x & (self.sx != 0)[:, None]))) & after_vertex[:, None]
+        if wants_end is not None:
+            steer = wants_end & after_vertex & ~can_close
+            towards = same | (self.v[None] == self.fx[:, None])
+            x_next = torch.where(steer[:, None] & (x_next & towards).any(1, keepdim=True), x_next & towards, x_next)
+            self.closing = torch.where(after_vertex, steer, self.closing)
         # y: inside at (cx, y); rectilinear: y == py unless x == px, then y must move
         col_cx = self.inside[self.ar, :, self.cx]                                # (B, y)
         same_x = self.cx == self.px
@@ -81,8 +94,12 @@ class RoomConstraint:
                            torch.where(same_x[:, None], (self.v[None] != self.py[:, None]) & ~back_y,
                                        self.v[None] == self.py[:, None]))
         y_ok = col_cx & rect & pending_y[:, None]
+        to_fy = (self.v[None] == self.fy[:, None]) & (self.closing & same_x)[:, None]
+        y_ok = torch.where(to_fy.any(1, keepdim=True) & (y_ok & to_fy).any(1, keepdim=True), y_ok & to_fy, y_ok)
         x_next = x_next & ~(can_close & (remaining < 3))[:, None]   # budget gone: close what can close
         ok[:, coords] = x_first | x_next | y_ok
+        stuck = ~ok.any(1) & ~self.done     # nothing fits: end here (reported as unparsable if so)
+        ok[stuck, tk.EOS] = True
         ok[self.done] = False
         ok[self.done, tk.PAD] = True
         return ok
@@ -155,7 +172,9 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
     for step in range(max_len - int(lengths.min())):
         logits = logits.float()
         if cons is not None:
-            logits = logits.masked_fill(~cons.allowed(max_len - lengths), float("-inf"))
+            top = logits.argmax(-1)
+            wants_end = (top == tk.EOS) | ((top >= tk.ROOM_BASE) & (top < tk.COORD_BASE))
+            logits = logits.masked_fill(~cons.allowed(max_len - lengths, wants_end), float("-inf"))
         tok = logits.argmax(-1) if decoding != "sample" else _sample(logits, temperature, top_p, gen)
         tok = torch.where(finished, torch.full_like(tok, tk.PAD), tok)
         if cons is not None:
