@@ -10,6 +10,7 @@
 smoke: bool = False  # CI mode: a handful of prompts, figure to build/figures-smoke
 n_prompts: int = 0  # test prompts searched (0 = the whole test split)
 n_pairs: int = 3  # plan pairs shown
+min_coverage: float = 0.95  # both plans must cover this share of the boundary to be shown
 
 # %%
 import math
@@ -36,12 +37,14 @@ def cost_if_valid(plans):
     ok = [p for p in plans if p is not None]
     geo = dict(zip(map(id, ok), plan_geometry(ok)))
     costs = dict(zip(map(id, ok), (c.total for c in ergonomic_costs(ok))))
-    return [costs[id(p)] if p is not None and geo[id(p)].valid else math.nan for p in plans]
+    return [costs[id(p)] if p is not None and geo[id(p)].valid and geo[id(p)].coverage >= min_coverage
+            else math.nan for p in plans]
 
 
 gain = np.array(cost_if_valid(base)) - np.array(cost_if_valid(ours))
 order = [i for i in np.argsort(-np.nan_to_num(gain, nan=-np.inf)) if not math.isnan(gain[i])][:n_pairs]
-print(f"{len(test)} prompts; cost gain (baseline - ours) over valid pairs: mean {np.nanmean(gain):.3f} m")
+print(f"{len(test)} prompts; {int((~np.isnan(gain)).sum())} pairs both valid and covered; "
+      f"cost gain (baseline - ours) over them: mean {np.nanmean(gain):.3f} m")
 
 # %%
 EDGES = [(T.ENTRANCE, "front door")] + [(u, T.KITCHEN) for u in KITCHEN_USERS] + \

@@ -2,7 +2,8 @@
 # # 07 · Qualitative comparison: ours / baseline / RPLAN
 #
 # The paper's Fig. 3 has three groups of rows. Here each row is chosen by a computed criterion
-# (`ergoshort.criteria`), never by hand, over the test prompts where both models give valid plans:
+# (`ergoshort.criteria`), never by hand, over the test prompts where both models give valid plans
+# that cover at least `min_coverage` of the boundary:
 #
 # * **inaccessible bathroom**: the baseline has more bathrooms that share under 0.8 m of wall
 #   with any living room, entrance or dining room than ours; ranked by that difference, then by
@@ -17,6 +18,7 @@
 smoke: bool = False  # CI mode: a handful of prompts, figure to build/figures-smoke
 n_prompts: int = 0  # test prompts searched (0 = the whole test split)
 rows_per_group: int = 3  # rows in each of the three groups
+min_coverage: float = 0.95  # both plans must cover this share of the boundary
 
 # %%
 import math
@@ -38,7 +40,7 @@ test = real_plans("test", limit=limit if paths.prepared_data() else 20 * (limit 
 ours = as_plans(generated("ergo", test, "greedy", progress=not smoke))
 base = as_plans(generated("ce", test, "greedy", progress=not smoke))
 pairs = [i for i in range(len(test)) if ours[i] is not None and base[i] is not None]
-valid = {id(p): g.valid for p, g in zip([ours[i] for i in pairs] + [base[i] for i in pairs],
+valid = {id(p): g.valid and g.coverage >= min_coverage for p, g in zip([ours[i] for i in pairs] + [base[i] for i in pairs],
                                          plan_geometry([ours[i] for i in pairs] + [base[i] for i in pairs]))}
 pairs = [i for i in pairs if valid[id(ours[i])] and valid[id(base[i])]]
 cost = lambda plans: np.array([c.total for c in ergonomic_costs(plans)])
