@@ -33,10 +33,20 @@ def _safe_norm(d: torch.Tensor) -> torch.Tensor:
 
 
 def _log_stats(e: torch.Tensor, mask: torch.Tensor, beta: float, dim: int = -1):
-    """(log Z, log N) of the pair set along `dim`, masked pairs excluded (-inf when empty)."""
-    z = torch.where(mask, -beta * e, _NEG)
-    n = torch.where(mask, torch.log(e) - beta * e, _NEG)
-    return torch.logsumexp(z, dim), torch.logsumexp(n, dim)
+    """(log Z, log N) of the pair set along `dim`, masked pairs excluded (-inf when empty).
+    Shifted by the set's smallest distance m: Z = exp(-beta m) sum w, N = exp(-beta m) sum e w
+    with w = exp(-beta (e - m)) <= 1, so one exp pass over the pairs and logs only of the sums."""
+    big = torch.finfo(e.dtype).max
+    m = torch.where(mask, e, big).amin(dim, keepdim=True)
+    d = torch.where(mask, e - m, 0.0)        # masked entries stay finite (no inf * 0 in backward)
+    w = torch.where(mask, torch.exp(-beta * d), 0.0)
+    z = w.sum(dim)
+    n = (w * e).sum(dim)
+    empty = z == 0
+    shift = -beta * torch.where(empty, 0.0, m.squeeze(dim))
+    log_z = torch.where(empty, _NEG, shift + torch.log(torch.where(empty, 1.0, z)))
+    log_n = torch.where(empty | (n == 0), _NEG, shift + torch.log(torch.where(n == 0, 1.0, n)))
+    return log_z, log_n
 
 
 def _ratio(log_n, log_z):
