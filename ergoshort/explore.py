@@ -136,4 +136,5 @@ def _smooth(v, k=10):
     v = np.asarray(v, float)
     if len(v) < k:
         return v
-    return np.convolve(v, np.ones(k) / k, mode="same")
+    ones = np.ones(k)   # a running mean that stays a mean at the ends
+    return np.convolve(v, ones, mode="same") / np.convolve(np.ones_like(v), ones, mode="same")

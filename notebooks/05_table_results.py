@@ -35,10 +35,39 @@ if constrained:
     for name, label in (("ce", "Baseline, constrained"), ("ergo", "Ours, constrained")):
         tables[label] = table_for(generated(name, test, "constrained", progress=not smoke))
 
+# %% [markdown]
+# The cascade compares each model over its own valid plans. A paired view: the prompts where both
+# greedy plans are valid, cost of the same prompt side by side.
+
+# %%
+import numpy as np
+
+from ergoshort.ergonomics import ergonomic_costs
+from ergoshort.experiment import as_plans
+from ergoshort.metrics import plan_geometry
+
+pl = {name: as_plans(generated(name, test, "greedy", progress=False)) for name in ("ce", "ergo")}
+ok = [i for i in range(len(test)) if all(pl[n][i] is not None for n in pl)]
+for n in pl:
+    geo = plan_geometry([pl[n][i] for i in ok])
+    ok = [i for i, g in zip(ok, geo) if g.valid]
+paired = {n: np.array([c.total for c in ergonomic_costs([pl[n][i] for i in ok])]) for n in pl}
+paired_summary = {"prompts_both_valid": len(ok),
+                  "baseline_cost_m": float(paired["ce"].mean()) if ok else None,
+                  "ours_cost_m": float(paired["ergo"].mean()) if ok else None,
+                  "ours_lower_pct": float(100 * np.mean(paired["ergo"] < paired["ce"])) if ok else None,
+                  "ours_higher_pct": float(100 * np.mean(paired["ergo"] > paired["ce"])) if ok else None}
+print(json.dumps(paired_summary, indent=1))
+
 # %%
 md = format_table(tables, fmt="markdown")
 print(md)
 note = (f"\n\n{len(test)} RPLAN test prompts (ground-truth boundary + front door), greedy decoding unless "
         "marked constrained; shipped `cpu`-preset models. Regenerate: `make figures` (notebook 05).\n")
+if paired_summary["prompts_both_valid"]:
+    note += (f"\nPaired, over the {paired_summary['prompts_both_valid']} prompts where both greedy plans are valid: "
+             f"baseline {paired_summary['baseline_cost_m']:.3f} m, ours {paired_summary['ours_cost_m']:.3f} m; ours lower on "
+             f"{paired_summary['ours_lower_pct']:.1f}% of them, higher on {paired_summary['ours_higher_pct']:.1f}%.\n")
 atomic_write_text(FIG / "table_results.md", [md + note])
 write_table_json(FIG / "table_results.json", tables)
+atomic_write_text(FIG / "table_results_paired.json", [json.dumps(paired_summary, indent=2) + "\n"])
