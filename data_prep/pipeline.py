@@ -138,5 +138,5 @@ def real_plans(split: str = "test", limit: int | None = None, workdir: str | Pat
     n = limit or 200
     manifest = work / "manifest.json"
     if not manifest.exists() or json.loads(manifest.read_text()).get("total") != n:
-        prepare(source, work, limit=n, workers=1, progress=False)
+        prepare(source, work, limit=n, workers=1, progress=n >= 1000)   # a bar when it takes a while
     return [p for s in ((split,) if strict else ("train", "valid", "test")) for p in read_jsonl(work / f"{s}.jsonl")]

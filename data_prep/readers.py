@@ -9,7 +9,6 @@ from __future__ import annotations
 import io
 import zipfile
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 
@@ -203,16 +202,16 @@ def rasterise_graph2plan(boundary, rtype, rboundary, name: str = "", size: int =
     rr, cc = np.mgrid[0:size, 0:size]
     centres = np.stack([cc.ravel() + 0.5, rr.ravel() + 0.5], axis=1)
 
-    def paint(poly, value):  # vertices are pixel corners: a pixel is in when its centre is
+    def paint(poly):  # vertices are pixel corners: a pixel is in when its centre is
         return MplPath(np.asarray(poly, float)).contains_points(centres).reshape(size, size)
 
-    inside = paint(boundary[:, :2], 1)
+    inside = paint(boundary[:, :2])
     for t, poly in zip(rtype, rboundary):
         t = int(t)
         if not 0 <= t <= 12:
             raise SourceError(f"{name}: room type {t} is not an RPLAN room category (0..12)")
         poly = np.asarray(poly, dtype=float).reshape(-1, 2)
-        cat[paint(poly, 1) & inside] = t
+        cat[paint(poly) & inside] = t
     from scipy.ndimage import binary_dilation
     ring = binary_dilation(inside, structure=np.ones((3, 3), bool)) & ~inside
     cat[ring] = EXTERIOR_WALL

@@ -64,7 +64,7 @@ def outline(mask: np.ndarray) -> tuple[tuple[int, int], ...]:
     cy, cx = np.nonzero((n == 1) | (n == 3))
     # the one outgoing edge at each corner, walking with the region on the left (y down)
     east, west = tr & ~br, bl & ~tl
-    south, north = br & ~bl, tl & ~tr
+    south = br & ~bl                     # north (tl & ~tr) is what is left
     rows: dict[int, list[int]] = {}
     cols: dict[int, list[int]] = {}
     for y, x in zip(cy.tolist(), cx.tolist()):

@@ -52,12 +52,3 @@ def random_augment(plan: FloorPlan, rng: random.Random, rotations: bool = True,
     if permutation:
         plan = permute_rooms(plan, rng)
     return plan
-
-
-def expand_fixed(plan: FloorPlan, rng: random.Random, n_rot: int = 1, n_sym: int = 1, n_perm: int = 1) -> list[FloorPlan]:
-    """The paper-style fixed expansion: the plan plus rotated, mirrored and permuted copies."""
-    out = [plan]
-    out += [rotate(plan, rng.randrange(1, 4)) for _ in range(n_rot)]
-    out += [mirror(plan, rng.choice(["x", "y"])) for _ in range(n_sym)]
-    out += [permute_rooms(plan, rng) for _ in range(n_perm)]
-    return out

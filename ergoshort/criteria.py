@@ -8,7 +8,7 @@
 """
 from __future__ import annotations
 
-from .plan import METRES_PER_UNIT, FloorPlan, RoomType as T
+from .plan import FloorPlan, RoomType as T
 
 CIRCULATION = (T.LIVING, T.ENTRANCE, T.DINING)
 
@@ -35,4 +35,4 @@ def blind_corridor_area(plan: FloorPlan, width_m: float = 1.2) -> float:
     return area
 
 
-__all__ = ["inaccessible_bathrooms", "blind_corridor_area", "CIRCULATION", "METRES_PER_UNIT"]
+__all__ = ["inaccessible_bathrooms", "blind_corridor_area", "CIRCULATION"]

@@ -8,7 +8,6 @@ project's own settings ride along in the config (`ergoshort_preset`) and `ergosh
 from __future__ import annotations
 
 import copy
-import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -123,8 +122,3 @@ def load_model(name_or_path: str | Path, device: str = "cpu", dtype=torch.float3
     except Exception as e:  # a truncated file surfaces as one of several library errors
         raise CheckpointError(f"{p}: cannot load the weights ({type(e).__name__}: {e})") from None
     return model.to(device).eval()
-
-
-def model_config_from(d: dict) -> ModelConfig:
-    known = {f.name for f in dataclasses.fields(ModelConfig)}
-    return ModelConfig(**{k: v for k, v in d.items() if k in known})

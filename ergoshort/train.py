@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import os
 import signal
 import time
@@ -93,13 +92,6 @@ def make_config(preset: str, overrides: dict[str, str] | None = None, **fixed) -
             raise KeyError(f"unknown setting {key!r}; known: {sorted(names)} and model.{{{', '.join(sorted(f.name for f in dataclasses.fields(ModelConfig)))}}}")
         setattr(target, name, _coerce(value, getattr(target, name)))
     return cfg
-
-
-def config_from_dict(d: dict) -> TrainConfig:
-    d = dict(d)
-    d["model"] = ModelConfig(**d.get("model", {}))
-    known = {f.name for f in dataclasses.fields(TrainConfig)}
-    return TrainConfig(**{k: v for k, v in d.items() if k in known})
 
 
 def lr_at(cfg: TrainConfig, step: int) -> float:

@@ -70,7 +70,7 @@ def objective(logits, ids, beta=10.0, sigma=1.0, gamma=30.0):
         rooms, door = parse(seq[:n], logits.dtype)
         le_gt = plan_loss(rooms, door, beta)
         # where each room-vertex coordinate sits in the sequence
-        where, pos, r = [], 1, -1
+        where, r = [], -1
         seg = None
         for t in range(n):
             tok = seq[t]

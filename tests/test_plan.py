@@ -3,7 +3,7 @@ import random
 
 import pytest
 
-from ergoshort.plan import (METRES_PER_UNIT, FloorPlan, PlanError, RoomType, canonical_polygon,
+from ergoshort.plan import (METRES_PER_UNIT, PlanError, RoomType, canonical_polygon,
                             read_jsonl, signed_area2, write_jsonl)
 from synthetic import guillotine_plan, l_shaped_plan
 
