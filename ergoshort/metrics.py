@@ -15,7 +15,7 @@ import numpy as np
 import shapely
 
 from .ergonomics import ergonomic_costs
-from .plan import FloorPlan, PlanError, iter_records
+from .plan import FloorPlan, iter_plans
 
 AREA_EPS = 1e-6   # grid units^2; integer vertices make exact areas, this only absorbs float noise
 
@@ -116,19 +116,10 @@ def load_for_evaluation(path: str | Path, problems: list[str] | None = None) -> 
     """Plans of a JSONL file; lines with "error" become None (unparsable); a malformed line is
     reported in `problems` with its line number and also counted as unparsable."""
     out: list[FloorPlan | None] = []
-    for n, obj, err in iter_records(path):
-        if err is None and isinstance(obj, dict) and "error" in obj:
-            out.append(None)
-            continue
-        if err is None:
-            try:
-                out.append(FloorPlan.from_dict(obj, where=f"{path}:{n}"))
-                continue
-            except PlanError as e:
-                err = str(e)
-        if problems is not None:
+    for plan, err, unparsed in iter_plans(path):
+        if err is not None and not unparsed and problems is not None:
             problems.append(err)
-        out.append(None)
+        out.append(plan)
     return out
 
 

@@ -274,23 +274,34 @@ def iter_records(path: str | os.PathLike) -> Iterator[tuple[int, dict | None, st
                 yield n, None, f"{path}:{n}: malformed JSON ({e.msg} at column {e.colno})"
 
 
+def iter_plans(path: str | os.PathLike) -> Iterator[tuple[FloorPlan | None, str | None, bool]]:
+    """(plan, None, False) for every good line; (None, message, unparsed) for a bad one, where
+    `unparsed` marks a generated line that carries an "error" rather than a malformed one."""
+    for n, obj, err in iter_records(path):
+        if err is None and isinstance(obj, dict) and "error" in obj:
+            yield None, f"{path}:{n}: plan {obj.get('id', '')!r} did not parse: {obj['error']}", True
+            continue
+        if err is None:
+            try:
+                yield FloorPlan.from_dict(obj, where=f"{path}:{n}"), None, False
+                continue
+            except PlanError as e:
+                err = str(e)
+        yield None, err, False
+
+
 def read_jsonl(path: str | os.PathLike, skip_errors: bool = False, errors: list | None = None,
                limit: int | None = None) -> list[FloorPlan]:
     """Read plans; a bad line raises PlanError naming file, line and plan, or with
     `skip_errors` is appended to `errors` (if given) and skipped. Lines of generated files that
     carry an "error" (unparsable sequences) are skipped the same way."""
     plans = []
-    for n, obj, err in iter_records(path):
+    for plan, err, _ in iter_plans(path):
         if limit is not None and len(plans) >= limit:
             break
-        if err is None and isinstance(obj, dict) and "error" in obj:
-            err = f"{path}:{n}: plan {obj.get('id', '')!r} did not parse: {obj['error']}"
-        elif err is None:
-            try:
-                plans.append(FloorPlan.from_dict(obj, where=f"{path}:{n}"))
-                continue
-            except PlanError as e:
-                err = str(e)
+        if plan is not None:
+            plans.append(plan)
+            continue
         if not skip_errors:
             raise PlanError(err)
         if errors is not None:
