@@ -135,8 +135,10 @@ def real_plans(split: str = "test", limit: int | None = None, workdir: str | Pat
     if source is None:
         raise SourceError("RPLAN not found: set ERGOSHORT_RPLAN to the Tell2Design zip (see README)")
     work = Path(workdir or paths.BUILD / "sample")
-    n = limit or 200
+    # strict: convert enough plans that about `limit` of them fall in the split (5% for valid/test)
+    n = (20 * limit if strict and split != "train" else limit) if limit else 200
     manifest = work / "manifest.json"
     if not manifest.exists() or json.loads(manifest.read_text()).get("total") != n:
         prepare(source, work, limit=n, workers=1, progress=n >= 1000)   # a bar when it takes a while
-    return [p for s in ((split,) if strict else ("train", "valid", "test")) for p in read_jsonl(work / f"{s}.jsonl")]
+    plans = [p for s in ((split,) if strict else ("train", "valid", "test")) for p in read_jsonl(work / f"{s}.jsonl")]
+    return plans[:limit] if limit else plans

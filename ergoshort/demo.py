@@ -37,8 +37,9 @@ def run_demo(a) -> int:
     from .draw import draw_plan, legend_handles, save_figure
     from .generate import generate
     from .metrics import evaluate, format_table
+    from .ergonomics import ergonomic_cost
+    from .experiment import table_for
     from .model import CheckpointError, load_model
-    from .plan import FloorPlan as FP
 
     try:
         models = {"baseline (ce)": load_model("ce"), "ergonomic (ergo)": load_model("ergo")}
@@ -58,8 +59,7 @@ def run_demo(a) -> int:
                 ax.axis("off")
                 ax.set_title(f"{label}: unparsable\n({rec['error'][:40]})", fontsize=7)
             else:
-                from .ergonomics import ergonomic_cost
-                plan = FP.from_dict(rec)
+                plan = FloorPlan.from_dict(rec)
                 cost = ergonomic_cost(plan).total
                 draw_plan(plan, ax, title=f"{name}\n{label}, cost {cost:.2f} m")
     fig.legend(handles=legend_handles(), loc="lower center", ncol=5, fontsize=6, frameon=False)
@@ -71,17 +71,13 @@ def run_demo(a) -> int:
     source = paths.rplan_source()
     if source is not None and source.exists():
         from data_prep.pipeline import real_plans
-        test = real_plans("test", limit=a.eval_limit) if paths.prepared_data() else \
-            real_plans("test", limit=20 * a.eval_limit, strict=True)[: a.eval_limit]
+        test = real_plans("test", limit=a.eval_limit, strict=True)
         print(f"\nmetrics on {len(test)} real RPLAN prompts (greedy), ground truth beside:")
-        tables = {name: evaluate([FP.from_dict(r) if "error" not in r else None
-                                  for r in generate(m, test, decoding="greedy", progress=True)])
-                  for name, m in models.items()}
+        tables = {name: table_for(generate(m, test, decoding="greedy", progress=True)) for name, m in models.items()}
         tables["RPLAN"] = evaluate(test)
     else:
         print("\nmetrics on the demo's own boundaries and the plans from nothing "
               "(set ERGOSHORT_RPLAN for the real test split):")
-        tables = {name: evaluate([FP.from_dict(r) if "error" not in r else None for r in gen[name] + scratch[name]])
-                  for name in models}
+        tables = {name: table_for(gen[name] + scratch[name]) for name in models}
     print(format_table(tables))
     return 0

@@ -42,3 +42,15 @@ def as_plans(records: Sequence[dict]) -> list[FloorPlan | None]:
 
 def table_for(records: Sequence[dict]) -> Table:
     return evaluate(as_plans(records))
+
+
+def valid_and_covered(plans: Sequence[FloorPlan | None], min_coverage: float = 0.0) -> list[bool]:
+    """Per plan: parsed, valid geometry, and covering at least `min_coverage` of its boundary."""
+    from .metrics import plan_geometry
+    parsed = [p for p in plans if p is not None]
+    geo = iter(plan_geometry(parsed))
+    out = []
+    for p in plans:
+        g = next(geo) if p is not None else None
+        out.append(bool(g is not None and g.valid and g.coverage >= min_coverage))
+    return out

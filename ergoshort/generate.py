@@ -67,7 +67,7 @@ class RoomConstraint:
         can_close = after_vertex & (self.n_v >= 4) & ((self.px == self.fx) | (self.py == self.fy))
         can_end_segment = (~self.in_room) | can_close
         ok[:, room_types] = (can_end_segment & (remaining >= 10))[:, None]
-        ok[:, tk.EOS] = can_end_segment & ((self.n_rooms > 0) & self.in_room | (self.n_rooms > 0) & ~self.in_room)
+        ok[:, tk.EOS] = can_end_segment & (self.n_rooms > 0)
         # x of the first vertex: any column with an inside point
         x_first = self.col_any & first_x[:, None]
         # x of a later vertex: same x as before (vertical edge) or a point (x, py) inside (horizontal)
@@ -75,8 +75,9 @@ class RoomConstraint:
         same_raw = self.v[None] == self.px[:, None]
         # a vertical move is only offered where some y can follow it (no dead end)
         col_px = self.inside[self.ar, :, self.px]
-        back_y_px = (torch.sign(self.v[None] - self.py[:, None]) == -self.sy[:, None]) & (self.sy != 0)[:, None]
-        vertical_ok = (col_px & (self.v[None] != self.py[:, None]) & ~back_y_px).any(1)
+        # y values that would double back over the previous vertical edge (a spike)
+        back_y = (torch.sign(self.v[None] - self.py[:, None]) == -self.sy[:, None]) & (self.sy != 0)[:, None]
+        vertical_ok = (col_px & (self.v[None] != self.py[:, None]) & ~back_y).any(1)
         same = same_raw & vertical_ok[:, None]
         # no spike: a horizontal edge may not double back over the previous horizontal one
         back_x = torch.sign(self.v[None] - self.px[:, None]) == -self.sx[:, None]
@@ -89,7 +90,6 @@ class RoomConstraint:
         # y: inside at (cx, y); rectilinear: y == py unless x == px, then y must move
         col_cx = self.inside[self.ar, :, self.cx]                                # (B, y)
         same_x = self.cx == self.px
-        back_y = (torch.sign(self.v[None] - self.py[:, None]) == -self.sy[:, None]) & (self.sy != 0)[:, None]
         rect = torch.where((self.n_v == 0)[:, None], torch.ones_like(col_cx),
                            torch.where(same_x[:, None], (self.v[None] != self.py[:, None]) & ~back_y,
                                        self.v[None] == self.py[:, None]))

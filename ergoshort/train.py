@@ -14,6 +14,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import numpy as np
 import torch
 from tqdm.auto import tqdm
 
@@ -115,11 +116,11 @@ class Callback:
 
 
 @torch.no_grad()
-def validate(model: PlanGPT, objective, plans, batch_size: int, device) -> dict:
+def validate(model: PlanGPT, objective, batches: list[dict], device) -> dict:
+    """Plan-weighted mean of the objective's logs over fixed validation batches."""
     model.eval()
     sums, n = {}, 0
-    for i in range(0, len(plans), batch_size):
-        b = collate([torch.tensor(tk.encode_ids(p)).numpy() for p in plans[i:i + batch_size]])
+    for b in batches:
         b = {k: v.to(device) for k, v in b.items()}
         out = objective(model(**b).logits, b["input_ids"])
         k = b["input_ids"].shape[0]
@@ -182,7 +183,9 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
     set_seed(cfg.seed)
     data = Path(cfg.data)
     train_plans = read_jsonl(data / "train.jsonl", limit=cfg.limit_train or None)
-    val_plans = read_jsonl(data / "valid.jsonl")[:cfg.eval_plans]
+    val_plans = read_jsonl(data / "valid.jsonl", limit=cfg.eval_plans)
+    val_batches = [collate([np.asarray(tk.encode_ids(p), np.int64) for p in val_plans[i:i + cfg.batch_size]])
+                   for i in range(0, len(val_plans), cfg.batch_size)]   # encoded once, reused every eval
     batches = PlanBatches(train_plans, cfg.batch_size, cfg.seed, cfg.augmentation)
     model = build_model(cfg.model)
     decay = [p for n, p in model.named_parameters() if p.ndim >= 2]
@@ -229,7 +232,7 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
                 for c in callbacks or []:
                     c.on_log(rec)
             if step % cfg.eval_every == 0 or step == cfg.max_steps:
-                rec = {"step": step, **validate(acc.unwrap_model(model), objective, val_plans, cfg.batch_size, acc.device)}
+                rec = {"step": step, **validate(acc.unwrap_model(model), objective, val_batches, acc.device)}
                 log.write(json.dumps(rec) + "\n")
                 log.flush()
                 for c in callbacks or []:

@@ -27,7 +27,7 @@ import numpy as np
 
 from data_prep.pipeline import real_plans
 from ergoshort import paths
-from ergoshort.draw import draw_grid, save_figure
+from ergoshort.draw import save_figure
 from ergoshort.ergonomics import TERMS, ergonomic_costs
 from ergoshort.explore import draw_ergonomics
 

@@ -14,7 +14,6 @@ preset: str = "cpu"  # compute preset when training here (smoke | cpu | paper)
 
 # %%
 import json
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 

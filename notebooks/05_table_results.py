@@ -25,7 +25,7 @@ from ergoshort.plan import atomic_write_text
 
 FIG = paths.figure_dir(smoke)
 limit = 12 if smoke else (n_prompts or None)
-test = real_plans("test", limit=limit if paths.prepared_data() else 20 * (limit or 200), strict=True)[:limit]
+test = real_plans("test", limit=limit, strict=True)
 print(f"{len(test)} test prompts")
 tables = {}
 for name, label in (("ce", "Baseline"), ("ergo", "Ours")):
@@ -43,14 +43,11 @@ if constrained:
 import numpy as np
 
 from ergoshort.ergonomics import ergonomic_costs
-from ergoshort.experiment import as_plans
-from ergoshort.metrics import plan_geometry
+from ergoshort.experiment import as_plans, valid_and_covered
 
 pl = {name: as_plans(generated(name, test, "greedy", progress=False)) for name in ("ce", "ergo")}
-ok = [i for i in range(len(test)) if all(pl[n][i] is not None for n in pl)]
-for n in pl:
-    geo = plan_geometry([pl[n][i] for i in ok])
-    ok = [i for i, g in zip(ok, geo) if g.valid]
+good = {n: valid_and_covered(p) for n, p in pl.items()}
+ok = [i for i in range(len(test)) if all(good[n][i] for n in pl)]
 paired = {n: np.array([c.total for c in ergonomic_costs([pl[n][i] for i in ok])]) for n in pl}
 paired_summary = {"prompts_both_valid": len(ok),
                   "baseline_cost_m": float(paired["ce"].mean()) if ok else None,

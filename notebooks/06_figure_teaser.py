@@ -22,23 +22,20 @@ from data_prep.pipeline import real_plans
 from ergoshort import paths
 from ergoshort.draw import draw_plan, save_figure
 from ergoshort.ergonomics import BALCONY_NEIGHBOURS, BATHROOM_USERS, KITCHEN_USERS, ergonomic_costs
-from ergoshort.experiment import as_plans, generated
-from ergoshort.metrics import plan_geometry
+from ergoshort.experiment import as_plans, generated, valid_and_covered
 from ergoshort.plan import RoomType as T
 
 FIG = paths.figure_dir(smoke)
 limit = 12 if smoke else (n_prompts or None)
-test = real_plans("test", limit=limit if paths.prepared_data() else 20 * (limit or 200), strict=True)[:limit]
+test = real_plans("test", limit=limit, strict=True)
 ours = as_plans(generated("ergo", test, "greedy", progress=not smoke))
 base = as_plans(generated("ce", test, "greedy", progress=not smoke))
 
 
 def cost_if_valid(plans):
-    ok = [p for p in plans if p is not None]
-    geo = dict(zip(map(id, ok), plan_geometry(ok)))
-    costs = dict(zip(map(id, ok), (c.total for c in ergonomic_costs(ok))))
-    return [costs[id(p)] if p is not None and geo[id(p)].valid and geo[id(p)].coverage >= min_coverage
-            else math.nan for p in plans]
+    good = valid_and_covered(plans, min_coverage)
+    costs = iter(c.total for c in ergonomic_costs([p for p, g in zip(plans, good) if g]))
+    return [next(costs) if g else math.nan for g in good]
 
 
 gain = np.array(cost_if_valid(base)) - np.array(cost_if_valid(ours))

@@ -21,7 +21,6 @@ rows_per_group: int = 3  # rows in each of the three groups
 min_coverage: float = 0.95  # both plans must cover this share of the boundary
 
 # %%
-import math
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -31,18 +30,15 @@ from ergoshort import paths
 from ergoshort.criteria import blind_corridor_area, inaccessible_bathrooms
 from ergoshort.draw import draw_plan, legend_handles, save_figure
 from ergoshort.ergonomics import ergonomic_costs
-from ergoshort.experiment import as_plans, generated
-from ergoshort.metrics import plan_geometry
+from ergoshort.experiment import as_plans, generated, valid_and_covered
 
 FIG = paths.figure_dir(smoke)
 limit = 12 if smoke else (n_prompts or None)
-test = real_plans("test", limit=limit if paths.prepared_data() else 20 * (limit or 200), strict=True)[:limit]
+test = real_plans("test", limit=limit, strict=True)
 ours = as_plans(generated("ergo", test, "greedy", progress=not smoke))
 base = as_plans(generated("ce", test, "greedy", progress=not smoke))
-pairs = [i for i in range(len(test)) if ours[i] is not None and base[i] is not None]
-valid = {id(p): g.valid and g.coverage >= min_coverage for p, g in zip([ours[i] for i in pairs] + [base[i] for i in pairs],
-                                         plan_geometry([ours[i] for i in pairs] + [base[i] for i in pairs]))}
-pairs = [i for i in pairs if valid[id(ours[i])] and valid[id(base[i])]]
+good_o, good_b = valid_and_covered(ours, min_coverage), valid_and_covered(base, min_coverage)
+pairs = [i for i in range(len(test)) if good_o[i] and good_b[i]]
 cost = lambda plans: np.array([c.total for c in ergonomic_costs(plans)])
 c_o, c_b = cost([ours[i] for i in pairs]), cost([base[i] for i in pairs])
 bath = np.array([inaccessible_bathrooms(base[i]) - inaccessible_bathrooms(ours[i]) for i in pairs])
