@@ -48,12 +48,25 @@ from ergoshort.experiment import as_plans, valid_and_covered
 pl = {name: as_plans(generated(name, test, "greedy", progress=False)) for name in ("ce", "ergo")}
 good = {n: valid_and_covered(p) for n, p in pl.items()}
 ok = [i for i in range(len(test)) if all(good[n][i] for n in pl)]
-paired = {n: np.array([c.total for c in ergonomic_costs([pl[n][i] for i in ok])]) for n in pl}
-paired_summary = {"prompts_both_valid": len(ok),
-                  "baseline_cost_m": float(paired["ce"].mean()) if ok else None,
-                  "ours_cost_m": float(paired["ergo"].mean()) if ok else None,
-                  "ours_lower_pct": float(100 * np.mean(paired["ergo"] < paired["ce"])) if ok else None,
-                  "ours_higher_pct": float(100 * np.mean(paired["ergo"] > paired["ce"])) if ok else None}
+costs = {n: ergonomic_costs([pl[n][i] for i in ok]) for n in pl}
+paired = {n: np.array([c.total for c in costs[n]]) for n in pl}
+
+
+def term_mean(cs, term):
+    v = [c.terms[term] for c in cs if not np.isnan(c.terms.get(term, np.nan))]
+    return float(np.mean(v)) if v else None
+
+
+paired_summary = {"prompts_both_valid": len(ok)}
+if ok:
+    paired_summary.update({
+        "baseline_cost_m": float(paired["ce"].mean()), "ours_cost_m": float(paired["ergo"].mean()),
+        "baseline_perfect_pct": float(100 * np.mean(paired["ce"] == 0)),
+        "ours_perfect_pct": float(100 * np.mean(paired["ergo"] == 0)),
+        "ours_lower_pct": float(100 * np.mean(paired["ergo"] < paired["ce"])),
+        "ours_higher_pct": float(100 * np.mean(paired["ergo"] > paired["ce"])),
+        "terms_m": {t: {"baseline": term_mean(costs["ce"], t), "ours": term_mean(costs["ergo"], t)}
+                    for t in costs["ce"][0].terms}})
 print(json.dumps(paired_summary, indent=1))
 
 # %%
@@ -63,7 +76,8 @@ note = (f"\n\n{len(test)} RPLAN test prompts (ground-truth boundary + front door
         "marked constrained; shipped `cpu`-preset models. Regenerate: `make figures` (notebook 05).\n")
 if paired_summary["prompts_both_valid"]:
     note += (f"\nPaired, over the {paired_summary['prompts_both_valid']} prompts where both greedy plans are valid: "
-             f"baseline {paired_summary['baseline_cost_m']:.3f} m, ours {paired_summary['ours_cost_m']:.3f} m; ours lower on "
+             f"baseline {paired_summary['baseline_cost_m']:.3f} m, ours {paired_summary['ours_cost_m']:.3f} m; perfect "
+             f"{paired_summary['baseline_perfect_pct']:.1f}% vs {paired_summary['ours_perfect_pct']:.1f}%; ours lower on "
              f"{paired_summary['ours_lower_pct']:.1f}% of them, higher on {paired_summary['ours_higher_pct']:.1f}%.\n")
 atomic_write_text(FIG / "table_results.md", [md + note])
 write_table_json(FIG / "table_results.json", tables)
