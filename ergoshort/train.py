@@ -59,8 +59,8 @@ class TrainConfig:
 TRAIN_PRESETS = {
     "smoke": dict(model=MODEL_PRESETS["smoke"], batch_size=8, max_steps=24, warmup=4, eval_every=12,
                   eval_plans=16, ckpt_every=12, log_every=4, limit_train=64, lr=3e-3),
-    # 7,000 steps x 32 plans (3.1 epochs of augmented plans): about 40 (ce) / 45 (ergo) minutes
-    # on 2 cores, one run after the other (measured: ~0.32 s per step for ce)
+    # 7,000 steps x 32 plans (3.1 epochs of augmented plans): 47 (ce) / 61 (ergo) minutes on
+    # 2 cores, one run after the other (`make train-cpu`)
     "cpu": dict(model=MODEL_PRESETS["cpu"], batch_size=32, max_steps=7000, lr=1e-3, warmup=100,
                 eval_every=400, eval_plans=256, ckpt_every=200),
     "paper": dict(model=MODEL_PRESETS["paper"], batch_size=32, max_steps=150 * 159_000 // 32, lr=1e-5,

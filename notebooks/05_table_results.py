@@ -37,7 +37,7 @@ if constrained:
 
 # %% [markdown]
 # The cascade compares each model over its own valid plans. A paired view: the prompts where both
-# greedy plans are valid, cost of the same prompt side by side.
+# greedy plans are valid (and have a cost), cost of the same prompt side by side.
 
 # %%
 import numpy as np
@@ -49,6 +49,9 @@ pl = {name: as_plans(generated(name, test, "greedy", progress=False)) for name i
 good = {n: valid_and_covered(p) for n, p in pl.items()}
 ok = [i for i in range(len(test)) if all(good[n][i] for n in pl)]
 costs = {n: ergonomic_costs([pl[n][i] for i in ok]) for n in pl}
+# a valid plan with no room that a rule applies to has no cost: leave such prompts out of the pairs
+both = [k for k in range(len(ok)) if all(costs[n][k].defined for n in pl)]
+ok, costs = [ok[k] for k in both], {n: [costs[n][k] for k in both] for n in pl}
 paired = {n: np.array([c.total for c in costs[n]]) for n in pl}
 
 
@@ -75,7 +78,7 @@ print(md)
 note = (f"\n\n{len(test)} RPLAN test prompts (ground-truth boundary + front door), greedy decoding unless "
         "marked constrained; shipped `cpu`-preset models. Regenerate: `make figures` (notebook 05).\n")
 if paired_summary["prompts_both_valid"]:
-    note += (f"\nPaired, over the {paired_summary['prompts_both_valid']} prompts where both greedy plans are valid: "
+    note += (f"\nPaired, over the {paired_summary['prompts_both_valid']} prompts where both greedy plans are valid and have a cost: "
              f"baseline {paired_summary['baseline_cost_m']:.3f} m, ours {paired_summary['ours_cost_m']:.3f} m; perfect "
              f"{paired_summary['baseline_perfect_pct']:.1f}% vs {paired_summary['ours_perfect_pct']:.1f}%; ours lower on "
              f"{paired_summary['ours_lower_pct']:.1f}% of them, higher on {paired_summary['ours_higher_pct']:.1f}%.\n")
