@@ -54,3 +54,28 @@ def valid_and_covered(plans: Sequence[FloorPlan | None], min_coverage: float = 0
         g = next(geo) if p is not None else None
         out.append(bool(g is not None and g.valid and g.coverage >= min_coverage))
     return out
+
+
+def paired_summary(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPlan | None]) -> dict:
+    """Both models on the same prompts: only prompts where both plans are valid and have a cost.
+    Mean cost and perfect share of each, how often ours is lower / higher, per-term means."""
+    import numpy as np
+
+    from .ergonomics import ergonomic_costs
+    ok = [i for i, (a, b) in enumerate(zip(valid_and_covered(baseline), valid_and_covered(ours))) if a and b]
+    ca, cb = ergonomic_costs([baseline[i] for i in ok]), ergonomic_costs([ours[i] for i in ok])
+    pairs = [(a, b) for a, b in zip(ca, cb) if a.defined and b.defined]
+    out: dict = {"prompts_both_valid": len(pairs)}
+    if not pairs:
+        return out
+    a, b = (np.array([p[k].total for p in pairs]) for k in (0, 1))
+
+    def term_mean(k, term):
+        v = [p[k].terms[term] for p in pairs if not np.isnan(p[k].terms[term])]
+        return float(np.mean(v)) if v else None
+
+    out.update({"baseline_cost_m": float(a.mean()), "ours_cost_m": float(b.mean()),
+                "baseline_perfect_pct": float(100 * np.mean(a == 0)), "ours_perfect_pct": float(100 * np.mean(b == 0)),
+                "ours_lower_pct": float(100 * np.mean(b < a)), "ours_higher_pct": float(100 * np.mean(b > a)),
+                "terms_m": {t: {"baseline": term_mean(0, t), "ours": term_mean(1, t)} for t in pairs[0][0].terms}})
+    return out
