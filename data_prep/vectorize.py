@@ -19,11 +19,12 @@ import numpy as np
 from scipy import ndimage
 
 from ergoshort.plan import GRID, FloorPlan, FrontDoor, Room, RoomType, canonical_polygon
+from ergoshort.tokens import CONTEXT_LENGTH, sequence_length as tokens_in_plan
 from .readers import EXTERIOR_WALL, FRONT_DOOR
 
 MIN_ROOM_AREA = 16   # pixels (0.08 m^2); smaller regions are rendering noise, not rooms
 WALL_MAX = 8         # thickest wall split across its thickness, in pixels (RPLAN walls are ~3)
-MAX_TOKENS = 320     # the paper's context length
+MAX_TOKENS = CONTEXT_LENGTH
 
 FOUR = ndimage.generate_binary_structure(2, 1)
 
@@ -223,7 +224,7 @@ def door_segment(cat: np.ndarray, inside: np.ndarray) -> tuple[tuple[int, int], 
 # --- the whole conversion -----------------------------------------------------------------
 
 def sequence_length(boundary, rooms) -> int:
-    return 1 + (1 + 2 * len(boundary)) + 5 + sum(1 + 2 * len(r.polygon) for r in rooms) + 1
+    return tokens_in_plan(len(boundary), [len(r.polygon) for r in rooms])
 
 
 def vectorise(cat: np.ndarray, plan_id: str = "", min_room_area: int = MIN_ROOM_AREA,

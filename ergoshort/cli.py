@@ -129,7 +129,13 @@ def _generate_args(p):
                                                   "(omit for whole plans from nothing)")
     p.add_argument("--n", type=int, default=16, help="plans from nothing when there are no prompts")
     p.add_argument("--out", required=True, help="generated plans .jsonl")
-    p.add_argument("--decoding", default="greedy", choices=["greedy", "sample", "constrained"])
+    p.add_argument("--decoding", default="greedy", choices=["greedy", "sample", "constrained", "constrained-sample"],
+                   help="greedy (the paper's protocol), sample, constrained (greedy under the validity masks) "
+                        "or constrained-sample")
+    p.add_argument("--samples", type=int, default=1,
+                   help="best of N: draw N constrained samples per prompt and keep one (see --select)")
+    p.add_argument("--select", default="coverage-then-ergonomic", choices=["coverage-then-ergonomic"],
+                   help="best-of-N rule: the valid plan with the largest covered share, ties to the lower ergonomic cost")
     p.add_argument("--limit", type=int, default=None, help="only the first N prompts")
     p.add_argument("--batch-size", type=int, default=64)
     p.add_argument("--temperature", type=float, default=1.0)
@@ -156,18 +162,58 @@ def _generate(a) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     prompts = read_jsonl(a.prompts, limit=a.limit) if a.prompts else None
-    if a.decoding == "constrained" and prompts is None:
-        print("error: constrained decoding needs --prompts (boundary + door)", file=sys.stderr)
+    if (a.decoding.startswith("constrained") or a.samples > 1) and prompts is None:
+        print("error: constrained decoding and --samples need --prompts (boundary + door)", file=sys.stderr)
         return 2
+    if a.samples < 1:
+        print(f"error: --samples must be at least 1, got {a.samples}", file=sys.stderr)
+        return 2
+    stats: dict = {}
     recs = generate(model, prompts, n=a.n, decoding=a.decoding, batch_size=a.batch_size,
-                    temperature=a.temperature, top_p=a.top_p, seed=a.seed)
+                    temperature=a.temperature, top_p=a.top_p, seed=a.seed, samples=a.samples, select=a.select,
+                    stats=stats)
     write_generated(a.out, recs)
     ok = sum("error" not in r for r in recs)
-    print(f"wrote {a.out}: {len(recs)} plans, {ok} parsed ({100 * ok / max(len(recs), 1):.1f}%)")
+    rolled = stats.get("rolled_back")
+    extra = f", {sum(rolled) / len(rolled):.2f} rooms rolled back per drawn plan" if rolled else ""
+    print(f"wrote {a.out}: {len(recs)} plans, {ok} parsed ({100 * ok / max(len(recs), 1):.1f}%){extra}")
     return 0
 
 
-register("generate", "generate plans from a trained model (greedy, sample or constrained)", _generate_args, _generate)
+register("generate", "generate plans from a trained model (greedy, sample, constrained or best of N)",
+         _generate_args, _generate)
+
+
+def _room_sizes_args(p):
+    p.add_argument("--data", default="data/rplan", help="prepared folder with train.jsonl")
+    p.add_argument("--limit", type=int, default=2000, help="training plans sampled (seeded)")
+    p.add_argument("--percentile", type=float, default=1.0)
+    p.add_argument("--out", default=None, help="default: the shipped ergoshort/pretrained/room_sizes.json")
+
+
+def _room_sizes(a) -> int:
+    """The decoder's per-type minimum room area and width, learned from the training split."""
+    import json
+    import random
+    from pathlib import Path
+
+    from . import paths
+    from .constraints import learn_room_sizes
+    from .plan import atomic_write_text, read_jsonl
+    train = Path(a.data) / "train.jsonl"
+    if not train.exists():
+        print(f"error: {train} not found (run make data first)", file=sys.stderr)
+        return 2
+    plans = read_jsonl(train)
+    random.Random(0).shuffle(plans)
+    sizes = learn_room_sizes(plans[: a.limit], a.percentile)
+    out = Path(a.out) if a.out else paths.PRETRAINED / "room_sizes.json"
+    atomic_write_text(out, [json.dumps(sizes.to_dict(), indent=2) + "\n"])
+    print(f"wrote {out}")
+    return 0
+
+
+register("room-sizes", "learn the decoder's minimum room sizes from a training split", _room_sizes_args, _room_sizes)
 
 
 def _export_args(p):

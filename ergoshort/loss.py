@@ -72,16 +72,6 @@ def soft_distance(a: torch.Tensor, b: torch.Tensor, beta: float = 10.0,
 
 # --- ground truth unpacking ---------------------------------------------------------------
 
-def token_indices(ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Torch twin of tokens.indices: xy-index and vertex-index of (B, L) ids."""
-    coord = (ids >= tk.COORD_BASE) & (ids < tk.VOCAB_SIZE)
-    pos = torch.arange(ids.shape[-1], device=ids.device).expand_as(ids)
-    last_break = torch.cummax(torch.where(coord, -1, pos), dim=-1).values
-    k = pos - last_break
-    xy = torch.where(coord, 2 - (k % 2), 0)
-    return xy, torch.where(coord, (k + 1) // 2, 0)
-
-
 @dataclass
 class PlanTensors:
     verts: torch.Tensor      # (B, S, V, 2) float, S = rooms + door slot
@@ -97,11 +87,11 @@ def unpack(ids: torch.Tensor, dtype=torch.float32) -> PlanTensors:
     """Padded room and door vertex tensors from a batch of well-formed sequences."""
     B, L = ids.shape
     dev = ids.device
-    is_seg = (ids == tk.BOUNDARY) | (ids == tk.DOOR) | ((ids >= tk.ROOM_BASE) & (ids < tk.COORD_BASE))
+    is_seg = tk.is_segment_start(ids)
     seg = torch.cumsum(is_seg.long(), 1) - 1                      # 0 boundary, 1 door, 2.. rooms
-    xy, vtx = token_indices(ids)
+    xy, vtx = tk.indices(ids)
     coord = xy > 0
-    n_rooms = ((ids >= tk.ROOM_BASE) & (ids < tk.COORD_BASE)).sum(1)
+    n_rooms = tk.is_room_type(ids).sum(1)
     R = int(n_rooms.max()) if B else 0
     slot = torch.where(seg >= 2, seg - 2, torch.where(seg == 1, torch.full_like(seg, R), -1))
     slot = torch.where(coord & (seg >= 1), slot, -1)
@@ -116,7 +106,7 @@ def unpack(ids: torch.Tensor, dtype=torch.float32) -> PlanTensors:
     verts[b_idx, s_idx, v_idx, a_idx] = (ids[sel] - tk.COORD_BASE).to(dtype)
     vmask[b_idx, s_idx, v_idx] = True
     types = torch.full((B, S), -1, dtype=torch.long, device=dev)
-    room_tok = (ids >= tk.ROOM_BASE) & (ids < tk.COORD_BASE)
+    room_tok = tk.is_room_type(ids)
     rb = torch.arange(B, device=dev)[:, None].expand(B, L)[room_tok]
     types[rb, (seg - 2)[room_tok]] = ids[room_tok] - tk.ROOM_BASE
     types[:, R] = DOOR_SLOT_TYPE

@@ -15,7 +15,7 @@ import numpy as np
 import shapely
 
 from .ergonomics import ergonomic_costs
-from .plan import FloorPlan, iter_plans
+from .plan import METRES_PER_UNIT, FloorPlan, RoomType, iter_plans
 
 AREA_EPS = 1e-6   # grid units^2; integer vertices make exact areas, this only absorbs float noise
 
@@ -66,6 +66,44 @@ def plan_geometry(plans: Sequence[FloorPlan]) -> list[PlanGeometry]:
     return out
 
 
+# Usability checks beside Table 1 (the paper's code has them; not in its table).
+NARROW_PASSAGE_M = 0.9      # a passage narrower than this between two corners that turn alike ...
+NARROW_DEPTH_M = 0.6        # ... whose neighbouring walls are longer than this is a narrow space
+SLEEPING = (RoomType.MASTER, RoomType.CHILD, RoomType.SECOND, RoomType.GUEST)
+
+
+def narrow_spaces(polygon, passage_m: float = NARROW_PASSAGE_M, depth_m: float = NARROW_DEPTH_M) -> list[int]:
+    """Edges (by index of their first vertex) of a room that are narrow spaces: shorter than
+    `passage_m`, between two corners that turn the same way (a niche or a narrow strip), with
+    both neighbouring edges longer than `depth_m`. Metres at RPLAN's scale.
+
+    >>> narrow_spaces([(0, 0), (10, 0), (10, 100), (0, 100)])      # 0.7 m x 7 m strip: both ends
+    [0, 2]
+    >>> narrow_spaces([(0, 0), (100, 0), (100, 100), (0, 100)])
+    []
+    """
+    pts = np.asarray(polygon, float)
+    n = len(pts)
+    if n < 4:
+        return []
+    edge = np.roll(pts, -1, 0) - pts                      # edge i: vertex i -> i + 1
+    length = np.hypot(edge[:, 0], edge[:, 1]) * METRES_PER_UNIT
+    prev = np.roll(edge, 1, 0)
+    turn = np.sign(prev[:, 0] * edge[:, 1] - prev[:, 1] * edge[:, 0])   # turn at vertex i
+    out = []
+    for i in range(n):
+        j = (i + 1) % n
+        if length[i] < passage_m and turn[i] == turn[j] != 0 and length[i - 1] > depth_m and length[j] > depth_m:
+            out.append(i)
+    return out
+
+
+def has_required_rooms(plan: FloorPlan) -> bool:
+    """A kitchen, a bathroom and a sleeping room (master, child, second or guest)."""
+    types = {r.type for r in plan.rooms}
+    return RoomType.KITCHEN in types and RoomType.BATHROOM in types and bool(types & set(SLEEPING))
+
+
 @dataclass
 class Table:
     plans: int
@@ -80,6 +118,8 @@ class Table:
     mean_overlap: float
     parsed: int
     valid: int
+    no_narrow_pct: float = math.nan        # of valid plans: no room has a narrow space
+    required_rooms_pct: float = math.nan   # of valid plans: kitchen, bathroom and a sleeping room
 
     def as_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(self).items()}
@@ -109,6 +149,8 @@ def evaluate(plans: Sequence[FloorPlan | None]) -> Table:
         mean_coverage=float(np.mean([g.coverage for g in vgeo])) if vgeo else math.nan,
         mean_overlap=float(np.mean([g.overlap for g in vgeo])) if vgeo else math.nan,
         parsed=len(parsed), valid=len(valid),
+        no_narrow_pct=_pct(sum(not any(narrow_spaces(r.polygon) for r in p.rooms) for p in valid), len(valid)),
+        required_rooms_pct=_pct(sum(has_required_rooms(p) for p in valid), len(valid)),
     )
 
 
@@ -128,12 +170,15 @@ ROWS = [("parsability", "Parsability [%]"), ("validity", "Validity [%]"), ("full
         ("perfect_ergonomic_pct", "Perfect ergonomic cost [%]")]
 
 
+EXTRA_ROWS = [("no_narrow_pct", "No narrow spaces [%]"), ("required_rooms_pct", "Required rooms [%]")]
+
+
 def format_table(tables: dict[str, Table], fmt: str = "text") -> str:
     """Metric rows x one column per named table (text or Markdown)."""
     names = list(tables)
     head = ["Metric"] + names
     body = []
-    for key, label in ROWS + [("plans", "Plans"), ("no_cost_plans", "Plans with no cost")]:
+    for key, label in ROWS + EXTRA_ROWS + [("plans", "Plans"), ("no_cost_plans", "Plans with no cost")]:
         vals = []
         for n in names:
             v = getattr(tables[n], key)

@@ -24,7 +24,7 @@ class ModelConfig:
     n_layer: int = 4
     n_head: int = 4
     n_embd: int = 128
-    n_positions: int = 320
+    n_positions: int = tk.CONTEXT_LENGTH
     dropout: float = 0.0
 
     def gpt2_config(self) -> GPT2Config:
@@ -59,8 +59,7 @@ class PlanGPT(GPT2LMHeadModel):
     def forward(self, input_ids=None, xy_ids=None, vertex_ids=None, inputs_embeds=None, **kw):
         if inputs_embeds is None:
             if xy_ids is None or vertex_ids is None:
-                from .loss import token_indices
-                xy_ids, vertex_ids = token_indices(input_ids)
+                xy_ids, vertex_ids = tk.indices(input_ids)
             inputs_embeds = self.embed(input_ids, xy_ids, vertex_ids)
         return super().forward(inputs_embeds=inputs_embeds, **kw)
 

@@ -1,8 +1,12 @@
 """Plan <-> token sequence, with the xy-index and vertex-index that the model embeds.
 
-Sequence (DESIGN.md): BOS, BOUNDARY, x1, y1, ..., DOOR, x1, y1, x2, y2, ROOM<t>, x, y, ..., EOS.
-xy-index: 1 on x, 2 on y, 0 elsewhere. Vertex-index: k on both coordinates of the k-th vertex of
-a segment, 0 on every other token.
+Sequence (docs/sequence.md): BOS, BOUNDARY, x1, y1, ..., DOOR, x1, y1, x2, y2, ROOM<t>, x, y, ...,
+EOS. xy-index: 1 on x, 2 on y, 0 elsewhere. Vertex-index: k on both coordinates of the k-th vertex
+of a segment, 0 on every other token.
+
+This module is the one owner of the grammar: token ids, the index rule (batched for numpy and
+torch, and incrementally for decoding), the context length and sequence lengths. Everything else
+imports it from here.
 """
 from __future__ import annotations
 
@@ -17,6 +21,8 @@ ROOM_BASE = 5                              # ROOM<t> = ROOM_BASE + t
 N_ROOM_TYPES = len(RoomType)
 COORD_BASE = ROOM_BASE + N_ROOM_TYPES      # coordinate v = COORD_BASE + v
 VOCAB_SIZE = COORD_BASE + GRID             # 274
+CONTEXT_LENGTH = 320                       # the paper's context length (tokens per plan, EOS included)
+DOOR_TOKENS = 5                            # DOOR, x1, y1, x2, y2: a prompt ends with these
 SPECIAL_NAMES = {PAD: "PAD", BOS: "BOS", EOS: "EOS", BOUNDARY: "BOUNDARY", DOOR: "DOOR"}
 
 
@@ -29,11 +35,44 @@ def coord_token(v: int) -> int:
 
 
 def is_coord(ids):
+    """Coordinate tokens (numpy or torch arrays, or ints)."""
     return (ids >= COORD_BASE) & (ids < VOCAB_SIZE)
 
 
 def is_room_type(ids):
+    """ROOM<t> tokens (numpy or torch arrays, or ints)."""
     return (ids >= ROOM_BASE) & (ids < COORD_BASE)
+
+
+def is_segment_start(ids):
+    """Tokens that open a segment: BOUNDARY, DOOR or ROOM<t>."""
+    return (ids == BOUNDARY) | (ids == DOOR) | is_room_type(ids)
+
+
+def segment_length(n_points: int) -> int:
+    """Tokens of one segment: its type token and two coordinates per point."""
+    return 1 + 2 * n_points
+
+
+def sequence_length(n_boundary: int, room_sizes) -> int:
+    """Tokens of a whole plan (BOS ... EOS) from its boundary's and rooms' vertex counts.
+
+    >>> sequence_length(4, [4, 6])
+    36
+    """
+    return 1 + segment_length(n_boundary) + segment_length(2) + sum(segment_length(n) for n in room_sizes) + 1
+
+
+def next_indices(run):
+    """Incremental index rule: (xy, vertex) of a token that is the `run`-th coordinate in a row
+    (run = 0 for a non-coordinate token). Works on ints, numpy and torch arrays alike.
+
+    >>> next_indices(1), next_indices(2), next_indices(3), next_indices(0)
+    ((1, 1), (2, 1), (1, 2), (0, 0))
+    """
+    xy = (2 - run % 2) * (run > 0)
+    vertex = ((run + 1) // 2) * (run > 0)
+    return xy, vertex
 
 
 def token_name(t: int) -> str:
@@ -79,22 +118,40 @@ def encode_ids(plan: FloorPlan, rooms: bool = True, eos: bool = True) -> list[in
     return ids
 
 
-def indices(ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """xy-index and vertex-index of any id array (last axis = sequence), vectorised.
+def coordinate_runs(ids):
+    """Per position, how many coordinates in a row end there (0 on non-coordinates); numpy or
+    torch, last axis = sequence."""
+    if _is_torch(ids):
+        import torch
+        coord = is_coord(ids)
+        pos = torch.arange(ids.shape[-1], device=ids.device).expand_as(ids)
+        last_break = torch.cummax(torch.where(coord, -1, pos), dim=-1).values
+        return torch.where(coord, pos - last_break, 0)
+    ids = np.asarray(ids)
+    coord = is_coord(ids)
+    pos = np.broadcast_to(np.arange(ids.shape[-1]), ids.shape)
+    # index of the last non-coordinate token at or before each position
+    last_break = np.maximum.accumulate(np.where(coord, -1, pos), axis=-1)
+    return np.where(coord, pos - last_break, 0)
+
+
+def indices(ids):
+    """xy-index and vertex-index of any id array (last axis = sequence), vectorised, for numpy
+    arrays and torch tensors (returned in the same kind, int64).
 
     >>> xy, v = indices(np.array([BOS, BOUNDARY, 18, 19, 20, 21, EOS]))
     >>> xy.tolist(), v.tolist()
     ([0, 0, 1, 2, 1, 2, 0], [0, 0, 1, 1, 2, 2, 0])
     """
-    ids = np.asarray(ids)
-    coord = is_coord(ids)
-    pos = np.arange(ids.shape[-1])
-    # index of the last non-coordinate token at or before each position
-    last_break = np.maximum.accumulate(np.where(coord, -1, pos), axis=-1)
-    k = pos - last_break                       # 1, 2, 3, ... within a run of coordinates
-    xy = np.where(coord, 2 - (k % 2), 0)
-    vertex = np.where(coord, (k + 1) // 2, 0)
-    return xy.astype(np.int64), vertex.astype(np.int64)
+    xy, vertex = next_indices(coordinate_runs(ids))
+    if _is_torch(ids):
+        import torch
+        return xy.to(torch.long), vertex.to(torch.long)
+    return np.asarray(xy, np.int64), np.asarray(vertex, np.int64)
+
+
+def _is_torch(x) -> bool:
+    return type(x).__module__.startswith("torch")
 
 
 def encode(plan: FloorPlan, rooms: bool = True, eos: bool = True) -> Encoded:
@@ -178,4 +235,5 @@ def try_decode(ids: Sequence[int], plan_id: str = "") -> dict:
 
 __all__ = ["PAD", "BOS", "EOS", "BOUNDARY", "DOOR", "ROOM_BASE", "COORD_BASE", "VOCAB_SIZE",
            "Encoded", "ParseError", "PlanError", "encode", "encode_ids", "decode", "try_decode",
-           "indices", "room_token", "coord_token", "token_name", "is_coord", "is_room_type"]
+           "indices", "next_indices", "coordinate_runs", "room_token", "coord_token", "token_name", "is_coord",
+           "is_room_type", "is_segment_start", "segment_length", "sequence_length", "CONTEXT_LENGTH", "DOOR_TOKENS"]

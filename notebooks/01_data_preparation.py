@@ -77,7 +77,7 @@ axes[1].set_title("rooms by type", fontsize=9)
 axes[1].tick_params(axis="x", rotation=70, labelsize=7)
 lengths = [len(tk.encode_ids(p)) for p in plans]
 axes[2].hist(lengths, bins=40, color="#A6C8E0", edgecolor="#444")
-axes[2].axvline(320, color="red", linestyle="--", label="context 320")
+axes[2].axvline(tk.CONTEXT_LENGTH, color="red", linestyle="--", label=f"context {tk.CONTEXT_LENGTH}")
 axes[2].set_title(f"sequence length (median {int(np.median(lengths))})", fontsize=9)
 axes[2].legend(fontsize=7)
 axes[3].bar(list(manifest["splits"]), list(manifest["splits"].values()), color="#B8D8BA", edgecolor="#444")

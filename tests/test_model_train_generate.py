@@ -6,7 +6,7 @@ import torch
 from transformers import GPT2LMHeadModel
 
 from ergoshort import tokens as tk
-from ergoshort.generate import RoomConstraint, boundary_grid_mask, generate, generate_ids
+from ergoshort.generate import generate, generate_ids
 from ergoshort.model import MODEL_PRESETS, CheckpointError, build_model, load_model, save_model
 from ergoshort.plan import write_jsonl
 from ergoshort.train import lr_at, make_config, read_metrics, train
@@ -59,40 +59,14 @@ def test_left_padded_batch_decodes_like_single_prompts():
     assert both[1] == generate_ids(m, [b], max_len=60)[0]
 
 
-def test_constrained_decoding_only_makes_rectilinear_rooms_inside_the_boundary():
-    m = tiny()
-    prompts = [l_shaped_plan(str(i)) for i in range(3)]
-    recs = generate(m, prompts, decoding="constrained", progress=False, max_len=200)
-    inside = boundary_grid_mask(prompts[0].boundary)
-    for r in recs:   # an untrained model may run out of length, but never breaks the grammar
-        if "error" in r:
-            assert r["error"].startswith("missing_eos"), r["error"]
-            continue
-        for room in r["rooms"]:
-            poly = room["polygon"]
-            assert len(poly) >= 4 and len(poly) % 2 == 0
-            for (xa, ya), (xb, yb) in zip(poly, poly[1:] + poly[:1]):
-                assert xa == xb or ya == yb
-            assert all(inside[y, x] for x, y in poly)
-    ids = generate_ids(m, [tk.encode_ids(prompts[0], rooms=False, eos=False)], "constrained", max_len=200,
-                       boundaries=[prompts[0].boundary])[0]
-    n_prompt = len(tk.encode_ids(prompts[0], rooms=False, eos=False))
-    assert tk.is_room_type(ids[n_prompt]) and len(ids) <= 200     # the first new token opens a room
-
-
-def test_constraint_mask_of_a_fresh_room():
-    c = RoomConstraint([l_shaped_plan().boundary], "cpu")
-    ok = c.allowed()[0]
-    assert ok[tk.ROOM_BASE:tk.COORD_BASE].all() and not ok[tk.EOS] and not ok[tk.COORD_BASE:].any()
-    c.update(torch.tensor([tk.room_token(3)]))
-    ok = c.allowed()[0]
-    xs = (ok[tk.COORD_BASE:]).nonzero().flatten()
-    assert int(xs.min()) == 20 and int(xs.max()) == 120 and not ok[tk.EOS]
-
-
-def test_boundary_mask():
-    m = boundary_grid_mask(l_shaped_plan().boundary)
-    assert m[20, 20] and m[120, 20] and m[60, 120] and not m[100, 100] and not m[10, 10]
+def test_each_batch_follows_the_seed(monkeypatch):
+    import ergoshort.generate as g
+    seen = []
+    real = g.generate_ids
+    monkeypatch.setattr(g, "generate_ids", lambda *a, **kw: seen.append(kw["seed"]) or real(*a, **kw))
+    g.generate(tiny(), [l_shaped_plan("a"), l_shaped_plan("b")], decoding="sample", batch_size=1, seed=5,
+               progress=False, max_len=40)
+    assert seen == [5, 6]                      # batch k draws with seed + k, for every batch
 
 
 def test_lr_schedules():

@@ -30,5 +30,5 @@ def test_real_plans_tile_exactly_and_round_trip_through_tokens(real_plans):
     assert all(g.valid and g.fully_covered and g.no_overlap for g in geo)
     for p in real_plans:
         assert tk.decode(tk.encode_ids(p), p.id) == p.replace(extra={})
-        assert len(tk.encode_ids(p)) <= 320
+        assert len(tk.encode_ids(p)) <= tk.CONTEXT_LENGTH
         assert Polygon(p.boundary).exterior.distance(p.door_segment()) == 0

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from ergoshort import augment
+from ergoshort import augment, tokens as tk
 from ergoshort.tokens import (BOS, BOUNDARY, COORD_BASE, DOOR, EOS, PAD, VOCAB_SIZE, ParseError,
                               coord_token, decode, encode, encode_ids, indices, room_token)
 from synthetic import guillotine_plan, l_shaped_plan
@@ -109,3 +109,21 @@ def test_vectorised_indices_on_a_batch():
     batch = np.stack([np.pad(a.ids, (0, n - len(a.ids))), np.pad(b.ids, (0, n - len(b.ids)))])
     xy, v = indices(batch)
     assert (xy[0, :len(a.ids)] == a.xy).all() and (v[1, :len(b.ids)] == b.vertex).all()
+
+
+def test_one_index_rule_for_numpy_torch_and_incremental_decoding():
+    import torch
+    from synthetic import guillotine_plan
+    ids = np.array(tk.encode_ids(guillotine_plan(random.Random(2), 5)))
+    xy, vx = tk.indices(ids)
+    txy, tvx = tk.indices(torch.from_numpy(ids))
+    assert (txy.numpy() == xy).all() and (tvx.numpy() == vx).all()
+    run = tk.coordinate_runs(ids)
+    assert [tk.next_indices(int(r)) for r in run] == list(zip(xy.tolist(), vx.tolist()))
+
+
+def test_sequence_length_counts_what_encode_writes():
+    from synthetic import guillotine_plan
+    for seed in range(5):
+        p = guillotine_plan(random.Random(seed), 3 + seed)
+        assert tk.sequence_length(len(p.boundary), [len(r.polygon) for r in p.rooms]) == len(tk.encode_ids(p))

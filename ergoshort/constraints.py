@@ -1,0 +1,489 @@
+"""The decoder's geometry: masks that keep every generated plan valid and free of overlaps.
+
+State per sequence, batched on the model's device (B sequences, the 256 grid):
+- `free` (B, y, x) cells: unit squares [x, x+1] x [y, y+1] inside the boundary and not yet taken
+  by a closed room;
+- the room being written: its first and previous vertex, the lattice points its path has
+  visited (`visited`, B, y, x), and the partial winding numbers of its vertical edges
+  (`winding`), which give its interior the moment it closes.
+
+Rules, all from the codec's fixed form of a room (canonical polygon: positive orientation, first
+vertex the smallest (x, y), so the first edge runs +x and the interior lies left of every edge):
+1. edges alternate horizontal / vertical, the first horizontal, so a room has an even number of
+   vertices (at least 4) and its closing edge is vertical at the first vertex's x;
+2. the cells on an edge's left (inside) must be free: an edge may run along the boundary or an
+   earlier room's wall, never through an earlier room or outside the boundary;
+3. the path may not cross or touch itself (no lattice point twice), and no vertex lies left of the
+   first one (or level with it and lower), so the first vertex stays the canonical start;
+4. a room may close only when its closed polygon's interior (winding != 0) is all free (so it
+   contains no earlier room) and it is plausible: area and narrowest width at least its type's
+   minimum (`RoomSizes`: area, and the side of the largest square it holds);
+5. a room that can no longer be completed is reported `stuck`; the decoding loop rolls it back;
+6. the plan may end (EOS) only when what is left free could not hold the smallest room: no
+   free square of the smallest minimum width and too little free area (`end rule`).
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from . import tokens as tk
+from .plan import GRID, RoomType
+
+N = GRID
+_BIG = 10 ** 6
+
+
+# --- room sizes ---------------------------------------------------------------------------
+
+@dataclass
+class RoomSizes:
+    """Per room type: the smallest plausible area (cells = grid units^2) and width (the side of
+    the largest square of cells the room holds, grid units): by default the 1st percentile of
+    the training split (`python -m ergoshort room-sizes`)."""
+    min_area: list[int]
+    min_width: list[int]
+    source: str = "default"
+
+    @property
+    def smallest_area(self) -> int:
+        return min(self.min_area)
+
+    @property
+    def smallest_width(self) -> int:
+        return min(self.min_width)
+
+    def to_dict(self) -> dict:
+        return {"source": self.source,
+                "min_area": {t.name.lower(): a for t, a in zip(RoomType, self.min_area)},
+                "min_width": {t.name.lower(): w for t, w in zip(RoomType, self.min_width)}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RoomSizes":
+        names = [t.name.lower() for t in RoomType]
+        return cls([int(d["min_area"][n]) for n in names], [int(d["min_width"][n]) for n in names],
+                   str(d.get("source", "")))
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> "RoomSizes":
+        from . import paths
+        path = Path(path) if path is not None else paths.PRETRAINED / "room_sizes.json"
+        if not path.exists():
+            return cls([16] * len(RoomType), [3] * len(RoomType), "default (no room_sizes.json)")
+        return cls.from_dict(json.loads(path.read_text()))
+
+
+def largest_square(mask: np.ndarray | torch.Tensor) -> int:
+    """Side of the largest square of cells inside `mask` (0 for an empty mask): a room's width
+    in the sense that a sliver, however long, has a small one.
+
+    >>> m = np.zeros((20, 20), bool); m[2:8, 2:12] = True        # 6 x 10 rectangle
+    >>> largest_square(m)
+    6
+    >>> m[8:18, 2:4] = True                                       # plus a 2-wide arm: still 6
+    >>> largest_square(m)
+    6
+    >>> largest_square(np.zeros((4, 4), bool))
+    0
+    """
+    t = torch.as_tensor(np.asarray(mask) if not torch.is_tensor(mask) else mask).bool()[None]
+    if not t.any():
+        return 0
+    ys, xs = t[0].any(1).nonzero(), t[0].any(0).nonzero()
+    lo, hi = 1, min(int(ys.max() - ys.min()) + 1, int(xs.max() - xs.min()) + 1)
+    while lo < hi:                              # holding a w-square is monotone in w: binary search
+        mid = (lo + hi + 1) // 2
+        if bool(holds_square(t, mid)[0]):
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+def holds_squares(masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
+    """(n,) bool: mask i holds a widths[i] x widths[i] square of cells."""
+    out = torch.ones(masks.shape[0], dtype=torch.bool, device=masks.device)
+    for w in widths.unique().tolist():
+        sel = (widths == w).nonzero().squeeze(1)
+        out[sel] = holds_square(masks[sel], int(w))
+    return out
+
+
+def _shifted(e: torch.Tensor, dx: int, dy: int) -> torch.Tensor:
+    """e moved so that (y, x) reads (y + dy, x + dx); False beyond the grid."""
+    out = torch.zeros_like(e)
+    out[:, :e.shape[1] - dy, :e.shape[2] - dx] = e[:, dy:, dx:]
+    return out
+
+
+def square_corners(free: torch.Tensor, w: int) -> torch.Tensor:
+    """(n, y, x): the w x w square of cells with lower-left cell (x, y) is all free. Grown by
+    steps: four s-squares at offsets 0 and t (t <= s) cover an (s + t)-square, so log2(w) rounds
+    of four shifted ANDs.
+
+    >>> f = torch.zeros(1, 8, 8, dtype=torch.bool); f[0, 1:6, 2:7] = True     # a 5 x 5 block
+    >>> square_corners(f, 5)[0].nonzero().tolist(), bool(square_corners(f, 6).any())
+    ([[1, 2]], False)
+    """
+    e, size = free.clone(), 1
+    while size < w:
+        t = min(size, w - size)
+        e = e & _shifted(e, t, 0) & _shifted(e, 0, t) & _shifted(e, t, t)
+        size += t
+    return e
+
+
+def holds_square(free: torch.Tensor, w: int) -> torch.Tensor:
+    """(n,) bool: some w x w square of cells is all free."""
+    return square_corners(free, w).flatten(1).any(1)
+
+
+# --- grids --------------------------------------------------------------------------------
+
+def boundary_cells(boundary: Sequence[tuple[int, int]]) -> np.ndarray:
+    """(y, x) cells whose centre lies inside the boundary polygon.
+
+    >>> boundary_cells([(0, 0), (2, 0), (2, 1), (0, 1)])[:2, :3].astype(int).tolist()
+    [[1, 1, 0], [0, 0, 0]]
+    """
+    from matplotlib.path import Path as MplPath
+    yy, xx = np.mgrid[0:N, 0:N]
+    return MplPath(np.asarray(boundary, float)).contains_points(
+        np.stack([xx.ravel() + 0.5, yy.ravel() + 0.5], 1)).reshape(N, N)
+
+
+def _between(lo: torch.Tensor, hi: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """(B, N): lo[b] <= v < hi[b]."""
+    return (v[None] >= lo[:, None]) & (v[None] < hi[:, None])
+
+
+def _range_count(prefix: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Count of bad entries in [a, b) per (row, candidate) from an exclusive prefix sum (B, N+1)."""
+    return prefix.gather(1, b.clamp(0, N)) - prefix.gather(1, a.clamp(0, N))
+
+
+def _prefix(bad: torch.Tensor) -> torch.Tensor:
+    return F.pad(bad.long().cumsum(1), (1, 0))
+
+
+class PlanState:
+    """Decoding state of B plans after their prompt (boundary + door). `allowed()` gives the
+    next-token mask, `update(tok)` advances; rows whose room is stuck are listed by `allowed()`
+    and must be rolled back with `rollback(rows)` (the loop restores the model's side)."""
+
+    def __init__(self, boundaries: list, device, sizes: RoomSizes | None = None, max_retries: int = 8,
+                 max_vertices: int = 40, gap: int | None = None):
+        B = len(boundaries)
+        self.device = device
+        self.sizes = sizes or RoomSizes.load()
+        self.min_area = torch.tensor(self.sizes.min_area, device=device)
+        self.min_width = torch.tensor(self.sizes.min_width, device=device)
+        self.max_vertices = max_vertices
+        self.gap = self.sizes.smallest_width if gap is None else gap   # the narrowest leftover an edge may leave
+        self.free = torch.from_numpy(np.stack([boundary_cells(b) for b in boundaries])).to(device)
+        self.visited = torch.zeros(B, N, N, dtype=torch.bool, device=device)
+        self.forbidden = torch.zeros(B, N, N, dtype=torch.bool, device=device)   # start points rolled back
+        self.winding = torch.zeros(B, N, N, dtype=torch.int16, device=device)
+        z = lambda: torch.zeros(B, dtype=torch.long, device=device)
+        self.in_room = torch.zeros(B, dtype=torch.bool, device=device)
+        self.n_coord, self.n_rooms, self.room_type = z(), z(), z()
+        self.first_x, self.first_y, self.prev_x, self.prev_y, self.pending_x = z(), z(), z(), z(), z()
+        self.retries_left = torch.full((B,), max_retries, dtype=torch.long, device=device)
+        self.rolled_back = z()
+        self.done = torch.zeros(B, dtype=torch.bool, device=device)
+        self.ar = torch.arange(B, device=device)
+        self.v = torch.arange(N, device=device)
+        self.closable = torch.zeros(B, dtype=torch.bool, device=device)
+        self.close_interior: dict[int, torch.Tensor] = {}
+
+    # --- what may come next ---------------------------------------------------------------
+    def _cells_row(self, y):      # free cells of row y (B, x); rows outside the grid are not free
+        return torch.where(((y >= 0) & (y < N))[:, None], self.free[self.ar, y.clamp(0, N - 1)], False)
+
+    def _cells_col(self, x):      # free cells of column x (B, y)
+        return torch.where(((x >= 0) & (x < N))[:, None], self.free[self.ar, :, x.clamp(0, N - 1)], False)
+
+    def _pts_row(self, y):
+        return torch.where(((y >= 0) & (y < N))[:, None], self.visited[self.ar, y.clamp(0, N - 1)], True)
+
+    def _pts_col(self, x):
+        return torch.where(((x >= 0) & (x < N))[:, None], self.visited[self.ar, :, x.clamp(0, N - 1)], True)
+
+    def horizontal_targets(self):
+        """(B, x): end points of a horizontal edge from the previous vertex (rules 2, 3) that
+        leave a vertical move (or the close) open afterwards."""
+        px, py, v = self.prev_x, self.prev_y, self.v
+        vis = _prefix(self._pts_row(py))
+        cells_up = _prefix(~self._cells_row(py))          # moving +x: inside is row py
+        cells_dn = _prefix(~self._cells_row(py - 1))      # moving -x: inside is row py - 1
+        X = v[None].expand(len(px), N)
+        pxe = px[:, None].expand_as(X)
+        right = (X > pxe) & (_range_count(vis, pxe + 1, X + 1) == 0) & (_range_count(cells_up, pxe, X) == 0)
+        left = (X < pxe) & (_range_count(vis, X, pxe) == 0) & (_range_count(cells_dn, X, pxe) == 0)
+        g = self.gap
+        if g > 1:   # no sliver: stop at the wall or at least `gap` cells before it (rule 2b)
+            right &= (_range_count(cells_up, X, (X + g).clamp_max(N)) == 0) | ~self._cells_row(py)
+            left &= (_range_count(cells_dn, (X - g).clamp_min(0), X) == 0) | ~F.pad(self._cells_row(py - 1), (1, 0))[:, :N]
+        at_first = X == self.first_x[:, None]
+        ok = (right | left) & (X >= self.first_x[:, None]) & ~(at_first & (py <= self.first_y)[:, None])
+        # look-ahead: from (x, py) some vertical move must exist (up: cell (x-1, py) free, down: cell (x, py-1))
+        row_up, row_dn = self._cells_row(py), self._cells_row(py - 1)
+        up = F.pad(row_up, (1, 0))[:, :N] & ~self._pts_row(py + 1)
+        dn = row_dn & ~self._pts_row(py - 1)
+        return ok & (up | dn | at_first)
+
+    def vertical_targets(self):
+        """(B, y): end points of a vertical edge from the previous vertex that leave a
+        horizontal move open afterwards; at the first vertex's x, only above it."""
+        px, py, v = self.prev_x, self.prev_y, self.v
+        vis = _prefix(self._pts_col(px))
+        cells_up = _prefix(~self._cells_col(px - 1))      # moving +y: inside is column px - 1
+        cells_dn = _prefix(~self._cells_col(px))          # moving -y: inside is column px
+        Y = v[None].expand(len(px), N)
+        pye = py[:, None].expand_as(Y)
+        up = (Y > pye) & (_range_count(vis, pye + 1, Y + 1) == 0) & (_range_count(cells_up, pye, Y) == 0)
+        dn = (Y < pye) & (_range_count(vis, Y, pye) == 0) & (_range_count(cells_dn, Y, pye) == 0)
+        g = self.gap
+        if g > 1:
+            up &= (_range_count(cells_up, Y, (Y + g).clamp_max(N)) == 0) | ~self._cells_col(px - 1)
+            dn &= (_range_count(cells_dn, (Y - g).clamp_min(0), Y) == 0) | ~F.pad(self._cells_col(px), (1, 0))[:, :N]
+        ok = (up | dn) & ~((px == self.first_x)[:, None] & (Y <= self.first_y[:, None]))
+        col_r, col_l = self._cells_col(px), self._cells_col(px - 1)
+        right = col_r & ~self._pts_col(px + 1)
+        left = F.pad(col_l, (1, 0))[:, :N] & ~self._pts_col(px - 1) & (px - 1 >= self.first_x)[:, None]
+        return ok & (right | left)
+
+    def start_points(self, rows: torch.Tensor) -> torch.Tensor:
+        """(n, y, x) lattice points where the room of each row may start: a free square of half
+        its type's minimum width up-right of it, and not a start that was rolled back."""
+        free = self.free[rows]
+        half = (self.min_width[self.room_type[rows]] // 2).clamp_min(1)
+        ok = free.clone()
+        for w in half.unique().tolist():
+            sel = (half == w).nonzero().squeeze(1)
+            ok[sel] = square_corners(free[sel], int(w))
+        return ok & ~self.forbidden[rows]
+
+    def _close_check(self, rows: torch.Tensor) -> torch.Tensor:
+        """For rows whose path stands at the first vertex's x after an even number (>= 4) of
+        vertices: may the polygon close here (closing edge, interior, size)?"""
+        if rows.numel() == 0:
+            return torch.zeros(0, dtype=torch.bool, device=self.device)
+        px, py, fy = self.prev_x[rows], self.prev_y[rows], self.first_y[rows]
+        v = self.v
+        col_pts = self.visited[rows, :, px]                    # (n, y) lattice points of column px
+        col_cells = self.free[rows, :, px]                     # (n, y) cells right of column px
+        inner = _between(fy + 1, py, v)
+        edge_ok = (py > fy) & ~(col_pts & inner).any(1) & ~(~col_cells & _between(fy, py, v)).any(1)
+        # interior: the closing edge (downwards at x = first_x) adds -1 left of it over [fy, py)
+        close_w = -(_between(fy, py, v)[:, :, None] & (v[None, None, :] < px[:, None, None])).to(torch.int16)
+        interior = (self.winding[rows] + close_w) != 0
+        ok = edge_ok & ~(interior & ~self.free[rows]).flatten(1).any(1)
+        t = self.room_type[rows]
+        area = interior.flatten(1).sum(1)
+        ok = ok & (area >= self.min_area[t])
+        if ok.any():
+            sel = ok.nonzero().squeeze(1)
+            ok[sel] = holds_squares(interior[sel], self.min_width[t[sel]])
+        for i, r in enumerate(rows.tolist()):
+            if ok[i]:
+                self.close_interior[r] = interior[i]
+        return ok
+
+    def types_that_fit(self, free: torch.Tensor) -> torch.Tensor:
+        """(n, room types): free cells (n, y, x) hold a room of the type: at least its minimum
+        area in all, and a free square of its minimum width. The end rule is that none fits."""
+        area = free.flatten(1).sum(1)
+        out = area[:, None] >= self.min_area[None]
+        todo = torch.arange(free.shape[0], device=free.device)
+        for w in sorted(self.min_width.unique().tolist(), reverse=True):
+            cols = (self.min_width == w).nonzero().squeeze(1)
+            held = holds_square(free[todo], int(w))
+            out[todo[~held][:, None], cols[None]] = False
+            todo = todo[~held]          # a row that holds a w-square holds every smaller one
+            if todo.numel() == 0:
+                break
+        return out
+
+    def allowed(self, remaining: torch.Tensor, wants_end: torch.Tensor | None = None):
+        """(mask (B, V) of allowed tokens, stuck rows). `remaining`: tokens left before the
+        context ends. `wants_end`: rows where the model's top token ends the room; there, a
+        horizontal edge to the first vertex's x (which makes the room closable) is preferred."""
+        B, dev = self.ar.shape[0], self.device
+        ok = torch.zeros(B, tk.VOCAB_SIZE, dtype=torch.bool, device=dev)
+        coords = slice(tk.COORD_BASE, tk.VOCAB_SIZE)
+        room_types = slice(tk.ROOM_BASE, tk.COORD_BASE)
+        live = ~self.done
+        n_v = self.n_coord // 2
+        pick_x = live & self.in_room & (self.n_coord % 2 == 0)
+        pick_y = live & self.in_room & (self.n_coord % 2 == 1)
+        start_x = pick_x & (n_v == 0)
+        start_y = pick_y & (n_v == 0)
+        horiz_x = pick_x & (n_v > 0) & (n_v % 2 == 1)     # after vertex k (odd): edge k horizontal
+        vert_x = pick_x & (n_v > 0) & (n_v % 2 == 0)      # after vertex k (even): edge k vertical
+        horiz_y = pick_y & (n_v > 0) & (n_v % 2 == 1)     # y of the vertex after a horizontal edge
+        vert_y = pick_y & (n_v > 0) & (n_v % 2 == 0)
+
+        # closing (rule 4) at an even vertex count >= 4 standing at the first vertex's x
+        self.closable = torch.zeros(B, dtype=torch.bool, device=dev)
+        self.close_interior = {}
+        cand = (vert_x & (n_v >= 4) & (self.prev_x == self.first_x)).nonzero().squeeze(1)
+        if cand.numel():
+            self.closable[cand] = self._close_check(cand)
+        between = live & ~self.in_room                          # after a rollback: ROOM or EOS
+        seg_end = between | self.closable
+        room_fits = remaining >= 10                              # type token, 4 vertices, EOS
+        # ROOM<t> only where a room of type t still fits in what stays free; EOS where none does
+        # (the end rule), or where no further room fits in the context
+        eos = torch.zeros(B, dtype=torch.bool, device=dev)
+        rows = seg_end.nonzero().squeeze(1)
+        if rows.numel():
+            free = self.free[rows].clone()
+            for i, r in enumerate(rows.tolist()):
+                if r in self.close_interior:
+                    free[i] &= ~self.close_interior[r]
+            fits = self.types_that_fit(free) & room_fits[rows, None]
+            ok[rows, tk.ROOM_BASE:tk.COORD_BASE] = fits
+            eos[rows] = ~fits.any(1)
+        eos = eos & seg_end & ((self.n_rooms > 0) | self.closable)
+        ok[:, tk.EOS] = eos
+
+        cx = torch.zeros(B, N, dtype=torch.bool, device=dev)
+        budget = remaining >= 4                                  # a vertex and the close still fit
+        if start_x.any():
+            r = start_x.nonzero().squeeze(1)
+            cx[r] = self.start_points(r).any(1)
+        if horiz_x.any():
+            h = self.horizontal_targets() & (horiz_x & budget)[:, None]
+            at_first = self.v[None] == self.first_x[:, None]
+            steer = (wants_end if wants_end is not None else torch.zeros_like(horiz_x)) | (remaining < 8)
+            prefer = steer[:, None] & (h & at_first).any(1, keepdim=True)
+            cx |= torch.where(prefer, h & at_first, h)
+        vt = self.vertical_targets() if (vert_x | vert_y).any() else None
+        if vert_x.any():
+            # a vertical edge repeats the previous x; offered only where some y can follow
+            cx |= (vert_x & vt.any(1) & budget)[:, None] & (self.v[None] == self.prev_x[:, None])
+        cy = torch.zeros(B, N, dtype=torch.bool, device=dev)
+        if start_y.any():
+            r = start_y.nonzero().squeeze(1)
+            cy[r] = self.start_points(r)[torch.arange(len(r), device=dev), :, self.pending_x[r]]
+        if horiz_y.any():
+            cy |= horiz_y[:, None] & (self.v[None] == self.prev_y[:, None])
+        if vert_y.any():
+            cy |= vert_y[:, None] & vt
+        ok[:, coords] = cx | cy
+        stuck = live & ~ok.any(1)
+        if wants_end is not None:   # the model ends the room where it cannot close: a dead end
+            stuck |= live & wants_end & vert_x & (n_v >= 4) & (self.prev_x == self.first_x) & ~self.closable
+        stuck |= live & self.in_room & (n_v >= self.max_vertices) & ~self.closable
+        ok[self.done, tk.PAD] = True
+        return ok, stuck
+
+    # --- advancing ------------------------------------------------------------------------
+    def update(self, tok: torch.Tensor) -> None:
+        """Advance every row by its chosen token (PAD on finished rows)."""
+        dev = self.device
+        is_coord = tk.is_coord(tok)
+        is_room = tk.is_room_type(tok)
+        ends_seg = (is_room | (tok == tk.EOS)) & self.in_room
+        # close the room: its interior is taken
+        for r in ends_seg.nonzero().squeeze(1).tolist():
+            self.free[r] &= ~self.close_interior[r]
+        self.n_rooms = self.n_rooms + ends_seg.long()
+        val = (tok - tk.COORD_BASE).clamp(0, N - 1)
+        x_step = is_coord & (self.n_coord % 2 == 0)
+        y_step = is_coord & (self.n_coord % 2 == 1)
+        self.pending_x = torch.where(x_step, val, self.pending_x)
+        n_v = self.n_coord // 2
+        first = y_step & (n_v == 0)
+        self.first_x = torch.where(first, self.pending_x, self.first_x)
+        self.first_y = torch.where(first, val, self.first_y)
+        # record the new edge's lattice points and, for vertical edges, its winding
+        later = y_step & (n_v > 0)
+        rows = later.nonzero().squeeze(1)
+        if rows.numel():
+            nx, ny = self.pending_x[rows], val[rows]
+            ox, oy = self.prev_x[rows], self.prev_y[rows]
+            v = self.v
+            vertical = nx == ox
+            lo_y, hi_y = torch.minimum(oy, ny), torch.maximum(oy, ny)
+            lo_x, hi_x = torch.minimum(ox, nx), torch.maximum(ox, nx)
+            span_y = _between(lo_y, hi_y + 1, v)
+            span_x = _between(lo_x, hi_x + 1, v)
+            vrows = vertical.nonzero().squeeze(1)
+            hrows = (~vertical).nonzero().squeeze(1)
+            if vrows.numel():
+                self.visited[rows[vrows], :, nx[vrows]] |= span_y[vrows]
+                sign = torch.where(ny[vrows] > oy[vrows], 1, -1).to(torch.int16)
+                band = _between(lo_y[vrows], hi_y[vrows], v)[:, :, None] & (v[None, None, :] < nx[vrows, None, None])
+                self.winding[rows[vrows]] += band.to(torch.int16) * sign[:, None, None]
+            if hrows.numel():
+                self.visited[rows[hrows], ny[hrows], :] |= span_x[hrows]
+        if first.any():
+            fr = first.nonzero().squeeze(1)
+            self.visited[fr, val[fr], self.pending_x[fr]] = True
+        self.prev_x = torch.where(y_step, self.pending_x, self.prev_x)
+        self.prev_y = torch.where(y_step, val, self.prev_y)
+        self.n_coord = torch.where(is_coord, self.n_coord + 1, torch.where(is_room, 0, self.n_coord))
+        starts = is_room
+        if starts.any():
+            sr = starts.nonzero().squeeze(1)
+            self.visited[sr] = False
+            self.winding[sr] = 0
+        self.room_type = torch.where(is_room, tok - tk.ROOM_BASE, self.room_type)
+        self.in_room = (self.in_room | is_room) & ~(tok == tk.EOS)
+        self.done = self.done | (tok == tk.EOS) | (tok == tk.PAD)
+
+    def rollback(self, rows: torch.Tensor) -> torch.Tensor:
+        """Drop the room being written in `rows` (back to the end of the previous room) and
+        forbid its start point on the retry. Returns, per row, whether retries are left."""
+        if rows.numel() == 0:
+            return torch.zeros(0, dtype=torch.bool, device=self.device)
+        started = rows[self.n_coord[rows] >= 2]
+        for d in range(-2, 3):      # the start and its near neighbours: a retry one unit off fails alike
+            self.forbidden[started, (self.first_y[started] + d).clamp(0, N - 1), self.first_x[started]] = True
+            self.forbidden[started, self.first_y[started], (self.first_x[started] + d).clamp(0, N - 1)] = True
+        self.visited[rows] = False
+        self.winding[rows] = 0
+        self.in_room[rows] = False
+        self.n_coord[rows] = 0
+        self.rolled_back[rows] += 1
+        self.retries_left[rows] -= 1
+        return self.retries_left[rows] >= 0
+
+
+# --- learning the sizes from a training split ------------------------------------------------
+
+def room_cells(polygon: Sequence[tuple[int, int]]) -> np.ndarray:
+    """Cells of one room, cropped to its bounding box (y, x)."""
+    from matplotlib.path import Path as MplPath
+    pts = np.asarray(polygon, float)
+    x0, y0 = pts.min(0).astype(int)
+    x1, y1 = pts.max(0).astype(int)
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    inside = MplPath(pts).contains_points(np.stack([xx.ravel() + 0.5, yy.ravel() + 0.5], 1))
+    return inside.reshape(y1 - y0, x1 - x0)
+
+
+def learn_room_sizes(plans, percentile: float = 1.0, progress: bool = True) -> RoomSizes:
+    """Per room type, the `percentile` of room area (cells) and of width (`largest_square`)."""
+    from tqdm.auto import tqdm
+    areas: dict[int, list[int]] = {int(t): [] for t in RoomType}
+    widths: dict[int, list[int]] = {int(t): [] for t in RoomType}
+    for p in tqdm(plans, desc="room sizes", disable=not progress):
+        for r in p.rooms:
+            cells = room_cells(r.polygon)
+            areas[int(r.type)].append(int(cells.sum()))
+            widths[int(r.type)].append(largest_square(cells))
+    pick = lambda v, default: int(np.floor(np.percentile(v, percentile))) if v else default
+    all_a = [a for v in areas.values() for a in v]
+    all_w = [w for v in widths.values() for w in v]
+    return RoomSizes([pick(areas[int(t)], pick(all_a, 16)) for t in RoomType],
+                     [max(1, pick(widths[int(t)], pick(all_w, 3))) for t in RoomType],
+                     f"percentile {percentile:g} of {len(plans)} training plans (seeded sample)")

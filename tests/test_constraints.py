@@ -1,0 +1,185 @@
+"""The valid-by-construction decoder: hand cases for each rule, and a property test."""
+import random
+
+import numpy as np
+import pytest
+import torch
+
+from ergoshort import tokens as tk
+from ergoshort.constraints import PlanState, RoomSizes, boundary_cells, largest_square
+from ergoshort.experiment import as_plans
+from ergoshort.generate import generate, generate_ids, select_best
+from ergoshort.metrics import plan_geometry
+from ergoshort.model import MODEL_PRESETS, build_model
+from ergoshort.plan import FloorPlan, FrontDoor, Room, RoomType
+from synthetic import guillotine_plan, l_shaped_plan, rect
+
+LOOSE = RoomSizes([4] * 13, [2] * 13, "test")
+LEFT = torch.tensor([300])
+
+
+def feed(state, tokens):
+    """Feed tokens one by one, asserting each was allowed; returns the mask after them."""
+    for t in tokens:
+        ok, stuck = state.allowed(LEFT)
+        assert ok[0, t], f"{tk.token_name(t)} was not allowed"
+        state.update(torch.tensor([t]))
+    return state.allowed(LEFT)
+
+
+def room(t, *xy):
+    return [tk.room_token(t)] + [tk.coord_token(v) for v in xy]
+
+
+def test_a_rectangle_closes_and_its_cells_are_taken():
+    s = PlanState([l_shaped_plan().boundary], "cpu", LOOSE)
+    ok, _ = feed(s, room(3, 20, 20, 40, 20, 40, 60, 20, 60))
+    assert s.closable[0] and ok[0, tk.room_token(0)]
+    s.update(torch.tensor([tk.room_token(0)]))
+    assert not s.free[0, 20:60, 20:40].any() and s.free[0, 20:60, 40].all()
+
+
+def test_an_edge_may_not_run_through_an_earlier_room_or_leave_the_boundary():
+    s = PlanState([l_shaped_plan().boundary], "cpu", LOOSE)
+    feed(s, room(3, 20, 20, 40, 20, 40, 60, 20, 60) + [tk.room_token(0)])
+    ok, _ = s.allowed(LEFT)
+    xs = ok[0, tk.COORD_BASE:].nonzero().flatten()
+    assert int(xs.min()) == 20        # (20, 60) and up is free; nothing starts inside the bathroom
+    ok, _ = feed(s, [tk.coord_token(20), tk.coord_token(60)])
+    xs = ok[0, tk.COORD_BASE:].nonzero().flatten().tolist()
+    assert max(xs) == 80 and 81 not in xs              # the L's notch: row y=60 leaves the boundary at x=80
+    s2 = PlanState([l_shaped_plan().boundary], "cpu", LOOSE)
+    feed(s2, room(0, 20, 20, 40, 20))
+    ok, _ = s2.allowed(LEFT)
+    ys = ok[0, tk.COORD_BASE:].nonzero().flatten()
+    # from (40, 20) a vertical edge goes up only (down is outside), at most to the top wall
+    ok2, _ = feed(s2, [tk.coord_token(40)])
+    ys = ok2[0, tk.COORD_BASE:].nonzero().flatten()
+    assert int(ys.min()) > 20 and int(ys.max()) == 120
+
+
+def test_a_room_may_not_enclose_an_earlier_room():
+    b = rect(0, 0, 100, 100)
+    s = PlanState([b], "cpu", LOOSE)
+    feed(s, room(3, 40, 40, 60, 40, 60, 60, 40, 60) + [tk.room_token(0)])
+    ok, _ = feed(s, [tk.coord_token(v) for v in (10, 10, 90, 10, 90, 90, 10, 90)])
+    # every edge ran through free cells, but closing would wrap the bathroom
+    assert not s.closable[0] and not ok[0, tk.EOS] and not ok[0, tk.ROOM_BASE:tk.COORD_BASE].any()
+
+
+def test_a_path_may_not_touch_itself():
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE)
+    ok, _ = feed(s, room(0, 10, 10, 50, 10, 50, 50, 30, 50, 30))
+    ys = ok[0, tk.COORD_BASE:].nonzero().flatten().tolist()
+    # down from (30, 50) would hit the first edge at y=10: stop above it
+    assert ys and min(ys) > 10 and 10 not in ys
+    assert 60 in ys
+    s.update(torch.tensor([tk.coord_token(20)]))                  # (30, 20)
+    ok, _ = s.allowed(LEFT)
+    xs = ok[0, tk.COORD_BASE:].nonzero().flatten().tolist()
+    assert 60 not in xs and 40 in xs and 50 not in xs             # crossing x=50 would touch the path
+
+
+def test_an_l_shaped_boundary_last_free_space_is_its_notch():
+    b = l_shaped_plan().boundary
+    s = PlanState([b], "cpu", LOOSE)
+    ok, _ = feed(s, room(0, 20, 20, 120, 20, 120, 60, 20, 60) + [tk.room_token(7)])
+    assert not ok[0, tk.EOS]                                       # the arm above is free: not yet
+    ok, _ = feed(s, [tk.coord_token(v) for v in (20, 60, 80, 60, 80, 120, 20, 120)])
+    assert s.closable[0] and ok[0, tk.EOS]                         # covered: the plan may end
+    assert not ok[0, tk.COORD_BASE + 81]
+
+
+def test_the_end_rule_waits_for_room_sized_free_space():
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", RoomSizes([100] * 13, [10] * 13), gap=1)
+    ok, _ = feed(s, room(0, 0, 0, 100, 0, 100, 95, 0, 95))
+    assert ok[0, tk.EOS]                       # a 5-unit strip is left: too narrow for any room
+    assert not ok[0, tk.ROOM_BASE:tk.COORD_BASE].any()
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", RoomSizes([100] * 13, [10] * 13))
+    ok, _ = feed(s, room(0, 0, 0, 100, 0, 100, 80, 0, 80))
+    assert not ok[0, tk.EOS] and ok[0, tk.room_token(3)]
+
+
+def test_an_edge_leaves_no_sliver_before_a_wall():
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", RoomSizes([100] * 13, [10] * 13))
+    ok, _ = feed(s, room(0, 0, 0, 100, 0, 100))
+    ys = set(ok[0, tk.COORD_BASE:].nonzero().flatten().tolist())
+    assert 100 in ys and 90 in ys and not ys & set(range(91, 100))   # the wall, or 10 before it
+
+
+def test_rooms_keep_their_minimum_width_and_area():
+    sizes = RoomSizes([100] * 13, [10] * 13)
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes)
+    feed(s, room(3, 0, 0, 100, 0, 100, 5, 0, 5))
+    assert not s.closable[0]                                       # a 5-unit sliver may not close
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes)
+    feed(s, room(3, 0, 0, 100, 0, 100, 5, 10, 5, 10, 20, 0, 20))
+    assert s.closable[0]                                           # with a 10 x 20 end it holds a 10-square
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", RoomSizes([400] * 13, [5] * 13))
+    feed(s, room(3, 0, 0, 10, 0, 10, 10, 0, 10))
+    assert not s.closable[0]                                       # 100 cells < 400: too small
+    assert largest_square(np.pad(np.ones((5, 40), bool), 2)) == 5
+
+
+def test_a_stuck_room_is_rolled_back_and_its_start_forbidden():
+    # an untrained model wanders: rooms get stuck and are rolled back, and yet every plan is valid
+    torch.manual_seed(0)
+    m = build_model(MODEL_PRESETS["smoke"]).eval()
+    prompt = l_shaped_plan()
+    stats: dict = {}
+    seq = generate_ids(m, [tk.encode_ids(prompt, rooms=False, eos=False)], "constrained", boundaries=[prompt.boundary],
+                       sizes=LOOSE, stats=stats, max_retries=3)[0]
+    assert stats["rolled_back"][0] >= 1
+    plan = tk.decode(seq)
+    assert plan_geometry([plan])[0].valid and plan_geometry([plan])[0].no_overlap
+
+
+def test_rollback_state_is_clean():
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE)
+    feed(s, room(0, 10, 10, 50, 10, 50, 50))
+    assert bool(s.rollback(torch.tensor([0]))[0])
+    assert not s.in_room[0] and not s.visited[0].any() and s.forbidden[0, 10, 10]
+    ok, _ = s.allowed(LEFT)
+    assert ok[0, tk.ROOM_BASE:tk.COORD_BASE].all() and not ok[0, tk.EOS]   # no room yet: no EOS
+    ok, _ = feed(s, [tk.room_token(0), tk.coord_token(10)])
+    assert not ok[0, tk.COORD_BASE + 10] and not ok[0, tk.COORD_BASE + 12] and ok[0, tk.COORD_BASE + 13]
+
+
+def _untrained_valid_and_overlap_free(prompts):
+    torch.manual_seed(0)
+    m = build_model(MODEL_PRESETS["smoke"]).eval()
+    recs = generate(m, prompts, decoding="constrained", progress=False, batch_size=64)
+    plans = as_plans(recs)
+    assert all(p is not None for p in plans), [r.get("error") for r in recs if "error" in r][:3]
+    geo = plan_geometry(plans)
+    assert all(g.valid for g in geo) and all(g.no_overlap for g in geo)
+
+
+def test_untrained_model_gives_only_valid_overlap_free_plans_on_synthetic_prompts():
+    rng = random.Random(3)
+    _untrained_valid_and_overlap_free([guillotine_plan(rng, 4, f"s{i}") for i in range(16)] + [l_shaped_plan()])
+
+
+@pytest.mark.rplan
+def test_untrained_model_gives_only_valid_overlap_free_plans_on_real_prompts(real_plans):
+    _untrained_valid_and_overlap_free(real_plans[:64])
+
+
+def test_best_of_n_prefers_coverage_then_lower_cost():
+    b = rect(0, 0, 100, 100)
+    door = FrontDoor((0, 10), (0, 20))
+    half = FloorPlan(b, door, (Room(RoomType.LIVING, rect(0, 0, 100, 50)),), "p").to_dict()
+    near = FloorPlan(b, door, (Room(RoomType.LIVING, rect(0, 0, 100, 50)), Room(RoomType.BATHROOM, rect(0, 50, 100, 100))), "p").to_dict()
+    far = FloorPlan(b, door, (Room(RoomType.LIVING, rect(0, 0, 100, 40)), Room(RoomType.BALCONY, rect(0, 40, 100, 60)),
+                              Room(RoomType.BATHROOM, rect(0, 60, 100, 100))), "p").to_dict()
+    bad = {"id": "p", "error": "missing_eos: cut off"}
+    assert select_best([bad, half, far, near]) is near     # both cover fully: near costs 0
+    assert select_best([bad, half]) is half
+    assert select_best([bad]) is bad
+    with pytest.raises(ValueError, match="selection"):
+        select_best([half], "largest")
+
+
+def test_boundary_cells():
+    m = boundary_cells(l_shaped_plan().boundary)
+    assert m[20, 20] and m[59, 119] and not m[60, 119] and m[119, 79] and not m[119, 80]
