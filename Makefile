@@ -32,7 +32,7 @@ test: setup
 test-fast: setup
 	MPLBACKEND=Agg $(PY) -m pytest -n $(JOBS) -m "not slow and not rplan" tests
 
-# CI mechanics from DESIGN.md: py:percent -> ipynb -> papermill (smoke) -> nbval-lax.
+# Notebook CI mechanics (docs/notebooks.md): py:percent -> ipynb -> papermill (smoke) -> nbval-lax.
 notebooks: setup
 	VENV=$(VENV) notebooks/run_all.sh smoke
 

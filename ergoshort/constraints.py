@@ -185,6 +185,7 @@ class PlanState:
         self.min_area = torch.tensor(self.sizes.min_area, device=device)
         self.min_width = torch.tensor(self.sizes.min_width, device=device)
         self.max_vertices = max_vertices
+        self.steer_vertices = 12          # 90th percentile of real rooms' vertex counts: 10
         self.gap = self.sizes.smallest_width if gap is None else gap   # the narrowest leftover an edge may leave
         self.free = torch.from_numpy(np.stack([boundary_cells(b) for b in boundaries])).to(device)
         self.visited = torch.zeros(B, N, N, dtype=torch.bool, device=device)
@@ -311,6 +312,10 @@ class PlanState:
                 break
         return out
 
+    def _steer(self, wants_end, remaining, n_v):
+        steer = (remaining < 8) | (n_v >= self.steer_vertices)
+        return steer if wants_end is None else steer | wants_end
+
     def allowed(self, remaining: torch.Tensor, wants_end: torch.Tensor | None = None):
         """(mask (B, V) of allowed tokens, stuck rows). `remaining`: tokens left before the
         context ends. `wants_end`: rows where the model's top token ends the room; there, a
@@ -362,7 +367,7 @@ class PlanState:
         if horiz_x.any():
             h = self.horizontal_targets() & (horiz_x & budget)[:, None]
             at_first = self.v[None] == self.first_x[:, None]
-            steer = (wants_end if wants_end is not None else torch.zeros_like(horiz_x)) | (remaining < 8)
+            steer = self._steer(wants_end, remaining, n_v)
             prefer = steer[:, None] & (h & at_first).any(1, keepdim=True)
             cx |= torch.where(prefer, h & at_first, h)
         vt = self.vertical_targets() if (vert_x | vert_y).any() else None
@@ -378,6 +383,10 @@ class PlanState:
         if vert_y.any():
             cy |= vert_y[:, None] & vt
         ok[:, coords] = cx | cy
+        # closing autopilot: a room the model wants to end, that is long, or short of context,
+        # closes the moment it can
+        close_now = self.closable & self._steer(wants_end, remaining, n_v)
+        ok[close_now, tk.COORD_BASE:] = False
         stuck = live & ~ok.any(1)
         if wants_end is not None:   # the model ends the room where it cannot close: a dead end
             stuck |= live & wants_end & vert_x & (n_v >= 4) & (self.prev_x == self.first_x) & ~self.closable

@@ -19,19 +19,22 @@ def prompts_key(prompts: Sequence[FloorPlan]) -> str:
 
 
 def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "greedy",
-              cache: Path | None = None, batch_size: int = 64, progress: bool = True) -> list[dict]:
+              cache: Path | None = None, batch_size: int = 64, progress: bool = True, samples: int = 1) -> list[dict]:
     """Generated records for the prompts, from `build/generated` when the same model file and
-    prompts were already decoded."""
+    prompts were already decoded. `samples` > 1: best of N constrained samples."""
     from .generate import generate, write_generated
     from .model import load_model, resolve
     folder = resolve(model_name)
     weights = (folder / "model.safetensors").stat()
+    if samples > 1:
+        decoding = f"best{samples}"
     tag = f"{Path(str(model_name)).name}_{decoding}_{len(prompts)}_{prompts_key(prompts)}_{int(weights.st_mtime)}"
     cache = cache or paths.BUILD / "generated"
     path = cache / f"{tag}.jsonl"
     if path.exists():
         return [obj for _, obj, _ in iter_records(path)]
-    recs = generate(load_model(model_name), prompts, decoding=decoding, batch_size=batch_size, progress=progress)
+    recs = generate(load_model(model_name), prompts, decoding="constrained" if samples > 1 else decoding,
+                    batch_size=batch_size, progress=progress, samples=samples)
     write_generated(path, recs)
     return recs
 

@@ -51,7 +51,7 @@ _LABELS = {
     RoomType.BALCONY: "balcony", RoomType.ENTRANCE: "entrance", RoomType.STORAGE: "storage",
     RoomType.WALL_IN: "wall-in",
 }
-# The paper's \definecolor lines (what_a_comfortable_world.tex, lines 38-50).
+# The paper's room colours (its LaTeX \definecolor lines).
 _COLORS = {
     RoomType.LIVING: "#A6C8E0", RoomType.MASTER: "#F4B6A6", RoomType.KITCHEN: "#B8D8BA",
     RoomType.BATHROOM: "#F2C1C1", RoomType.DINING: "#C6B7E2", RoomType.CHILD: "#D3B8AE",

@@ -58,7 +58,7 @@ def sequence_length(n_boundary: int, room_sizes) -> int:
     """Tokens of a whole plan (BOS ... EOS) from its boundary's and rooms' vertex counts.
 
     >>> sequence_length(4, [4, 6])
-    36
+    38
     """
     return 1 + segment_length(n_boundary) + segment_length(2) + sum(segment_length(n) for n in room_sizes) + 1
 
