@@ -26,7 +26,8 @@ res = {}
 runs = {"greedy": dict(decoding="greedy"), "constrained": dict(decoding="constrained"),
         f"best_of_{a.samples}": dict(samples=a.samples)}
 for name, kw in runs.items():
-    generate(model, prompts[: a.batch // max(kw.get("samples", 1), 1) or 1], batch_size=a.batch, progress=False, **kw)
+    warm = prompts[:max(a.batch // kw.get("samples", 1), 1)]      # one batch of sequences
+    generate(model, warm, batch_size=a.batch, progress=False, **kw)
     if a.device.startswith("cuda"):
         torch.cuda.synchronize()
     stats: dict = {}

@@ -37,7 +37,6 @@ from . import tokens as tk
 from .plan import GRID, RoomType
 
 N = GRID
-_BIG = 10 ** 6
 
 
 # --- room sizes ---------------------------------------------------------------------------
@@ -50,10 +49,6 @@ class RoomSizes:
     min_area: list[int]
     min_width: list[int]
     source: str = "default"
-
-    @property
-    def smallest_area(self) -> int:
-        return min(self.min_area)
 
     @property
     def smallest_width(self) -> int:
@@ -106,13 +101,20 @@ def largest_square(mask: np.ndarray | torch.Tensor) -> int:
     return lo
 
 
-def holds_squares(masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
-    """(n,) bool: mask i holds a widths[i] x widths[i] square of cells."""
-    out = torch.ones(masks.shape[0], dtype=torch.bool, device=masks.device)
+def _per_width(fn, masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
+    """fn(masks[i], widths[i]) for every i, one call per distinct width."""
+    out = None
     for w in widths.unique().tolist():
         sel = (widths == w).nonzero().squeeze(1)
-        out[sel] = holds_square(masks[sel], int(w))
+        part = fn(masks[sel], int(w))
+        out = part.new_zeros((masks.shape[0],) + part.shape[1:]) if out is None else out
+        out[sel] = part
     return out
+
+
+def holds_squares(masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
+    """(n,) bool: mask i holds a widths[i] x widths[i] square of cells."""
+    return _per_width(holds_square, masks, widths)
 
 
 def _shifted(e: torch.Tensor, dx: int, dy: int) -> torch.Tensor:
@@ -265,11 +267,7 @@ class PlanState:
         its type's minimum width up-right of it, and not a start that was rolled back."""
         free = self.free[rows]
         half = (self.min_width[self.room_type[rows]] // 2).clamp_min(1)
-        ok = free.clone()
-        for w in half.unique().tolist():
-            sel = (half == w).nonzero().squeeze(1)
-            ok[sel] = square_corners(free[sel], int(w))
-        return ok & ~self.forbidden[rows]
+        return _per_width(square_corners, free, half) & ~self.forbidden[rows]
 
     def _close_check(self, rows: torch.Tensor) -> torch.Tensor:
         """For rows whose path stands at the first vertex's x after an even number (>= 4) of

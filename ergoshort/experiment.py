@@ -26,15 +26,14 @@ def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "gr
     from .model import load_model, resolve
     folder = resolve(model_name)
     weights = (folder / "model.safetensors").stat()
-    if samples > 1:
-        decoding = f"best{samples}"
-    tag = f"{Path(str(model_name)).name}_{decoding}_{len(prompts)}_{prompts_key(prompts)}_{int(weights.st_mtime)}"
+    how = f"best{samples}" if samples > 1 else decoding
+    tag = f"{Path(str(model_name)).name}_{how}_{len(prompts)}_{prompts_key(prompts)}_{int(weights.st_mtime)}"
     cache = cache or paths.BUILD / "generated"
     path = cache / f"{tag}.jsonl"
     if path.exists():
         return [obj for _, obj, _ in iter_records(path)]
-    recs = generate(load_model(model_name), prompts, decoding="constrained" if samples > 1 else decoding,
-                    batch_size=batch_size, progress=progress, samples=samples)
+    recs = generate(load_model(model_name), prompts, decoding=decoding, batch_size=batch_size, progress=progress,
+                    samples=samples)
     write_generated(path, recs)
     return recs
 

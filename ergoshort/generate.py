@@ -49,6 +49,15 @@ def _left_padded(prompts: list[list[int]], dev):
     return ids.to(dev), mask.to(dev), xy.to(dev), vx.to(dev), pos.to(dev), run.to(dev)
 
 
+def _append(seqs, tok, lengths, finished, max_len):
+    """Append each unfinished row's token; (new lengths, new finished)."""
+    for i, t in enumerate(tok.tolist()):
+        if not finished[i]:
+            seqs[i].append(t)
+    lengths = lengths + (~finished).long()
+    return lengths, finished | (tok == tk.EOS) | (lengths >= max_len)
+
+
 def _step(model, tok, run, mask, pos, cache):
     nxy, nvx = tk.next_indices(run)
     out = model(input_ids=tok[:, None], xy_ids=nxy[:, None], vertex_ids=nvx[:, None], attention_mask=mask,
@@ -84,11 +93,7 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
         logits = logits.float()
         tok = logits.argmax(-1) if decoding == "greedy" else _sample(logits, temperature, top_p, gen)
         tok = torch.where(finished, torch.full_like(tok, tk.PAD), tok)
-        for i, t in enumerate(tok.tolist()):
-            if not finished[i]:
-                seqs[i].append(t)
-        lengths = lengths + (~finished).long()
-        finished = finished | (tok == tk.EOS) | (lengths >= max_len)
+        lengths, finished = _append(seqs, tok, lengths, finished, max_len)
         if bool(finished.all()):
             break
         run = torch.where(tk.is_coord(tok), run + 1, 0)
@@ -148,11 +153,7 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
         new_room = tk.is_room_type(tok)
         room_logits[new_room] = logits[new_room]
         state.update(tok)
-        for i, t in enumerate(tok.tolist()):
-            if not finished[i]:
-                seqs[i].append(t)
-        lengths = lengths + (~finished).long()
-        finished = finished | (tok == tk.EOS) | (lengths >= max_len)
+        lengths, finished = _append(seqs, tok, lengths, finished, max_len)
         if bool(finished.all()):
             break
         run = torch.where(tk.is_coord(tok), run + 1, 0)
