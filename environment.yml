@@ -24,4 +24,6 @@ dependencies:
       - nbval==0.11.0
       - ipykernel==6.29.5
       - ipywidgets==8.1.9
+      - ezdxf==1.4.5
+      - ifcopenshell==0.9.0.post1
       - -e .

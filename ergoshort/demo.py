@@ -67,6 +67,7 @@ def run_demo(a) -> int:
     out = a.out or paths.FIGURES / "demo.png"
     for p in save_figure(fig, out):
         print(f"wrote {p}")
+    export_demo_plans(gen, paths.BUILD / "demo")
 
     source = paths.rplan_source()
     if source is not None and source.exists():
@@ -81,3 +82,20 @@ def run_demo(a) -> int:
         tables = {name: table_for(gen[name] + scratch[name]) for name in models}
     print(format_table(tables))
     return 0
+
+
+def export_demo_plans(gen: dict, out) -> None:
+    """The demo's plans in every export format, under build/demo/<model>/<format>/ (the demo's
+    own folder: rewritten on every run)."""
+    from .export import FORMATS, ExportError, export_plans
+    for name, recs in gen.items():
+        plans = [FloorPlan.from_dict(r) for r in recs if "error" not in r]
+        folder = out / name.split("(")[-1].rstrip(")")
+        done = []
+        for fmt in FORMATS:
+            try:
+                export_plans(plans, folder / fmt, fmt, force=True)
+                done.append(fmt)
+            except ExportError as e:
+                print(f"note: {e}", file=sys.stderr)
+        print(f"wrote {len(plans)} plans of {name} as {', '.join(done)} to {folder}")

@@ -1,0 +1,349 @@
+"""Plans out to the tools architects use: SVG, GeoJSON, DXF and IFC, all in metres.
+
+Coordinates. A plan lives on RPLAN's 256 grid with y growing downwards (image rows). Every
+export converts a grid point (x, y) to metres as
+
+    X = x * scale,   Y = (256 - y) * scale        (scale = 18/256 m per unit by default)
+
+so the plan sits in the positive quadrant with y pointing up (north), as CAD and GIS expect, and
+looks the same as in the project's figures. SVG keeps its own y-down axis and simply draws the
+plan as the figures do (1 SVG user unit = 1 m). Room polygons come out counter-clockwise (y up).
+
+DXF needs `ezdxf` and IFC needs `ifcopenshell` (the `export` extra); SVG and GeoJSON need nothing.
+See docs/export.md for what each file holds.
+"""
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Callable, Iterable
+
+from .plan import GRID, METRES_PER_UNIT, FloorPlan, RoomType, atomic_write_text, iter_records, PlanError
+
+FORMATS = ("svg", "geojson", "dxf", "ifc")
+SUFFIX = {"svg": ".svg", "geojson": ".geojson", "dxf": ".dxf", "ifc": ".ifc"}
+STOREY_HEIGHT_M = 2.8      # IfcSpace extrusion (a typical residential floor-to-ceiling height)
+DOOR_HEIGHT_M = 2.1        # IfcDoor overall height
+DOOR_COLOUR = "#D62728"    # as in the figures
+# GeoJSON (RFC 7946) only knows WGS 84 longitude/latitude; these files are in a local engineering
+# frame instead and say so with the 2008 spec's named-CRS member, so no tool mistakes them for degrees.
+LOCAL_CRS = {"type": "name", "properties": {"name": "ergoshort:local-metres (x east, y north, origin at "
+                                                   "the grid's lower-left corner)"}}
+
+
+class ExportError(RuntimeError):
+    """An export that cannot be done (a missing library, an existing file); the message says which."""
+
+
+def parse_scale(text: str | float) -> float:
+    """Metres per grid unit from '18/256', '0.0703125' or a number.
+
+    >>> parse_scale("18/256")
+    0.0703125
+    >>> parse_scale("0")
+    Traceback (most recent call last):
+    ...
+    ValueError: --scale-m must be a positive number or fraction like 18/256, got '0'
+    """
+    try:
+        value = float(Fraction(str(text).strip()))
+    except (ValueError, ZeroDivisionError):
+        value = 0.0
+    if not value > 0:
+        raise ValueError(f"--scale-m must be a positive number or fraction like 18/256, got {text!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Frame:
+    """Grid -> metres, y up."""
+    scale: float = METRES_PER_UNIT
+
+    def point(self, p) -> tuple[float, float]:
+        return (p[0] * self.scale, (GRID - p[1]) * self.scale)
+
+    def ring(self, pts) -> list[tuple[float, float]]:
+        """Counter-clockwise in the y-up frame (the flip turns the canonical ring around)."""
+        ring = [self.point(p) for p in pts]
+        if _signed_area(ring) < 0:
+            ring.reverse()
+        return ring
+
+
+def _signed_area(ring) -> float:
+    return 0.5 * sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(ring, ring[1:] + ring[:1]))
+
+
+def room_area_m2(plan: FloorPlan, i: int, scale: float = METRES_PER_UNIT) -> float:
+    """The room's shapely area in square metres (the value every format records)."""
+    return plan.room_polygons()[i].area * scale * scale
+
+
+def type_name(t: RoomType) -> str:
+    """The short name used in programmes and exports: 'kitchen', 'second', 'wall_in'."""
+    return RoomType(t).name.lower()
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.10f}".rstrip("0").rstrip(".")
+
+
+# --- SVG -------------------------------------------------------------------------------------
+
+def to_svg(plan: FloorPlan, scale: float = METRES_PER_UNIT) -> str:
+    """A standalone SVG at 1:100 (1 m = 10 mm on paper); user units are metres, y down."""
+    from xml.sax.saxutils import escape, quoteattr
+    xs = [p[0] for p in plan.boundary]
+    ys = [p[1] for p in plan.boundary]
+    pad = 1.0
+    x0, y0 = min(xs) * scale - pad, min(ys) * scale - pad
+    w, h = (max(xs) - min(xs)) * scale + 2 * pad, (max(ys) - min(ys)) * scale + 2 * pad + 1.0
+    pts = lambda ring: " ".join(f"{_fmt(x * scale)},{_fmt(y * scale)}" for x, y in ring)  # noqa: E731
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{_fmt(w * 10)}mm" height="{_fmt(h * 10)}mm" '
+           f'viewBox="{_fmt(x0)} {_fmt(y0)} {_fmt(w)} {_fmt(h)}" data-units="m" data-scale-m="{_fmt(scale)}">',
+           f"<title>{escape(plan.id or 'plan')}</title>",
+           '<g id="rooms" stroke="#444444" stroke-width="0.04" font-family="sans-serif" font-size="0.32" '
+           'text-anchor="middle">']
+    polys = plan.room_polygons()
+    for i, (room, poly) in enumerate(zip(plan.rooms, polys)):
+        area = poly.area * scale * scale
+        t = RoomType(room.type)
+        out.append(f'<polygon class="room" data-index="{i}" data-type={quoteattr(type_name(t))} '
+                   f'data-rplan-type="{int(t)}" data-area-m2="{area!r}" fill="{t.color}" '
+                   f'points="{pts(room.polygon)}"/>')
+        c = poly.representative_point() if not poly.is_empty else None
+        if c is not None and not c.is_empty:
+            cx, cy = c.x * scale, c.y * scale
+            out.append(f'<text x="{_fmt(cx)}" y="{_fmt(cy)}" stroke="none" fill="#222222">{escape(t.label)}'
+                       f'<tspan x="{_fmt(cx)}" dy="0.38">{area:.1f} m²</tspan></text>')
+    out.append("</g>")
+    out.append(f'<polygon id="boundary" fill="none" stroke="#000000" stroke-width="0.12" '
+               f'points="{pts(plan.boundary)}"/>')
+    (ax, ay), (bx, by) = plan.door.points
+    out.append(f'<line id="door" x1="{_fmt(ax * scale)}" y1="{_fmt(ay * scale)}" x2="{_fmt(bx * scale)}" '
+               f'y2="{_fmt(by * scale)}" stroke="{DOOR_COLOUR}" stroke-width="0.25"/>')
+    # Scale bar: 1 m ticks, as long as fits (at most 5 m), under the plan.
+    n = max(1, min(5, int(w - 2 * pad)))
+    sx, sy = x0 + pad, y0 + h - 0.6
+    out.append('<g id="scale-bar" font-family="sans-serif" font-size="0.3">')
+    for k in range(n):
+        out.append(f'<rect x="{_fmt(sx + k)}" y="{_fmt(sy)}" width="1" height="0.15" '
+                   f'fill="{"#000000" if k % 2 == 0 else "#FFFFFF"}" stroke="#000000" stroke-width="0.02"/>')
+    out.append(f'<text x="{_fmt(sx + n + 0.2)}" y="{_fmt(sy + 0.15)}">{n} m</text></g>')
+    out.append("</svg>\n")
+    return "\n".join(out)
+
+
+# --- GeoJSON ---------------------------------------------------------------------------------
+
+def to_geojson(plan: FloorPlan, scale: float = METRES_PER_UNIT) -> dict:
+    """A FeatureCollection: one Polygon per room, the boundary (Polygon) and the door (LineString)."""
+    f = Frame(scale)
+    closed = lambda ring: [list(p) for p in ring] + [list(ring[0])]  # noqa: E731
+    feats = []
+    for i, (room, poly) in enumerate(zip(plan.rooms, plan.room_polygons())):
+        t = RoomType(room.type)
+        feats.append({"type": "Feature", "id": f"room-{i}",
+                      "geometry": {"type": "Polygon", "coordinates": [closed(f.ring(room.polygon))]},
+                      "properties": {"kind": "room", "index": i, "type": type_name(t), "label": t.label,
+                                     "rplan_type": int(t), "area_m2": poly.area * scale * scale}})
+    feats.append({"type": "Feature", "id": "boundary",
+                  "geometry": {"type": "Polygon", "coordinates": [closed(f.ring(plan.boundary))]},
+                  "properties": {"kind": "boundary", "area_m2": plan.boundary_polygon().area * scale * scale}})
+    feats.append({"type": "Feature", "id": "door",
+                  "geometry": {"type": "LineString", "coordinates": [list(f.point(p)) for p in plan.door.points]},
+                  "properties": {"kind": "door", "width_m": plan.door_segment().length * scale}})
+    return {"type": "FeatureCollection", "name": plan.id, "crs": LOCAL_CRS, "units": "m", "features": feats}
+
+
+# --- DXF -------------------------------------------------------------------------------------
+
+def _need(module: str, fmt: str):
+    import importlib
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ExportError(f"{fmt} export needs {module.split('.')[0]}: pip install -e '.[export]'") from None
+
+
+def layer_name(t: RoomType) -> str:
+    return f"ROOM-{RoomType(t).name}"
+
+
+def to_dxf(plan: FloorPlan, path: str | Path, scale: float = METRES_PER_UNIT) -> None:
+    """DXF R2010 in metres: a layer per room type (in its colour) with closed LWPOLYLINEs and TEXT
+    labels, the boundary on BOUNDARY and the door on DOOR."""
+    ezdxf = _need("ezdxf", "DXF")
+    from ezdxf import units
+    from ezdxf.enums import TextEntityAlignment
+    f = Frame(scale)
+    doc = ezdxf.new("R2010")
+    doc.units = units.M
+    doc.header["$MEASUREMENT"] = 1  # metric
+    msp = doc.modelspace()
+
+    def layer(name, hex_colour):
+        if name not in doc.layers:
+            lay = doc.layers.add(name)
+            lay.rgb = tuple(int(hex_colour[k:k + 2], 16) for k in (1, 3, 5))
+        return name
+
+    for i, (room, poly) in enumerate(zip(plan.rooms, plan.room_polygons())):
+        t = RoomType(room.type)
+        name = layer(layer_name(t), t.color)
+        msp.add_lwpolyline(f.ring(room.polygon), close=True, dxfattribs={"layer": name})
+        c = poly.representative_point()
+        if not c.is_empty:
+            msp.add_text(f"{t.label} {poly.area * scale * scale:.1f} m2", height=0.25,
+                         dxfattribs={"layer": name}).set_placement(f.point((c.x, c.y)),
+                                                                  align=TextEntityAlignment.MIDDLE_CENTER)
+    msp.add_lwpolyline(f.ring(plan.boundary), close=True, dxfattribs={"layer": layer("BOUNDARY", "#000000")})
+    msp.add_line(*[f.point(p) for p in plan.door.points], dxfattribs={"layer": layer("DOOR", DOOR_COLOUR)})
+    doc.saveas(path)
+
+
+# --- IFC -------------------------------------------------------------------------------------
+
+def to_ifc(plan: FloorPlan, path: str | Path, scale: float = METRES_PER_UNIT,
+           storey_height: float = STOREY_HEIGHT_M) -> None:
+    """IFC4 in metres: project / site / building / storey; an IfcSpace per room (Name 'room i',
+    LongName its type) extruded to `storey_height`, with its net floor area; an IfcDoor at the
+    front door; the boundary as the storey's FootPrint curve."""
+    ifcopenshell = _need("ifcopenshell", "IFC")
+    for sub in ("root", "unit", "context", "aggregate", "profile", "geometry", "spatial", "pset"):
+        _need(f"ifcopenshell.api.{sub}", "IFC")
+    api = ifcopenshell.api
+    f = Frame(scale)
+    m = ifcopenshell.file(schema="IFC4")
+    project = api.root.create_entity(m, ifc_class="IfcProject", name=plan.id or "ergoshort plan")
+    api.unit.assign_unit(m, units=[api.unit.add_si_unit(m, unit_type=u)
+                                   for u in ("LENGTHUNIT", "AREAUNIT", "VOLUMEUNIT")])
+    model = api.context.add_context(m, context_type="Model")
+    body = api.context.add_context(m, context_type="Model", context_identifier="Body",
+                                   target_view="MODEL_VIEW", parent=model)
+    plan_ctx = api.context.add_context(m, context_type="Plan")
+    footprint = api.context.add_context(m, context_type="Plan", context_identifier="FootPrint",
+                                        target_view="PLAN_VIEW", parent=plan_ctx)
+    site = api.root.create_entity(m, ifc_class="IfcSite", name="site")
+    building = api.root.create_entity(m, ifc_class="IfcBuilding", name="apartment")
+    storey = api.root.create_entity(m, ifc_class="IfcBuildingStorey", name="apartment floor")
+    api.aggregate.assign_object(m, products=[site], relating_object=project)
+    api.aggregate.assign_object(m, products=[building], relating_object=site)
+    api.aggregate.assign_object(m, products=[storey], relating_object=building)
+    for product in (site, building, storey):
+        api.geometry.edit_object_placement(m, product=product)
+    ring = f.ring(plan.boundary)
+    curve = m.createIfcPolyline([m.createIfcCartesianPoint(p) for p in ring + ring[:1]])
+    api.geometry.assign_representation(m, product=storey, representation=m.createIfcShapeRepresentation(
+        footprint, "FootPrint", "Curve2D", [curve]))
+    spaces = []
+    for i, (room, poly) in enumerate(zip(plan.rooms, plan.room_polygons())):
+        t = RoomType(room.type)
+        space = api.root.create_entity(m, ifc_class="IfcSpace", name=f"room {i}")
+        space.LongName = t.label
+        space.ObjectType = type_name(t)
+        api.geometry.edit_object_placement(m, product=space)
+        r = f.ring(room.polygon)
+        profile = api.profile.add_arbitrary_profile(m, profile=r + r[:1], name=f"room {i}")
+        api.geometry.assign_representation(m, product=space, representation=api.geometry.add_profile_representation(
+            m, context=body, profile=profile, depth=storey_height))
+        qto = api.pset.add_qto(m, product=space, name="Qto_SpaceBaseQuantities")
+        area = poly.area * scale * scale
+        api.pset.edit_qto(m, qto=qto, properties={"NetFloorArea": area, "GrossFloorArea": area,
+                                                  "Height": storey_height})
+        spaces.append(space)
+    if spaces:
+        api.aggregate.assign_object(m, products=spaces, relating_object=storey)
+    door = api.root.create_entity(m, ifc_class="IfcDoor", name="front door")
+    (ax, ay), (bx, by) = [f.point(p) for p in plan.door.points]
+    door.OverallWidth = plan.door_segment().length * scale
+    door.OverallHeight = DOOR_HEIGHT_M
+    import numpy as np
+    matrix = np.eye(4)
+    matrix[:3, 3] = [(ax + bx) / 2, (ay + by) / 2, 0.0]
+    api.geometry.edit_object_placement(m, product=door, matrix=matrix)
+    api.spatial.assign_container(m, products=[door], relating_structure=storey)
+    m.write(str(path))
+
+
+# --- files -----------------------------------------------------------------------------------
+
+def safe_name(plan_id: str, fallback: str) -> str:
+    """A file stem from a plan id: letters, digits, '.', '_' and '-' kept, the rest '_'.
+
+    >>> safe_name("rplan/123 a", "plan-1")
+    'rplan_123_a'
+    >>> safe_name("../..", "plan-7")
+    'plan-7'
+    """
+    stem = re.sub(r"[^A-Za-z0-9._-]", "_", plan_id).strip("._")
+    return stem or fallback
+
+
+WRITERS: dict[str, Callable] = {
+    "svg": lambda plan, path, scale: atomic_write_text(path, [to_svg(plan, scale)]),
+    "geojson": lambda plan, path, scale: atomic_write_text(path, [json.dumps(to_geojson(plan, scale), indent=1) + "\n"]),
+    "dxf": lambda plan, path, scale: to_dxf(plan, path, scale),
+    "ifc": lambda plan, path, scale: to_ifc(plan, path, scale),
+}
+
+
+def targets(plans: list[FloorPlan], out: str | Path, fmt: str) -> list[Path]:
+    """One file per plan in `out`, named by plan id (made safe and unique)."""
+    if fmt not in WRITERS:
+        raise ExportError(f"unknown format {fmt!r}: use one of {', '.join(FORMATS)}")
+    used: set[str] = set()
+    paths = []
+    for n, plan in enumerate(plans, 1):
+        stem = base = safe_name(plan.id, f"plan-{n}")
+        k = 2
+        while stem in used:
+            stem, k = f"{base}-{k}", k + 1
+        used.add(stem)
+        paths.append(Path(out) / (stem + SUFFIX[fmt]))
+    return paths
+
+
+def refuse_existing(paths: list[Path], force: bool) -> None:
+    clash = [t for t in paths if t.exists()]
+    if clash and not force:
+        raise ExportError(f"{clash[0]} exists ({len(clash)} of {len(paths)} files would be replaced; "
+                          f"--force replaces them)")
+
+
+def export_plans(plans: Iterable[FloorPlan], out: str | Path, fmt: str, scale: float = METRES_PER_UNIT,
+                 force: bool = False) -> list[Path]:
+    """Write one file per plan into `out`. Existing files are refused (ExportError, nothing
+    written) unless `force`."""
+    plans = list(plans)
+    paths = targets(plans, out, fmt)
+    if fmt in ("dxf", "ifc"):
+        _need("ezdxf" if fmt == "dxf" else "ifcopenshell", fmt.upper())
+    refuse_existing(paths, force)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    for plan, target in zip(plans, paths):
+        if fmt in ("dxf", "ifc"):   # the libraries write the file themselves: write beside, then rename
+            tmp = target.with_name(f".{target.name}.tmp")
+            WRITERS[fmt](plan, tmp, scale)
+            tmp.replace(target)
+        else:
+            WRITERS[fmt](plan, target, scale)
+    return paths
+
+
+def read_plans_for_export(path: str | Path) -> tuple[list[FloorPlan], list[str]]:
+    """The parsable plans of a JSON Lines file, and the ids (or line numbers) of those skipped."""
+    plans, skipped = [], []
+    for n, obj, err in iter_records(path):
+        pid = str(obj.get("id", "")) if isinstance(obj, dict) else ""
+        if err is None and isinstance(obj, dict) and "error" not in obj:
+            try:
+                plans.append(FloorPlan.from_dict(obj, where=f"{path}:{n}"))
+                continue
+            except PlanError:
+                pass
+        skipped.append(pid or f"line {n}")
+    return plans, skipped
