@@ -61,14 +61,21 @@ def split_of(digest: str, seed: int) -> str:
     return SPLITS[-1][0]
 
 
+OUTPUTS = ("train.jsonl", "valid.jsonl", "test.jsonl", "dropped.jsonl", "manifest.json")   # what prepare writes
+
+
 def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, workers: int = 1,
             seed: int = 0, chunk: int = 64, progress: bool = True, drop_imperfect: bool = False) -> dict:
     """Convert a source into out/{train,valid,test}.jsonl, out/dropped.jsonl and out/manifest.json."""
     t0 = time.time()
     source = open_source(source_path)
     items = source.items()
-    if limit:
+    if limit is not None:
+        if limit < 1:
+            raise SourceError(f"limit must be at least 1, got {limit}")
         items = items[:limit]
+    if not items:
+        raise SourceError(f"{source_path}: holds no plans (no PNG members / records)")
     chunks = [items[i:i + chunk] for i in range(0, len(items), chunk)]
     results = []
     bar = tqdm(total=len(items), desc="vectorising", unit="plan", disable=not progress)

@@ -70,6 +70,27 @@ def _plan_id(name: str) -> str:
     return Path(name).stem
 
 
+def unique_ids(items: list[str], root: str | Path | None = None) -> dict[str, str]:
+    """Plan ids from member names: the file stem, or, where two members in different folders
+    share a stem, the path below `root` without its suffix (so no two plans share an id).
+
+    >>> unique_ids(["a/1.png", "b/1.png", "c/2.png"])
+    {'a/1.png': 'a/1', 'b/1.png': 'b/1', 'c/2.png': '2'}
+    """
+    from collections import Counter
+    stems = Counter(_plan_id(i) for i in items)
+    out = {}
+    for i in items:
+        if stems[_plan_id(i)] == 1:
+            out[i] = _plan_id(i)
+        else:
+            p = Path(i)
+            if root is not None and p.is_relative_to(root):
+                p = p.relative_to(root)
+            out[i] = p.with_suffix("").as_posix()
+    return out
+
+
 def _sort_key(name: str):
     s = _plan_id(name)
     return (0, int(s), "") if s.isdigit() else (1, 0, s)
@@ -83,9 +104,15 @@ class Source:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
+        self._ids = None
 
     def items(self) -> list[str]:
         raise NotImplementedError
+
+    def plan_id(self, item: str) -> str:
+        if self._ids is None:
+            self._ids = unique_ids(self.items(), self.path)
+        return self._ids[item]
 
     def load(self, item: str) -> tuple[str, np.ndarray]:
         raise NotImplementedError
@@ -106,7 +133,10 @@ class ColourZip(Source):
 
     def _z(self):
         if self._zip is None:
-            self._zip = zipfile.ZipFile(self.path)
+            try:
+                self._zip = zipfile.ZipFile(self.path)
+            except (zipfile.BadZipFile, OSError) as e:
+                raise SourceError(f"{self.path}: not a readable zip file ({e})") from None
         return self._zip
 
     def items(self):
@@ -120,10 +150,10 @@ class ColourZip(Source):
 
     def load(self, item):
         name = f"{self.path}:{item}"
-        return _plan_id(item), colour_to_categories(_decode_png(self.raw_bytes(item), "RGB", name), name)
+        return self.plan_id(item), colour_to_categories(_decode_png(self.raw_bytes(item), "RGB", name), name)
 
     def __getstate__(self):
-        return {"path": self.path, "_zip": None}
+        return {"path": self.path, "_zip": None, "_ids": self._ids}
 
 
 class ColourFolder(Source):
@@ -136,14 +166,14 @@ class ColourFolder(Source):
         return Path(item).read_bytes()
 
     def load(self, item):
-        return _plan_id(item), colour_to_categories(_decode_png(self.raw_bytes(item), "RGB", item), item)
+        return self.plan_id(item), colour_to_categories(_decode_png(self.raw_bytes(item), "RGB", item), item)
 
 
 class RawFolder(ColourFolder):
     kind = "rplan-raw-folder"
 
     def load(self, item):
-        return _plan_id(item), raw_to_categories(_decode_png(self.raw_bytes(item), "RGBA", item), item)
+        return self.plan_id(item), raw_to_categories(_decode_png(self.raw_bytes(item), "RGBA", item), item)
 
 
 class Graph2PlanMat(Source):
@@ -186,7 +216,7 @@ class Graph2PlanMat(Source):
             raise SourceError(f"{name}: missing field ({e})") from None
 
     def __getstate__(self):
-        return {"path": self.path, "_data": None}
+        return {"path": self.path, "_data": None, "_ids": None}
 
 
 def rasterise_graph2plan(boundary, rtype, rboundary, name: str = "", size: int = 256) -> np.ndarray:
@@ -239,10 +269,23 @@ def open_source(path: str | Path) -> Source:
     if p.is_file() and p.suffix.lower() == ".mat":
         return Graph2PlanMat(p)
     if p.is_dir():
-        first = next(iter(sorted(p.rglob("*.png"))), None)
-        if first is None:
+        pngs = sorted(p.rglob("*.png"))
+        if not pngs:
             raise SourceError(f"{p}: folder holds no PNG files")
         from PIL import Image
-        with Image.open(first) as im:
-            return RawFolder(p) if im.mode == "RGBA" else ColourFolder(p)
+        raw, colour = None, None       # every file's header: a folder must be one kind
+        for f in pngs:
+            try:
+                with Image.open(f) as im:
+                    mode = im.mode
+            except Exception as e:
+                raise SourceError(f"{f}: not a readable PNG ({type(e).__name__})") from None
+            if mode == "RGBA":
+                raw = raw or f
+            else:
+                colour = colour or f
+            if raw and colour:
+                raise SourceError(f"{p}: mixes raw RPLAN PNGs (4 channels, e.g. {raw.name}) and colour renderings "
+                                  f"(e.g. {colour.name}); point --source at one kind")
+        return RawFolder(p) if raw else ColourFolder(p)
     raise SourceError(f"{p}: unknown source type (expected a .zip, a .mat or a folder of PNGs)")

@@ -4,18 +4,27 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .guard import (UsageError, check_output, device, input_file, non_negative_int, positive_float, positive_int,
+                    probability, run_command, same_path, Parser)
+
 
 def _draw_args(p):
-    p.add_argument("plans", help="plans .jsonl")
+    p.add_argument("plans", type=input_file, help="plans .jsonl")
     p.add_argument("--out", default="figures/plans.png", help="PNG/SVG path (no suffix: both)")
-    p.add_argument("--limit", type=int, default=16)
-    p.add_argument("--cols", type=int, default=4)
+    p.add_argument("--limit", type=positive_int, default=16)
+    p.add_argument("--cols", type=positive_int, default=4)
     p.add_argument("--labels", action="store_true")
+    p.add_argument("--force", action="store_true", help="replace an existing figure")
 
 
 def _draw(a) -> int:
+    from pathlib import Path
+
     from .draw import draw_grid, save_figure, use_headless_backend
     from .plan import read_jsonl
+    out = Path(a.out)
+    for t in ([out] if out.suffix else [out.with_suffix(".png"), out.with_suffix(".svg")]):
+        check_output(t, a.force, inputs=[a.plans])
     use_headless_backend()
     errors: list[str] = []
     plans = read_jsonl(a.plans, skip_errors=True, errors=errors)[: a.limit]
@@ -28,8 +37,9 @@ def _draw(a) -> int:
 
 
 def _evaluate_args(p):
-    p.add_argument("plans", nargs="+", help="one or more plans .jsonl (generated or ground truth)")
+    p.add_argument("plans", nargs="+", type=input_file, help="one or more plans .jsonl (generated or ground truth)")
     p.add_argument("--json", default=None, help="write the metrics as JSON here")
+    p.add_argument("--force", action="store_true", help="replace an existing --json file")
 
 
 def _evaluate(a) -> int:
@@ -38,15 +48,17 @@ def _evaluate(a) -> int:
 
     from .metrics import evaluate, format_table, load_for_evaluation
     from .plan import atomic_write_text
+    if a.json:
+        check_output(a.json, a.force, inputs=a.plans)
     tables = {}
-    for path in a.plans:
+    for path, label in zip(a.plans, _labels(a.plans)):
         problems: list[str] = []
         plans = load_for_evaluation(path, problems)
         for p in problems[:10]:
             print(f"warning: {p} (counted as unparsable)", file=sys.stderr)
         if len(problems) > 10:
             print(f"warning: {len(problems) - 10} more malformed lines", file=sys.stderr)
-        tables[Path(path).stem if len(a.plans) > 1 else "plans"] = evaluate(plans)
+        tables[label] = evaluate(plans)
     print(format_table(tables))
     if a.json:
         data = next(iter(tables.values())).as_dict() if len(tables) == 1 else {k: t.as_dict() for k, t in tables.items()}
@@ -54,10 +66,29 @@ def _evaluate(a) -> int:
     return 0
 
 
+def _labels(paths: list[str]) -> list[str]:
+    """A column name per file: its stem, or more of its path where stems repeat.
+
+    >>> _labels(["a/gen.jsonl", "b/gen.jsonl", "c.jsonl"])
+    ['a/gen', 'b/gen', 'c']
+    >>> _labels(["x.jsonl"])
+    ['plans']
+    """
+    from pathlib import Path
+    if len(paths) == 1:
+        return ["plans"]
+    for depth in range(1, 64):
+        labels = ["/".join(Path(p).with_suffix("").parts[-depth:]) for p in paths]
+        if len(set(labels)) == len(labels):
+            return labels
+    return [str(p) for p in paths]
+
+
 def _demo_args(p):
     p.add_argument("--out", default=None, help="figure path (default figures/demo.png)")
-    p.add_argument("--n", type=int, default=4, help="plans generated from nothing per model")
-    p.add_argument("--eval-limit", type=int, default=256, help="real test prompts evaluated when RPLAN is available")
+    p.add_argument("--n", type=positive_int, default=4, help="plans generated from nothing per model")
+    p.add_argument("--eval-limit", type=positive_int, default=256,
+                   help="real test prompts evaluated when RPLAN is available")
 
 
 def _demo(a) -> int:
@@ -77,8 +108,8 @@ def register(name: str, help_: str, add_args, run) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m ergoshort", description=__doc__)
-    sub = ap.add_subparsers(dest="cmd", required=True, metavar="command")
+    ap = Parser(prog="python -m ergoshort", description=__doc__)
+    sub = ap.add_subparsers(dest="cmd", required=True, metavar="command", parser_class=Parser)
     for name, (help_, add_args, _) in COMMANDS.items():
         add_args(sub.add_parser(name, help=help_, description=help_))
     return ap
@@ -86,14 +117,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     a = build_parser().parse_args(argv)
-    return COMMANDS[a.cmd][2](a)
+    return run_command(COMMANDS[a.cmd][2], a)
 
 
 def _parse_sets(items):
     out = {}
     for s in items or []:
         if "=" not in s:
-            raise SystemExit(f"--set expects key=value, got {s!r}")
+            raise UsageError(f"--set expects key=value, got {s!r}")
         k, v = s.split("=", 1)
         out[k.strip()] = v.strip()
     return out
@@ -109,12 +140,9 @@ def _train_args(p):
 
 
 def _train(a) -> int:
-    from .train import make_config, train
-    try:
-        cfg = make_config(a.preset, _parse_sets(a.set), objective=a.objective, data=a.data, out=a.out)
-    except (KeyError, ValueError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    from .train import check_config, make_config, train
+    cfg = make_config(a.preset, _parse_sets(a.set), objective=a.objective, data=a.data, out=a.out)
+    check_config(cfg)      # before anything is written
     run = train(cfg)
     print(f"run folder: {run}")
     return 0
@@ -125,58 +153,65 @@ register("train", "train a model (objective ce or ergo) on prepared data", _trai
 
 def _generate_args(p):
     p.add_argument("run", help="a shipped model name (ergo, ce), a run folder or a model folder")
-    p.add_argument("--prompts", default=None, help="plans .jsonl whose boundary + door start each sequence "
-                                                  "(omit for whole plans from nothing)")
-    p.add_argument("--n", type=int, default=16, help="plans from nothing when there are no prompts")
-    p.add_argument("--out", required=True, help="generated plans .jsonl")
+    p.add_argument("--prompts", type=input_file, default=None,
+                   help="plans .jsonl whose boundary + door start each sequence (omit for whole plans from nothing)")
+    p.add_argument("--n", type=positive_int, default=16, help="plans from nothing when there are no prompts")
+    p.add_argument("--out", required=True, help="generated plans .jsonl, written batch by batch")
     p.add_argument("--decoding", default="greedy", choices=["greedy", "sample", "constrained", "constrained-sample"],
                    help="greedy (the paper's protocol), sample, constrained (greedy under the validity masks) "
                         "or constrained-sample")
-    p.add_argument("--samples", type=int, default=1,
+    p.add_argument("--samples", type=positive_int, default=1,
                    help="best of N: draw N constrained samples per prompt and keep one (see --select)")
     p.add_argument("--select", default="coverage-then-ergonomic", choices=["coverage-then-ergonomic"],
                    help="best-of-N rule: the valid plan with the largest covered share, ties to the lower ergonomic cost")
-    p.add_argument("--limit", type=int, default=None, help="only the first N prompts")
-    p.add_argument("--batch-size", type=int, default=64)
-    p.add_argument("--temperature", type=float, default=1.0)
-    p.add_argument("--top-p", type=float, default=0.9)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--device", default="cuda" if _cuda() else "cpu")
-
-
-def _cuda() -> bool:
-    try:
-        import torch
-        return torch.cuda.is_available()
-    except Exception:
-        return False
+    p.add_argument("--limit", type=positive_int, default=None, help="only the first N prompts")
+    p.add_argument("--batch-size", type=positive_int, default=64)
+    p.add_argument("--temperature", type=positive_float, default=1.0)
+    p.add_argument("--top-p", type=probability, default=0.9)
+    p.add_argument("--seed", type=non_negative_int, default=0)
+    p.add_argument("--device", type=device, default=None, help="cpu, cuda, cuda:N (default: cuda if present)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--resume", action="store_true", help="keep the plans already in --out and generate the rest")
+    g.add_argument("--force", action="store_true", help="replace an existing --out")
 
 
 def _generate(a) -> int:
-    from .generate import generate, write_generated
-    from .model import CheckpointError, load_model
+    from .generate import append_records, iter_generate, written_ids
+    from .model import load_model
     from .plan import read_jsonl
-    try:
-        model = load_model(a.run, device=a.device)
-    except CheckpointError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    prompts = read_jsonl(a.prompts, limit=a.limit) if a.prompts else None
-    if (a.decoding.startswith("constrained") or a.samples > 1) and prompts is None:
-        print("error: constrained decoding and --samples need --prompts (boundary + door)", file=sys.stderr)
-        return 2
-    if a.samples < 1:
-        print(f"error: --samples must be at least 1, got {a.samples}", file=sys.stderr)
-        return 2
+    check_output(a.out, a.force or a.resume, inputs=[a.prompts])
+    if (a.decoding.startswith("constrained") or a.samples > 1) and a.prompts is None:
+        raise UsageError("constrained decoding and --samples need --prompts (boundary + door)")
+    prompts = read_jsonl(a.prompts, limit=a.limit) if a.prompts else None   # every line checked before decoding
+    if prompts is not None and not prompts:
+        raise UsageError(f"{a.prompts}: holds no prompts")
+    ids = [p.id for p in prompts] if prompts is not None else []
+    if len(set(ids)) != len(ids):
+        dup = next(i for i in ids if ids.count(i) > 1)
+        raise UsageError(f"{a.prompts}: prompt id {dup!r} appears more than once (ids name the generated plans)")
+    import torch
+    model = load_model(a.run, device=a.device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    done = written_ids(a.out) if a.resume else set()
+    if done:
+        print(f"resuming {a.out}: {len(done)} plans already written", file=sys.stderr)
     stats: dict = {}
-    recs = generate(model, prompts, n=a.n, decoding=a.decoding, batch_size=a.batch_size,
-                    temperature=a.temperature, top_p=a.top_p, seed=a.seed, samples=a.samples, select=a.select,
-                    stats=stats)
-    write_generated(a.out, recs)
-    ok = sum("error" not in r for r in recs)
+    n = ok = 0
+    with open(a.out, "a" if a.resume else "w", encoding="utf-8") as f:
+        try:
+            for batch in iter_generate(model, prompts, n=a.n, decoding=a.decoding, batch_size=a.batch_size,
+                                       temperature=a.temperature, top_p=a.top_p, seed=a.seed, samples=a.samples,
+                                       select=a.select, stats=stats, skip=done):
+                append_records(f, batch)
+                n += len(batch)
+                ok += sum("error" not in r for r in batch)
+        except KeyboardInterrupt:
+            print(f"\n{a.out} holds {n + len(done)} finished plans; rerun with --resume to complete it",
+                  file=sys.stderr)
+            raise
     rolled = stats.get("rolled_back")
     extra = f", {sum(rolled) / len(rolled):.2f} rooms rolled back per drawn plan" if rolled else ""
-    print(f"wrote {a.out}: {len(recs)} plans, {ok} parsed ({100 * ok / max(len(recs), 1):.1f}%){extra}")
+    print(f"wrote {a.out}: {n} plans, {ok} parsed ({100 * ok / max(n, 1):.1f}%){extra}"
+          + (f"; {len(done)} kept from before" if done else ""))
     return 0
 
 
@@ -184,11 +219,19 @@ register("generate", "generate plans from a trained model (greedy, sample, const
          _generate_args, _generate)
 
 
+def _percentile(text: str) -> float:
+    v = positive_float(text)
+    if v >= 100:
+        raise argparse.ArgumentTypeError(f"must be below 100, got {text!r}")
+    return v
+
+
 def _room_sizes_args(p):
     p.add_argument("--data", default="data/rplan", help="prepared folder with train.jsonl")
-    p.add_argument("--limit", type=int, default=2000, help="training plans sampled (seeded)")
-    p.add_argument("--percentile", type=float, default=1.0)
+    p.add_argument("--limit", type=positive_int, default=2000, help="training plans sampled (seeded)")
+    p.add_argument("--percentile", type=_percentile, default=1.0)
     p.add_argument("--out", default=None, help="default: the shipped ergoshort/pretrained/room_sizes.json")
+    p.add_argument("--force", action="store_true", help="replace an existing file (the shipped one included)")
 
 
 def _room_sizes(a) -> int:
@@ -201,13 +244,14 @@ def _room_sizes(a) -> int:
     from .constraints import learn_room_sizes
     from .plan import atomic_write_text, read_jsonl
     train = Path(a.data) / "train.jsonl"
-    if not train.exists():
-        print(f"error: {train} not found (run make data first)", file=sys.stderr)
-        return 2
+    if not train.is_file():
+        raise UsageError(f"{train}: not found (run make data first)")
+    out = check_output(Path(a.out) if a.out else paths.PRETRAINED / "room_sizes.json", a.force, inputs=[train])
     plans = read_jsonl(train)
+    if not plans:
+        raise UsageError(f"{train}: holds no plans")
     random.Random(0).shuffle(plans)
     sizes = learn_room_sizes(plans[: a.limit], a.percentile)
-    out = Path(a.out) if a.out else paths.PRETRAINED / "room_sizes.json"
     atomic_write_text(out, [json.dumps(sizes.to_dict(), indent=2) + "\n"])
     print(f"wrote {out}")
     return 0
@@ -216,9 +260,18 @@ def _room_sizes(a) -> int:
 register("room-sizes", "learn the decoder's minimum room sizes from a training split", _room_sizes_args, _room_sizes)
 
 
+def _model_name(text: str) -> str:
+    import re
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}", text) or text in (".", ".."):
+        raise argparse.ArgumentTypeError(f"{text!r}: a model name is letters, digits, '_', '-' and '.', "
+                                         "not a path (it is written to ergoshort/pretrained/NAME)")
+    return text
+
+
 def _export_args(p):
-    p.add_argument("run", help="a run folder")
-    p.add_argument("name", help="shipped model name, e.g. ergo or ce (written to ergoshort/pretrained/NAME)")
+    p.add_argument("run", help="a run folder (holding model/) or a model folder")
+    p.add_argument("name", type=_model_name, help="shipped model name, e.g. ergo or ce (ergoshort/pretrained/NAME)")
+    p.add_argument("--force", action="store_true", help="replace an existing shipped model of that name")
 
 
 def _export(a) -> int:
@@ -228,19 +281,31 @@ def _export(a) -> int:
     from pathlib import Path
 
     from . import paths
-    from .model import load_model, save_model
-    run = Path(a.run)
-    model = load_model(run)
-    extra = json.loads((run / "model" / "ergoshort.json").read_text()) if (run / "model" / "ergoshort.json").exists() else {}
+    from .model import load_model, resolve, save_model
+    src = resolve(a.run)               # a model folder, or a run's model/ (CheckpointError otherwise)
+    run = src.parent if src.name == "model" else src
     dest = paths.PRETRAINED / a.name
     if dest.exists():
-        shutil.rmtree(dest)
-    save_model(model, dest, extra=extra, half=True)
+        if not (dest / "config.json").exists():
+            raise UsageError(f"{dest}: exists and is not a model folder; not replacing it")
+        if not a.force:
+            raise UsageError(f"{dest}: a shipped model of that name exists; --force replaces it")
+        if same_path(dest, src):
+            raise UsageError(f"{dest}: is the model being exported")
+    model = load_model(src)
+    extra = json.loads((src / "ergoshort.json").read_text()) if (src / "ergoshort.json").exists() else {}
+    tmp = paths.PRETRAINED / f".{a.name}.tmp"
+    if tmp.exists():
+        shutil.rmtree(tmp)             # our own leftover from a killed export
+    save_model(model, tmp, extra=extra, half=True)
     if (run / "metrics.jsonl").exists():
-        shutil.copy(run / "metrics.jsonl", dest / "metrics.jsonl")
-    (dest / "generation_config.json").unlink(missing_ok=True)
+        shutil.copy(run / "metrics.jsonl", tmp / "metrics.jsonl")
+    (tmp / "generation_config.json").unlink(missing_ok=True)
+    if dest.exists():
+        shutil.rmtree(dest)
+    tmp.rename(dest)
     size = sum(f.stat().st_size for f in dest.iterdir()) / 1e6
-    print(f"exported {run} -> {dest} ({size:.1f} MB)")
+    print(f"exported {src} -> {dest} ({size:.1f} MB)")
     return 0
 
 
@@ -248,7 +313,7 @@ register("export", "ship a run's weights in half precision as a named model", _e
 
 
 def _export_plan_args(p):
-    p.add_argument("plans", help="plans .jsonl (generated or ground truth)")
+    p.add_argument("plans", type=input_file, help="plans .jsonl (generated or ground truth)")
     p.add_argument("--format", required=True, choices=["svg", "geojson", "dxf", "ifc", "all"],
                    help="svg, geojson, dxf (ezdxf), ifc (ifcopenshell, IFC4) or all four (in subfolders)")
     p.add_argument("--out", required=True, help="folder for one file per plan, named by plan id")
@@ -260,23 +325,24 @@ def _export_plan(a) -> int:
     """Plans to SVG / GeoJSON / DXF / IFC in metres, y up (docs/export.md)."""
     from pathlib import Path
 
-    from .export import FORMATS, ExportError, export_plans, parse_scale, read_plans_for_export, refuse_existing, targets
+    from .export import FORMATS, export_plans, parse_scale, read_plans_for_export, refuse_existing, targets
     try:
         scale = parse_scale(a.scale_m)
-        plans, skipped = read_plans_for_export(a.plans)
-        outs = {fmt: Path(a.out) / fmt if a.format == "all" else Path(a.out)
-                for fmt in (FORMATS if a.format == "all" else (a.format,))}
-        for fmt, out in outs.items():   # refuse before writing anything
-            refuse_existing(targets(plans, out, fmt), a.force)
-        if skipped:
-            shown = ", ".join(skipped[:10]) + (" ..." if len(skipped) > 10 else "")
-            print(f"skipped {len(skipped)} unparsable plans: {shown}", file=sys.stderr)
-        for fmt, out in outs.items():
-            written = export_plans(plans, out, fmt, scale, force=a.force)
-            print(f"wrote {len(written)} {fmt} files to {out}")
-    except (ExportError, ValueError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    plans, skipped = read_plans_for_export(a.plans)
+    outs = {fmt: Path(a.out) / fmt if a.format == "all" else Path(a.out)
+            for fmt in (FORMATS if a.format == "all" else (a.format,))}
+    for fmt, out in outs.items():   # refuse before writing anything
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"{out}: exists and is not a folder")
+        refuse_existing(targets(plans, out, fmt), a.force)
+    if skipped:
+        shown = ", ".join(skipped[:10]) + (" ..." if len(skipped) > 10 else "")
+        print(f"skipped {len(skipped)} unparsable plans: {shown}", file=sys.stderr)
+    for fmt, out in outs.items():
+        written = export_plans(plans, out, fmt, scale, force=a.force)
+        print(f"wrote {len(written)} {fmt} files to {out}")
     return 0
 
 

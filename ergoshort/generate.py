@@ -11,7 +11,7 @@ constrained samples per prompt and keeps one by a stated rule (`select_best`).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Iterator, Sequence
 
 import numpy as np
 import torch
@@ -192,41 +192,127 @@ def select_best(records: Sequence[dict], rule: str = "coverage-then-ergonomic") 
     return records[valid[best][0]]
 
 
-def generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0, decoding: str = "greedy",
-             batch_size: int = 64, progress: bool = True, samples: int = 1,
-             select: str = "coverage-then-ergonomic", seed: int = 0, stats: dict | None = None, **kw) -> list[dict]:
-    """Plans (JSON dicts, with "error" when a sequence does not parse) for each prompt plan
-    (its boundary and door), or `n` whole plans from nothing. With `samples` > 1, each prompt is
-    drawn `samples` times under `constrained-sample` and `select_best` keeps one.
-    `stats`, if given, collects `rolled_back` (rooms rolled back per plan, constrained decodings)."""
+def prompt_problem(plan: FloorPlan) -> str | None:
+    """Why a prompt (boundary + door) cannot be decoded, as `code: reason`, or None. Checked
+    before decoding, so one bad prompt becomes one error record instead of a failed run."""
+    ids = tk.encode_ids(plan, rooms=False, eos=False)
+    room = tk.segment_length(4)          # the smallest room: a rectangle
+    if len(ids) + room + 1 > tk.CONTEXT_LENGTH:
+        return (f"prompt_too_long: the boundary and door take {len(ids)} of the {tk.CONTEXT_LENGTH}-token "
+                f"context, leaving no room for a room ({room} tokens) and EOS")
+    boundary = plan.boundary_polygon()
+    if not boundary.is_valid or boundary.area == 0:
+        return "boundary_not_simple: the boundary crosses or touches itself, or encloses no area"
+    door = plan.door_segment()
+    if door.length == 0:
+        return "door_empty: the front door's two points are the same"
+    if not boundary.exterior.buffer(1e-6).covers(door):
+        return f"door_not_on_boundary: the front door {list(plan.door.points)} does not lie on the boundary"
+    return None
+
+
+def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0, decoding: str = "greedy",
+                  batch_size: int = 64, progress: bool = True, samples: int = 1,
+                  select: str = "coverage-then-ergonomic", seed: int = 0, stats: dict | None = None,
+                  skip: set[str] | frozenset = frozenset(), **kw) -> Iterator[list[dict]]:
+    """`generate` one batch at a time: yields each batch's records (in prompt order) as soon as
+    it is finished, so a caller can write them before the next batch starts. Prompts whose id is
+    in `skip` (already written, when resuming) are left out; batches keep the positions, and so
+    the seeds, they have in an uninterrupted run."""
+    if decoding not in DECODINGS:
+        raise ValueError(f"decoding must be one of {', '.join(DECODINGS)}, got {decoding!r}")
+    if batch_size < 1 or samples < 1:
+        raise ValueError(f"batch size and samples must be at least 1, got {batch_size} and {samples}")
     if samples > 1:
         if prompts is None:
             raise ValueError("best of N needs prompts (boundary + door)")
         if select not in SELECTIONS:
             raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {select!r}")
         decoding = "constrained-sample"
-    if prompts is not None:
-        items = [(p.id, tk.encode_ids(p, rooms=False, eos=False), list(p.boundary)) for p in prompts for _ in range(samples)]
-    else:
-        items = [(f"scratch-{i}", [tk.BOS], None) for i in range(n)]
     if decoding.startswith("constrained") and prompts is None:
         raise ValueError("constrained decoding needs prompts (boundary + door)")
-    out = []
+    if prompts is not None:
+        work = [(p.id, p) for p in prompts]
+    else:
+        work = [(f"scratch-{i}", None) for i in range(n)]
+    per_batch = max(1, batch_size // samples)      # whole prompts in a batch
     rolled: list[int] = []
     desc = f"generating ({decoding}{f', best of {samples}' if samples > 1 else ''})"
-    for k in tqdm(range(0, len(items), batch_size), desc=desc, disable=not progress):
-        chunk = items[k:k + batch_size]
-        batch_stats: dict = {}
-        seqs = generate_ids(model, [c[1] for c in chunk], decoding,
-                            boundaries=[c[2] for c in chunk] if prompts is not None else None,
-                            seed=seed + k, stats=batch_stats, **kw)
-        rolled += batch_stats.get("rolled_back", [])
-        out += [tk.try_decode(s, pid) for (pid, _, _), s in zip(chunk, seqs)]
-    if stats is not None:
-        stats["rolled_back"] = rolled
-    if samples > 1:
-        out = [select_best(out[i:i + samples], select) for i in range(0, len(out), samples)]
-    return out
+    bar = tqdm(total=len(work), desc=desc, disable=not progress, unit="plan")
+    bar.update(sum(pid in skip for pid, _ in work))
+    try:
+        for b in range(0, len(work), per_batch):
+            chunk = [(pid, p) for pid, p in work[b:b + per_batch] if pid not in skip]
+            if not chunk:
+                continue
+            records: dict[int, dict] = {}
+            items = []                              # (chunk index, prompt ids, boundary) per sample
+            for j, (pid, p) in enumerate(chunk):
+                problem = prompt_problem(p) if p is not None else None
+                if problem is not None:
+                    records[j] = {"id": pid, "error": problem}
+                    continue
+                ids = tk.encode_ids(p, rooms=False, eos=False) if p is not None else [tk.BOS]
+                items += [(j, ids, list(p.boundary) if p is not None else None)] * samples
+            if items:
+                batch_stats: dict = {}
+                seqs = generate_ids(model, [it[1] for it in items], decoding,
+                                    boundaries=[it[2] for it in items] if prompts is not None else None,
+                                    seed=seed + b * samples, stats=batch_stats, **kw)
+                rolled += batch_stats.get("rolled_back", [])
+                drawn = [tk.try_decode(s, chunk[it[0]][0]) for it, s in zip(items, seqs)]
+                for k in range(0, len(drawn), samples):
+                    j = items[k][0]
+                    records[j] = select_best(drawn[k:k + samples], select) if samples > 1 else drawn[k]
+            bar.update(len(chunk))
+            yield [records[j] for j in range(len(chunk))]
+    finally:
+        bar.close()
+        if stats is not None:
+            stats["rolled_back"] = rolled
+
+
+def generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0, decoding: str = "greedy",
+             batch_size: int = 64, progress: bool = True, samples: int = 1,
+             select: str = "coverage-then-ergonomic", seed: int = 0, stats: dict | None = None, **kw) -> list[dict]:
+    """Plans (JSON dicts, with "error" when a sequence does not parse or a prompt cannot be
+    decoded, see `prompt_problem`) for each prompt plan (its boundary and door), or `n` whole
+    plans from nothing. With `samples` > 1, each prompt is drawn `samples` times under
+    `constrained-sample` and `select_best` keeps one.
+    `stats`, if given, collects `rolled_back` (rooms rolled back per plan, constrained decodings)."""
+    return [r for batch in iter_generate(model, prompts, n, decoding, batch_size, progress, samples, select, seed,
+                                         stats, **kw) for r in batch]
+
+
+def written_ids(path: str | Path) -> set[str]:
+    """Ids already in a generated file (for --resume). A last line cut short by a kill is
+    removed from the file first, so that appending continues valid JSON Lines."""
+    import json
+    path = Path(path)
+    if not path.exists():
+        return set()
+    data = path.read_bytes()
+    keep = data[: data.rfind(b"\n") + 1]
+    if len(keep) != len(data):
+        with open(path, "r+b") as f:
+            f.truncate(len(keep))
+    ids = set()
+    for n, line in enumerate(keep.decode("utf-8").splitlines(), 1):
+        if line.strip():
+            try:
+                ids.add(str(json.loads(line)["id"]))
+            except (ValueError, KeyError, TypeError):
+                raise ValueError(f"{path}:{n}: not a generated record; cannot resume into this file") from None
+    return ids
+
+
+def append_records(f, records: list[dict]) -> None:
+    """Append whole lines and push them to disk: the file is valid JSON Lines between batches."""
+    import json
+    import os
+    f.write("".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records))
+    f.flush()
+    os.fsync(f.fileno())
 
 
 def write_generated(path: str | Path, records: list[dict]) -> Path:

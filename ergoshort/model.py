@@ -116,8 +116,28 @@ def load_model(name_or_path: str | Path, device: str = "cpu", dtype=torch.float3
         raise CheckpointError(f"{p}: model.safetensors is missing")
     from transformers.utils import logging as hf_logging
     hf_logging.disable_progress_bar()
+    level = hf_logging.get_verbosity()
+    hf_logging.set_verbosity_error()   # the library's load report: this function says what matters
     try:
-        model = PlanGPT.from_pretrained(p, dtype=dtype)
-    except Exception as e:  # a truncated file surfaces as one of several library errors
-        raise CheckpointError(f"{p}: cannot load the weights ({type(e).__name__}: {e})") from None
+        model, info = PlanGPT.from_pretrained(p, dtype=dtype, output_loading_info=True)
+    except Exception as e:  # a truncated file or shapes that disagree surface as several library errors
+        if "mismatch" in str(e).lower():
+            raise CheckpointError(f"{p}: config.json and model.safetensors disagree on weight shapes") from None
+        raise CheckpointError(f"{p}: cannot load the weights ({type(e).__name__}: {_first_line(e)})") from None
+    finally:
+        hf_logging.set_verbosity(level)
+    # strict: weights the config asks for but the file lacks would be random; extra ones, ignored
+    tied = {"lm_head.weight"}   # tied to the token embedding, not stored
+    missing = sorted(set(info.get("missing_keys", [])) - tied)
+    unexpected = sorted(info.get("unexpected_keys", []))
+    mismatched = [k for k, *_ in info.get("mismatched_keys", [])]
+    for what, keys in (("missing", missing), ("unexpected", unexpected), ("with the wrong shape", mismatched)):
+        if keys:
+            raise CheckpointError(f"{p}: config.json and model.safetensors disagree: {len(keys)} weights {what} "
+                                  f"({', '.join(keys[:3])}{', ...' if len(keys) > 3 else ''})")
     return model.to(device).eval()
+
+
+def _first_line(e: Exception, n: int = 200) -> str:
+    text = " ".join(str(e).split())
+    return text if len(text) <= n else text[: n - 3] + "..."

@@ -148,7 +148,10 @@ class FloorPlan:
             if not isinstance(door, (list, tuple)) or len(door) != 2:
                 raise PlanError(f"the front door must be two points, got {_short(door)}")
             rooms = []
-            for i, r in enumerate(d.get("rooms", [])):
+            raw_rooms = d.get("rooms", [])
+            if not isinstance(raw_rooms, (list, tuple)):
+                raise PlanError(f"'rooms' must be a list of rooms, got {_short(raw_rooms)}")
+            for i, r in enumerate(raw_rooms):
                 if not isinstance(r, dict) or "type" not in r or "polygon" not in r:
                     raise PlanError(f"room {i} must have 'type' and 'polygon'")
                 t = r["type"]
@@ -264,14 +267,21 @@ def _point_problems(pts, what: str, min_vertices: int) -> list[str]:
 
 def iter_records(path: str | os.PathLike) -> Iterator[tuple[int, dict | None, str | None]]:
     """(line number, parsed object or None, error or None) for every non-empty line."""
-    with open(path, encoding="utf-8") as f:
-        for n, line in enumerate(f, 1):
+    with open(path, "rb") as f:
+        for n, raw in enumerate(f, 1):
+            try:
+                line = raw.decode("utf-8")
+            except UnicodeDecodeError as e:
+                yield n, None, f"{path}:{n}: not UTF-8 text (byte {e.start}: {e.reason})"
+                continue
             if not line.strip():
                 continue
             try:
                 yield n, json.loads(line), None
             except json.JSONDecodeError as e:
                 yield n, None, f"{path}:{n}: malformed JSON ({e.msg} at column {e.colno})"
+            except RecursionError:
+                yield n, None, f"{path}:{n}: JSON nested too deeply to read"
 
 
 def iter_plans(path: str | os.PathLike) -> Iterator[tuple[FloorPlan | None, str | None, bool]]:

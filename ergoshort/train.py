@@ -19,6 +19,7 @@ import torch
 from tqdm.auto import tqdm
 
 from .data import PlanBatches, collate
+from .guard import UsageError
 from .loss import make_objective
 from .model import MODEL_PRESETS, ModelConfig, PlanGPT, build_model, n_parameters, save_model
 from .plan import atomic_write_text, read_jsonl
@@ -83,7 +84,7 @@ def make_config(preset: str, overrides: dict[str, str] | None = None, **fixed) -
     """Preset + fixed fields + `key=value` overrides (model fields as model.n_layer=...); an
     unknown key is an error naming the known ones."""
     if preset not in TRAIN_PRESETS:
-        raise ValueError(f"unknown preset {preset!r}: {sorted(TRAIN_PRESETS)}")
+        raise UsageError(f"unknown preset {preset!r}: {sorted(TRAIN_PRESETS)}")
     p = dict(TRAIN_PRESETS[preset])
     p["model"] = dataclasses.replace(p.get("model", ModelConfig()))
     cfg = TrainConfig(preset=preset, **p, **fixed)
@@ -91,9 +92,45 @@ def make_config(preset: str, overrides: dict[str, str] | None = None, **fixed) -
         target, name = (cfg.model, key.split(".", 1)[1]) if key.startswith("model.") else (cfg, key)
         names = {f.name for f in dataclasses.fields(target)} - {"model"}
         if name not in names:
-            raise KeyError(f"unknown setting {key!r}; known: {sorted(names)} and model.{{{', '.join(sorted(f.name for f in dataclasses.fields(ModelConfig)))}}}")
-        setattr(target, name, _coerce(value, getattr(target, name)))
+            raise UsageError(f"unknown setting {key!r}; known: {sorted(names)} and model.{{{', '.join(sorted(f.name for f in dataclasses.fields(ModelConfig)))}}}")
+        try:
+            setattr(target, name, _coerce(value, getattr(target, name)))
+        except ValueError:
+            raise UsageError(f"setting {key}={value!r}: expected {type(getattr(target, name)).__name__}") from None
     return cfg
+
+
+CHOICES = {"objective": ("ce", "ergo"), "schedule": ("linear", "cyclic"), "augmentation": ("random", "fixed", "none"),
+           "mixed_precision": ("no", "bf16", "fp16")}
+POSITIVE = ("batch_size", "max_steps", "eval_every", "eval_plans", "ckpt_every", "log_every", "cycles", "lr")
+
+
+def check_config(cfg: TrainConfig) -> None:
+    """Every setting checked before a run folder is written (ValueError naming the setting)."""
+    for key, allowed in CHOICES.items():
+        if getattr(cfg, key) not in allowed:
+            raise UsageError(f"setting {key}={getattr(cfg, key)!r}: use one of {', '.join(allowed)}")
+    for key in POSITIVE:
+        if not getattr(cfg, key) > 0:
+            raise UsageError(f"setting {key}={getattr(cfg, key)!r}: must be positive")
+    for key in ("warmup", "limit_train", "threads", "max_minutes", "weight_decay", "grad_clip", "lr_min"):
+        if getattr(cfg, key) < 0:
+            raise UsageError(f"setting {key}={getattr(cfg, key)!r}: must not be negative")
+    m = cfg.model
+    for key in ("n_layer", "n_head", "n_embd", "n_positions"):
+        if not getattr(m, key) > 0:
+            raise UsageError(f"setting model.{key}={getattr(m, key)!r}: must be positive")
+    if m.n_embd % m.n_head:
+        raise UsageError(f"setting model.n_embd={m.n_embd}: must be a multiple of model.n_head={m.n_head}")
+    if m.n_positions < tk.CONTEXT_LENGTH:
+        raise UsageError(f"setting model.n_positions={m.n_positions}: must be at least the context length "
+                         f"{tk.CONTEXT_LENGTH}")
+    if not 0 <= m.dropout < 1:
+        raise UsageError(f"setting model.dropout={m.dropout}: must be in [0, 1)")
+    for split in ("train", "valid"):
+        f = Path(cfg.data) / f"{split}.jsonl"
+        if not f.is_file():
+            raise UsageError(f"{f}: not found (--data must be a prepared folder; run make data)")
 
 
 def lr_at(cfg: TrainConfig, step: int) -> float:
@@ -148,8 +185,17 @@ def _save_checkpoint(run: Path, model, optimizer, step: int, cfg: TrainConfig):
     save_model(model, run / "model", extra={"train_config": asdict(cfg), "step": step})
 
 
+def _recover_checkpoint(run: Path) -> None:
+    """A kill between removing checkpoint/ and renaming checkpoint.tmp leaves a complete
+    checkpoint.tmp and no checkpoint/: finish the rename."""
+    ck, tmp = run / "checkpoint", run / "checkpoint.tmp"
+    if not ck.exists() and (tmp / "COMPLETE").exists() and (tmp / "state.pt").exists():
+        os.replace(tmp, ck)
+
+
 def _load_checkpoint(run: Path, model, optimizer) -> int:
     from .model import CheckpointError, load_model
+    _recover_checkpoint(run)
     ck = run / "checkpoint"
     if not ck.exists():
         return 0
@@ -168,17 +214,28 @@ def _load_checkpoint(run: Path, model, optimizer) -> int:
 def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: bool = True) -> Path:
     from accelerate import Accelerator
     from accelerate.utils import set_seed
+    check_config(cfg)
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     run = Path(cfg.out)
-    run.mkdir(parents=True, exist_ok=True)
+    if run.exists() and not run.is_dir():
+        raise UsageError(f"{run}: exists and is not a folder (--out is a run folder)")
+    if run.is_dir():
+        _recover_checkpoint(run)
     cfg_path = run / "config.json"
-    if cfg_path.exists():
-        old = json.loads(cfg_path.read_text())
+    if cfg_path.exists() and (run / "checkpoint").exists():   # a run with saved steps: resume only the same run
+        try:
+            old = json.loads(cfg_path.read_text())
+        except json.JSONDecodeError as e:
+            raise UsageError(f"{cfg_path}: not valid JSON ({e.msg} at line {e.lineno}); "
+                             "repair it or use another --out") from None
         for key in ("objective", "seed", "model", "batch_size", "data"):
             if old.get(key) != asdict(cfg).get(key):
-                raise ValueError(f"{run} holds a run with {key}={old.get(key)!r}, not {asdict(cfg).get(key)!r}; "
+                raise UsageError(f"{run} holds a run with {key}={old.get(key)!r}, not {asdict(cfg).get(key)!r}; "
                                  "use another --out or remove it")
+    elif run.is_dir() and any(p.name not in ("config.json", "metrics.jsonl") for p in run.iterdir()):
+        raise UsageError(f"{run}: folder holds files but no training run; use another --out")
+    run.mkdir(parents=True, exist_ok=True)
     atomic_write_text(cfg_path, [json.dumps(asdict(cfg), indent=2) + "\n"])
     acc = Accelerator(mixed_precision=cfg.mixed_precision, cpu=not torch.cuda.is_available())
     set_seed(cfg.seed)
@@ -196,7 +253,8 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
     start = _load_checkpoint(run, model, opt)
     model, opt = acc.prepare(model, opt)
     objective = make_objective(cfg.objective, cfg.beta, cfg.sigma, cfg.gamma)
-    log = open(run / "metrics.jsonl", "a", encoding="utf-8")
+    # a run that never saved a step starts its log afresh; a resumed one appends
+    log = open(run / "metrics.jsonl", "a" if start else "w", encoding="utf-8")
     if start == 0:
         log.write(json.dumps({"event": "start", "params": n_parameters(model), "train_plans": len(train_plans),
                               "device": str(acc.device)}) + "\n")

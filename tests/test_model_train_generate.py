@@ -77,10 +77,13 @@ def test_lr_schedules():
 
 
 def test_unknown_settings_are_errors():
-    with pytest.raises(KeyError, match="unknown setting 'bogus'"):
+    from ergoshort.guard import UsageError
+    with pytest.raises(UsageError, match="unknown setting 'bogus'"):
         make_config("smoke", {"bogus": "1"})
-    with pytest.raises(KeyError):
+    with pytest.raises(UsageError, match="model.n_experts"):
         make_config("smoke", {"model.n_experts": "4"})
+    with pytest.raises(UsageError, match="setting lr='abc': expected float"):
+        make_config("smoke", {"lr": "abc"})
     assert make_config("smoke", {"model.n_layer": "3"}).model.n_layer == 3
 
 
