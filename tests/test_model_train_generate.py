@@ -69,6 +69,16 @@ def test_each_batch_follows_the_seed(monkeypatch):
     assert seen == [5, 6]                      # batch k draws with seed + k, for every batch
 
 
+def test_different_seeds_give_different_plans_in_every_batch(monkeypatch):
+    monkeypatch.setattr(tk, "try_decode", lambda s, pid: {"id": pid, "ids": list(s)})   # the raw draws
+    prompts = [l_shaped_plan(c) for c in "abc"]
+    draw = lambda seed: [r["ids"] for r in generate(tiny(), prompts, decoding="sample", batch_size=1, seed=seed,  # noqa: E731
+                                                    progress=False, max_len=60)]
+    a, b = draw(5), draw(6)
+    assert draw(5) == a                                  # a seed repeats
+    assert all(x != y for x, y in zip(a, b))            # and another seed differs in batch 1 and after
+
+
 def test_lr_schedules():
     cfg = make_config("smoke", {"schedule": "cyclic", "max_steps": "300", "cycles": "3", "lr": "1e-3", "lr_min": "0"})
     assert lr_at(cfg, 0) == 0 and lr_at(cfg, 50) == pytest.approx(1e-3) and lr_at(cfg, 100) == pytest.approx(0, abs=1e-12)
