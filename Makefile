@@ -36,11 +36,14 @@ test-fast: setup
 notebooks: setup
 	VENV=$(VENV) notebooks/run_all.sh smoke
 
-# Full settings: executed notebooks in build/notebooks-full, figures refreshed in figures/.
-figures: setup
+# Full settings on the prepared data: executed notebooks in build/notebooks-full, figures/ refreshed.
+figures: setup $(DATA)/manifest.json
 	VENV=$(VENV) notebooks/run_all.sh full
 
-data: setup
+data: $(DATA)/manifest.json
+
+# prepared once; remove $(DATA) (or run data_prep with --force) to prepare again
+$(DATA)/manifest.json: | setup
 	@if [ -z "$(ERGOSHORT_RPLAN)" ]; then \
 	  echo "RPLAN not found. Request it from the RPLAN authors (http://staff.ustc.edu.cn/~fuxm/projects/DeepLayout/)"; \
 	  echo "and set ERGOSHORT_RPLAN to the Tell2Design colour zip, a raw RPLAN PNG folder or Graph2Plan's data.mat."; \

@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from . import tokens as tk
-from .draw import draw_plan
+from .draw import draw_plan, legend_handles
 from .ergonomics import ergonomic_cost
 from .plan import METRES_PER_UNIT, FloorPlan, Room
 
@@ -60,56 +60,97 @@ def moved(plan: FloorPlan, room: int, dx: int, dy: int) -> FloorPlan:
     return plan.replace(rooms=tuple(rooms))
 
 
+TERM_NAMES = ("entrance", "kitchen", "bathroom", "balcony")
+
+
 def plot_loss_state(plan: FloorPlan, room: int = 0, dx: int = 0, dy: int = 0, beta: float = 10.0,
-                    sigma: float = 1.0, gamma: float = 30.0):
-    """Figure: the (moved) plan with -dL_E/dvertex arrows; the loss terms; v-bar for a toy
-    two-peaked coordinate distribution under window sigma."""
+                    sigma: float = 1.0, gamma: float = 30.0, arrow_scale: float = 60.0):
+    """Figure: the plan with one room moved and -dL_E/dvertex drawn at every vertex (arrow length
+    `arrow_scale` grid units per unit of gradient, so a weak pull draws a short arrow); each
+    rule's share of L_E (the shares add up to L_E; rules that do not apply are marked); v-bar for
+    a toy two-peaked coordinate distribution under window sigma. Axes stay fixed while the room
+    moves, so successive states can be compared."""
     p = moved(plan, room, dx, dy)
     le, terms, grads = vertex_gradients(p, beta)
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), gridspec_kw={"width_ratios": [1.3, 1, 1]})
-    draw_plan(p, axes[0], title=f"room {room} ({p.rooms[room].type.label}) moved by ({dx}, {dy})")
-    scale = 0
-    for g in grads:
-        scale = max(scale, float(np.abs(g).max()) if g.size else 0)
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4.2), gridspec_kw={"width_ratios": [1.6, 1, 1]})
+    draw_plan(p, axes[0], title=f"room {room} ({p.rooms[room].type.label}) moved by ({dx}, {dy}) grid units")
+    xs = [x for x, _ in plan.boundary]
+    ys = [y for _, y in plan.boundary]
+    axes[0].set_xlim(min(xs) - 45, max(xs) + 45)          # room for a room moved up to 40 units
+    axes[0].set_ylim(max(ys) + 45, min(ys) - 45)
     for r, g in zip(p.rooms, grads):
         for (x, y), (gx, gy) in zip(r.polygon, g):
-            if gx or gy:
-                axes[0].arrow(x, y, -gx / scale * 12, -gy / scale * 12, head_width=2.5, color="black",
-                              length_includes_head=True, alpha=0.8)
+            length = math.hypot(gx, gy) * arrow_scale
+            if length > 0.5:
+                axes[0].arrow(x, y, -gx * arrow_scale, -gy * arrow_scale, head_width=min(3.0, 0.4 * length),
+                              color="black", length_includes_head=True, alpha=0.8)
+    applies = [not math.isnan(terms[n]) for n in TERM_NAMES]
+    n_apply = max(sum(applies), 1)
+    shares = [terms[n] / n_apply if a else 0.0 for n, a in zip(TERM_NAMES, applies)]
+    bars = axes[1].bar(TERM_NAMES, shares, color=[TERM_COLOURS[n] if a else "#FFFFFF" for n, a in zip(TERM_NAMES, applies)],
+                       edgecolor=["none" if a else "#999999" for a in applies], hatch=None)
+    for bar, a in zip(bars, applies):
+        if not a:
+            axes[1].text(bar.get_x() + bar.get_width() / 2, 0.5, "does not\napply", ha="center", va="bottom",
+                         fontsize=7, color="#777777")
+    axes[1].set_ylim(0, max(40.0, 1.15 * max(shares)))
+    axes[1].set_ylabel("share of L_E (grid units)")
     alpha = 0.0 if math.isnan(le) else min(max(le / gamma, 0.0), 1.0)
-    names = list(terms)
-    vals = [0 if math.isnan(terms[n]) else terms[n] for n in names]
-    axes[1].bar(names, vals, color=[TERM_COLOURS[n] for n in names])
-    axes[1].set_ylabel("grid units")
-    axes[1].set_title(f"L_E = {le:.2f} ({le * METRES_PER_UNIT:.2f} m), alpha = {alpha:.2f}", fontsize=9)
+    le_txt = "no rule applies" if math.isnan(le) else f"L_E = {le:.2f} ({le * METRES_PER_UNIT:.2f} m) = sum of bars"
+    axes[1].set_title(f"{le_txt}\nalpha = clamp(L_E / gamma, 0, 1) = {alpha:.2f}", fontsize=8)
     axes[1].tick_params(axis="x", labelsize=7)
     v = np.arange(256)
     logit = -0.5 * ((v - 120) / 2.0) ** 2 + np.log(0.6)
     logit = np.logaddexp(logit, -0.5 * ((v - 126) / 2.0) ** 2 + np.log(0.4))
     w = np.exp(logit - (v - 120) ** 2 / (2 * sigma ** 2))
     vbar = float((w * v).sum() / w.sum())
-    axes[2].plot(v[100:146], np.exp(logit[100:146]), label="P(v) (toy)")
+    axes[2].plot(v[100:146], np.exp(logit[100:146]), label="P(v), a toy distribution")
     axes[2].axvline(vbar, color="k", linestyle="--", label=f"v-bar = {vbar:.2f}")
-    axes[2].set_title(f"v-bar with sigma = {sigma}", fontsize=9)
-    axes[2].legend(fontsize=7)
-    fig.tight_layout()
+    axes[2].set_ylim(0, 0.7)
+    axes[2].set_xlabel("coordinate v (grid units)")
+    axes[2].set_title(f"v-bar with sigma = {sigma:g} grid units", fontsize=9)
+    axes[2].legend(fontsize=7, loc="upper right")
+    fig.legend(handles=legend_handles(sorted({r.type for r in p.rooms})), loc="lower center", ncol=8, fontsize=7,
+               frameon=False)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     return fig
 
 
-def loss_explorer(plan: FloorPlan):
-    """ipywidgets: pick a room, move it, change beta / sigma / gamma; the figure updates."""
+def loss_explorer(plan: FloorPlan, room: int = 0, beta: float = 10.0, sigma: float = 1.0, gamma: float = 30.0):
+    """ipywidgets: choose a room by name, move it, change beta / sigma / gamma; the figure is
+    redrawn in place. Starts exactly at the given values. The first state is drawn as a plain
+    output (a display that the controls update), so a notebook executed without a browser keeps
+    a picture of it. Returns nothing (no stray repr under the cell)."""
     import ipywidgets as w
     from IPython.display import display
+    style = {"description_width": "initial"}
+    layout = w.Layout(width="420px")
+    controls = {
+        "room": w.Dropdown(options=[(f"{i}: {r.type.label}", i) for i, r in enumerate(plan.rooms)],
+                           value=min(max(room, 0), len(plan.rooms) - 1), description="room to move", style=style),
+        "dx": w.IntSlider(0, -40, 40, description="move x (grid units)", style=style, layout=layout),
+        "dy": w.IntSlider(0, -40, 40, description="move y (grid units)", style=style, layout=layout),
+        "beta": w.FloatLogSlider(beta, base=10, min=-1, max=2, step=0.05,
+                                 description="beta: softmin temperature", style=style, layout=layout),
+        "sigma": w.FloatSlider(sigma, min=0.25, max=8, step=0.25,
+                               description="sigma: v-bar window (grid units)", style=style, layout=layout),
+        "gamma": w.FloatSlider(gamma, min=1, max=100, step=1,
+                               description="gamma: alpha scale (grid units)", style=style, layout=layout),
+    }
 
-    def show(room, dx, dy, beta, sigma, gamma):
-        fig = plot_loss_state(plan, room, dx, dy, beta, sigma, gamma)
-        display(fig)
+    def render():
+        fig = plot_loss_state(plan, **{k: c.value for k, c in controls.items()})
         plt.close(fig)
+        return fig
 
-    return w.interact(show, room=w.IntSlider(0, 0, len(plan.rooms) - 1),
-                      dx=w.IntSlider(0, -40, 40), dy=w.IntSlider(0, -40, 40),
-                      beta=w.FloatLogSlider(10, base=10, min=-1, max=2), sigma=w.FloatSlider(1.0, min=0.25, max=8),
-                      gamma=w.FloatSlider(30, min=1, max=100))
+    display(w.VBox(list(controls.values())))
+    handle = display(render(), display_id=True)
+
+    def redraw(_change):
+        handle.update(render())
+
+    for c in controls.values():
+        c.observe(redraw, names="value")
 
 
 def plot_curves(runs: dict[str, list[dict]], ax=None):

@@ -27,8 +27,12 @@ def prepared_data() -> Path | None:
     return d if (d / "test.jsonl").exists() else None
 
 
-def figure_dir(smoke: bool) -> Path:
-    """Full runs refresh figures/; smoke runs (CI) write beside the build so they never clobber it."""
-    d = BUILD / "figures-smoke" if smoke else FIGURES
+def figure_dir(smoke: bool, publish: bool = False) -> Path:
+    """Only publishing runs (`make figures`, on the prepared data) write figures/; smoke runs (CI)
+    write build/figures-smoke and a reader's own runs build/figures-interactive, so neither can
+    clobber the committed results."""
+    if publish and smoke:
+        raise ValueError("a smoke run cannot publish to figures/")
+    d = FIGURES if publish else BUILD / ("figures-smoke" if smoke else "figures-interactive")
     d.mkdir(parents=True, exist_ok=True)
     return d

@@ -11,6 +11,7 @@
 
 # %% tags=["parameters"]
 smoke: bool = False  # CI mode: a few dozen plans, figures go to build/figures-smoke
+publish: bool = False  # set by make figures: write figures/ from the prepared split
 n_convert: int = 600  # plans converted live for the pictures
 n_show: int = 16  # plans drawn beside their source image
 seed: int = 0  # which converted plans are drawn
@@ -27,19 +28,30 @@ from PIL import Image
 from data_prep.pipeline import prepare
 from data_prep.readers import open_source
 from ergoshort import paths, tokens as tk
-from ergoshort.draw import draw_sources_and_plans, save_figure
+from ergoshort.draw import draw_grid, draw_sources_and_plans, save_figure
 from ergoshort.plan import RoomType, read_jsonl
+from ergoshort.samples import NoPlans, tiled_plans
 
 if smoke:
     n_convert, n_show = 48, 8
-FIG = paths.figure_dir(smoke)
+FIG = paths.figure_dir(smoke, publish)
 source = paths.rplan_source()
-if source is None:
-    raise SystemExit("RPLAN not found: set ERGOSHORT_RPLAN (see README)")
-work = paths.BUILD / "nb01"
-manifest = prepare(source, work, limit=n_convert, workers=1, progress=False)
-plans = [p for s in ("train", "valid", "test") for p in read_jsonl(work / f"{s}.jsonl")]
-print(f"converted {manifest['total']} plans: kept {manifest['kept']}, dropped {manifest['dropped']}")
+have_rplan = source is not None and source.exists()
+if publish and paths.prepared_data() is None:
+    raise NoPlans("figures/ is made from the prepared data, which is missing: run `make data` first")
+if have_rplan:
+    work = paths.BUILD / "nb01"
+    manifest = prepare(source, work, limit=n_convert, workers=1, progress=False)
+    plans = [p for s in ("train", "valid", "test") for p in read_jsonl(work / f"{s}.jsonl")]
+    print(f"real RPLAN: converted {manifest['total']} plans from {source.name}: kept {manifest['kept']}, "
+          f"dropped {manifest['dropped']}")
+else:
+    plans = tiled_plans(n_convert)
+    manifest = {"total": len(plans), "kept": len(plans), "dropped": {}, "imperfect_kept": {}, "duplicates": 0,
+                "splits": {"made here": len(plans)}}
+    print(f"RPLAN NOT FOUND: there are no RPLAN images to convert. {len(plans)} plans made by the project "
+          "(tilings of the demo outlines) stand in below; they illustrate the code, they are not results. "
+          "Set ERGOSHORT_RPLAN and run `make data` for the real notebook.")
 
 # %% [markdown]
 # ## Source images beside the vector plans
@@ -47,11 +59,14 @@ print(f"converted {manifest['total']} plans: kept {manifest['kept']}, dropped {m
 # tile the interior exactly; the black ring is the exterior wall, the red stretch the front door.
 
 # %%
-src = open_source(source)
-names = {n.split("/")[-1].split(".")[0]: n for n in src.items()[: n_convert]}
 shown = random.Random(seed).sample(plans, min(n_show, len(plans)))
-images = [np.asarray(Image.open(io.BytesIO(src.raw_bytes(names[p.id]))).convert("RGB")) for p in shown]
-fig = draw_sources_and_plans(images, shown, [f"RPLAN {p.id}" for p in shown])
+if have_rplan:
+    src = open_source(source)
+    names = {n.split("/")[-1].split(".")[0]: n for n in src.items()[: n_convert]}
+    images = [np.asarray(Image.open(io.BytesIO(src.raw_bytes(names[p.id]))).convert("RGB")) for p in shown]
+    fig = draw_sources_and_plans(images, shown, [f"RPLAN {p.id}" for p in shown])
+else:   # no source images: the project-made plans alone
+    fig = draw_grid(shown, ncols=4, titles=[f"made here: {p.id}" for p in shown])
 save_figure(fig, FIG / "data_conversion.png")
 plt.show()
 

@@ -14,8 +14,9 @@
 
 # %% tags=["parameters"]
 smoke: bool = False  # CI mode: a small live-converted sample, figures go to build/figures-smoke
-split: str = "test"  # which prepared split to score (when `make data` has run)
-limit: int = 0  # plans to score (0 = the whole split)
+publish: bool = False  # set by make figures: write figures/ from the prepared split
+split: str = "test"  # which split to score: train, valid or test
+limit: int = 0  # plans to score, 0 for the whole split
 seed: int = 0  # which example plans are drawn
 
 # %%
@@ -25,16 +26,16 @@ import random
 import matplotlib.pyplot as plt
 import numpy as np
 
-from data_prep.pipeline import real_plans
 from ergoshort import paths
 from ergoshort.draw import save_figure
 from ergoshort.ergonomics import TERMS, ergonomic_costs
 from ergoshort.explore import draw_ergonomics
+from ergoshort.samples import notebook_plans
 
-FIG = paths.figure_dir(smoke)
-plans = real_plans(split, limit=(120 if smoke else (limit or None)))
+FIG = paths.figure_dir(smoke, publish)
+plans, source_note = notebook_plans(split, 120 if smoke else (limit or None), smoke, publish)
+print(source_note)
 costs = ergonomic_costs(plans)
-print(f"{len(plans)} plans")
 
 # %% [markdown]
 # ## The four rules, drawn on real plans

@@ -11,24 +11,27 @@
 
 # %% tags=["parameters"]
 smoke: bool = False  # CI mode: fewer plans, figures go to build/figures-smoke
-plan_index: int = 0  # which real plan the explorer starts from
-beta: float = 10.0  # softmin temperature (paper: 10)
-sigma: float = 1.0  # v-bar window in grid units (paper: 1 / resolution = 1 grid unit)
-gamma: float = 30.0  # alpha scale in grid units (paper: 30)
+publish: bool = False  # set by make figures: write figures/ from the prepared split
+plan_index: int = 0  # which validation plan the explorer starts from
+room: int = 1  # which room of it the explorer moves first
+beta: float = 10.0  # softmin temperature; the paper uses 10
+sigma: float = 1.0  # v-bar window in grid units; the paper uses 1
+gamma: float = 30.0  # alpha scale in grid units; the paper uses 30
 
 # %%
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from data_prep.pipeline import real_plans
 from ergoshort import paths, tokens as tk
 from ergoshort.draw import save_figure
 from ergoshort.explore import loss_explorer, plot_loss_state
 from ergoshort.loss import ergonomic_loss, expected_coordinate, soft_distance
+from ergoshort.samples import notebook_plans
 
-FIG = paths.figure_dir(smoke)
-plans = real_plans("valid", limit=60 if smoke else 2000)
+FIG = paths.figure_dir(smoke, publish)
+plans, source_note = notebook_plans("valid", 60 if smoke else 2000, smoke, publish)
+print(source_note)
 plan = plans[plan_index % len(plans)]
 
 # %% [markdown]
@@ -69,14 +72,14 @@ plt.show()
 
 # %% [markdown]
 # ## Explorer
-# Pick a room, move it, change beta / sigma / gamma: the arrows are $-\partial L_E/\partial$vertex
-# (where each vertex would go to lower the loss), the bars the four terms.
-# A static figure is drawn first so that headless runs keep one.
+# Choose a room, move it, change beta / sigma / gamma: the arrows are $-\partial L_E/\partial$vertex
+# (where each vertex would go to lower the loss; longer means a stronger pull), the bars each
+# rule's share of $L_E$ (they add up to it). The explorer starts at this notebook's parameters;
+# its first state is also saved to the figures folder.
 
 # %% tags=["nbval-ignore-output"]
-fig = plot_loss_state(plan, room=min(1, len(plan.rooms) - 1), dx=12, dy=0, beta=beta, sigma=sigma, gamma=gamma)
+room = min(max(room, 0), len(plan.rooms) - 1)
+fig = plot_loss_state(plan, room=room, beta=beta, sigma=sigma, gamma=gamma)
 save_figure(fig, FIG / "loss_explorer.png")
-plt.show()
-
-# %% tags=["nbval-ignore-output"]
-loss_explorer(plan)
+plt.close(fig)
+loss_explorer(plan, room=room, beta=beta, sigma=sigma, gamma=gamma)

@@ -9,29 +9,31 @@
 
 # %% tags=["parameters"]
 smoke: bool = False  # CI mode: train the tiny `smoke` preset on a small sample, figures to build/
+publish: bool = False  # set by make figures: write figures/ from the prepared split
 train: bool = False  # train here instead of reading the shipped models' logs
-preset: str = "cpu"  # compute preset when training here (smoke | cpu | paper)
+preset: str = "cpu"  # compute preset when training here: smoke, cpu or paper
 
 # %%
 import json
 
 import matplotlib.pyplot as plt
 
-from data_prep.pipeline import real_plans
 from ergoshort import paths
 from ergoshort.draw import save_figure
 from ergoshort.explore import plot_curves
 from ergoshort.plan import write_jsonl
+from ergoshort.samples import notebook_plans
 from ergoshort.train import make_config, read_metrics, train as run_training
 
-FIG = paths.figure_dir(smoke)
+FIG = paths.figure_dir(smoke, publish)
 shipped = {name: paths.PRETRAINED / name for name in ("ce", "ergo")}
 if smoke or train or not all((p / "metrics.jsonl").exists() for p in shipped.values()):
     preset = "smoke" if smoke else preset
     data = paths.prepared_data()
-    if data is None or smoke:   # a small real sample, converted live
+    if data is None or smoke:   # a small sample: real when RPLAN is reachable
         data = paths.BUILD / "nb04-data"
-        plans = real_plans("train", limit=120)
+        plans, source_note = notebook_plans("train", 120, smoke, publish)
+        print(source_note)
         write_jsonl(data / "train.jsonl", plans[:100])
         write_jsonl(data / "valid.jsonl", plans[100:])
     runs = {}

@@ -14,24 +14,25 @@
 
 # %% tags=["parameters"]
 smoke: bool = False  # CI mode: a handful of prompts, tables to build/figures-smoke
-n_prompts: int = 0  # test prompts to use (0 = the whole test split)
+publish: bool = False  # set by make figures: write figures/ from the prepared split
+n_prompts: int = 0  # test prompts to use, 0 for the whole test split
 constrained: bool = True  # add the constrained and best-of-N columns
-constrained_prompts: int = 0  # prompts for those columns (0 = the same as greedy; they are slower on a CPU)
-best_of: int = 8  # N of best of N (0 = leave it out)
+constrained_prompts: int = 0  # prompts for those columns, 0 for the same as greedy; slower on a CPU
+best_of: int = 8  # N of best of N, 0 to leave it out
 
 # %%
 import json
 
-from data_prep.pipeline import real_plans
 from ergoshort import paths
 from ergoshort.experiment import as_plans, generated, paired_summary, table_for
 from ergoshort.metrics import evaluate, format_table, write_table_json
 from ergoshort.plan import atomic_write_text
+from ergoshort.samples import notebook_plans
 
-FIG = paths.figure_dir(smoke)
+FIG = paths.figure_dir(smoke, publish)
 limit = 12 if smoke else (n_prompts or None)
-test = real_plans("test", limit=limit, strict=True)
-print(f"{len(test)} test prompts")
+test, source_note = notebook_plans("test", limit, smoke, publish)
+print(source_note)
 greedy = {name: as_plans(generated(name, test, "greedy", progress=not smoke)) for name in ("ce", "ergo")}
 tables = {"Baseline": evaluate(greedy["ce"]), "Ours": evaluate(greedy["ergo"])}
 tables["RPLAN"] = evaluate(test)

@@ -8,7 +8,8 @@
 
 # %% tags=["parameters"]
 smoke: bool = False  # CI mode: a handful of prompts, figure to build/figures-smoke
-n_prompts: int = 0  # test prompts searched (0 = the whole test split)
+publish: bool = False  # set by make figures: write figures/ from the prepared split
+n_prompts: int = 0  # test prompts searched, 0 for the whole test split
 n_pairs: int = 3  # plan pairs shown
 min_coverage: float = 0.95  # both plans must cover this share of the boundary to be shown
 
@@ -18,16 +19,17 @@ import math
 import matplotlib.pyplot as plt
 import numpy as np
 
-from data_prep.pipeline import real_plans
 from ergoshort import paths
 from ergoshort.draw import draw_plan, save_figure
 from ergoshort.ergonomics import BALCONY_NEIGHBOURS, BATHROOM_USERS, KITCHEN_USERS, ergonomic_costs
 from ergoshort.experiment import as_plans, generated, valid_and_covered
+from ergoshort.samples import notebook_plans
 from ergoshort.plan import RoomType as T
 
-FIG = paths.figure_dir(smoke)
+FIG = paths.figure_dir(smoke, publish)
 limit = 12 if smoke else (n_prompts or None)
-test = real_plans("test", limit=limit, strict=True)
+test, source_note = notebook_plans("test", limit, smoke, publish)
+print(source_note)
 ours = as_plans(generated("ergo", test, "greedy", progress=not smoke))
 base = as_plans(generated("ce", test, "greedy", progress=not smoke))
 

@@ -16,7 +16,8 @@
 
 # %% tags=["parameters"]
 smoke: bool = False  # CI mode: a handful of prompts, figure to build/figures-smoke
-n_prompts: int = 0  # test prompts searched (0 = the whole test split)
+publish: bool = False  # set by make figures: write figures/ from the prepared split
+n_prompts: int = 0  # test prompts searched, 0 for the whole test split
 rows_per_group: int = 3  # rows in each of the three groups
 min_coverage: float = 0.95  # both plans must cover this share of the boundary
 
@@ -25,16 +26,17 @@ min_coverage: float = 0.95  # both plans must cover this share of the boundary
 import matplotlib.pyplot as plt
 import numpy as np
 
-from data_prep.pipeline import real_plans
 from ergoshort import paths
 from ergoshort.criteria import blind_corridor_area, inaccessible_bathrooms
 from ergoshort.draw import draw_plan, legend_handles, save_figure
 from ergoshort.ergonomics import ergonomic_costs
 from ergoshort.experiment import as_plans, generated, valid_and_covered
+from ergoshort.samples import notebook_plans
 
-FIG = paths.figure_dir(smoke)
+FIG = paths.figure_dir(smoke, publish)
 limit = 12 if smoke else (n_prompts or None)
-test = real_plans("test", limit=limit, strict=True)
+test, source_note = notebook_plans("test", limit, smoke, publish)
+print(source_note)
 ours = as_plans(generated("ergo", test, "greedy", progress=not smoke))
 base = as_plans(generated("ce", test, "greedy", progress=not smoke))
 good_o, good_b = valid_and_covered(ours, min_coverage), valid_and_covered(base, min_coverage)
