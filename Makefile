@@ -11,7 +11,9 @@ export ERGOSHORT_RPLAN
 DATA   ?= data/rplan
 JOBS   ?= 2
 
-.PHONY: setup demo test test-fast notebooks figures data train-cpu clean
+.PHONY: setup demo test test-fast test-browser notebooks figures data lab train-cpu clean
+LAB_STAMP := $(VENV)/.lab-installed
+LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings
 
 setup: $(STAMP)
 
@@ -21,6 +23,20 @@ $(STAMP): pyproject.toml
 	$(PIP) install --quiet $(TORCH)
 	$(PIP) install --quiet -e ".[dev,export]"
 	touch $(STAMP)
+
+# JupyterLab on notebooks/: the .py notebooks open as notebooks with the project's kernel.
+$(LAB_STAMP): $(STAMP) .jupyter/lab-overrides.json
+	$(PIP) install --quiet -e ".[dev,export,notebook]"
+	mkdir -p $(LAB_SETTINGS)
+	cp .jupyter/lab-overrides.json $(LAB_SETTINGS)/overrides.json
+	touch $(LAB_STAMP)
+
+lab: $(LAB_STAMP)
+	$(VENV)/bin/jupyter lab --notebook-dir=notebooks $(if $(filter 0,$(shell id -u)),--allow-root)
+
+# A real browser (headless Chromium) opens notebook 03 in that JupyterLab and moves a control.
+test-browser: $(LAB_STAMP)
+	$(PY) tests/browser/check_lab.py
 
 demo: setup
 	$(PY) -m ergoshort demo
@@ -39,6 +55,7 @@ notebooks: setup
 # Full settings on the prepared data: executed notebooks in build/notebooks-full, figures/ refreshed.
 figures: setup $(DATA)/manifest.json
 	VENV=$(VENV) notebooks/run_all.sh full
+	$(PY) -m ergoshort demo --out figures/demo.png
 
 data: $(DATA)/manifest.json
 

@@ -85,7 +85,7 @@ def _labels(paths: list[str]) -> list[str]:
 
 
 def _demo_args(p):
-    p.add_argument("--out", default=None, help="figure path (default figures/demo.png)")
+    p.add_argument("--out", default=None, help="figure path (default build/demo/demo.png)")
     p.add_argument("--n", type=positive_int, default=4, help="plans generated from nothing per model")
     p.add_argument("--eval-limit", type=positive_int, default=256,
                    help="real test prompts evaluated when RPLAN is available")

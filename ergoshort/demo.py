@@ -34,10 +34,9 @@ def run_demo(a) -> int:
     use_headless_backend()
     import matplotlib.pyplot as plt
 
-    from .draw import draw_plan, legend_handles, save_figure
+    from .draw import save_figure
     from .generate import generate
     from .metrics import evaluate, format_table
-    from .ergonomics import ergonomic_cost
     from .experiment import table_for
     from .model import CheckpointError, load_model
 
@@ -49,22 +48,10 @@ def run_demo(a) -> int:
     prompts = demo_prompts()
     gen = {name: generate(m, prompts, decoding="greedy", progress=True) for name, m in models.items()}
     scratch = {name: generate(m, None, n=a.n, decoding="sample", seed=1, progress=True) for name, m in models.items()}
-    rows = [(p.id, {n: g[i] for n, g in gen.items()}) for i, p in enumerate(prompts)]
-    rows += [(f"from nothing {i + 1}", {n: g[i] for n, g in scratch.items()}) for i in range(min(a.n, 4))]
-    fig, axes = plt.subplots(len(rows), 2, figsize=(5.4, 2.6 * len(rows)), squeeze=False)
-    for r, (label, recs) in enumerate(rows):
-        for c, (name, rec) in enumerate(recs.items()):
-            ax = axes[r, c]
-            if "error" in rec:
-                ax.axis("off")
-                ax.set_title(f"{label}: unparsable\n({rec['error'][:40]})", fontsize=7)
-            else:
-                plan = FloorPlan.from_dict(rec)
-                cost = ergonomic_cost(plan).total
-                draw_plan(plan, ax, title=f"{name}\n{label}, cost {cost:.2f} m")
-    fig.legend(handles=legend_handles(), loc="lower center", ncol=5, fontsize=6, frameon=False)
-    fig.tight_layout(rect=(0, 0.03, 1, 1))
-    out = a.out or paths.FIGURES / "demo.png"
+    columns = [(p.id, {n: g[i] for n, g in gen.items()}) for i, p in enumerate(prompts)]
+    columns += [(f"from nothing {i + 1}", {n: g[i] for n, g in scratch.items()}) for i in range(min(a.n, 4))]
+    fig = _demo_figure(columns, list(models))
+    out = a.out or paths.BUILD / "demo" / "demo.png"     # `make figures` refreshes figures/demo.png
     for p in save_figure(fig, out):
         print(f"wrote {p}")
     export_demo_plans(gen, paths.BUILD / "demo")
@@ -99,3 +86,34 @@ def export_demo_plans(gen: dict, out) -> None:
             except ExportError as e:
                 print(f"note: {e}", file=sys.stderr)
         print(f"wrote {len(plans)} plans of {name} as {', '.join(done)} to {folder}")
+
+
+def _demo_figure(columns: list, model_names: list, per_row: int = 5):
+    """Plans in bands of `per_row` prompts: one row per model in each band, the model named on
+    the left, the prompt above; a room-type legend below. About as tall as wide."""
+    import matplotlib.pyplot as plt
+
+    from .draw import add_legend, draw_plan
+    from .ergonomics import ergonomic_cost
+    bands = [columns[k:k + per_row] for k in range(0, len(columns), per_row)]
+    rows = len(bands) * len(model_names)
+    fig, axes = plt.subplots(rows, per_row, figsize=(2.2 * per_row, 2.3 * rows + 0.5), squeeze=False)
+    for ax in axes.flat:
+        ax.axis("off")
+    drawn = []
+    for b, band in enumerate(bands):
+        for m, name in enumerate(model_names):
+            r = b * len(model_names) + m
+            axes[r, 0].text(-0.08, 0.5, name, transform=axes[r, 0].transAxes, rotation=90, ha="right",
+                            va="center", fontsize=8, weight="bold")
+            for c, (label, recs) in enumerate(band):
+                rec, ax = recs[name], axes[r, c]
+                head = f"{label}\n" if m == 0 else ""
+                if "error" in rec:
+                    ax.set_title(f"{head}unparsable ({rec['error'].split(':')[0]})", fontsize=7)
+                    continue
+                plan = FloorPlan.from_dict(rec)
+                drawn.append(plan)
+                draw_plan(plan, ax, title=f"{head}cost {ergonomic_cost(plan).total:.2f} m")
+    add_legend(fig, drawn, bottom=0.05)
+    return fig

@@ -51,6 +51,14 @@ def legend_handles(types: Sequence[RoomType] = tuple(RoomType)):
            [Patch(facecolor=DOOR_COLOR, label="front door")]
 
 
+def add_legend(fig, plans: Sequence[FloorPlan | None], bottom: float = 0.06, ncol: int = 7):
+    """A room-type legend (the types these plans use, and the front door) under the figure's axes."""
+    types = sorted({r.type for p in plans if p is not None for r in p.rooms})
+    fig.legend(handles=legend_handles(types), loc="lower center", ncol=min(len(types) + 1, ncol), fontsize=7,
+               frameon=False)
+    fig.tight_layout(rect=(0, bottom, 1, 1))
+
+
 def draw_grid(plans: Sequence[FloorPlan | None], ncols: int = 4, titles: Sequence[str] | None = None,
               labels: bool = False, size: float = 2.4, legend: bool = True):
     """A grid of plans; None leaves a cell empty (e.g. an unparsable generation)."""
@@ -66,10 +74,7 @@ def draw_grid(plans: Sequence[FloorPlan | None], ncols: int = 4, titles: Sequenc
             if titles and i < len(titles):
                 ax.set_title(titles[i], fontsize=8)
     if legend:
-        types = sorted({r.type for p in plans if p is not None for r in p.rooms})
-        fig.legend(handles=legend_handles(types), loc="lower center", ncol=min(len(types) + 1, 7),
-                   fontsize=7, frameon=False)
-        fig.tight_layout(rect=(0, 0.06, 1, 1))
+        add_legend(fig, plans, bottom=min(0.3, 0.35 / nrows))
     else:
         fig.tight_layout()
     return fig
@@ -116,5 +121,5 @@ def draw_sources_and_plans(images: Sequence, plans: Sequence[FloorPlan | None], 
             a.imshow(img, interpolation="nearest")
         a.set_title(title, fontsize=7)
         b.set_title("vector", fontsize=7)
-    fig.tight_layout()
+    add_legend(fig, plans, bottom=min(0.3, 0.35 / max(nrows, 1)))
     return fig

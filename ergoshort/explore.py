@@ -123,8 +123,8 @@ def loss_explorer(plan: FloorPlan, room: int = 0, beta: float = 10.0, sigma: flo
     a picture of it. Returns nothing (no stray repr under the cell)."""
     import ipywidgets as w
     from IPython.display import display
-    style = {"description_width": "initial"}
-    layout = w.Layout(width="420px")
+    style = {"description_width": "220px"}
+    layout = w.Layout(width="520px")
     controls = {
         "room": w.Dropdown(options=[(f"{i}: {r.type.label}", i) for i, r in enumerate(plan.rooms)],
                            value=min(max(room, 0), len(plan.rooms) - 1), description="room to move", style=style),

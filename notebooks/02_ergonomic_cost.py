@@ -1,3 +1,11 @@
+# ---
+# jupyter:
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
 # %% [markdown]
 # # 02 · The ergonomic cost on real plans
 #
@@ -27,7 +35,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ergoshort import paths
-from ergoshort.draw import save_figure
+from ergoshort.draw import add_legend, save_figure
 from ergoshort.ergonomics import TERMS, ergonomic_costs
 from ergoshort.explore import draw_ergonomics
 from ergoshort.samples import notebook_plans
@@ -52,7 +60,7 @@ for term in TERMS:
 fig, axes = plt.subplots(1, len(picked), figsize=(3.2 * len(picked), 3.4), squeeze=False)
 for ax, (term, p, c) in zip(axes[0], picked):
     draw_ergonomics(p, ax, title=f"{term}: {c.terms[term]:.2f} m (plan {p.id})")
-fig.tight_layout()
+add_legend(fig, [p for _, p, _ in picked], bottom=0.12)
 save_figure(fig, FIG / "ergonomic_rules.png")
 plt.show()
 
@@ -70,8 +78,11 @@ axes[0].set_title(f"plan cost (mean {defined.mean():.2f} m)", fontsize=9)
 for ax, term in zip(axes[1:], TERMS):
     v = np.array([c.terms[term] for c in costs])
     v = v[~np.isnan(v)]
-    ax.hist(v, bins=40, color="#A6C8E0")
-    ax.set_title(f"{term}: {100 * np.mean(v == 0):.0f}% zero, n={len(v)}", fontsize=9)
+    if len(v):
+        ax.hist(v, bins=40, color="#A6C8E0")
+        ax.set_title(f"{term}: {100 * np.mean(v == 0):.0f}% zero, n={len(v)}", fontsize=9)
+    else:
+        ax.set_title(f"{term}: applies to no plan here", fontsize=9)
 for ax in axes:
     ax.set_xlabel("metres")
 fig.tight_layout()
@@ -92,6 +103,6 @@ for ax, p in zip(axes[0], worst):
     draw_ergonomics(p, ax, title=f"worst: plan {p.id}")
 for ax, p in zip(axes[1], perfect):
     draw_ergonomics(p, ax, title=f"perfect: plan {p.id}")
-fig.tight_layout()
+add_legend(fig, worst + perfect, bottom=0.06)
 save_figure(fig, FIG / "ergonomic_extremes.png")
 plt.show()

@@ -1,3 +1,11 @@
+# ---
+# jupyter:
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
 # %% [markdown]
 # # 05 · Table 1: baseline, ours and RPLAN
 #
@@ -22,6 +30,8 @@ best_of: int = 8  # N of best of N, 0 to leave it out
 
 # %%
 import json
+
+from IPython.display import Markdown, display
 
 from ergoshort import paths
 from ergoshort.experiment import as_plans, generated, paired_summary, table_for
@@ -61,7 +71,7 @@ for dec, pr in paired_all.items():
 
 # %%
 md = format_table(tables, fmt="markdown")
-print(md)
+display(Markdown(md))
 note = (f"\n\n{len(test)} RPLAN test prompts (ground-truth boundary + front door), greedy decoding unless "
         "marked; shipped `cpu`-preset models. Regenerate: `make figures` (notebook 05).\n")
 if constrained and len(sub) != len(test):

@@ -1,3 +1,11 @@
+# ---
+# jupyter:
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
 # %% [markdown]
 # # 06 · Teaser: ergonomic model beside the baseline, and the rules as a graph
 #
@@ -20,7 +28,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ergoshort import paths
-from ergoshort.draw import draw_plan, save_figure
+from ergoshort.draw import add_legend, draw_plan, save_figure
 from ergoshort.ergonomics import BALCONY_NEIGHBOURS, BATHROOM_USERS, KITCHEN_USERS, ergonomic_costs
 from ergoshort.experiment import as_plans, generated, valid_and_covered
 from ergoshort.samples import notebook_plans
@@ -58,8 +66,9 @@ def draw_rule_graph(ax):
         ax.plot(*zip(xy[a], xy[b]), color="#777", lw=1.2, zorder=1)
     for n, (x, y) in xy.items():
         colour = "#D62728" if n == "front door" else T(n).color
-        ax.scatter([x], [y], s=900, color=colour, edgecolor="#333", zorder=2)
-        ax.text(x, y, n if isinstance(n, str) else T(n).label.replace(" room", ""), ha="center", va="center", fontsize=6, zorder=3)
+        ax.scatter([x], [y], s=1500, color=colour, edgecolor="#333", zorder=2)
+        label = "front\ndoor" if isinstance(n, str) else T(n).label.replace(" room", "")
+        ax.text(x, y, label, ha="center", va="center", fontsize=6.5, zorder=3)
     ax.set_xlim(-1.35, 1.35)
     ax.set_ylim(-1.35, 1.35)
     ax.set_aspect("equal")
@@ -74,6 +83,6 @@ for k, i in enumerate(order):
     draw_plan(ours[i], fig.add_subplot(gs[0, k]), title=f"ours, {costs_o[i]:.2f} m (test {test[i].id})")
     draw_plan(base[i], fig.add_subplot(gs[1, k]), title=f"baseline, {costs_b[i]:.2f} m")
 draw_rule_graph(fig.add_subplot(gs[:, -1]))
-fig.tight_layout()
+add_legend(fig, [ours[i] for i in order] + [base[i] for i in order], bottom=0.08)
 save_figure(fig, FIG / "figure_teaser.png")
 plt.show()

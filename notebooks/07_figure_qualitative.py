@@ -1,3 +1,11 @@
+# ---
+# jupyter:
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
 # %% [markdown]
 # # 07 · Qualitative comparison: ours / baseline / RPLAN
 #
@@ -28,7 +36,7 @@ import numpy as np
 
 from ergoshort import paths
 from ergoshort.criteria import blind_corridor_area, inaccessible_bathrooms
-from ergoshort.draw import draw_plan, legend_handles, save_figure
+from ergoshort.draw import add_legend, draw_plan, save_figure
 from ergoshort.ergonomics import ergonomic_costs
 from ergoshort.experiment import as_plans, generated, valid_and_covered
 from ergoshort.samples import notebook_plans
@@ -54,20 +62,26 @@ groups = {
 for g, ks in groups.items():
     print(f"{g}: {len(ks)} rows; candidates {int((bath > 0).sum()) if 'bath' in g else int((blind > 0).sum()) if 'blind' in g else int((gain > 0).sum())} of {len(pairs)} valid pairs")
 
+# %% [markdown]
+# One band per criterion (its name on the left); each example is three plans side by side:
+# ours, the baseline and the RPLAN ground truth for the same boundary and door.
+
 # %%
-n_rows = max(sum(len(v) for v in groups.values()), 1)
-fig, axes = plt.subplots(n_rows, 3, figsize=(7.2, 2.4 * n_rows), squeeze=False)
+n_cols = max([len(ks) for ks in groups.values()] + [1])
+fig, axes = plt.subplots(len(groups), 3 * n_cols, figsize=(1.9 * 3 * n_cols, 2.1 * len(groups) + 0.6), squeeze=False)
 for ax in axes.flat:
     ax.axis("off")
-r = 0
-for g, ks in groups.items():
-    for k in ks:
+for r, (g, ks) in enumerate(groups.items()):
+    axes[r, 0].text(-0.12, 0.5, g, transform=axes[r, 0].transAxes, rotation=90, ha="right", va="center",
+                    fontsize=9, weight="bold")
+    if not ks:
+        axes[r, 0].text(0.0, 0.5, "no candidate among these prompts", transform=axes[r, 0].transAxes, fontsize=7)
+    for c, k in enumerate(ks):
         i = pairs[k]
-        draw_plan(ours[i], axes[r, 0], title=f"{g}\nours, {c_o[k]:.2f} m" if k == ks[0] else f"ours, {c_o[k]:.2f} m")
-        draw_plan(base[i], axes[r, 1], title=f"baseline, {c_b[k]:.2f} m")
-        draw_plan(test[i], axes[r, 2], title=f"RPLAN {test[i].id}")
-        r += 1
-fig.legend(handles=legend_handles(), loc="lower center", ncol=5, fontsize=6, frameon=False)
-fig.tight_layout(rect=(0, 0.02, 1, 1))
+        draw_plan(ours[i], axes[r, 3 * c], title=f"ours, {c_o[k]:.2f} m")
+        draw_plan(base[i], axes[r, 3 * c + 1], title=f"baseline, {c_b[k]:.2f} m")
+        draw_plan(test[i], axes[r, 3 * c + 2], title=f"RPLAN {test[i].id}")
+add_legend(fig, [ours[pairs[k]] for ks in groups.values() for k in ks] + [test[pairs[k]] for ks in groups.values() for k in ks],
+           bottom=0.07)
 save_figure(fig, FIG / "figure_qualitative.png")
 plt.show()

@@ -1,0 +1,131 @@
+"""The notebooks as a reader meets them: JupyterLab (as `make lab` sets it up) on 127.0.0.1, headless
+Chromium driven by selenium. Opens notebook 03 (a .py file) with a double-click's default viewer,
+checks it opens as a notebook with no kernel dialog, runs it in smoke mode, moves the explorer's
+"move x" slider and checks that the drawn figure changes. Screenshots go to build/browser/.
+
+Needs Debian's chromium and chromium-driver (`apt-get install chromium chromium-driver`) and the
+`notebook` extra. Run: `make test-browser`. Exit 0 on success; a one-line reason otherwise.
+"""
+from __future__ import annotations
+
+import os
+import secrets
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+SHOTS = ROOT / "build" / "browser"
+NOTEBOOK = "03_ergonomic_loss.py"
+
+
+def fail(msg: str, driver=None) -> None:
+    if driver is not None:
+        driver.save_screenshot(str(SHOTS / "failure.png"))
+    print(f"browser test failed: {msg} (screenshot in {SHOTS})", file=sys.stderr)
+    raise SystemExit(1)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(predicate, timeout: float, what: str, driver=None):
+    end = time.time() + timeout
+    while time.time() < end:
+        try:
+            value = predicate()
+            if value:
+                return value
+        except Exception:   # the page is still being built
+            pass
+        time.sleep(0.25)
+    fail(f"timed out after {timeout:.0f} s waiting for {what}", driver)
+
+
+def main() -> int:
+    from selenium import webdriver
+    from selenium.webdriver.chrome.options import Options
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
+    for exe in ("/usr/bin/chromium", "/usr/bin/chromedriver"):
+        if not Path(exe).exists():
+            fail(f"{exe} not found: apt-get install chromium chromium-driver")
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix="ergoshort-lab-"))
+    text = (ROOT / "notebooks" / NOTEBOOK).read_text()
+    assert "smoke: bool = False" in text
+    (work / NOTEBOOK).write_text(text.replace("smoke: bool = False", "smoke: bool = True", 1))   # as a reader would
+    port, token = free_port(), secrets.token_hex(16)
+    jupyter = Path(sys.executable).parent / "jupyter"
+    server = subprocess.Popen([str(jupyter), "lab", "--no-browser", f"--port={port}", "--ServerApp.ip=127.0.0.1",
+                               f"--IdentityProvider.token={token}", f"--notebook-dir={work}"]
+                              + (["--allow-root"] if os.geteuid() == 0 else []),
+                              cwd=work, stdout=subprocess.DEVNULL, stderr=open(SHOTS / "jupyterlab.log", "w"))
+    opts = Options()
+    opts.binary_location = "/usr/bin/chromium"
+    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                 f"--user-data-dir={work / 'chrome'}", "--window-size=1400,1000"):
+        opts.add_argument(flag)
+    driver = None
+    try:
+        wait_for(lambda: socket.create_connection(("127.0.0.1", port), timeout=1), 60, "JupyterLab to listen")
+        driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
+        driver.get(f"http://127.0.0.1:{port}/lab/tree/{NOTEBOOK}?token={token}")
+        wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel .jp-Cell"), 90,
+                 "the .py file to open as a notebook", driver)
+        wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, ".jp-Notebook-ExecutionIndicator[data-status='idle']")
+                 or "Idle" in driver.find_element(By.CSS_SELECTOR, ".jp-NotebookPanel-toolbar").text, 60,
+                 "the kernel to start by itself", driver)
+        if driver.find_elements(By.CSS_SELECTOR, ".jp-Dialog"):
+            fail("a dialog opened (kernel selection?)", driver)
+        driver.save_screenshot(str(SHOTS / "opened.png"))
+        menu = [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-MenuBar-itemLabel") if e.text == "Run"]
+        menu[0].click()
+        item = wait_for(lambda: [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
+                                 if e.text == "Run All Cells"], 10, "the Run All Cells menu item", driver)
+        item[0].click()
+        slider = wait_for(lambda: [s for s in driver.find_elements(By.CSS_SELECTOR, ".widget-slider")
+                                   if "move x" in s.text], 180, "the explorer's controls", driver)[0]
+
+        def figure():
+            imgs = driver.find_elements(By.CSS_SELECTOR, ".jp-Cell:last-child .jp-OutputArea-output img")
+            return imgs[-1].get_attribute("src") if imgs else None
+
+        before = wait_for(figure, 60, "the explorer's figure", driver)
+        driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", slider)
+        driver.save_screenshot(str(SHOTS / "explorer-before.png"))
+        handle = slider.find_element(By.CSS_SELECTOR, ".noUi-handle")
+        handle.click()
+        for _ in range(12):
+            handle.send_keys(Keys.ARROW_RIGHT)
+        readout = wait_for(lambda: slider.find_element(By.CSS_SELECTOR, ".widget-readout").text not in ("", "0") and
+                           slider.find_element(By.CSS_SELECTOR, ".widget-readout").text, 20, "the slider to move", driver)
+        after = wait_for(lambda: (figure() != before) and figure(), 60, "the figure to be redrawn", driver)
+        driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", slider)
+        driver.save_screenshot(str(SHOTS / "explorer-after.png"))
+        print(f"browser test passed: notebook opened as a notebook, kernel started with no dialog, "
+              f"move x -> {readout}, figure redrawn ({len(before)} -> {len(after)} bytes of PNG data URI)")
+        return 0
+    finally:
+        if driver is not None:
+            driver.quit()
+        server.terminate()
+        try:
+            server.wait(20)
+        except subprocess.TimeoutExpired:
+            server.kill()
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
