@@ -1,0 +1,39 @@
+"""Plans the project makes itself, and where each notebook's plans come from."""
+import pytest
+
+from ergoshort import paths
+from ergoshort.metrics import evaluate
+from ergoshort.samples import NoPlans, notebook_plans, tiled_plans
+
+
+def test_tiled_plans_are_valid_full_tilings_with_the_required_rooms():
+    plans = tiled_plans(48, seed=2)
+    t = evaluate(plans)
+    assert t.plans == 48 and t.validity == 100 and t.fully_covered == 100 and t.no_overlap == 100
+    assert t.required_rooms_pct == 100
+    assert len({p.boundary for p in plans}) > 24          # the outlines in their rotations and mirrors
+    assert tiled_plans(5, seed=2) == plans[:5]             # seeded
+
+
+def test_without_rplan_notebooks_get_labelled_project_plans(monkeypatch, tmp_path):
+    monkeypatch.setattr(paths, "prepared_data", lambda: None)
+    monkeypatch.setattr(paths, "rplan_source", lambda: None)
+    plans, note = notebook_plans("test", 12, smoke=True)
+    assert len(plans) == 12 and note.startswith("RPLAN NOT FOUND") and "not results" in note
+    with pytest.raises(NoPlans, match="make data"):
+        notebook_plans("test", 12, smoke=False, publish=True)
+
+
+def test_a_prepared_split_is_used_as_it_is(monkeypatch, tmp_path):
+    from ergoshort.plan import write_jsonl
+    write_jsonl(tmp_path / "test.jsonl", tiled_plans(7))
+    monkeypatch.setattr(paths, "prepared_data", lambda: tmp_path)
+    plans, note = notebook_plans("test", None, smoke=False, publish=True)
+    assert len(plans) == 7 and note.startswith("real RPLAN") and "test split" in note
+
+
+def test_only_publishing_runs_write_figures():
+    assert paths.figure_dir(smoke=False, publish=True) == paths.FIGURES
+    assert paths.figure_dir(smoke=True) != paths.FIGURES and paths.figure_dir(smoke=False) != paths.FIGURES
+    with pytest.raises(ValueError):
+        paths.figure_dir(smoke=True, publish=True)
