@@ -164,6 +164,10 @@ def _generate_args(p):
                    help="best of N: draw N constrained samples per prompt and keep one (see --select)")
     p.add_argument("--select", default="coverage-then-ergonomic", choices=["coverage-then-ergonomic"],
                    help="best-of-N rule: the valid plan with the largest covered share, ties to the lower ergonomic cost")
+    p.add_argument("--programme", type=_programme, default=None, metavar="TYPE=N,TYPE>=N,TYPE<=N",
+                   help="room counts the constrained decoder enforces, e.g. 'bathroom=2,second>=2,balcony<=1' "
+                        "(types: living master kitchen bathroom dining child study second guest balcony entrance "
+                        "storage wall_in)")
     p.add_argument("--limit", type=positive_int, default=None, help="only the first N prompts")
     p.add_argument("--batch-size", type=positive_int, default=64)
     p.add_argument("--temperature", type=positive_float, default=1.0)
@@ -175,6 +179,14 @@ def _generate_args(p):
     g.add_argument("--force", action="store_true", help="replace an existing --out")
 
 
+def _programme(text: str):
+    from .constraints import Programme, ProgrammeError
+    try:
+        return Programme.parse(text)
+    except ProgrammeError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def _generate(a) -> int:
     from .generate import append_records, iter_generate, written_ids
     from .model import load_model
@@ -182,6 +194,9 @@ def _generate(a) -> int:
     check_output(a.out, a.force or a.resume, inputs=[a.prompts])
     if (a.decoding.startswith("constrained") or a.samples > 1) and a.prompts is None:
         raise UsageError("constrained decoding and --samples need --prompts (boundary + door)")
+    if a.programme and not (a.decoding.startswith("constrained") or a.samples > 1):
+        raise UsageError("--programme is enforced by the constrained decoder: add --decoding constrained "
+                         "(or constrained-sample, or --samples N)")
     prompts = read_jsonl(a.prompts, limit=a.limit) if a.prompts else None   # every line checked before decoding
     if prompts is not None and not prompts:
         raise UsageError(f"{a.prompts}: holds no prompts")
@@ -200,7 +215,7 @@ def _generate(a) -> int:
         try:
             for batch in iter_generate(model, prompts, n=a.n, decoding=a.decoding, batch_size=a.batch_size,
                                        temperature=a.temperature, top_p=a.top_p, seed=a.seed, samples=a.samples,
-                                       select=a.select, stats=stats, skip=done):
+                                       select=a.select, stats=stats, skip=done, programme=a.programme):
                 append_records(f, batch)
                 n += len(batch)
                 ok += sum("error" not in r for r in batch)

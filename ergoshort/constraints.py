@@ -20,7 +20,11 @@ vertex the smallest (x, y), so the first edge runs +x and the interior lies left
    minimum (`RoomSizes`: area, and the side of the largest square it holds);
 5. a room that can no longer be completed is reported `stuck`; the decoding loop rolls it back;
 6. the plan may end (EOS) only when what is left free could not hold the smallest room: no
-   free square of the smallest minimum width and too little free area (`end rule`).
+   free square of the smallest minimum width and too little free area (`end rule`);
+7. a room programme (`Programme`: per type at least / at most / exactly N): a type that is used
+   up is masked; while a minimum is unmet, a room may close only if every missing type still
+   fits in what it leaves free, and another type may start only while the free area exceeds
+   the missing rooms' minimum areas plus its own.
 """
 from __future__ import annotations
 
@@ -37,6 +41,84 @@ from . import tokens as tk
 from .plan import GRID, RoomType
 
 N = GRID
+
+
+
+# --- room programmes -------------------------------------------------------------------------
+
+class ProgrammeError(ValueError):
+    """A programme string that does not parse; the message names the bad part."""
+
+
+@dataclass(frozen=True)
+class Programme:
+    """How many rooms of each type a plan must have: per type a minimum and a maximum (None for
+    no limit). Written as `bathroom=2,second>=2,balcony<=1` with the names of `RoomType` in lower
+    case (living, master, kitchen, bathroom, dining, child, study, second, guest, balcony,
+    entrance, storage, wall_in).
+
+    >>> p = Programme.parse("bathroom=2, second>=2,balcony<=1")
+    >>> p.minimum[RoomType.BATHROOM], p.maximum[RoomType.BATHROOM], p.minimum[RoomType.SECOND], p.maximum[RoomType.BALCONY]
+    (2, 2, 2, 1)
+    >>> str(p)
+    'bathroom=2,second>=2,balcony<=1'
+    >>> Programme.parse("bathroom=two")
+    Traceback (most recent call last):
+    ...
+    ergoshort.constraints.ProgrammeError: programme part 'bathroom=two': the count must be a whole number 0 or more
+    """
+    minimum: tuple[int, ...] = (0,) * len(RoomType)
+    maximum: tuple[int | None, ...] = (None,) * len(RoomType)
+
+    NAMES = {t.name.lower(): t for t in RoomType}
+
+    @classmethod
+    def parse(cls, text: str | None) -> "Programme":
+        lo, hi = [0] * len(RoomType), [None] * len(RoomType)
+        import re
+        for part in (p.strip() for p in (text or "").split(",")):
+            if not part:
+                continue
+            m = re.fullmatch(r"([a-z_ ]+?)\s*(>=|<=|=)\s*(\S+)", part.lower())
+            if not m:
+                raise ProgrammeError(f"programme part {part!r}: write type=N, type>=N or type<=N")
+            name, op, count = m.group(1).strip().replace(" ", "_"), m.group(2), m.group(3)
+            if name not in cls.NAMES:
+                raise ProgrammeError(f"programme part {part!r}: unknown room type {name!r}; "
+                                     f"types: {', '.join(cls.NAMES)}")
+            if not count.isdigit():
+                raise ProgrammeError(f"programme part {part!r}: the count must be a whole number 0 or more")
+            t, n = cls.NAMES[name], int(count)
+            if op in ("=", ">="):
+                lo[t] = n
+            if op in ("=", "<="):
+                hi[t] = n
+            if hi[t] is not None and lo[t] > hi[t]:
+                raise ProgrammeError(f"programme part {part!r}: at least {lo[t]} and at most {hi[t]} {name} "
+                                     "cannot both hold")
+        return cls(tuple(lo), tuple(hi))
+
+    def __str__(self) -> str:
+        out = []
+        for t in RoomType:
+            lo, hi = self.minimum[t], self.maximum[t]
+            name = t.name.lower()
+            if hi is not None and lo == hi:
+                out.append(f"{name}={lo}")
+            else:
+                if lo:
+                    out.append(f"{name}>={lo}")
+                if hi is not None:
+                    out.append(f"{name}<={hi}")
+        return ",".join(out)
+
+    def __bool__(self) -> bool:
+        return any(self.minimum) or any(h is not None for h in self.maximum)
+
+    def satisfied_by(self, types) -> bool:
+        """Does a plan with rooms of these types meet the programme?"""
+        counts = np.bincount([int(t) for t in types], minlength=len(RoomType))
+        return all(c >= lo and (hi is None or c <= hi) for c, lo, hi in zip(counts, self.minimum, self.maximum))
 
 
 # --- room sizes ---------------------------------------------------------------------------
@@ -180,9 +262,14 @@ class PlanState:
     and must be rolled back with `rollback(rows)` (the loop restores the model's side)."""
 
     def __init__(self, boundaries: list, device, sizes: RoomSizes | None = None, max_retries: int = 8,
-                 max_vertices: int = 40, gap: int | None = None):
+                 max_vertices: int = 40, gap: int | None = None, programme: Programme | None = None):
         B = len(boundaries)
         self.device = device
+        prog = programme or Programme()
+        self.prog_min = torch.tensor(prog.minimum, device=device)
+        self.prog_max = torch.tensor([N * N if h is None else h for h in prog.maximum], device=device)
+        self.has_minimum = bool(any(prog.minimum))
+        self.counts = torch.zeros(B, len(RoomType), dtype=torch.long, device=device)   # closed rooms per type
         self.sizes = sizes or RoomSizes.load()
         self.min_area = torch.tensor(self.sizes.min_area, device=device)
         self.min_width = torch.tensor(self.sizes.min_width, device=device)
@@ -290,6 +377,17 @@ class PlanState:
         if ok.any():
             sel = ok.nonzero().squeeze(1)
             ok[sel] = holds_squares(interior[sel], self.min_width[t[sel]])
+        if self.has_minimum and ok.any():
+            # the programme's missing rooms must still fit in what this room leaves free
+            sel = ok.nonzero().squeeze(1)
+            counts = self.counts[rows[sel]].clone()
+            counts[torch.arange(len(sel), device=self.device), t[sel]] += 1
+            missing = counts < self.prog_min[None]
+            need = missing.any(1)
+            if need.any():
+                s2 = sel[need]
+                fits = self.types_that_fit(self.free[rows[s2]] & ~interior[s2])
+                ok[s2] = ~(missing[need] & ~fits).any(1)
         for i, r in enumerate(rows.tolist()):
             if ok[i]:
                 self.close_interior[r] = interior[i]
@@ -352,6 +450,19 @@ class PlanState:
                 if r in self.close_interior:
                     free[i] &= ~self.close_interior[r]
             fits = self.types_that_fit(free) & room_fits[rows, None]
+            counts = self.counts[rows].clone()
+            for i, r in enumerate(rows.tolist()):
+                if r in self.close_interior:                 # the room closing now counts
+                    counts[i, self.room_type[r]] += 1
+            fits &= counts < self.prog_max[None]             # a type that is used up is masked
+            if self.has_minimum:
+                missing = (counts < self.prog_min[None]) & fits
+                if missing.any():
+                    # another type only while the free area leaves the missing rooms' minimum areas
+                    area = free.flatten(1).sum(1)
+                    reserve = (missing * self.min_area[None]).sum(1)
+                    roomy = area[:, None] >= reserve[:, None] + self.min_area[None]
+                    fits &= missing | roomy | ~missing.any(1, keepdim=True)
             ok[rows, tk.ROOM_BASE:tk.COORD_BASE] = fits
             eos[rows] = ~fits.any(1)
         eos = eos & seg_end & ((self.n_rooms > 0) | self.closable)
@@ -402,6 +513,7 @@ class PlanState:
         # close the room: its interior is taken
         for r in ends_seg.nonzero().squeeze(1).tolist():
             self.free[r] &= ~self.close_interior[r]
+            self.counts[r, self.room_type[r]] += 1
         self.n_rooms = self.n_rooms + ends_seg.long()
         val = (tok - tk.COORD_BASE).clamp(0, N - 1)
         x_step = is_coord & (self.n_coord % 2 == 0)

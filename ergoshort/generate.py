@@ -18,7 +18,7 @@ import torch
 from tqdm.auto import tqdm
 
 from . import tokens as tk
-from .constraints import PlanState, RoomSizes
+from .constraints import PlanState, Programme, RoomSizes
 from .plan import FloorPlan
 
 DECODINGS = ("greedy", "sample", "constrained", "constrained-sample")
@@ -69,16 +69,20 @@ def _step(model, tok, run, mask, pos, cache):
 def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_len: int = tk.CONTEXT_LENGTH,
                  temperature: float = 1.0, top_p: float = 0.9, seed: int = 0,
                  boundaries: list | None = None, sizes: RoomSizes | None = None, max_retries: int = 8,
-                 stats: dict | None = None) -> list[list[int]]:
+                 stats: dict | None = None, programme: Programme | str | None = None) -> list[list[int]]:
     """Continue each prompt (token ids) until EOS or max_len; one batch, left-padded.
     `stats` (a dict), if given, receives per-row `rolled_back` counts for constrained decoding."""
     if decoding not in DECODINGS:
         raise ValueError(f"decoding must be one of {', '.join(DECODINGS)}, got {decoding!r}")
+    if isinstance(programme, str):
+        programme = Programme.parse(programme)
+    if programme and not decoding.startswith("constrained"):
+        raise ValueError("a room programme is enforced by the constrained decoder: use constrained decoding")
     if decoding.startswith("constrained"):
         if boundaries is None or any(len(p) < tk.DOOR_TOKENS or p[-tk.DOOR_TOKENS] != tk.DOOR for p in prompts):
             raise ValueError("constrained decoding needs boundary + door prompts (ending with the door)")
         return _constrained_ids(model, prompts, boundaries, decoding == "constrained-sample", max_len,
-                                temperature, top_p, seed, sizes, max_retries, stats)
+                                temperature, top_p, seed, sizes, max_retries, stats, programme)
     dev = next(model.parameters()).device
     B = len(prompts)
     ids, mask, xy, vx, pos, run = _left_padded(prompts, dev)
@@ -105,12 +109,12 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
 
 
 def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, top_p, seed, sizes,
-                     max_retries, stats):
+                     max_retries, stats, programme=None):
     dev = next(model.parameters()).device
     B = len(prompts)
     ids, mask, xy, vx, pos, run = _left_padded(prompts, dev)
     gen = torch.Generator(device=dev).manual_seed(seed)
-    state = PlanState(boundaries, dev, sizes, max_retries)
+    state = PlanState(boundaries, dev, sizes, max_retries, programme=programme)
     out = model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos, use_cache=True)
     cache, logits = out.cache, out.logits[:, -1].float()
     seqs = [list(p) for p in prompts]

@@ -224,6 +224,9 @@ def test_strict_loading(tmp_path, capsys):
     (["evaluate", "{t}"], ["is a folder"]),
     (["export-plan", "{p}", "--format", "svg", "--out", "{t}/svg", "--scale-m", "-1"], ["--scale-m"]),
     (["room-sizes", "--data", "{t}/none"], ["train.jsonl"]),
+    (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--decoding", "constrained", "--programme", "sauna=1"],
+     ["sauna"]),
+    (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--programme", "bathroom=1"], ["--programme", "constrained"]),
 ])
 def test_arguments_are_checked(args, names, prompts, tmp_path, capsys):
     fill = {"o": str(tmp_path / "out.jsonl"), "t": str(tmp_path), "p": str(prompts)}

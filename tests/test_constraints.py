@@ -188,3 +188,62 @@ def test_best_of_n_prefers_coverage_then_lower_cost():
 def test_boundary_cells():
     m = boundary_cells(l_shaped_plan().boundary)
     assert m[20, 20] and m[59, 119] and not m[60, 119] and m[119, 79] and not m[119, 80]
+
+
+# --- room programmes -------------------------------------------------------------------------
+
+def test_programme_parsing_and_errors():
+    from ergoshort.constraints import Programme, ProgrammeError
+    p = Programme.parse("bathroom=2,second>=2,balcony<=1")
+    assert p.satisfied_by([RoomType.BATHROOM] * 2 + [RoomType.SECOND] * 3 + [RoomType.LIVING])
+    assert not p.satisfied_by([RoomType.BATHROOM] * 3 + [RoomType.SECOND] * 2)
+    assert not p.satisfied_by([RoomType.BATHROOM] * 2 + [RoomType.SECOND] * 2 + [RoomType.BALCONY] * 2)
+    assert Programme.parse(str(p)) == p and not Programme.parse("")
+    for bad, words in (("sauna=1", "unknown room type 'sauna'"), ("bathroom", "type=N"), ("kitchen>=x", "whole number"),
+                       ("kitchen>=3,kitchen<=1", "cannot both hold")):
+        with pytest.raises(ProgrammeError, match=words):
+            Programme.parse(bad)
+
+
+def test_a_used_up_type_is_masked():
+    from ergoshort.constraints import Programme
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE, programme=Programme.parse("bathroom<=1,balcony=0"))
+    ok, _ = s.allowed(LEFT)
+    assert not ok[0, tk.room_token(9)] and ok[0, tk.room_token(3)]        # no balcony at all
+    ok, _ = feed(s, room(3, 0, 0, 20, 0, 20, 20, 0, 20))
+    assert s.closable[0] and not ok[0, tk.room_token(3)] and ok[0, tk.room_token(0)]   # one bathroom, used up
+
+
+def test_a_room_may_not_take_the_space_a_missing_room_needs():
+    from ergoshort.constraints import Programme
+    sizes = RoomSizes([100] * 13, [10] * 13)
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=Programme.parse("kitchen>=1"), gap=1)
+    feed(s, room(0, 0, 0, 100, 0, 100, 95, 0, 95))
+    assert not s.closable[0]                       # 5 units left: no kitchen would fit
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=Programme.parse("kitchen>=1"))
+    ok, _ = feed(s, room(0, 0, 0, 100, 0, 100, 80, 0, 80))
+    assert s.closable[0] and ok[0, tk.room_token(2)]
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, gap=1)   # without the programme the first may close
+    feed(s, room(0, 0, 0, 100, 0, 100, 95, 0, 95))
+    assert s.closable[0]
+
+
+def test_only_missing_types_start_when_space_is_short():
+    from ergoshort.constraints import Programme
+    sizes = RoomSizes([1500] * 13, [10] * 13)
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=Programme.parse("kitchen>=1"))
+    ok, _ = feed(s, room(0, 0, 0, 100, 0, 100, 75, 0, 75))     # 2,500 cells left: a kitchen, not a kitchen and more
+    assert s.closable[0] and ok[0, tk.room_token(2)] and not ok[0, tk.room_token(3)]
+
+
+def test_an_untrained_model_keeps_the_programme_maxima():
+    torch.manual_seed(0)
+    m = build_model(MODEL_PRESETS["smoke"]).eval()
+    rng = random.Random(4)
+    prompts = [guillotine_plan(rng, 4, f"s{i}") for i in range(8)]
+    recs = generate(m, prompts, decoding="constrained", progress=False, sizes=LOOSE, programme="bathroom<=1,balcony=0")
+    plans = [p for p in as_plans(recs) if p is not None]
+    assert plans and all(sum(r.type == RoomType.BATHROOM for r in p.rooms) <= 1 for p in plans)
+    assert all(not any(r.type == RoomType.BALCONY for r in p.rooms) for p in plans)
+    with pytest.raises(ValueError, match="constrained"):
+        generate(m, prompts[:1], decoding="greedy", progress=False, programme="bathroom<=1")
