@@ -4,6 +4,12 @@ from .plan import FloorPlan, FrontDoor, PlanError, Room, RoomType, read_jsonl, w
 __version__ = "0.1.0"
 
 
+def explain(plan):
+    """Where a plan's ergonomic cost comes from (`ergoshort.explain.explain`)."""
+    from .explain import explain as _explain
+    return _explain(plan)
+
+
 def load_pretrained(name: str = "ergo", device: str = "cpu"):
     """A shipped model by name ('ergo' or 'ce'), or a run folder path."""
     from .model import load_model

@@ -9,29 +9,13 @@ import torch
 
 from . import tokens as tk
 from .draw import draw_plan, legend_handles
-from .ergonomics import ergonomic_cost
+from .explain import TERM_COLOURS, draw_explanation
 from .plan import METRES_PER_UNIT, FloorPlan, Room
 
-TERM_COLOURS = {"entrance": "#d62728", "kitchen": "#2ca02c", "bathroom": "#1f77b4", "balcony": "#9467bd"}
-
-
 def draw_ergonomics(plan: FloorPlan, ax=None, title: str | None = None):
-    """The plan with each rule's assignment drawn as a segment between the closest points of the
-    two rooms (or room and door), labelled with its length in metres."""
-    from shapely.ops import nearest_points
-    ax = draw_plan(plan, ax, title=title)
-    cost = ergonomic_cost(plan)
-    polys = plan.room_polygons()
-    for i, j, d, term in cost.assignments:
-        p, q = nearest_points(polys[i], plan.door_segment() if j < 0 else polys[j])
-        col = TERM_COLOURS[term]
-        ax.plot([p.x, q.x], [p.y, q.y], color=col, linewidth=1.5, marker="o", markersize=2)
-        if d > 0:
-            ax.text((p.x + q.x) / 2, (p.y + q.y) / 2, f"{d:.1f} m", color=col, fontsize=6,
-                    ha="center", va="bottom", bbox=dict(facecolor="white", alpha=0.7, lw=0, pad=0.5))
-    total = "no cost" if math.isnan(cost.total) else f"cost {cost.total:.2f} m"
-    ax.set_title((title + "\n" if title else "") + total, fontsize=8)
-    return ax
+    """The plan with each rule's assignment drawn between the closest points of the two rooms
+    (or room and door), labelled in metres (`ergoshort.explain`)."""
+    return draw_explanation(plan, ax, title=title)
 
 
 def vertex_gradients(plan: FloorPlan, beta: float = 10.0):
