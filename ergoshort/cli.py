@@ -187,24 +187,35 @@ def _programme(text: str):
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
-def _generate(a) -> int:
-    from .generate import append_records, iter_generate, written_ids
-    from .model import load_model
+def _read_prompts(path, limit):
     from .plan import read_jsonl
+    prompts = read_jsonl(path, limit=limit)      # every line checked before decoding
+    if not prompts:
+        raise UsageError(f"{path}: holds no prompts")
+    ids = [p.id for p in prompts]
+    if len(set(ids)) != len(ids):
+        dup = next(i for i in ids if ids.count(i) > 1)
+        raise UsageError(f"{path}: prompt id {dup!r} appears more than once (ids name the generated plans)")
+    return prompts
+
+
+def _generate(a) -> int:
     check_output(a.out, a.force or a.resume, inputs=[a.prompts])
     if (a.decoding.startswith("constrained") or a.samples > 1) and a.prompts is None:
         raise UsageError("constrained decoding and --samples need --prompts (boundary + door)")
     if a.programme and not (a.decoding.startswith("constrained") or a.samples > 1):
         raise UsageError("--programme is enforced by the constrained decoder: add --decoding constrained "
                          "(or constrained-sample, or --samples N)")
-    prompts = read_jsonl(a.prompts, limit=a.limit) if a.prompts else None   # every line checked before decoding
-    if prompts is not None and not prompts:
-        raise UsageError(f"{a.prompts}: holds no prompts")
-    ids = [p.id for p in prompts] if prompts is not None else []
-    if len(set(ids)) != len(ids):
-        dup = next(i for i in ids if ids.count(i) > 1)
-        raise UsageError(f"{a.prompts}: prompt id {dup!r} appears more than once (ids name the generated plans)")
+    prompts = _read_prompts(a.prompts, a.limit) if a.prompts else None
+    return _decode_to_file(a, prompts)
+
+
+def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
+    """Generate batch by batch into a.out (appending on --resume), with the CLI's progress and summary."""
     import torch
+
+    from .generate import append_records, iter_generate, written_ids
+    from .model import load_model
     model = load_model(a.run, device=a.device or ("cuda" if torch.cuda.is_available() else "cpu"))
     done = written_ids(a.out) if a.resume else set()
     if done:
@@ -213,9 +224,10 @@ def _generate(a) -> int:
     n = ok = 0
     with open(a.out, "a" if a.resume else "w", encoding="utf-8") as f:
         try:
-            for batch in iter_generate(model, prompts, n=a.n, decoding=a.decoding, batch_size=a.batch_size,
-                                       temperature=a.temperature, top_p=a.top_p, seed=a.seed, samples=a.samples,
-                                       select=a.select, stats=stats, skip=done, programme=a.programme):
+            for batch in iter_generate(model, prompts, n=getattr(a, "n", 0), decoding=a.decoding,
+                                       batch_size=a.batch_size, temperature=a.temperature, top_p=a.top_p,
+                                       seed=a.seed, samples=a.samples, select=a.select, stats=stats, skip=done,
+                                       programme=a.programme, keep_rooms=keep_rooms):
                 append_records(f, batch)
                 n += len(batch)
                 ok += sum("error" not in r for r in batch)
@@ -387,3 +399,45 @@ def _explain(a) -> int:
 
 
 register("explain", "explain each plan's ergonomic cost: assignments, distances, closest points", _explain_args, _explain)
+
+
+def _complete_args(p):
+    p.add_argument("plans", type=input_file, help="plans .jsonl whose boundary, door and kept rooms start each sequence")
+    p.add_argument("--keep", required=True, metavar="ROOMS",
+                   help="rooms kept, by index and/or type, comma-separated: '0,2', 'kitchen,bathroom', 'living,3'")
+    p.add_argument("--out", required=True, help="completed plans .jsonl")
+    p.add_argument("--model", dest="run", default="ergo", help="shipped model name, run folder or model folder")
+    p.add_argument("--decoding", default="constrained", choices=["constrained", "constrained-sample", "greedy", "sample"],
+                   help="constrained (default: the rest fits around the kept rooms), constrained-sample, "
+                        "or the model alone (greedy, sample)")
+    p.add_argument("--samples", type=positive_int, default=1, help="best of N completions per plan")
+    p.add_argument("--select", default="coverage-then-ergonomic", choices=["coverage-then-ergonomic"])
+    p.add_argument("--programme", type=_programme, default=None, metavar="TYPE=N,...",
+                   help="room counts for the whole plan, kept rooms included")
+    p.add_argument("--limit", type=positive_int, default=None, help="only the first N plans")
+    p.add_argument("--batch-size", type=positive_int, default=64)
+    p.add_argument("--temperature", type=positive_float, default=1.0)
+    p.add_argument("--top-p", type=probability, default=0.9)
+    p.add_argument("--seed", type=non_negative_int, default=0)
+    p.add_argument("--device", type=device, default=None, help="cpu, cuda, cuda:N (default: cuda if present)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--resume", action="store_true", help="keep the plans already in --out and complete the rest")
+    g.add_argument("--force", action="store_true", help="replace an existing --out")
+
+
+def _complete(a) -> int:
+    """Lock some rooms of each plan and let the model write the rest around them."""
+    from .generate import kept_rooms
+    check_output(a.out, a.force or a.resume, inputs=[a.plans])
+    if a.programme and not (a.decoding.startswith("constrained") or a.samples > 1):
+        raise UsageError("--programme is enforced by the constrained decoder: use --decoding constrained")
+    try:
+        prompts = [kept_rooms(p, a.keep) for p in _read_prompts(a.plans, a.limit)]
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    kept = sum(len(p.rooms) for p in prompts)
+    print(f"keeping {kept} rooms in {len(prompts)} plans ({kept / len(prompts):.1f} a plan)", file=sys.stderr)
+    return _decode_to_file(a, prompts, keep_rooms=True)
+
+
+register("complete", "keep some rooms of each plan and let the model write the rest", _complete_args, _complete)

@@ -262,7 +262,8 @@ class PlanState:
     and must be rolled back with `rollback(rows)` (the loop restores the model's side)."""
 
     def __init__(self, boundaries: list, device, sizes: RoomSizes | None = None, max_retries: int = 8,
-                 max_vertices: int = 40, gap: int | None = None, programme: Programme | None = None):
+                 max_vertices: int = 40, gap: int | None = None, programme: Programme | None = None,
+                 kept: list | None = None):
         B = len(boundaries)
         self.device = device
         prog = programme or Programme()
@@ -284,6 +285,12 @@ class PlanState:
         self.in_room = torch.zeros(B, dtype=torch.bool, device=device)
         self.n_coord, self.n_rooms, self.room_type = z(), z(), z()
         self.first_x, self.first_y, self.prev_x, self.prev_y, self.pending_x = z(), z(), z(), z(), z()
+        if kept:   # rooms already written in the prompt (lock and complete): their cells are taken
+            for r, rooms in enumerate(kept):
+                for t, polygon in rooms or ():
+                    self.free[r] &= ~torch.from_numpy(boundary_cells(polygon)).to(device)
+                    self.counts[r, int(t)] += 1
+                self.n_rooms[r] = len(rooms or ())
         self.retries_left = torch.full((B,), max_retries, dtype=torch.long, device=device)
         self.rolled_back = z()
         self.done = torch.zeros(B, dtype=torch.bool, device=device)

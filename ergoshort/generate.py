@@ -69,7 +69,8 @@ def _step(model, tok, run, mask, pos, cache):
 def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_len: int = tk.CONTEXT_LENGTH,
                  temperature: float = 1.0, top_p: float = 0.9, seed: int = 0,
                  boundaries: list | None = None, sizes: RoomSizes | None = None, max_retries: int = 8,
-                 stats: dict | None = None, programme: Programme | str | None = None) -> list[list[int]]:
+                 stats: dict | None = None, programme: Programme | str | None = None,
+                 kept: list | None = None) -> list[list[int]]:
     """Continue each prompt (token ids) until EOS or max_len; one batch, left-padded.
     `stats` (a dict), if given, receives per-row `rolled_back` counts for constrained decoding."""
     if decoding not in DECODINGS:
@@ -79,10 +80,13 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
     if programme and not decoding.startswith("constrained"):
         raise ValueError("a room programme is enforced by the constrained decoder: use constrained decoding")
     if decoding.startswith("constrained"):
-        if boundaries is None or any(len(p) < tk.DOOR_TOKENS or p[-tk.DOOR_TOKENS] != tk.DOOR for p in prompts):
-            raise ValueError("constrained decoding needs boundary + door prompts (ending with the door)")
+        ends_ok = [len(p) >= tk.DOOR_TOKENS and (p[-tk.DOOR_TOKENS] == tk.DOOR or (kept and kept[i]))
+                   for i, p in enumerate(prompts)]
+        if boundaries is None or not all(ends_ok):
+            raise ValueError("constrained decoding needs boundary + door prompts (ending with the door, "
+                             "or with the kept rooms given in `kept`)")
         return _constrained_ids(model, prompts, boundaries, decoding == "constrained-sample", max_len,
-                                temperature, top_p, seed, sizes, max_retries, stats, programme)
+                                temperature, top_p, seed, sizes, max_retries, stats, programme, kept)
     dev = next(model.parameters()).device
     B = len(prompts)
     ids, mask, xy, vx, pos, run = _left_padded(prompts, dev)
@@ -109,12 +113,12 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
 
 
 def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, top_p, seed, sizes,
-                     max_retries, stats, programme=None):
+                     max_retries, stats, programme=None, kept=None):
     dev = next(model.parameters()).device
     B = len(prompts)
     ids, mask, xy, vx, pos, run = _left_padded(prompts, dev)
     gen = torch.Generator(device=dev).manual_seed(seed)
-    state = PlanState(boundaries, dev, sizes, max_retries, programme=programme)
+    state = PlanState(boundaries, dev, sizes, max_retries, programme=programme, kept=kept)
     out = model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos, use_cache=True)
     cache, logits = out.cache, out.logits[:, -1].float()
     seqs = [list(p) for p in prompts]
@@ -196,10 +200,11 @@ def select_best(records: Sequence[dict], rule: str = "coverage-then-ergonomic") 
     return records[valid[best][0]]
 
 
-def prompt_problem(plan: FloorPlan) -> str | None:
-    """Why a prompt (boundary + door) cannot be decoded, as `code: reason`, or None. Checked
-    before decoding, so one bad prompt becomes one error record instead of a failed run."""
-    ids = tk.encode_ids(plan, rooms=False, eos=False)
+def prompt_problem(plan: FloorPlan, keep_rooms: bool = False) -> str | None:
+    """Why a prompt (boundary + door, and with `keep_rooms` its rooms) cannot be decoded, as
+    `code: reason`, or None. Checked before decoding, so one bad prompt becomes one error record
+    instead of a failed run."""
+    ids = tk.encode_ids(plan, rooms=keep_rooms, eos=False)
     room = tk.segment_length(4)          # the smallest room: a rectangle
     if len(ids) + room + 1 > tk.CONTEXT_LENGTH:
         return (f"prompt_too_long: the boundary and door take {len(ids)} of the {tk.CONTEXT_LENGTH}-token "
@@ -212,17 +217,30 @@ def prompt_problem(plan: FloorPlan) -> str | None:
         return "door_empty: the front door's two points are the same"
     if not boundary.exterior.buffer(1e-6).covers(door):
         return f"door_not_on_boundary: the front door {list(plan.door.points)} does not lie on the boundary"
+    if keep_rooms:
+        polys = plan.room_polygons()
+        for i, p in enumerate(polys):
+            if not p.is_valid or p.area == 0:
+                return f"kept_room_invalid: kept room {i} crosses or touches itself, or encloses no area"
+            if not boundary.buffer(1e-6).covers(p):
+                return f"kept_room_outside: kept room {i} ({plan.rooms[i].type.label}) leaves the boundary"
+            for j in range(i):
+                if p.intersection(polys[j]).area > 0:
+                    return f"kept_rooms_overlap: kept rooms {j} and {i} overlap"
     return None
 
 
 def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0, decoding: str = "greedy",
                   batch_size: int = 64, progress: bool = True, samples: int = 1,
                   select: str = "coverage-then-ergonomic", seed: int = 0, stats: dict | None = None,
-                  skip: set[str] | frozenset = frozenset(), **kw) -> Iterator[list[dict]]:
+                  skip: set[str] | frozenset = frozenset(), keep_rooms: bool = False,
+                  **kw) -> Iterator[list[dict]]:
     """`generate` one batch at a time: yields each batch's records (in prompt order) as soon as
     it is finished, so a caller can write them before the next batch starts. Prompts whose id is
     in `skip` (already written, when resuming) are left out; batches keep the positions, and so
-    the seeds, they have in an uninterrupted run."""
+    the seeds, they have in an uninterrupted run. With `keep_rooms` (lock and complete), each
+    prompt's rooms are written into the prompt after the door and kept exactly; the model
+    writes the rest (under constrained decoding, around them)."""
     if decoding not in DECODINGS:
         raise ValueError(f"decoding must be one of {', '.join(DECODINGS)}, got {decoding!r}")
     if batch_size < 1 or samples < 1:
@@ -250,19 +268,21 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
             if not chunk:
                 continue
             records: dict[int, dict] = {}
-            items = []                              # (chunk index, prompt ids, boundary) per sample
+            items = []                              # (chunk index, prompt ids, boundary, kept rooms) per sample
             for j, (pid, p) in enumerate(chunk):
-                problem = prompt_problem(p) if p is not None else None
+                problem = prompt_problem(p, keep_rooms) if p is not None else None
                 if problem is not None:
                     records[j] = {"id": pid, "error": problem}
                     continue
-                ids = tk.encode_ids(p, rooms=False, eos=False) if p is not None else [tk.BOS]
-                items += [(j, ids, list(p.boundary) if p is not None else None)] * samples
+                ids = tk.encode_ids(p, rooms=keep_rooms, eos=False) if p is not None else [tk.BOS]
+                kept = [(r.type, r.polygon) for r in p.rooms] if keep_rooms and p is not None else None
+                items += [(j, ids, list(p.boundary) if p is not None else None, kept)] * samples
             if items:
                 batch_stats: dict = {}
+                extra = {"kept": [it[3] for it in items]} if keep_rooms else {}
                 seqs = generate_ids(model, [it[1] for it in items], decoding,
                                     boundaries=[it[2] for it in items] if prompts is not None else None,
-                                    seed=seed + b * samples, stats=batch_stats, **kw)
+                                    seed=seed + b * samples, stats=batch_stats, **extra, **kw)
                 rolled += batch_stats.get("rolled_back", [])
                 drawn = [tk.try_decode(s, chunk[it[0]][0]) for it, s in zip(items, seqs)]
                 for k in range(0, len(drawn), samples):
@@ -286,6 +306,35 @@ def generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0, deco
     `stats`, if given, collects `rolled_back` (rooms rolled back per plan, constrained decodings)."""
     return [r for batch in iter_generate(model, prompts, n, decoding, batch_size, progress, samples, select, seed,
                                          stats, **kw) for r in batch]
+
+
+def kept_rooms(plan: FloorPlan, spec: str) -> FloorPlan:
+    """The plan with only the rooms `spec` names: indices and/or type names, comma-separated
+    ("0,2", "kitchen,bathroom", "living,3"); a type keeps every room of that type.
+
+    >>> from ergoshort.plan import FrontDoor, Room, RoomType
+    >>> sq = lambda x: ((x, 0), (x + 10, 0), (x + 10, 10), (x, 10))
+    >>> p = FloorPlan(((0, 0), (40, 0), (40, 10), (0, 10)), FrontDoor((0, 0), (0, 5)),
+    ...               tuple(Room(t, sq(10 * i)) for i, t in enumerate([RoomType.LIVING, RoomType.KITCHEN, RoomType.KITCHEN])))
+    >>> [r.type.name for r in kept_rooms(p, "kitchen").rooms], len(kept_rooms(p, "0,2").rooms)
+    (['KITCHEN', 'KITCHEN'], 2)
+    """
+    from .constraints import Programme
+    keep: set[int] = set()
+    for part in (s.strip().lower() for s in spec.split(",")):
+        if not part:
+            continue
+        if part.isdigit():
+            if int(part) >= len(plan.rooms):
+                raise ValueError(f"--keep {part}: plan {plan.id!r} has {len(plan.rooms)} rooms (0..{len(plan.rooms) - 1})")
+            keep.add(int(part))
+        elif part.replace(" ", "_") in Programme.NAMES:
+            t = Programme.NAMES[part.replace(" ", "_")]
+            keep |= {i for i, r in enumerate(plan.rooms) if r.type == t}
+        else:
+            raise ValueError(f"--keep {part!r}: neither a room index nor a room type "
+                             f"({', '.join(Programme.NAMES)})")
+    return plan.replace(rooms=tuple(plan.rooms[i].canonical() for i in sorted(keep)))
 
 
 def written_ids(path: str | Path) -> set[str]:

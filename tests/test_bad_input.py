@@ -227,6 +227,9 @@ def test_strict_loading(tmp_path, capsys):
     (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--decoding", "constrained", "--programme", "sauna=1"],
      ["sauna"]),
     (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--programme", "bathroom=1"], ["--programme", "constrained"]),
+    (["complete", "{p}", "--keep", "sofa", "--out", "{o}"], ["sofa"]),
+    (["complete", "{p}", "--keep", "9", "--out", "{o}"], ["--keep 9", "rooms"]),
+    (["complete", "{p}", "--keep", "0", "--out", "{p}"], ["also an input"]),
 ])
 def test_arguments_are_checked(args, names, prompts, tmp_path, capsys):
     fill = {"o": str(tmp_path / "out.jsonl"), "t": str(tmp_path), "p": str(prompts)}

@@ -247,3 +247,38 @@ def test_an_untrained_model_keeps_the_programme_maxima():
     assert all(not any(r.type == RoomType.BALCONY for r in p.rooms) for p in plans)
     with pytest.raises(ValueError, match="constrained"):
         generate(m, prompts[:1], decoding="greedy", progress=False, programme="bathroom<=1")
+
+
+# --- lock and complete -----------------------------------------------------------------------
+
+def test_kept_rooms_are_taken_before_decoding_starts():
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE, kept=[[(RoomType.KITCHEN, rect(0, 0, 50, 100))]])
+    assert not s.free[0, :, :50].any() and s.free[0, :100, 50:100].all() and int(s.n_rooms[0]) == 1
+    ok, _ = s.allowed(LEFT)
+    assert not ok[0, tk.EOS] and ok[0, tk.ROOM_BASE:tk.COORD_BASE].any()     # half the flat is still free
+    ok, _ = feed(s, [tk.room_token(0)])
+    assert int(ok[0, tk.COORD_BASE:].nonzero().min()) == 50          # nothing starts inside the kept kitchen
+
+
+def test_completion_keeps_the_rooms_exactly_and_fills_around_them():
+    from ergoshort.generate import kept_rooms
+    torch.manual_seed(0)
+    m = build_model(MODEL_PRESETS["smoke"]).eval()
+    rng = random.Random(8)
+    plans = [guillotine_plan(rng, 5, f"c{i}") for i in range(6)]
+    prompts = [kept_rooms(p, "0,1") for p in plans]
+    recs = generate(m, prompts, decoding="constrained", progress=False, sizes=LOOSE, keep_rooms=True)
+    done = [(p, q) for p, q in zip(prompts, as_plans(recs)) if q is not None]
+    assert len(done) == len(prompts)
+    for p, q in done:
+        assert q.rooms[:2] == p.rooms and q.boundary == p.boundary and q.door == p.door
+    geo = plan_geometry([q for _, q in done])
+    assert all(g.valid and g.no_overlap for g in geo)
+    # overlapping kept rooms are refused per prompt, not by a failed run
+    bad = prompts[0].replace(id="bad", rooms=(Room(RoomType.LIVING, rect(*prompts[0].boundary[0], 60, 60)),) * 2)
+    rec = generate(m, [bad], decoding="constrained", progress=False, sizes=LOOSE, keep_rooms=True)[0]
+    assert rec["error"].startswith("kept_rooms_overlap")
+    with pytest.raises(ValueError, match="neither a room index nor a room type"):
+        kept_rooms(plans[0], "sofa")
+    with pytest.raises(ValueError, match="has 5 rooms"):
+        kept_rooms(plans[0], "7")
