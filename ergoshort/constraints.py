@@ -22,9 +22,8 @@ vertex the smallest (x, y), so the first edge runs +x and the interior lies left
 6. the plan may end (EOS) only when what is left free could not hold the smallest room: no
    free square of the smallest minimum width and too little free area (`end rule`);
 7. a room programme (`Programme`: per type at least / at most / exactly N): a type that is used
-   up is masked; while a minimum is unmet, a room may close only if every missing type still
-   fits in what it leaves free, and another type may start only while the free area exceeds
-   the missing rooms' minimum areas plus its own.
+   up is masked; while a minimum is unmet and its type fits, only missing types may start, and
+   a room may close only if every other missing type still fits in what it leaves free.
 """
 from __future__ import annotations
 
@@ -463,13 +462,9 @@ class PlanState:
                     counts[i, self.room_type[r]] += 1
             fits &= counts < self.prog_max[None]             # a type that is used up is masked
             if self.has_minimum:
+                # while a minimum is unmet and its type fits, only the missing types may start
                 missing = (counts < self.prog_min[None]) & fits
-                if missing.any():
-                    # another type only while the free area leaves the missing rooms' minimum areas
-                    area = free.flatten(1).sum(1)
-                    reserve = (missing * self.min_area[None]).sum(1)
-                    roomy = area[:, None] >= reserve[:, None] + self.min_area[None]
-                    fits &= missing | roomy | ~missing.any(1, keepdim=True)
+                fits &= missing | ~missing.any(1, keepdim=True)
             ok[rows, tk.ROOM_BASE:tk.COORD_BASE] = fits
             eos[rows] = ~fits.any(1)
         eos = eos & seg_end & ((self.n_rooms > 0) | self.closable)

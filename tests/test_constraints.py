@@ -217,23 +217,29 @@ def test_a_used_up_type_is_masked():
 def test_a_room_may_not_take_the_space_a_missing_room_needs():
     from ergoshort.constraints import Programme
     sizes = RoomSizes([100] * 13, [10] * 13)
-    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=Programme.parse("kitchen>=1"), gap=1)
-    feed(s, room(0, 0, 0, 100, 0, 100, 95, 0, 95))
-    assert not s.closable[0]                       # 5 units left: no kitchen would fit
-    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=Programme.parse("kitchen>=1"))
-    ok, _ = feed(s, room(0, 0, 0, 100, 0, 100, 80, 0, 80))
-    assert s.closable[0] and ok[0, tk.room_token(2)]
-    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, gap=1)   # without the programme the first may close
-    feed(s, room(0, 0, 0, 100, 0, 100, 95, 0, 95))
+    both = Programme.parse("kitchen>=1,bathroom>=1")
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=both, gap=1)
+    feed(s, room(2, 0, 0, 100, 0, 100, 95, 0, 95))
+    assert not s.closable[0]                       # 5 units left: the bathroom would not fit
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=both)
+    ok, _ = feed(s, room(2, 0, 0, 100, 0, 100, 80, 0, 80))
+    assert s.closable[0] and ok[0, tk.room_token(3)]
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, gap=1)   # without the programme it may close
+    feed(s, room(2, 0, 0, 100, 0, 100, 95, 0, 95))
     assert s.closable[0]
 
 
-def test_only_missing_types_start_when_space_is_short():
+def test_only_missing_types_start_while_a_minimum_is_unmet():
     from ergoshort.constraints import Programme
-    sizes = RoomSizes([1500] * 13, [10] * 13)
-    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=Programme.parse("kitchen>=1"))
-    ok, _ = feed(s, room(0, 0, 0, 100, 0, 100, 75, 0, 75))     # 2,500 cells left: a kitchen, not a kitchen and more
-    assert s.closable[0] and ok[0, tk.room_token(2)] and not ok[0, tk.room_token(3)]
+    sizes = RoomSizes([400] * 13, [10] * 13)
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=Programme.parse("kitchen>=1,bathroom>=1"))
+    ok, _ = s.allowed(LEFT)
+    types = ok[0, tk.ROOM_BASE:tk.COORD_BASE].nonzero().flatten().tolist()
+    assert types == [int(RoomType.KITCHEN), int(RoomType.BATHROOM)]
+    ok, _ = feed(s, room(2, 0, 0, 40, 0, 40, 40, 0, 40))            # the kitchen closes: the bathroom is next
+    assert ok[0, tk.ROOM_BASE:tk.COORD_BASE].nonzero().flatten().tolist() == [int(RoomType.BATHROOM)]
+    ok, _ = feed(s, room(3, 40, 0, 80, 0, 80, 40, 40, 40))
+    assert ok[0, tk.ROOM_BASE:tk.COORD_BASE].all()                   # met: every type again
 
 
 def test_an_untrained_model_keeps_the_programme_maxima():

@@ -27,7 +27,7 @@ def test_parameters_cell(path):
     for line in src.splitlines():
         if line.strip():
             assert "#" in line, f"each parameter has a comment: {line!r}"
-            assert not set("()") & set(line.split("#", 1)[1]), f"papermill cannot parse parentheses: {line!r}"
+            assert not set("()=") & set(line.split("#", 1)[1]), f"papermill cannot parse ( ) = in comments: {line!r}"
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

@@ -1,0 +1,207 @@
+"""The plan studio behind notebook 08: pick a boundary and a door, generate with a model and a
+decoding (programme optional), read the plan's Table 1 checks and its explanation, lock rooms
+and regenerate the rest, export. `Studio` holds the logic (usable without widgets);
+`studio_widget` lays ipywidgets over it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .plan import FloorPlan, FrontDoor, canonical_polygon
+
+DOOR_WIDTH = 14          # grid units (about 1 m), or the whole edge when it is shorter
+
+
+def parse_vertices(text: str) -> tuple:
+    """'x,y; x,y; ...' (or one point per line) -> a canonical boundary on the 256 grid.
+
+    >>> parse_vertices("40,40; 200,40; 200,160; 40,160")
+    ((40, 40), (200, 40), (200, 160), (40, 160))
+    """
+    pts = []
+    for part in text.replace("\n", ";").split(";"):
+        if part.strip():
+            xy = [v.strip() for v in part.replace(" ", ",").split(",") if v.strip()]
+            if len(xy) != 2 or not all(v.lstrip("-").isdigit() for v in xy):
+                raise ValueError(f"vertex {part.strip()!r}: write x,y with whole numbers")
+            x, y = int(xy[0]), int(xy[1])
+            if not (0 <= x < 256 and 0 <= y < 256):
+                raise ValueError(f"vertex {part.strip()!r}: coordinates are 0..255 on the 256 grid (18 m)")
+            pts.append((x, y))
+    if len(pts) < 4:
+        raise ValueError(f"a boundary needs at least 4 vertices, got {len(pts)}")
+    return canonical_polygon(pts)
+
+
+def door_on_edge(boundary, edge: int, width: int = DOOR_WIDTH) -> FrontDoor:
+    """A front door of `width` units centred on boundary edge `edge` (vertex edge -> edge + 1)."""
+    (x0, y0), (x1, y1) = boundary[edge % len(boundary)], boundary[(edge + 1) % len(boundary)]
+    length = abs(x1 - x0) + abs(y1 - y0)
+    w = min(width, length)
+    t0 = (length - w) // 2
+    dx, dy = (x1 > x0) - (x1 < x0), (y1 > y0) - (y1 < y0)
+    a = (x0 + dx * t0, y0 + dy * t0)
+    b = (a[0] + dx * w, a[1] + dy * w)
+    return FrontDoor(a, b).canonical()
+
+
+def checks(plan: FloorPlan | None) -> dict:
+    """Table 1's per-plan checks and the two usability checks, for one plan (None: unparsable)."""
+    from .ergonomics import ergonomic_cost
+    from .metrics import has_required_rooms, narrow_spaces, plan_geometry
+    if plan is None:
+        return {"parsed": False}
+    g = plan_geometry([plan])[0]
+    cost = ergonomic_cost(plan).total if g.valid else math.nan
+    return {"parsed": True, "valid": g.valid, "fully covered": g.fully_covered, "no overlap": g.no_overlap,
+            "covered share": g.coverage, "ergonomic cost m": cost, "perfect": cost == 0,
+            "no narrow spaces": not any(narrow_spaces(r.polygon) for r in plan.rooms),
+            "required rooms": has_required_rooms(plan)}
+
+
+@dataclass
+class Studio:
+    prompt: FloorPlan
+    plan: FloorPlan | None = None
+    error: str | None = None
+    history: list = field(default_factory=list)
+    _models: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_outline(cls, boundary, door_edge: int = 0, name: str = "studio") -> "Studio":
+        b = canonical_polygon(boundary)
+        return cls(FloorPlan(b, door_on_edge(b, door_edge), (), name))
+
+    def model(self, name: str):
+        from .model import load_model
+        if name not in self._models:
+            self._models[name] = load_model(name)
+        return self._models[name]
+
+    def generate(self, model: str = "ergo", decoding: str = "constrained", samples: int = 1,
+                 programme: str | None = None, seed: int = 0, keep: list[int] | None = None) -> FloorPlan | None:
+        """A new plan for the prompt; with `keep`, the current plan's rooms of those indices are
+        locked and the rest is written around them."""
+        from .generate import generate
+        prompt, keep_rooms = self.prompt, False
+        if keep:
+            if self.plan is None:
+                raise ValueError("nothing to lock: generate a plan first")
+            prompt = self.prompt.replace(rooms=tuple(self.plan.rooms[i].canonical() for i in sorted(set(keep))))
+            keep_rooms = True
+        constrained = decoding.startswith("constrained") or samples > 1
+        rec = generate(self.model(model), [prompt], decoding=decoding, samples=samples, seed=seed,
+                       progress=False, keep_rooms=keep_rooms, **({"programme": programme} if constrained and programme else {}))[0]
+        self.error = rec.get("error")
+        self.plan = None if self.error else FloorPlan.from_dict(rec)
+        self.history.append((model, decoding, samples, programme, seed, keep, self.plan))
+        return self.plan
+
+    def checks(self) -> dict:
+        return checks(self.plan)
+
+    def figure(self):
+        """The plan with its explanation, and its checks as a side table."""
+        import matplotlib.pyplot as plt
+
+        from .draw import add_legend, draw_plan
+        from .explain import draw_explanation, explain
+        fig, (ax, side) = plt.subplots(1, 2, figsize=(9, 4.4), gridspec_kw={"width_ratios": [1.5, 1]})
+        side.axis("off")
+        if self.plan is None:
+            draw_plan(self.prompt, ax, title="prompt: boundary and front door" if not self.error
+                      else f"unparsable: {self.error.split(':')[0]}")
+        else:
+            e = explain(self.plan)
+            draw_explanation(self.plan, ax, title=self.prompt.id, explanation=e)
+            rows = [f"{k:>17}: {_fmt(v)}" for k, v in self.checks().items() if k != "parsed"]
+            rows += ["", "explanation"] + e.lines()[1:]
+            side.text(0, 1, "\n".join(rows), va="top", fontsize=7, family="monospace")
+        add_legend(fig, [self.plan or self.prompt], bottom=0.08)
+        return fig
+
+    def export(self, out: str | Path, formats=("svg", "geojson", "dxf", "ifc")) -> list[Path]:
+        from .export import export_plans
+        if self.plan is None:
+            raise ValueError("nothing to export: generate a plan first")
+        return [p for fmt in formats for p in export_plans([self.plan], Path(out) / fmt, fmt, force=True)]
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return "-" if math.isnan(v) else f"{v:.3f}"
+    return str(v)
+
+
+def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model: str = "ergo",
+                  decoding: str = "constrained", samples: int = 1, programme: str = "", seed: int = 0):
+    """ipywidgets over a Studio: boundary (outline, RPLAN test plan or typed vertices), door
+    edge, model, decoding, best of N, programme, seed; Generate; lock rooms and regenerate the
+    rest; export. The figure is one display that every action updates."""
+    import ipywidgets as w
+    import matplotlib.pyplot as plt
+    from IPython.display import display
+    style = {"description_width": "120px"}
+    names = list(outlines)
+    ui = {
+        "outline": w.Dropdown(options=names + ["typed vertices"], value=names[0], description="boundary", style=style),
+        "vertices": w.Text(value="40,40; 200,40; 200,160; 40,160", description="vertices x,y;", style=style,
+                           layout=w.Layout(width="420px")),
+        "door": w.BoundedIntText(value=0, min=0, max=64, description="door on edge", style=style),
+        "model": w.ToggleButtons(options=["ergo", "ce"], value=model, description="model", style=style),
+        "decoding": w.Dropdown(options=["constrained", "constrained-sample", "greedy", "sample"], value=decoding,
+                               description="decoding", style=style),
+        "samples": w.BoundedIntText(value=samples, min=1, max=32, description="best of N", style=style),
+        "programme": w.Text(value=programme, placeholder="bathroom=2,second>=1,balcony<=1", description="programme",
+                            style=style, layout=w.Layout(width="420px")),
+        "seed": w.BoundedIntText(value=seed, min=0, max=10 ** 6, description="seed", style=style),
+    }
+    lock = w.SelectMultiple(options=[], description="lock rooms", style=style, rows=6)
+    status = w.HTML()
+    buttons = [w.Button(description=d, button_style=s) for d, s in
+               (("Generate", "primary"), ("Regenerate the rest", "info"), ("Export", ""))]
+
+    def render():
+        fig = studio.figure()
+        plt.close(fig)
+        return fig
+
+    def set_prompt():
+        src = ui["outline"].value
+        b = parse_vertices(ui["vertices"].value) if src == "typed vertices" else outlines[src].boundary
+        door = outlines[src].door if src != "typed vertices" and ui["door"].value == 0 else door_on_edge(b, ui["door"].value)
+        studio.prompt = FloorPlan(b, door, (), src.replace(" ", "-"))
+
+    def refresh_lock():
+        rooms = studio.plan.rooms if studio.plan is not None else ()
+        lock.options = [(f"{i}: {r.type.label}", i) for i, r in enumerate(rooms)]
+
+    def run(keep=None):
+        try:
+            if keep is None:
+                set_prompt()
+            studio.generate(ui["model"].value, ui["decoding"].value, ui["samples"].value,
+                            ui["programme"].value.strip() or None, ui["seed"].value, keep)
+            status.value = "" if studio.error is None else f"<b>unparsable</b>: {studio.error}"
+        except ValueError as e:
+            status.value = f"<b>error</b>: {e}"
+        refresh_lock()
+        handle.update(render())
+
+    def export(_):
+        try:
+            files = studio.export(export_dir)
+            status.value = f"exported {len(files)} files to {export_dir}"
+        except Exception as e:   # a missing export library, no plan yet
+            status.value = f"<b>export failed</b>: {e}"
+
+    buttons[0].on_click(lambda _: run())
+    buttons[1].on_click(lambda _: run(list(lock.value)))
+    buttons[2].on_click(export)
+    refresh_lock()
+    display(w.VBox([w.HBox([w.VBox(list(ui.values())), w.VBox([lock, *buttons])]), status]))
+    handle = display(render(), display_id=True)
