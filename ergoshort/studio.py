@@ -129,6 +129,15 @@ class Studio:
         return [p for fmt in formats for p in export_plans([self.plan], Path(out) / fmt, fmt, force=True)]
 
 
+def rooms_html(plan: FloorPlan, kept=None) -> str:
+    """The plan's rooms as text (index, type, vertices), the locked ones marked."""
+    from html import escape
+    kept = set(range(len(kept))) if kept else set()
+    lines = [f"{i}: {r.type.label}{' (locked)' if i in kept else ''} {list(map(list, r.polygon))}"
+             for i, r in enumerate(plan.rooms)]
+    return '<pre class="studio-rooms" style="font-size: 10px">' + escape("\n".join(lines)) + "</pre>"
+
+
 def _fmt(v) -> str:
     if isinstance(v, bool):
         return "yes" if v else "no"
@@ -148,7 +157,8 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
     style = {"description_width": "120px"}
     names = list(outlines)
     ui = {
-        "outline": w.Dropdown(options=names + ["typed vertices"], value=names[0], description="boundary", style=style),
+        "outline": w.Dropdown(options=names + ["typed vertices"], description="boundary", style=style,
+                              value=next((k for k, p in outlines.items() if p.id == studio.prompt.id), names[0])),
         "vertices": w.Text(value="40,40; 200,40; 200,160; 40,160", description="vertices x,y;", style=style,
                            layout=w.Layout(width="420px")),
         "door": w.BoundedIntText(value=0, min=0, max=64, description="door on edge", style=style),
@@ -162,7 +172,7 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
     }
     lock = w.SelectMultiple(options=[], description="lock rooms", style=style, rows=6)
     status = w.HTML()
-    buttons = [w.Button(description=d, button_style=s) for d, s in
+    buttons = [w.Button(description=d, button_style=s, layout=w.Layout(width="200px")) for d, s in
                (("Generate", "primary"), ("Regenerate the rest", "info"), ("Export", ""))]
 
     def render():
@@ -186,7 +196,8 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
                 set_prompt()
             studio.generate(ui["model"].value, ui["decoding"].value, ui["samples"].value,
                             ui["programme"].value.strip() or None, ui["seed"].value, keep)
-            status.value = "" if studio.error is None else f"<b>unparsable</b>: {studio.error}"
+            status.value = (f"<b>unparsable</b>: {studio.error}" if studio.error is not None
+                            else rooms_html(studio.plan, keep))
         except ValueError as e:
             status.value = f"<b>error</b>: {e}"
         refresh_lock()

@@ -1,7 +1,9 @@
 """The notebooks as a reader meets them: JupyterLab (as `make lab` sets it up) on 127.0.0.1, headless
 Chromium driven by selenium. Opens notebook 03 (a .py file) with a double-click's default viewer,
 checks it opens as a notebook with no kernel dialog, runs it in smoke mode, moves the explorer's
-"move x" slider and checks that the drawn figure changes. Screenshots go to build/browser/.
+"move x" slider and checks that the drawn figure changes. Then notebook 08, the plan studio:
+Generate, lock two rooms, Regenerate the rest, and check that the locked rooms stayed exactly
+where they were. Screenshots go to build/browser/.
 
 Needs Debian's chromium and chromium-driver (`apt-get install chromium chromium-driver`) and the
 `notebook` extra. Run: `make test-browser`. Exit 0 on success; a one-line reason otherwise.
@@ -20,7 +22,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 SHOTS = ROOT / "build" / "browser"
-NOTEBOOK = "03_ergonomic_loss.py"
+NOTEBOOKS = ("03_ergonomic_loss.py", "08_plan_studio.py")
 
 
 def fail(msg: str, driver=None) -> None:
@@ -61,9 +63,10 @@ def main() -> int:
             fail(f"{exe} not found: apt-get install chromium chromium-driver")
     SHOTS.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix="ergoshort-lab-"))
-    text = (ROOT / "notebooks" / NOTEBOOK).read_text()
-    assert "smoke: bool = False" in text
-    (work / NOTEBOOK).write_text(text.replace("smoke: bool = False", "smoke: bool = True", 1))   # as a reader would
+    for name in NOTEBOOKS:
+        text = (ROOT / "notebooks" / name).read_text()
+        assert "smoke: bool = False" in text
+        (work / name).write_text(text.replace("smoke: bool = False", "smoke: bool = True", 1))   # as a reader would
     port, token = free_port(), secrets.token_hex(16)
     jupyter = Path(sys.executable).parent / "jupyter"
     server = subprocess.Popen([str(jupyter), "lab", "--no-browser", f"--port={port}", "--ServerApp.ip=127.0.0.1",
@@ -80,27 +83,29 @@ def main() -> int:
     try:
         wait_for(lambda: socket.create_connection(("127.0.0.1", port), timeout=1), 60, "JupyterLab to listen")
         driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
-        driver.get(f"http://127.0.0.1:{port}/lab/tree/{NOTEBOOK}?token={token}")
-        wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel .jp-Cell"), 90,
-                 "the .py file to open as a notebook", driver)
-        wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, ".jp-Notebook-ExecutionIndicator[data-status='idle']")
-                 or "Idle" in driver.find_element(By.CSS_SELECTOR, ".jp-NotebookPanel-toolbar").text, 60,
-                 "the kernel to start by itself", driver)
-        if driver.find_elements(By.CSS_SELECTOR, ".jp-Dialog"):
-            fail("a dialog opened (kernel selection?)", driver)
-        driver.save_screenshot(str(SHOTS / "opened.png"))
-        menu = [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-MenuBar-itemLabel") if e.text == "Run"]
-        menu[0].click()
-        item = wait_for(lambda: [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
-                                 if e.text == "Run All Cells"], 10, "the Run All Cells menu item", driver)
-        item[0].click()
-        slider = wait_for(lambda: [s for s in driver.find_elements(By.CSS_SELECTOR, ".widget-slider")
-                                   if "move x" in s.text], 180, "the explorer's controls", driver)[0]
+        def open_and_run(name):
+            driver.get(f"http://127.0.0.1:{port}/lab/tree/{name}?token={token}")
+            wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel .jp-Cell"), 90,
+                     f"{name} to open as a notebook", driver)
+            wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, ".jp-Notebook-ExecutionIndicator[data-status='idle']"),
+                     90, "the kernel to start by itself", driver)
+            if driver.find_elements(By.CSS_SELECTOR, ".jp-Dialog"):
+                fail("a dialog opened (kernel selection?)", driver)
+            driver.save_screenshot(str(SHOTS / f"{name[:2]}-opened.png"))
+            menu = [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-MenuBar-itemLabel") if e.text == "Run"]
+            menu[0].click()
+            item = wait_for(lambda: [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
+                                     if e.text == "Run All Cells"], 10, "the Run All Cells menu item", driver)
+            item[0].click()
 
         def figure():
             imgs = driver.find_elements(By.CSS_SELECTOR, ".jp-Cell:last-child .jp-OutputArea-output img")
             return imgs[-1].get_attribute("src") if imgs else None
 
+        # notebook 03: the loss explorer
+        open_and_run(NOTEBOOKS[0])
+        slider = wait_for(lambda: [s for s in driver.find_elements(By.CSS_SELECTOR, ".widget-slider")
+                                   if "move x" in s.text], 180, "the explorer's controls", driver)[0]
         before = wait_for(figure, 60, "the explorer's figure", driver)
         driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", slider)
         driver.save_screenshot(str(SHOTS / "explorer-before.png"))
@@ -113,8 +118,44 @@ def main() -> int:
         after = wait_for(lambda: (figure() != before) and figure(), 60, "the figure to be redrawn", driver)
         driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", slider)
         driver.save_screenshot(str(SHOTS / "explorer-after.png"))
-        print(f"browser test passed: notebook opened as a notebook, kernel started with no dialog, "
-              f"move x -> {readout}, figure redrawn ({len(before)} -> {len(after)} bytes of PNG data URI)")
+        print(f"notebook 03: opened as a notebook, kernel started with no dialog, move x -> {readout}, "
+              f"figure redrawn ({len(before)} -> {len(after)} characters of PNG data URI)")
+
+        # notebook 08: the plan studio
+        from selenium.webdriver.support.ui import Select
+
+        def button(label):
+            return wait_for(lambda: [b for b in driver.find_elements(By.CSS_SELECTOR, "button.jupyter-button")
+                                     if b.text == label], 240, f"the studio's {label!r} button", driver)[0]
+
+        def rooms():
+            pre = driver.find_elements(By.CSS_SELECTOR, "pre.studio-rooms")
+            return pre[-1].text.splitlines() if pre else []
+
+        driver.find_element(By.CSS_SELECTOR, ".jp-NotebookPanel-toolbar")   # still on a notebook
+        open_and_run(NOTEBOOKS[1])
+        gen = button("Generate")
+        driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", gen)
+        gen.click()
+        first = wait_for(lambda: len(rooms()) >= 3 and rooms(), 180, "a generated plan", driver)
+        select = wait_for(lambda: [s for s in driver.find_elements(By.CSS_SELECTOR, ".widget-select-multiple select")]
+                          , 30, "the lock list", driver)[0]
+        pick = Select(select)
+        wait_for(lambda: len(pick.options) == len(first), 30, "the lock list to list the rooms", driver)
+        chosen = [1, 2]
+        for k in chosen:
+            pick.select_by_index(k)
+        locked = [first[k].split(": ", 1)[1] for k in chosen]
+        button("Regenerate the rest").click()
+        second = wait_for(lambda: rooms() != first and "(locked)" in "\n".join(rooms()) and rooms(), 180,
+                          "the regenerated plan", driver)
+        driver.save_screenshot(str(SHOTS / "studio-after.png"))
+        got = [line.split(": ", 1)[1].replace(" (locked)", "") for line in second[:len(chosen)]]
+        if got != locked:
+            fail(f"locked rooms changed: {locked} -> {got}", driver)
+        print(f"notebook 08: generated {len(first)} rooms, locked {len(chosen)}, regenerated {len(second)} rooms; "
+              "the locked rooms stayed exactly as they were")
+        print("browser test passed")
         return 0
     finally:
         if driver is not None:
