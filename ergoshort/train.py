@@ -45,6 +45,7 @@ class TrainConfig:
     weight_decay: float = 0.01
     grad_clip: float = 1.0
     augmentation: str = "random"     # random | fixed | none
+    bucket: int = 0                  # batches of similar length within windows of this many batches (0 = off)
     beta: float = 10.0
     sigma: float = 1.0
     gamma: float = 30.0
@@ -113,7 +114,7 @@ def check_config(cfg: TrainConfig) -> None:
     for key in POSITIVE:
         if not getattr(cfg, key) > 0:
             raise UsageError(f"setting {key}={getattr(cfg, key)!r}: must be positive")
-    for key in ("warmup", "limit_train", "threads", "max_minutes", "weight_decay", "grad_clip", "lr_min"):
+    for key in ("warmup", "limit_train", "threads", "max_minutes", "weight_decay", "grad_clip", "lr_min", "bucket"):
         if getattr(cfg, key) < 0:
             raise UsageError(f"setting {key}={getattr(cfg, key)!r}: must not be negative")
     m = cfg.model
@@ -244,7 +245,7 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
     val_plans = read_jsonl(data / "valid.jsonl", limit=cfg.eval_plans)
     val_batches = [collate([np.asarray(tk.encode_ids(p), np.int64) for p in val_plans[i:i + cfg.batch_size]])
                    for i in range(0, len(val_plans), cfg.batch_size)]   # encoded once, reused every eval
-    batches = PlanBatches(train_plans, cfg.batch_size, cfg.seed, cfg.augmentation)
+    batches = PlanBatches(train_plans, cfg.batch_size, cfg.seed, cfg.augmentation, bucket=cfg.bucket)
     model = build_model(cfg.model)
     decay = [p for n, p in model.named_parameters() if p.ndim >= 2]
     no_decay = [p for n, p in model.named_parameters() if p.ndim < 2]
