@@ -186,6 +186,13 @@ def _save_checkpoint(run: Path, model, optimizer, step: int, cfg: TrainConfig):
     save_model(model, run / "model", extra={"train_config": asdict(cfg), "step": step})
 
 
+def _save_on_main(acc, run: Path, model, optimizer, step: int, cfg: TrainConfig) -> None:
+    """The main process writes the checkpoint; the others wait for it."""
+    if acc.is_main_process:
+        _save_checkpoint(run, acc.unwrap_model(model), optimizer, step, cfg)
+    acc.wait_for_everyone()
+
+
 def _recover_checkpoint(run: Path) -> None:
     """A kill between removing checkpoint/ and renaming checkpoint.tmp leaves a complete
     checkpoint.tmp and no checkpoint/: finish the rename."""
@@ -253,9 +260,14 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
                              {"params": no_decay, "weight_decay": 0.0}], lr=cfg.lr, betas=(0.9, 0.95))
     start = _load_checkpoint(run, model, opt)
     model, opt = acc.prepare(model, opt)
+    world, rank = acc.num_processes, acc.process_index
+    if cfg.batch_size % world:
+        raise UsageError(f"setting batch_size={cfg.batch_size}: must be a multiple of the {world} processes")
     objective = make_objective(cfg.objective, cfg.beta, cfg.sigma, cfg.gamma)
-    # a run that never saved a step starts its log afresh; a resumed one appends
-    log = open(run / "metrics.jsonl", "a" if start else "w", encoding="utf-8")
+    # one writer: the main process logs and saves; a run that never saved a step starts its log
+    # afresh, a resumed one appends
+    log = open(run / "metrics.jsonl", "a" if start else "w", encoding="utf-8") if acc.is_main_process \
+        else open(os.devnull, "w")
     if start == 0:
         log.write(json.dumps({"event": "start", "params": n_parameters(model), "train_plans": len(train_plans),
                               "device": str(acc.device)}) + "\n")
@@ -273,7 +285,8 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
         while step < cfg.max_steps and not stop["now"]:
             for g in opt.param_groups:
                 g["lr"] = lr_at(cfg, step)
-            b = {k: v.to(acc.device) for k, v in batches.batch(step).items()}
+            # the global batch is the same as one process's; each process takes its share of it
+            b = {k: v[rank::world].to(acc.device) for k, v in batches.batch(step).items()}
             with acc.autocast():
                 logits = model(**b).logits
             out = objective(logits.float(), b["input_ids"])
@@ -298,13 +311,20 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
                 for c in callbacks or []:
                     c.on_log(rec)
             if step % cfg.ckpt_every == 0:
-                _save_checkpoint(run, acc.unwrap_model(model), opt, step, cfg)
-            if cfg.max_minutes and (time.time() - t0) / 60 > cfg.max_minutes:
-                log.write(json.dumps({"event": "time_limit", "step": step}) + "\n")
-                break
+                _save_on_main(acc, run, model, opt, step, cfg)
+            if cfg.max_minutes:
+                over = torch.tensor([float((time.time() - t0) / 60 > cfg.max_minutes)], device=acc.device)
+                if float(acc.reduce(over, "max")) > 0:      # every process stops at the same step
+                    log.write(json.dumps({"event": "time_limit", "step": step}) + "\n")
+                    break
     finally:
         bar.close()
-        _save_checkpoint(run, acc.unwrap_model(model), opt, step, cfg)
+        _save_on_main(acc, run, model, opt, step, cfg)
+        digest = os.environ.get("ERGOSHORT_WEIGHT_DIGEST")   # multi-process checks: each rank's weights
+        if digest:
+            import hashlib
+            h = hashlib.sha256(b"".join(p.detach().cpu().numpy().tobytes() for p in acc.unwrap_model(model).parameters()))
+            Path(f"{digest}.{rank}").write_text(f"{step} {h.hexdigest()}\n")
         log.write(json.dumps({"event": "stop", "step": step, "elapsed_s": round(time.time() - t0, 1)}) + "\n")
         log.close()
         if old_handler is not None:
