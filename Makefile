@@ -11,7 +11,7 @@ export ERGOSHORT_RPLAN
 DATA   ?= data/rplan
 JOBS   ?= 2
 
-.PHONY: setup demo test test-fast test-browser notebooks figures data lab train-cpu clean
+.PHONY: setup demo test test-fast test-browser notebooks figures data lab train-cpu reproduce-gpu clean
 LAB_STAMP := $(VENV)/.lab-installed
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings
 
@@ -72,6 +72,11 @@ train-cpu: setup
 	@for obj in ce ergo; do \
 	  $(PY) -m ergoshort train --preset cpu --objective $$obj --data $(DATA) --out runs/cpu-$$obj --set threads=$(JOBS) \
 	  && $(PY) -m ergoshort export runs/cpu-$$obj $$obj || exit 1; done
+
+# The paper-scale rows on a GPU within a wall budget (data prepared here first: make data).
+BUDGET ?= 10
+reproduce-gpu: setup $(DATA)/manifest.json
+	$(PY) -m ergoshort reproduce --preset paper --budget-minutes $(BUDGET) --device cuda --data $(DATA) --out build/reproduce-gpu
 
 clean:
 	rm -rf build .pytest_cache

@@ -441,3 +441,40 @@ def _complete(a) -> int:
 
 
 register("complete", "keep some rooms of each plan and let the model write the rest", _complete_args, _complete)
+
+
+def _reproduce_args(p):
+    p.add_argument("--preset", default="paper", help="smoke | cpu | paper")
+    p.add_argument("--budget-minutes", type=positive_float, required=True, help="wall time for everything")
+    p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+    p.add_argument("--data", default="data/rplan", help="prepared folder with train/valid/test.jsonl")
+    p.add_argument("--out", default="build/reproduce", help="results folder")
+    p.add_argument("--eval-limit", type=positive_int, default=None, help="test prompts evaluated (default: all)")
+    p.add_argument("--batch-size", type=positive_int, default=256, help="generation batch")
+    p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="training overrides, as for train")
+    p.add_argument("--force", action="store_true", help="replace an existing results folder")
+
+
+def _reproduce(a) -> int:
+    """Train ce then ergo within a wall budget, evaluate both, write a results folder."""
+    import shutil
+    from pathlib import Path
+
+    from .reproduce import reproduce
+    out = Path(a.out)
+    for split in ("train", "valid", "test"):
+        if not (Path(a.data) / f"{split}.jsonl").is_file():
+            raise UsageError(f"{Path(a.data) / (split + '.jsonl')}: not found (run make data first)")
+    check_output(out, a.force, what="results folder")
+    if out.exists() and a.force:
+        if not (out / "results.json").exists() and any(out.iterdir()):
+            raise UsageError(f"{out}: not a results folder of this command; not replacing it")
+        shutil.rmtree(out)
+    folder = reproduce(a.preset, a.budget_minutes, out, a.data, a.device, a.eval_limit, a.batch_size,
+                       overrides=_parse_sets(a.set))
+    print((folder / "table1.md").read_text())
+    print(f"results in {folder}")
+    return 0
+
+
+register("reproduce", "train ce and ergo within a wall budget, evaluate both, write Table 1", _reproduce_args, _reproduce)

@@ -56,6 +56,8 @@ class TrainConfig:
     limit_train: int = 0             # use only the first N training plans (0 = all)
     mixed_precision: str = "no"      # no | bf16 | fp16 (Accelerate)
     threads: int = 0                 # torch CPU threads (0 = torch's default)
+    device: str = "auto"             # auto (a GPU when there is one) | cpu | cuda
+    budget_minutes: float = 0.0      # > 0: train for this long, the LR schedule spread over the time
 
 
 TRAIN_PRESETS = {
@@ -101,7 +103,7 @@ def make_config(preset: str, overrides: dict[str, str] | None = None, **fixed) -
     return cfg
 
 
-CHOICES = {"objective": ("ce", "ergo"), "schedule": ("linear", "cyclic"), "augmentation": ("random", "fixed", "none"),
+CHOICES = {"device": ("auto", "cpu", "cuda"), "objective": ("ce", "ergo"), "schedule": ("linear", "cyclic"), "augmentation": ("random", "fixed", "none"),
            "mixed_precision": ("no", "bf16", "fp16")}
 POSITIVE = ("batch_size", "max_steps", "eval_every", "eval_plans", "ckpt_every", "log_every", "cycles", "lr")
 
@@ -114,7 +116,8 @@ def check_config(cfg: TrainConfig) -> None:
     for key in POSITIVE:
         if not getattr(cfg, key) > 0:
             raise UsageError(f"setting {key}={getattr(cfg, key)!r}: must be positive")
-    for key in ("warmup", "limit_train", "threads", "max_minutes", "weight_decay", "grad_clip", "lr_min", "bucket"):
+    for key in ("warmup", "limit_train", "threads", "max_minutes", "weight_decay", "grad_clip", "lr_min", "bucket",
+                "budget_minutes"):
         if getattr(cfg, key) < 0:
             raise UsageError(f"setting {key}={getattr(cfg, key)!r}: must not be negative")
     m = cfg.model
@@ -134,17 +137,21 @@ def check_config(cfg: TrainConfig) -> None:
             raise UsageError(f"{f}: not found (--data must be a prepared folder; run make data)")
 
 
-def lr_at(cfg: TrainConfig, step: int) -> float:
+def lr_at(cfg: TrainConfig, step: int, progress: float | None = None) -> float:
+    """The learning rate at `step`. The schedule runs over `max_steps`, or, in a run with a
+    wall-clock budget, over `progress` (the fraction of the budget used), so it completes
+    whatever the machine's speed."""
+    if cfg.schedule not in ("linear", "cyclic"):
+        raise ValueError(f"unknown schedule {cfg.schedule!r}: linear or cyclic")
     if cfg.schedule == "linear":
         if step < cfg.warmup:
             return cfg.lr * (step + 1) / cfg.warmup
-        frac = (step - cfg.warmup) / max(cfg.max_steps - cfg.warmup, 1)
+        frac = (step - cfg.warmup) / max(cfg.max_steps - cfg.warmup, 1) if progress is None else progress
         return cfg.lr_min + (cfg.lr - cfg.lr_min) * max(1.0 - frac, 0.0)
-    if cfg.schedule == "cyclic":   # triangular cycles between lr_min and lr
-        period = max(cfg.max_steps / cfg.cycles, 1)
-        phase = (step % period) / period
-        return cfg.lr_min + (cfg.lr - cfg.lr_min) * (1 - abs(2 * phase - 1))
-    raise ValueError(f"unknown schedule {cfg.schedule!r}: linear or cyclic")
+    # cyclic (the paper's): triangular cycles between lr_min and lr
+    frac = step / max(cfg.max_steps, 1) if progress is None else progress
+    phase = (frac * cfg.cycles) % 1.0
+    return cfg.lr_min + (cfg.lr - cfg.lr_min) * (1 - abs(2 * phase - 1))
 
 
 class Callback:
@@ -245,7 +252,9 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
         raise UsageError(f"{run}: folder holds files but no training run; use another --out")
     run.mkdir(parents=True, exist_ok=True)
     atomic_write_text(cfg_path, [json.dumps(asdict(cfg), indent=2) + "\n"])
-    acc = Accelerator(mixed_precision=cfg.mixed_precision, cpu=not torch.cuda.is_available())
+    if cfg.device == "cuda" and not torch.cuda.is_available():
+        raise UsageError("setting device='cuda': no CUDA GPU here")
+    acc = Accelerator(mixed_precision=cfg.mixed_precision, cpu=cfg.device == "cpu" or not torch.cuda.is_available())
     set_seed(cfg.seed)
     data = Path(cfg.data)
     train_plans = read_jsonl(data / "train.jsonl", limit=cfg.limit_train or None)
@@ -283,8 +292,16 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
     model.train()
     try:
         while step < cfg.max_steps and not stop["now"]:
+            progress = None
+            if cfg.budget_minutes:      # every process follows the slowest one's clock
+                used = torch.tensor([(time.time() - t0) / (60 * cfg.budget_minutes)], device=acc.device)
+                progress = float(acc.reduce(used, "max")) if world > 1 else float(used)
+                if progress >= 1.0:
+                    log.write(json.dumps({"event": "budget_spent", "step": step}) + "\n")
+                    break
+            lr = lr_at(cfg, step, progress)
             for g in opt.param_groups:
-                g["lr"] = lr_at(cfg, step)
+                g["lr"] = lr
             # the global batch is the same as one process's; each process takes its share of it
             b = {k: v[rank::world].to(acc.device) for k, v in batches.batch(step).items()}
             with acc.autocast():
@@ -298,7 +315,7 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
             step += 1
             bar.update(1)
             if step % cfg.log_every == 0 or step == cfg.max_steps:
-                rec = {"step": step, "lr": lr_at(cfg, step - 1), "elapsed_s": round(time.time() - t0, 1), **out.logs()}
+                rec = {"step": step, "lr": lr, "elapsed_s": round(time.time() - t0, 1), **out.logs()}
                 log.write(json.dumps(rec) + "\n")
                 log.flush()
                 bar.set_postfix(ce=f"{rec['ce']:.3f}", le=f"{rec['le']:.2f}")
