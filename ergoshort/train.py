@@ -66,10 +66,10 @@ TRAIN_PRESETS = {
     # 7,000 steps x 32 plans (3.1 epochs of augmented plans): 47 (ce) / 61 (ergo) minutes on
     # 2 cores, one run after the other (`make train-cpu`)
     "cpu": dict(model=MODEL_PRESETS["cpu"], batch_size=32, max_steps=7000, lr=1e-3, warmup=100,
-                eval_every=400, eval_plans=256, ckpt_every=200),
+                eval_every=400, eval_plans=256, ckpt_every=200, bucket=50),
     "paper": dict(model=MODEL_PRESETS["paper"], batch_size=32, max_steps=150 * 159_000 // 32, lr=1e-5,
                   lr_min=1e-12, schedule="cyclic", cycles=3, warmup=0, eval_every=2000, eval_plans=1024,
-                  ckpt_every=2000, log_every=50, mixed_precision="bf16"),
+                  ckpt_every=2000, log_every=50, mixed_precision="bf16", bucket=50),
 }
 
 
