@@ -69,10 +69,12 @@ def main() -> int:
         (work / name).write_text(text.replace("smoke: bool = False", "smoke: bool = True", 1))   # as a reader would
     port, token = free_port(), secrets.token_hex(16)
     jupyter = Path(sys.executable).parent / "jupyter"
+    env = {**os.environ, "JUPYTERLAB_WORKSPACES_DIR": str(work / "workspaces")}   # no tabs restored from earlier runs
     server = subprocess.Popen([str(jupyter), "lab", "--no-browser", f"--port={port}", "--ServerApp.ip=127.0.0.1",
+                               f"--LabApp.workspaces_dir={work / 'workspaces'}",
                                f"--IdentityProvider.token={token}", f"--notebook-dir={work}"]
                               + (["--allow-root"] if os.geteuid() == 0 else []),
-                              cwd=work, stdout=subprocess.DEVNULL, stderr=open(SHOTS / "jupyterlab.log", "w"))
+                              cwd=work, env=env, stdout=subprocess.DEVNULL, stderr=open(SHOTS / "jupyterlab.log", "w"))
     opts = Options()
     opts.binary_location = "/usr/bin/chromium"
     for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -92,11 +94,26 @@ def main() -> int:
             if driver.find_elements(By.CSS_SELECTOR, ".jp-Dialog"):
                 fail("a dialog opened (kernel selection?)", driver)
             driver.save_screenshot(str(SHOTS / f"{name[:2]}-opened.png"))
-            menu = [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-MenuBar-itemLabel") if e.text == "Run"]
-            menu[0].click()
-            item = wait_for(lambda: [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
-                                     if e.text == "Run All Cells"], 10, "the Run All Cells menu item", driver)
-            item[0].click()
+
+            def started():
+                prompts = driver.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel:not(.lm-mod-hidden) .jp-InputPrompt")
+                return any(p.text.strip() not in ("", "[ ]:") for p in prompts)
+
+            for _ in range(3):           # focus the notebook, then Run > Run All Cells; retry if nothing started
+                cells = driver.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel:not(.lm-mod-hidden) .jp-Cell")
+                driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", cells[1])
+                cells[1].find_element(By.CSS_SELECTOR, ".jp-InputPrompt").click()
+                menu = [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-MenuBar-itemLabel") if e.text == "Run"]
+                menu[0].click()
+                item = wait_for(lambda: [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
+                                         if e.text == "Run All Cells"], 10, "the Run All Cells menu item", driver)
+                item[0].click()
+                end = time.time() + 15
+                while time.time() < end and not started():
+                    time.sleep(0.25)
+                if started():
+                    return
+            fail(f"{name}: Run All Cells did not start the cells", driver)
 
         def figure():
             imgs = driver.find_elements(By.CSS_SELECTOR, ".jp-Cell:last-child .jp-OutputArea-output img")
