@@ -5,7 +5,6 @@ padding counted apart), the padding share, and the settings used. Data: the firs
 data/rplan/train.jsonl when prepared, else the project's own tilings (then say so)."""
 import argparse
 import json
-import sys
 import tempfile
 import time
 from pathlib import Path

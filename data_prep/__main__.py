@@ -1,7 +1,6 @@
 """python -m data_prep rplan --source PATH --out DIR [--limit N] [--workers K] [--seed S]"""
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys

@@ -44,7 +44,6 @@ def _evaluate_args(p):
 
 def _evaluate(a) -> int:
     import json
-    from pathlib import Path
 
     from .metrics import evaluate, format_table, load_for_evaluation
     from .plan import atomic_write_text
@@ -157,26 +156,39 @@ def _generate_args(p):
                    help="plans .jsonl whose boundary + door start each sequence (omit for whole plans from nothing)")
     p.add_argument("--n", type=positive_int, default=16, help="plans from nothing when there are no prompts")
     p.add_argument("--out", required=True, help="generated plans .jsonl, written batch by batch")
-    p.add_argument("--decoding", default="greedy", choices=["greedy", "sample", "constrained", "constrained-sample"],
-                   help="greedy (the paper's protocol), sample, constrained (greedy under the validity masks) "
-                        "or constrained-sample")
+    _decoding_args(p, "greedy", "greedy (the paper's protocol), sample, constrained (greedy under the validity masks) "
+                                "or constrained-sample", "generate")
+    p.add_argument("--limit", type=positive_int, default=None, help="only the first N prompts")
+
+
+DECODING_CHOICES = ["greedy", "sample", "constrained", "constrained-sample"]
+
+
+def _decoding_args(p, default: str, decoding_help: str, verb: str):
+    """The decoding, sampling and output-safety arguments `generate` and `complete` share."""
+    p.add_argument("--decoding", default=default, choices=DECODING_CHOICES, help=decoding_help)
     p.add_argument("--samples", type=positive_int, default=1,
                    help="best of N: draw N constrained samples per prompt and keep one (see --select)")
     p.add_argument("--select", default="coverage-then-ergonomic", choices=["coverage-then-ergonomic"],
                    help="best-of-N rule: the valid plan with the largest covered share, ties to the lower ergonomic cost")
     p.add_argument("--programme", type=_programme, default=None, metavar="TYPE=N,TYPE>=N,TYPE<=N",
-                   help="room counts the constrained decoder enforces, e.g. 'bathroom=2,second>=2,balcony<=1' "
-                        "(types: living master kitchen bathroom dining child study second guest balcony entrance "
-                        "storage wall_in)")
-    p.add_argument("--limit", type=positive_int, default=None, help="only the first N prompts")
+                   help="room counts the constrained decoder enforces for the whole plan, e.g. "
+                        "'bathroom=2,second>=2,balcony<=1' (types: living master kitchen bathroom dining child study "
+                        "second guest balcony entrance storage wall_in)")
     p.add_argument("--batch-size", type=positive_int, default=64)
     p.add_argument("--temperature", type=positive_float, default=1.0)
     p.add_argument("--top-p", type=probability, default=0.9)
     p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--device", type=device, default=None, help="cpu, cuda, cuda:N (default: cuda if present)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--resume", action="store_true", help="keep the plans already in --out and generate the rest")
+    g.add_argument("--resume", action="store_true", help=f"keep the plans already in --out and {verb} the rest")
     g.add_argument("--force", action="store_true", help="replace an existing --out")
+
+
+def _check_programme(a) -> None:
+    if a.programme and not (a.decoding.startswith("constrained") or a.samples > 1):
+        raise UsageError("--programme is enforced by the constrained decoder: add --decoding constrained "
+                         "(or constrained-sample, or --samples N)")
 
 
 def _programme(text: str):
@@ -203,9 +215,7 @@ def _generate(a) -> int:
     check_output(a.out, a.force or a.resume, inputs=[a.prompts])
     if (a.decoding.startswith("constrained") or a.samples > 1) and a.prompts is None:
         raise UsageError("constrained decoding and --samples need --prompts (boundary + door)")
-    if a.programme and not (a.decoding.startswith("constrained") or a.samples > 1):
-        raise UsageError("--programme is enforced by the constrained decoder: add --decoding constrained "
-                         "(or constrained-sample, or --samples N)")
+    _check_programme(a)
     prompts = _read_prompts(a.prompts, a.limit) if a.prompts else None
     return _decode_to_file(a, prompts)
 
@@ -305,7 +315,6 @@ def _export(a) -> int:
     """Half-precision weights + config + the run's metrics log, loadable by name."""
     import json
     import shutil
-    from pathlib import Path
 
     from . import paths
     from .model import load_model, resolve, save_model
@@ -407,30 +416,16 @@ def _complete_args(p):
                    help="rooms kept, by index and/or type, comma-separated: '0,2', 'kitchen,bathroom', 'living,3'")
     p.add_argument("--out", required=True, help="completed plans .jsonl")
     p.add_argument("--model", dest="run", default="ergo", help="shipped model name, run folder or model folder")
-    p.add_argument("--decoding", default="constrained", choices=["constrained", "constrained-sample", "greedy", "sample"],
-                   help="constrained (default: the rest fits around the kept rooms), constrained-sample, "
-                        "or the model alone (greedy, sample)")
-    p.add_argument("--samples", type=positive_int, default=1, help="best of N completions per plan")
-    p.add_argument("--select", default="coverage-then-ergonomic", choices=["coverage-then-ergonomic"])
-    p.add_argument("--programme", type=_programme, default=None, metavar="TYPE=N,...",
-                   help="room counts for the whole plan, kept rooms included")
+    _decoding_args(p, "constrained", "constrained (default: the rest fits around the kept rooms), constrained-sample, "
+                                     "or the model alone (greedy, sample)", "complete")
     p.add_argument("--limit", type=positive_int, default=None, help="only the first N plans")
-    p.add_argument("--batch-size", type=positive_int, default=64)
-    p.add_argument("--temperature", type=positive_float, default=1.0)
-    p.add_argument("--top-p", type=probability, default=0.9)
-    p.add_argument("--seed", type=non_negative_int, default=0)
-    p.add_argument("--device", type=device, default=None, help="cpu, cuda, cuda:N (default: cuda if present)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--resume", action="store_true", help="keep the plans already in --out and complete the rest")
-    g.add_argument("--force", action="store_true", help="replace an existing --out")
 
 
 def _complete(a) -> int:
     """Lock some rooms of each plan and let the model write the rest around them."""
     from .generate import kept_rooms
     check_output(a.out, a.force or a.resume, inputs=[a.plans])
-    if a.programme and not (a.decoding.startswith("constrained") or a.samples > 1):
-        raise UsageError("--programme is enforced by the constrained decoder: use --decoding constrained")
+    _check_programme(a)
     try:
         prompts = [kept_rooms(p, a.keep) for p in _read_prompts(a.plans, a.limit)]
     except ValueError as e:

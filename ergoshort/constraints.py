@@ -425,7 +425,6 @@ class PlanState:
         B, dev = self.ar.shape[0], self.device
         ok = torch.zeros(B, tk.VOCAB_SIZE, dtype=torch.bool, device=dev)
         coords = slice(tk.COORD_BASE, tk.VOCAB_SIZE)
-        room_types = slice(tk.ROOM_BASE, tk.COORD_BASE)
         live = ~self.done
         n_v = self.n_coord // 2
         pick_x = live & self.in_room & (self.n_coord % 2 == 0)
@@ -452,14 +451,12 @@ class PlanState:
         rows = seg_end.nonzero().squeeze(1)
         if rows.numel():
             free = self.free[rows].clone()
-            for i, r in enumerate(rows.tolist()):
-                if r in self.close_interior:
-                    free[i] &= ~self.close_interior[r]
-            fits = self.types_that_fit(free) & room_fits[rows, None]
             counts = self.counts[rows].clone()
             for i, r in enumerate(rows.tolist()):
-                if r in self.close_interior:                 # the room closing now counts
+                if r in self.close_interior:                 # the room closing now: its cells and its count
+                    free[i] &= ~self.close_interior[r]
                     counts[i, self.room_type[r]] += 1
+            fits = self.types_that_fit(free) & room_fits[rows, None]
             fits &= counts < self.prog_max[None]             # a type that is used up is masked
             if self.has_minimum:
                 # while a minimum is unmet and its type fits, only the missing types may start
@@ -508,7 +505,6 @@ class PlanState:
     # --- advancing ------------------------------------------------------------------------
     def update(self, tok: torch.Tensor) -> None:
         """Advance every row by its chosen token (PAD on finished rows)."""
-        dev = self.device
         is_coord = tk.is_coord(tok)
         is_room = tk.is_room_type(tok)
         ends_seg = (is_room | (tok == tk.EOS)) & self.in_room

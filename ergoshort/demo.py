@@ -32,7 +32,6 @@ def demo_prompts() -> list[FloorPlan]:
 def run_demo(a) -> int:
     from .draw import use_headless_backend
     use_headless_backend()
-    import matplotlib.pyplot as plt
 
     from .draw import save_figure
     from .generate import generate

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 from .ergonomics import TERMS, ergonomic_cost
 from .plan import METRES_PER_UNIT, FloorPlan, RoomType
@@ -130,31 +131,18 @@ def explanation_figure(plan: FloorPlan, explanation: Explanation | None = None):
     return fig
 
 
-def write_explanations(plans, out, force: bool = False) -> tuple[list, "Path"]:
+def write_explanations(plans, out, force: bool = False) -> tuple[list, Path]:
     """A PNG per plan and explanations.json (every plan's table) in `out`."""
-    from pathlib import Path
-
     import matplotlib.pyplot as plt
 
     from .draw import use_headless_backend
-    from .export import refuse_existing, safe_name
-    from .guard import UsageError
+    from .export import file_stems, refuse_existing
     from .plan import atomic_write_text
     use_headless_backend()
     out = Path(out)
-    names, used = [], set()
-    for n, p in enumerate(plans, 1):
-        stem = base = safe_name(p.id, f"plan-{n}")
-        k = 2
-        while stem in used:
-            stem, k = f"{base}-{k}", k + 1
-        used.add(stem)
-        names.append(out / f"{stem}.png")
+    names = [out / f"{stem}.png" for stem in file_stems(plans)]
     table = out / "explanations.json"
-    try:
-        refuse_existing(names + [table], force)
-    except Exception as e:   # ExportError: the same wording
-        raise UsageError(str(e)) from None
+    refuse_existing(names + [table], force)       # an ExportError: the CLI prints it as one line
     out.mkdir(parents=True, exist_ok=True)
     exps = []
     for p, png in zip(plans, names):

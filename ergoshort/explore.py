@@ -9,14 +9,8 @@ import torch
 
 from . import tokens as tk
 from .draw import draw_plan, legend_handles
-from .explain import TERM_COLOURS, draw_explanation
+from .explain import TERM_COLOURS
 from .plan import METRES_PER_UNIT, FloorPlan, Room
-
-def draw_ergonomics(plan: FloorPlan, ax=None, title: str | None = None):
-    """The plan with each rule's assignment drawn between the closest points of the two rooms
-    (or room and door), labelled in metres (`ergoshort.explain`)."""
-    return draw_explanation(plan, ax, title=title)
-
 
 def vertex_gradients(plan: FloorPlan, beta: float = 10.0):
     """L_E of a plan (grid units), its four terms, and dL_E / d(vertex) for every room vertex."""

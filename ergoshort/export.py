@@ -291,20 +291,25 @@ WRITERS: dict[str, Callable] = {
 }
 
 
-def targets(plans: list[FloorPlan], out: str | Path, fmt: str) -> list[Path]:
-    """One file per plan in `out`, named by plan id (made safe and unique)."""
-    if fmt not in WRITERS:
-        raise ExportError(f"unknown format {fmt!r}: use one of {', '.join(FORMATS)}")
+def file_stems(plans: list[FloorPlan]) -> list[str]:
+    """A file stem per plan from its id, made safe (`safe_name`) and unique (`-2`, `-3`, ...)."""
     used: set[str] = set()
-    paths = []
+    stems = []
     for n, plan in enumerate(plans, 1):
         stem = base = safe_name(plan.id, f"plan-{n}")
         k = 2
         while stem in used:
             stem, k = f"{base}-{k}", k + 1
         used.add(stem)
-        paths.append(Path(out) / (stem + SUFFIX[fmt]))
-    return paths
+        stems.append(stem)
+    return stems
+
+
+def targets(plans: list[FloorPlan], out: str | Path, fmt: str) -> list[Path]:
+    """One file per plan in `out`, named by plan id (made safe and unique)."""
+    if fmt not in WRITERS:
+        raise ExportError(f"unknown format {fmt!r}: use one of {', '.join(FORMATS)}")
+    return [Path(out) / (stem + SUFFIX[fmt]) for stem in file_stems(plans)]
 
 
 def refuse_existing(paths: list[Path], force: bool) -> None:

@@ -13,7 +13,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Iterator, Sequence
 
-import numpy as np
 import torch
 from tqdm.auto import tqdm
 

@@ -91,9 +91,8 @@ class Studio:
                 raise ValueError("nothing to lock: generate a plan first")
             prompt = self.prompt.replace(rooms=tuple(self.plan.rooms[i].canonical() for i in sorted(set(keep))))
             keep_rooms = True
-        constrained = decoding.startswith("constrained") or samples > 1
         rec = generate(self.model(model), [prompt], decoding=decoding, samples=samples, seed=seed,
-                       progress=False, keep_rooms=keep_rooms, **({"programme": programme} if constrained and programme else {}))[0]
+                       progress=False, keep_rooms=keep_rooms, programme=programme or None)[0]
         self.error = rec.get("error")
         self.plan = None if self.error else FloorPlan.from_dict(rec)
         self.history.append((model, decoding, samples, programme, seed, keep, self.plan))

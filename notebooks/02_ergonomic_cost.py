@@ -37,7 +37,7 @@ import numpy as np
 from ergoshort import paths
 from ergoshort.draw import add_legend, save_figure
 from ergoshort.ergonomics import TERMS, ergonomic_costs
-from ergoshort.explore import draw_ergonomics
+from ergoshort.explain import draw_explanation
 from ergoshort.samples import notebook_plans
 
 FIG = paths.figure_dir(smoke, publish)
@@ -59,7 +59,7 @@ for term in TERMS:
         picked.append((term, *rng.choice(cand)))
 fig, axes = plt.subplots(1, len(picked), figsize=(3.2 * len(picked), 3.4), squeeze=False)
 for ax, (term, p, c) in zip(axes[0], picked):
-    draw_ergonomics(p, ax, title=f"{term}: {c.terms[term]:.2f} m (plan {p.id})")
+    draw_explanation(p, ax, title=f"{term}: {c.terms[term]:.2f} m (plan {p.id})")
 add_legend(fig, [p for _, p, _ in picked], bottom=0.12)
 save_figure(fig, FIG / "ergonomic_rules.png")
 plt.show()
@@ -100,9 +100,9 @@ fig, axes = plt.subplots(2, 4, figsize=(13, 6.6))
 for ax in axes.flat:
     ax.axis("off")
 for ax, p in zip(axes[0], worst):
-    draw_ergonomics(p, ax, title=f"worst: plan {p.id}")
+    draw_explanation(p, ax, title=f"worst: plan {p.id}")
 for ax, p in zip(axes[1], perfect):
-    draw_ergonomics(p, ax, title=f"perfect: plan {p.id}")
+    draw_explanation(p, ax, title=f"perfect: plan {p.id}")
 add_legend(fig, worst + perfect, bottom=0.06)
 save_figure(fig, FIG / "ergonomic_extremes.png")
 plt.show()

@@ -34,7 +34,7 @@ import json
 from IPython.display import Markdown, display
 
 from ergoshort import paths
-from ergoshort.experiment import as_plans, generated, paired_summary, table_for
+from ergoshort.experiment import as_plans, generated, paired_summary
 from ergoshort.metrics import evaluate, format_table, write_table_json
 from ergoshort.plan import atomic_write_text
 from ergoshort.samples import notebook_plans

@@ -35,3 +35,17 @@ def real_plans(rplan_zip, tmp_path_factory):
     prepare(rplan_zip, out, limit=400, workers=1, progress=False)
     from ergoshort.plan import read_jsonl
     return [p for s in ("train", "valid", "test") for p in read_jsonl(out / f"{s}.jsonl")]
+
+
+@pytest.fixture(scope="session")
+def smoke_data(tmp_path_factory):
+    """A prepared folder of synthetic plans (train 64, valid 16) for training tests."""
+    import random
+
+    from ergoshort.plan import write_jsonl
+    from synthetic import guillotine_plan
+    d = tmp_path_factory.mktemp("syn")
+    rng = random.Random(0)
+    write_jsonl(d / "train.jsonl", [guillotine_plan(rng, rng.randrange(3, 7), str(i)) for i in range(64)])
+    write_jsonl(d / "valid.jsonl", [guillotine_plan(rng, 4, f"v{i}") for i in range(16)])
+    return d

@@ -2,7 +2,6 @@
 no traceback, and the files that must survive unchanged."""
 import hashlib
 import json
-import os
 import random
 import signal
 import subprocess
@@ -154,15 +153,6 @@ def test_evaluate_keeps_files_with_the_same_name_apart_and_refuses_to_overwrite_
 
 
 # --- training --------------------------------------------------------------------------
-
-@pytest.fixture(scope="module")
-def smoke_data(tmp_path_factory):
-    d = tmp_path_factory.mktemp("syn")
-    rng = random.Random(0)
-    write_jsonl(d / "train.jsonl", [guillotine_plan(rng, rng.randrange(3, 7), str(i)) for i in range(32)])
-    write_jsonl(d / "valid.jsonl", [guillotine_plan(rng, 4, f"v{i}") for i in range(8)])
-    return d
-
 
 def test_a_complete_checkpoint_tmp_is_recovered(smoke_data, tmp_path):
     from ergoshort.train import make_config, train

@@ -3,7 +3,6 @@ picks up): both processes stay in step, one checkpoint is written, resuming work
 equals a one-process run with the same global batch and learning rate."""
 import json
 import os
-import random
 import socket
 import subprocess
 import sys
@@ -12,23 +11,12 @@ from pathlib import Path
 import pytest
 
 from ergoshort.model import load_model
-from ergoshort.plan import write_jsonl
-from synthetic import guillotine_plan
 
 
 def free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-@pytest.fixture(scope="module")
-def data(tmp_path_factory):
-    d = tmp_path_factory.mktemp("dist")
-    rng = random.Random(0)
-    write_jsonl(d / "train.jsonl", [guillotine_plan(rng, rng.randrange(3, 7), str(i)) for i in range(64)])
-    write_jsonl(d / "valid.jsonl", [guillotine_plan(rng, 4, f"v{i}") for i in range(16)])
-    return d
 
 
 def train(data, out, steps, processes, digest):
@@ -44,7 +32,8 @@ def train(data, out, steps, processes, digest):
 
 
 @pytest.mark.slow
-def test_two_processes_in_step_one_checkpoint_resume_and_equal_to_one_process(data, tmp_path):
+def test_two_processes_in_step_one_checkpoint_resume_and_equal_to_one_process(smoke_data, tmp_path):
+    data = smoke_data
     run = tmp_path / "two"
     ranks = train(data, run, 8, 2, tmp_path / "d8")
     assert ranks[0] == ranks[1] and ranks[0][0] == "8"                       # same step, same weights

@@ -8,7 +8,6 @@ from transformers import GPT2LMHeadModel
 from ergoshort import tokens as tk
 from ergoshort.generate import generate, generate_ids
 from ergoshort.model import MODEL_PRESETS, CheckpointError, build_model, load_model, save_model
-from ergoshort.plan import write_jsonl
 from ergoshort.train import lr_at, make_config, read_metrics, train
 from synthetic import guillotine_plan, l_shaped_plan
 
@@ -95,15 +94,6 @@ def test_unknown_settings_are_errors():
     with pytest.raises(UsageError, match="setting lr='abc': expected float"):
         make_config("smoke", {"lr": "abc"})
     assert make_config("smoke", {"model.n_layer": "3"}).model.n_layer == 3
-
-
-@pytest.fixture(scope="module")
-def smoke_data(tmp_path_factory):
-    d = tmp_path_factory.mktemp("syn")
-    rng = random.Random(0)
-    write_jsonl(d / "train.jsonl", [guillotine_plan(rng, rng.randrange(3, 7), str(i)) for i in range(64)])
-    write_jsonl(d / "valid.jsonl", [guillotine_plan(rng, 4, f"v{i}") for i in range(16)])
-    return d
 
 
 @pytest.mark.parametrize("objective", ["ce", "ergo"])
