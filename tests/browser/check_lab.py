@@ -51,6 +51,23 @@ def wait_for(predicate, timeout: float, what: str, driver=None):
     fail(f"timed out after {timeout:.0f} s waiting for {what}", driver)
 
 
+def click(find, driver, what: str, tries: int = 6):
+    """Click the element `find()` returns; retried (re-found) when a re-render makes it stale or
+    an overlay takes the click, then clicked through the DOM as a last resort."""
+    from selenium.common.exceptions import WebDriverException
+    for k in range(tries):
+        try:
+            el = find()
+            if k < tries - 1:
+                el.click()
+            else:
+                driver.execute_script("arguments[0].click();", el)
+            return el
+        except WebDriverException:
+            time.sleep(0.5)
+    fail(f"could not click {what}", driver)
+
+
 def main() -> int:
     from selenium import webdriver
     from selenium.webdriver.chrome.options import Options
@@ -102,12 +119,12 @@ def main() -> int:
             for _ in range(3):           # focus the notebook, then Run > Run All Cells; retry if nothing started
                 cells = driver.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel:not(.lm-mod-hidden) .jp-Cell")
                 driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", cells[1])
-                cells[1].find_element(By.CSS_SELECTOR, ".jp-InputPrompt").click()
-                menu = [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-MenuBar-itemLabel") if e.text == "Run"]
-                menu[0].click()
-                item = wait_for(lambda: [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
-                                         if e.text == "Run All Cells"], 10, "the Run All Cells menu item", driver)
-                item[0].click()
+                click(lambda: cells[1].find_element(By.CSS_SELECTOR, ".jp-InputPrompt"), driver, "a cell")
+                click(lambda: [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-MenuBar-itemLabel")
+                               if e.text == "Run"][0], driver, "the Run menu")
+                click(lambda: wait_for(lambda: [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
+                                                if e.text == "Run All Cells"], 10, "the Run All Cells menu item",
+                                       driver)[0], driver, "Run All Cells")
                 end = time.time() + 15
                 while time.time() < end and not started():
                     time.sleep(0.25)
@@ -126,8 +143,7 @@ def main() -> int:
         before = wait_for(figure, 60, "the explorer's figure", driver)
         driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", slider)
         driver.save_screenshot(str(SHOTS / "explorer-before.png"))
-        handle = slider.find_element(By.CSS_SELECTOR, ".noUi-handle")
-        handle.click()
+        handle = click(lambda: slider.find_element(By.CSS_SELECTOR, ".noUi-handle"), driver, "the slider handle")
         for _ in range(12):
             handle.send_keys(Keys.ARROW_RIGHT)
         readout = wait_for(lambda: slider.find_element(By.CSS_SELECTOR, ".widget-readout").text not in ("", "0") and
@@ -151,9 +167,8 @@ def main() -> int:
 
         driver.find_element(By.CSS_SELECTOR, ".jp-NotebookPanel-toolbar")   # still on a notebook
         open_and_run(NOTEBOOKS[1])
-        gen = button("Generate")
-        driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", gen)
-        gen.click()
+        driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", button("Generate"))
+        click(lambda: button("Generate"), driver, "Generate")
         first = wait_for(lambda: len(rooms()) >= 3 and rooms(), 180, "a generated plan", driver)
         select = wait_for(lambda: [s for s in driver.find_elements(By.CSS_SELECTOR, ".widget-select-multiple select")]
                           , 30, "the lock list", driver)[0]
@@ -163,7 +178,7 @@ def main() -> int:
         for k in chosen:
             pick.select_by_index(k)
         locked = [first[k].split(": ", 1)[1] for k in chosen]
-        button("Regenerate the rest").click()
+        click(lambda: button("Regenerate the rest"), driver, "Regenerate the rest")
         second = wait_for(lambda: rooms() != first and "(locked)" in "\n".join(rooms()) and rooms(), 180,
                           "the regenerated plan", driver)
         driver.save_screenshot(str(SHOTS / "studio-after.png"))
@@ -186,4 +201,10 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from selenium.common.exceptions import WebDriverException
+    try:
+        raise SystemExit(main())
+    except WebDriverException as e:
+        print(f"browser test failed: {type(e).__name__}: {e.msg.splitlines()[0] if e.msg else ''} "
+              f"(screenshots in {SHOTS})", file=sys.stderr)
+        raise SystemExit(1)
