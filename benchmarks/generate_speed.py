@@ -38,7 +38,7 @@ for name, kw in runs.items():
     dt = time.perf_counter() - t
     rolled = stats.get("rolled_back", [])
     res[name] = {"seconds": round(dt, 2), "plans_per_s": round(len(prompts) / dt, 2),
-                 "parsed_pct": round(100 * sum("error" not in r for r in recs) / len(recs), 1),
+                 "parsed_pct": round(100 * sum(r.plan is not None for r in recs) / len(recs), 1),
                  "rolled_back_per_drawn_plan": round(sum(rolled) / len(rolled), 3) if rolled else 0.0}
 res["constrained_vs_greedy_speed"] = round(res["constrained"]["plans_per_s"] / res["greedy"]["plans_per_s"], 3)
 res.update({"prompts": len(prompts), "batch": a.batch, "device": a.device, "model": a.model,

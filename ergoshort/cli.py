@@ -40,6 +40,9 @@ def _evaluate_args(p):
     p.add_argument("plans", nargs="+", type=input_file, help="one or more plans .jsonl (generated or ground truth)")
     p.add_argument("--json", default=None, help="write the metrics as JSON here")
     p.add_argument("--force", action="store_true", help="replace an existing --json file")
+    p.add_argument("--protocol", choices=("paper", "strict"), default="paper",
+                   help="paper (default): Table 1 as the paper's evaluation code computes it, its two bugs fixed; "
+                        "strict: the rules as the paper's text states them (docs/evaluation.md)")
 
 
 def _evaluate(a) -> int:
@@ -52,13 +55,14 @@ def _evaluate(a) -> int:
     tables = {}
     for path, label in zip(a.plans, _labels(a.plans)):
         problems: list[str] = []
-        plans = load_for_evaluation(path, problems)
+        plans = load_for_evaluation(path, problems, a.protocol)
         for p in problems[:10]:
             print(f"warning: {p} (counted as unparsable)", file=sys.stderr)
         if len(problems) > 10:
             print(f"warning: {len(problems) - 10} more malformed lines", file=sys.stderr)
-        tables[label] = evaluate(plans)
+        tables[label] = evaluate(plans, a.protocol)
     print(format_table(tables))
+    print(f"(protocol: {a.protocol})")
     if a.json:
         data = next(iter(tables.values())).as_dict() if len(tables) == 1 else {k: t.as_dict() for k, t in tables.items()}
         atomic_write_text(a.json, [json.dumps(data, indent=2) + "\n"])
@@ -240,7 +244,7 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
                                        programme=a.programme, keep_rooms=keep_rooms):
                 append_records(f, batch)
                 n += len(batch)
-                ok += sum("error" not in r for r in batch)
+                ok += sum(r.plan is not None for r in batch)
         except KeyboardInterrupt:
             print(f"\n{a.out} holds {n + len(done)} finished plans; rerun with --resume to complete it",
                   file=sys.stderr)

@@ -75,7 +75,7 @@ def export_demo_plans(gen: dict, out) -> None:
     own folder: rewritten on every run)."""
     from .export import FORMATS, ExportError, export_plans
     for name, recs in gen.items():
-        plans = [FloorPlan.from_dict(r) for r in recs if "error" not in r]
+        plans = [r.plan for r in recs if r.plan is not None]
         folder = out / name.split("(")[-1].rstrip(")")
         done = []
         for fmt in FORMATS:
@@ -108,10 +108,10 @@ def _demo_figure(columns: list, model_names: list, per_row: int = 5):
             for c, (label, recs) in enumerate(band):
                 rec, ax = recs[name], axes[r, c]
                 head = f"{label}\n" if m == 0 else ""
-                if "error" in rec:
-                    ax.set_title(f"{head}unparsable ({rec['error'].split(':')[0]})", fontsize=7)
+                if rec.plan is None:
+                    ax.set_title(f"{head}unparsable ({rec.code})", fontsize=7)
                     continue
-                plan = FloorPlan.from_dict(rec)
+                plan = rec.plan
                 drawn.append(plan)
                 draw_plan(plan, ax, title=f"{head}cost {ergonomic_cost(plan).total:.2f} m")
     add_legend(fig, drawn, bottom=0.05)

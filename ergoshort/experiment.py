@@ -7,8 +7,8 @@ from pathlib import Path
 from typing import Sequence
 
 from . import paths
-from .metrics import Table, evaluate
-from .plan import FloorPlan, iter_records
+from .metrics import DEFAULT_PROTOCOL, Table, as_plans, evaluate
+from .plan import FloorPlan, Generated, read_generated
 
 
 def prompts_key(prompts: Sequence[FloorPlan]) -> str:
@@ -19,7 +19,8 @@ def prompts_key(prompts: Sequence[FloorPlan]) -> str:
 
 
 def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "greedy",
-              cache: Path | None = None, batch_size: int = 64, progress: bool = True, samples: int = 1) -> list[dict]:
+              cache: Path | None = None, batch_size: int = 64, progress: bool = True,
+              samples: int = 1) -> list[Generated]:
     """Generated records for the prompts, from `build/generated` when the same model file and
     prompts were already decoded. `samples` > 1: best of N constrained samples."""
     from .generate import generate, write_generated
@@ -31,19 +32,25 @@ def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "gr
     cache = cache or paths.BUILD / "generated"
     path = cache / f"{tag}.jsonl"
     if path.exists():
-        return [obj for _, obj, _ in iter_records(path)]
+        recs = read_generated(path)
+        # Files cached before error records kept their token ids: decode the cut-off prompts
+        # again (deterministic decodings only) so that the paper protocol can read them.
+        stale = [i for i, r in enumerate(recs) if r.code == "missing_eos" and not r.ids]
+        if stale and samples == 1 and decoding in ("greedy", "constrained"):
+            again = generate(load_model(model_name), [prompts[i] for i in stale], decoding=decoding,
+                             batch_size=batch_size, progress=progress)
+            for i, r in zip(stale, again):
+                recs[i] = r
+            write_generated(path, recs)
+        return recs
     recs = generate(load_model(model_name), prompts, decoding=decoding, batch_size=batch_size, progress=progress,
                     samples=samples)
     write_generated(path, recs)
     return recs
 
 
-def as_plans(records: Sequence[dict]) -> list[FloorPlan | None]:
-    return [None if "error" in r else FloorPlan.from_dict(r) for r in records]
-
-
-def table_for(records: Sequence[dict]) -> Table:
-    return evaluate(as_plans(records))
+def table_for(records: Sequence[Generated], protocol: str = DEFAULT_PROTOCOL) -> Table:
+    return evaluate(as_plans(records, protocol), protocol)
 
 
 def valid_and_covered(plans: Sequence[FloorPlan | None], min_coverage: float = 0.0) -> list[bool]:

@@ -21,7 +21,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Callable, Iterable
 
-from .plan import GRID, METRES_PER_UNIT, FloorPlan, RoomType, atomic_write_text, iter_records, PlanError
+from .plan import GRID, METRES_PER_UNIT, FloorPlan, RoomType, atomic_write_text, read_generated
 
 FORMATS = ("svg", "geojson", "dxf", "ifc")
 SUFFIX = {"svg": ".svg", "geojson": ".geojson", "dxf": ".dxf", "ifc": ".ifc"}
@@ -342,13 +342,9 @@ def export_plans(plans: Iterable[FloorPlan], out: str | Path, fmt: str, scale: f
 def read_plans_for_export(path: str | Path) -> tuple[list[FloorPlan], list[str]]:
     """The parsable plans of a JSON Lines file, and the ids (or line numbers) of those skipped."""
     plans, skipped = [], []
-    for n, obj, err in iter_records(path):
-        pid = str(obj.get("id", "")) if isinstance(obj, dict) else ""
-        if err is None and isinstance(obj, dict) and "error" not in obj:
-            try:
-                plans.append(FloorPlan.from_dict(obj, where=f"{path}:{n}"))
-                continue
-            except PlanError:
-                pass
-        skipped.append(pid or f"line {n}")
+    for g in read_generated(path):
+        if g.plan is not None:
+            plans.append(g.plan)
+        else:
+            skipped.append(g.id.replace("line-", "line ") if g.code == "malformed" else g.id)
     return plans, skipped

@@ -18,7 +18,7 @@ from tqdm.auto import tqdm
 
 from . import tokens as tk
 from .constraints import PlanState, Programme, RoomSizes
-from .plan import FloorPlan
+from .plan import FloorPlan, Generated
 
 DECODINGS = ("greedy", "sample", "constrained", "constrained-sample")
 SELECTIONS = ("coverage-then-ergonomic",)
@@ -175,7 +175,7 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
     return seqs
 
 
-def select_best(records: Sequence[dict], rule: str = "coverage-then-ergonomic") -> dict:
+def select_best(records: Sequence[Generated], rule: str = "coverage-then-ergonomic") -> Generated:
     """One plan from several drawn for the same prompt: among the valid ones, the largest covered
     share of the boundary, ties (within 1e-9) broken by the lower ergonomic cost (a plan with no
     cost counts as costlier than any with one), then by draw order. With no valid plan, the first
@@ -186,7 +186,7 @@ def select_best(records: Sequence[dict], rule: str = "coverage-then-ergonomic") 
 
     from .ergonomics import ergonomic_costs
     from .metrics import plan_geometry
-    parsed = [(i, FloorPlan.from_dict(r)) for i, r in enumerate(records) if "error" not in r]
+    parsed = [(i, r.plan) for i, r in enumerate(records) if r.plan is not None]
     if not parsed:
         return records[0]
     geo = plan_geometry([p for _, p in parsed])
@@ -233,7 +233,7 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
                   batch_size: int = 64, progress: bool = True, samples: int = 1,
                   select: str = "coverage-then-ergonomic", seed: int = 0, stats: dict | None = None,
                   skip: set[str] | frozenset = frozenset(), keep_rooms: bool = False,
-                  **kw) -> Iterator[list[dict]]:
+                  **kw) -> Iterator[list[Generated]]:
     """`generate` one batch at a time: yields each batch's records (in prompt order) as soon as
     it is finished, so a caller can write them before the next batch starts. Prompts whose id is
     in `skip` (already written, when resuming) are left out; batches keep the positions, and so
@@ -266,12 +266,12 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
             chunk = [(pid, p) for pid, p in work[b:b + per_batch] if pid not in skip]
             if not chunk:
                 continue
-            records: dict[int, dict] = {}
+            records: dict[int, Generated] = {}
             items = []                              # (chunk index, prompt ids, boundary, kept rooms) per sample
             for j, (pid, p) in enumerate(chunk):
                 problem = prompt_problem(p, keep_rooms) if p is not None else None
                 if problem is not None:
-                    records[j] = {"id": pid, "error": problem}
+                    records[j] = Generated(pid, None, problem)
                     continue
                 ids = tk.encode_ids(p, rooms=keep_rooms, eos=False) if p is not None else [tk.BOS]
                 kept = [(r.type, r.polygon) for r in p.rooms] if keep_rooms and p is not None else None
@@ -297,8 +297,9 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
 
 def generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0, decoding: str = "greedy",
              batch_size: int = 64, progress: bool = True, samples: int = 1,
-             select: str = "coverage-then-ergonomic", seed: int = 0, stats: dict | None = None, **kw) -> list[dict]:
-    """Plans (JSON dicts, with "error" when a sequence does not parse or a prompt cannot be
+             select: str = "coverage-then-ergonomic", seed: int = 0, stats: dict | None = None,
+             **kw) -> list[Generated]:
+    """A `Generated` (the plan, or the error when a sequence does not parse or a prompt cannot be
     decoded, see `prompt_problem`) for each prompt plan (its boundary and door), or `n` whole
     plans from nothing. With `samples` > 1, each prompt is drawn `samples` times under
     `constrained-sample` and `select_best` keeps one.
@@ -358,15 +359,15 @@ def written_ids(path: str | Path) -> set[str]:
     return ids
 
 
-def append_records(f, records: list[dict]) -> None:
+def append_records(f, records: list[Generated]) -> None:
     """Append whole lines and push them to disk: the file is valid JSON Lines between batches."""
     import json
     import os
-    f.write("".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records))
+    f.write("".join(json.dumps(r.to_dict(), separators=(",", ":")) + "\n" for r in records))
     f.flush()
     os.fsync(f.fileno())
 
 
-def write_generated(path: str | Path, records: list[dict]) -> Path:
+def write_generated(path: str | Path, records: list[Generated]) -> Path:
     from .plan import write_jsonl
     return write_jsonl(path, records)

@@ -2,6 +2,15 @@
 
 Cascade of denominators (the paper's protocol): parsability over all plans; validity over the
 parsed ones; coverage, overlap and the ergonomic figures over the valid ones.
+
+`protocol` (docs/evaluation.md): `paper` (the default) computes Table 1 as the paper's evaluation
+code does: sequences cut off at the context length without EOS are parsed as far as they go,
+and the ergonomic cost uses that code's assignment and divisor (`ergonomics`). Two things the
+code gets wrong are fixed: its mean cost and perfect share divide by every valid plan, also the
+plans that have no cost (they add nothing to the sum); here both divide by the plans that have a
+cost, as under `strict`. And a cut-off last room of one or two vertices makes that code raise;
+here the plan is unparsable. `strict` keeps the paper's text: nearest kitchen or bathroom by
+polygon distance, only assigned ones in the mean, cut-off sequences unparsable.
 """
 from __future__ import annotations
 
@@ -14,8 +23,10 @@ from typing import Sequence
 import numpy as np
 import shapely
 
-from .ergonomics import ergonomic_costs
-from .plan import METRES_PER_UNIT, FloorPlan, RoomType, iter_plans
+from .ergonomics import check_protocol, ergonomic_costs
+from .plan import METRES_PER_UNIT, FloorPlan, Generated, RoomType, read_generated
+
+DEFAULT_PROTOCOL = "paper"   # Table 1 is there to be set beside the paper's: computed as its code does
 
 AREA_EPS = 1e-6   # grid units^2; integer vertices make exact areas, this only absorbs float noise
 
@@ -120,6 +131,7 @@ class Table:
     valid: int
     no_narrow_pct: float = math.nan        # of valid plans: no room has a narrow space
     required_rooms_pct: float = math.nan   # of valid plans: kitchen, bathroom and a sleeping room
+    protocol: str = DEFAULT_PROTOCOL
 
     def as_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(self).items()}
@@ -129,13 +141,15 @@ def _pct(a: int, b: int) -> float:
     return 100.0 * a / b if b else math.nan
 
 
-def evaluate(plans: Sequence[FloorPlan | None]) -> Table:
-    """None entries stand for unparsable sequences."""
+def evaluate(plans: Sequence[FloorPlan | None], protocol: str = DEFAULT_PROTOCOL) -> Table:
+    """None entries stand for unparsable sequences (read them with `as_plans` for the protocol's
+    parsing rule)."""
+    check_protocol(protocol)
     parsed = [p for p in plans if p is not None]
     geo = plan_geometry(parsed)
     valid = [p for p, g in zip(parsed, geo) if g.valid]
     vgeo = [g for g in geo if g.valid]
-    costs = [c.total for c in ergonomic_costs(valid)]
+    costs = [c.total for c in ergonomic_costs(valid, protocol)]
     defined = [c for c in costs if not math.isnan(c)]
     return Table(
         plans=len(plans),
@@ -151,18 +165,33 @@ def evaluate(plans: Sequence[FloorPlan | None]) -> Table:
         parsed=len(parsed), valid=len(valid),
         no_narrow_pct=_pct(sum(not any(narrow_spaces(r.polygon) for r in p.rooms) for p in valid), len(valid)),
         required_rooms_pct=_pct(sum(has_required_rooms(p) for p in valid), len(valid)),
+        protocol=protocol,
     )
 
 
-def load_for_evaluation(path: str | Path, problems: list[str] | None = None) -> list[FloorPlan | None]:
-    """Plans of a JSONL file; lines with "error" become None (unparsable); a malformed line is
-    reported in `problems` with its line number and also counted as unparsable."""
+def as_plans(records: Sequence[Generated], protocol: str = DEFAULT_PROTOCOL) -> list[FloorPlan | None]:
+    """The plan of each record, None where there is none under the protocol's parsing rule:
+    `paper` reads a sequence cut off without EOS as far as it goes (from the ids the record kept)."""
+    from .tokens import EOS, ParseError, decode
+    check_protocol(protocol)
     out: list[FloorPlan | None] = []
-    for plan, err, unparsed in iter_plans(path):
-        if err is not None and not unparsed and problems is not None:
-            problems.append(err)
+    for r in records:
+        plan = r.plan
+        if plan is None and protocol == "paper" and r.ids and EOS not in r.ids and r.code == "missing_eos":
+            try:
+                plan = decode(r.ids, r.id, cut_off=True)
+            except ParseError:
+                pass
         out.append(plan)
     return out
+
+
+def load_for_evaluation(path: str | Path, problems: list[str] | None = None,
+                        protocol: str = DEFAULT_PROTOCOL) -> list[FloorPlan | None]:
+    """Plans of a JSONL file for `evaluate`: error lines become None (unparsable) unless the
+    protocol parses them; a malformed line is reported in `problems` with its line number and
+    also counted as unparsable."""
+    return as_plans(read_generated(path, problems), protocol)
 
 
 ROWS = [("parsability", "Parsability [%]"), ("validity", "Validity [%]"), ("fully_covered", "Fully covered [%]"),

@@ -265,6 +265,66 @@ def _point_problems(pts, what: str, min_vertices: int) -> list[str]:
 
 # --- JSON Lines ---------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class Generated:
+    """One line of a generated-plans file: the plan drawn for a prompt, or why there is none.
+
+    `error` is "code: reason" (a `tokens.ParseError` code such as `missing_eos`, or a prompt
+    problem such as `prompt_too_long`); `ids` keeps the token ids of a sequence that did not
+    parse, so that an evaluation protocol with other parsing rules can read it again.
+    On disk (docs/formats.md): a plan's JSON, or {"id", "error", "ids"}.
+
+    >>> g = Generated.from_dict({"id": "7", "error": "missing_eos: no EOS in 320 tokens", "ids": [1, 3]})
+    >>> g.code, g.plan is None, Generated.from_dict(g.to_dict()) == g
+    ('missing_eos', True, True)
+    """
+    id: str
+    plan: FloorPlan | None = None
+    error: str | None = None
+    ids: tuple[int, ...] = ()
+
+    def __post_init__(self):
+        if (self.plan is None) == (self.error is None):
+            raise ValueError(f"generated record {self.id!r}: needs exactly one of a plan and an error")
+
+    @property
+    def code(self) -> str | None:
+        return self.error.split(":", 1)[0] if self.error else None
+
+    def to_dict(self) -> dict:
+        if self.plan is not None:
+            return self.plan.to_dict()
+        return {"id": self.id, "error": self.error, **({"ids": list(self.ids)} if self.ids else {})}
+
+    @classmethod
+    def from_dict(cls, obj: dict, where: str = "") -> "Generated":
+        """A record as `to_dict` writes it; a plan line of a plain plans file reads as a plan."""
+        if isinstance(obj, dict) and "error" in obj:
+            ids = obj.get("ids") or ()
+            if not (isinstance(ids, list | tuple) and all(isinstance(t, int) for t in ids)):
+                raise PlanError(f"{where}: 'ids' must be a list of token ids")
+            return cls(str(obj.get("id", "")), None, str(obj["error"]), tuple(ids))
+        plan = FloorPlan.from_dict(obj, where=where)
+        return cls(plan.id, plan)
+
+
+def read_generated(path: str | os.PathLike, problems: list[str] | None = None) -> list[Generated]:
+    """Every line of a generated (or plain) plans file in order; a malformed line becomes an
+    error record (code `malformed`) and its message goes to `problems`."""
+    out = []
+    for n, obj, err in iter_records(path):
+        if err is None:
+            try:
+                out.append(Generated.from_dict(obj, where=f"{path}:{n}"))
+                continue
+            except PlanError as e:
+                err = str(e)
+        if problems is not None:
+            problems.append(err)
+        out.append(Generated(f"line-{n}", None, f"malformed: {err}"))
+    return out
+
+
 def iter_records(path: str | os.PathLike) -> Iterator[tuple[int, dict | None, str | None]]:
     """(line number, parsed object or None, error or None) for every non-empty line."""
     with open(path, "rb") as f:
@@ -336,6 +396,6 @@ def atomic_write_text(path: str | os.PathLike, lines: Iterable[str]) -> Path:
     return path
 
 
-def write_jsonl(path: str | os.PathLike, plans: Iterable[FloorPlan | dict]) -> Path:
-    return atomic_write_text(path, (json.dumps(p.to_dict() if isinstance(p, FloorPlan) else p,
+def write_jsonl(path: str | os.PathLike, plans: Iterable[FloorPlan | Generated | dict]) -> Path:
+    return atomic_write_text(path, (json.dumps(p if isinstance(p, dict) else p.to_dict(),
                                                separators=(",", ":")) + "\n" for p in plans))

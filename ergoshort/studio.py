@@ -93,8 +93,7 @@ class Studio:
             keep_rooms = True
         rec = generate(self.model(model), [prompt], decoding=decoding, samples=samples, seed=seed,
                        progress=False, keep_rooms=keep_rooms, programme=programme or None)[0]
-        self.error = rec.get("error")
-        self.plan = None if self.error else FloorPlan.from_dict(rec)
+        self.error, self.plan = rec.error, rec.plan
         self.history.append((model, decoding, samples, programme, seed, keep, self.plan))
         return self.plan
 

@@ -14,7 +14,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from .plan import GRID, FloorPlan, FrontDoor, PlanError, Room, RoomType
+from .plan import GRID, FloorPlan, FrontDoor, Generated, PlanError, Room, RoomType
 
 PAD, BOS, EOS, BOUNDARY, DOOR = 0, 1, 2, 3, 4
 ROOM_BASE = 5                              # ROOM<t> = ROOM_BASE + t
@@ -24,6 +24,12 @@ VOCAB_SIZE = COORD_BASE + GRID             # 274
 CONTEXT_LENGTH = 320                       # the paper's context length (tokens per plan, EOS included)
 DOOR_TOKENS = 5                            # DOOR, x1, y1, x2, y2: a prompt ends with these
 SPECIAL_NAMES = {PAD: "PAD", BOS: "BOS", EOS: "EOS", BOUNDARY: "BOUNDARY", DOOR: "DOOR"}
+
+
+# Every code `decode` raises a ParseError with (docs/formats.md lists what each means).
+PARSE_ERRORS = ("empty", "unknown_token", "missing_bos", "missing_eos", "after_eos", "misplaced_token",
+                "missing_boundary", "missing_door", "odd_coordinates", "door_points", "too_few_vertices",
+                "no_rooms", "invalid_plan")
 
 
 def room_token(t: int) -> int:
@@ -95,6 +101,7 @@ class ParseError(ValueError):
     """A token sequence that is not a plan. `code` is a stable reason name, `position` the index."""
 
     def __init__(self, code: str, message: str, position: int | None = None):
+        assert code in PARSE_ERRORS, code
         super().__init__(message if position is None else f"{message} (at token {position})")
         self.code, self.position = code, position
 
@@ -160,12 +167,26 @@ def encode(plan: FloorPlan, rooms: bool = True, eos: bool = True) -> Encoded:
     return Encoded(ids, xy, vertex)
 
 
-def decode(ids: Sequence[int], plan_id: str = "") -> FloorPlan:
+def decode(ids: Sequence[int], plan_id: str = "", cut_off: bool = False) -> FloorPlan:
     """Parse a token sequence into a plan or raise ParseError with a precise reason.
-    Trailing PAD is ignored; the sequence must run BOS ... EOS."""
+    Trailing PAD is ignored; the sequence must run BOS ... EOS.
+
+    `cut_off=True` reads a sequence without EOS (cut off at the context length) the way the
+    paper's evaluation does: as if it ended there, a last room token with no coordinates
+    dropped; a last room cut to an odd number of coordinates or fewer than 3 vertices still
+    makes it unparsable.
+
+    >>> seq = encode_ids(FloorPlan(((0, 0), (9, 0), (9, 9)), FrontDoor((0, 0), (5, 0)), (Room(RoomType.LIVING, ((0, 0), (9, 0), (9, 9))),)))
+    >>> len(decode(seq[:-1] + [room_token(2)], cut_off=True).rooms)
+    1
+    """
     seq = [int(t) for t in np.asarray(ids).reshape(-1)]
     while seq and seq[-1] == PAD:
         seq.pop()
+    if cut_off and seq and EOS not in seq:
+        if len(seq) > 1 and ROOM_BASE <= seq[-1] < COORD_BASE:
+            seq.pop()
+        seq.append(EOS)
     for i, t in enumerate(seq):
         if not 0 <= t < VOCAB_SIZE:
             raise ParseError("unknown_token", f"token id {t} is outside the vocabulary 0..{VOCAB_SIZE - 1}", i)
@@ -225,15 +246,18 @@ def decode(ids: Sequence[int], plan_id: str = "") -> FloorPlan:
     return plan
 
 
-def try_decode(ids: Sequence[int], plan_id: str = "") -> dict:
-    """A plan's JSON dict, or {"id", "error"} when it does not parse (the generated-file format)."""
+def try_decode(ids: Sequence[int], plan_id: str = "") -> Generated:
+    """The plan, or the reason it does not parse with the sequence's ids kept."""
     try:
-        return decode(ids, plan_id).to_dict()
+        return Generated(plan_id, decode(ids, plan_id))
     except ParseError as e:
-        return {"id": plan_id, "error": f"{e.code}: {e}"}
+        seq = [int(t) for t in np.asarray(ids).reshape(-1)]
+        while seq and seq[-1] == PAD:
+            seq.pop()
+        return Generated(plan_id, None, f"{e.code}: {e}", tuple(seq))
 
 
-__all__ = ["PAD", "BOS", "EOS", "BOUNDARY", "DOOR", "ROOM_BASE", "COORD_BASE", "VOCAB_SIZE",
+__all__ = ["PARSE_ERRORS", "PAD", "BOS", "EOS", "BOUNDARY", "DOOR", "ROOM_BASE", "COORD_BASE", "VOCAB_SIZE",
            "Encoded", "ParseError", "PlanError", "encode", "encode_ids", "decode", "try_decode",
            "indices", "next_indices", "coordinate_runs", "room_token", "coord_token", "token_name", "is_coord",
            "is_room_type", "is_segment_start", "segment_length", "sequence_length", "CONTEXT_LENGTH", "DOOR_TOKENS"]

@@ -259,9 +259,9 @@ def test_bad_prompts_become_error_records_and_the_run_goes_on(tmp_path):
     assert prompt_problem(too_long).startswith("prompt_too_long")
     assert prompt_problem(off_door).startswith("door_not_on_boundary")
     recs = generate(load_model("ce"), [too_long, good, off_door], batch_size=2, progress=False)
-    assert [r["id"] for r in recs] == ["long", "good", "door"]
-    assert recs[0]["error"].startswith("prompt_too_long") and recs[2]["error"].startswith("door_not_on_boundary")
-    assert "error" not in recs[1] or not recs[1]["error"].startswith(("prompt", "door"))
+    assert [r.id for r in recs] == ["long", "good", "door"]
+    assert recs[0].code == "prompt_too_long" and recs[2].code == "door_not_on_boundary"
+    assert recs[1].plan is not None or not recs[1].code.startswith(("prompt", "door"))
 
 
 # --- lost work -------------------------------------------------------------------------

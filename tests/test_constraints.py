@@ -11,7 +11,7 @@ from ergoshort.experiment import as_plans
 from ergoshort.generate import generate, generate_ids, select_best
 from ergoshort.metrics import plan_geometry
 from ergoshort.model import MODEL_PRESETS, build_model
-from ergoshort.plan import FloorPlan, FrontDoor, Room, RoomType
+from ergoshort.plan import FloorPlan, FrontDoor, Generated, Room, RoomType
 from synthetic import guillotine_plan, l_shaped_plan, rect
 
 LOOSE = RoomSizes([4] * 13, [2] * 13, "test")
@@ -152,7 +152,7 @@ def _untrained_valid_and_overlap_free(prompts):
     plans = [p for p in as_plans(recs) if p is not None]
     # an untrained model may fail to finish any room (8 rollbacks, then the plan ends with none:
     # `no_rooms`); every plan that has rooms is valid and overlap-free
-    assert all(r["error"].startswith("no_rooms") for r in recs if "error" in r)
+    assert all(r.code == "no_rooms" for r in recs if r.plan is None)
     assert len(plans) >= len(prompts) // 2, f"only {len(plans)} of {len(prompts)} plans have a room"
     geo = plan_geometry(plans)
     assert all(g.valid for g in geo) and all(g.no_overlap for g in geo)
@@ -173,11 +173,12 @@ def test_untrained_model_gives_only_valid_overlap_free_plans_on_real_prompts(rea
 def test_best_of_n_prefers_coverage_then_lower_cost():
     b = rect(0, 0, 100, 100)
     door = FrontDoor((0, 10), (0, 20))
-    half = FloorPlan(b, door, (Room(RoomType.LIVING, rect(0, 0, 100, 50)),), "p").to_dict()
-    near = FloorPlan(b, door, (Room(RoomType.LIVING, rect(0, 0, 100, 50)), Room(RoomType.BATHROOM, rect(0, 50, 100, 100))), "p").to_dict()
-    far = FloorPlan(b, door, (Room(RoomType.LIVING, rect(0, 0, 100, 40)), Room(RoomType.BALCONY, rect(0, 40, 100, 60)),
-                              Room(RoomType.BATHROOM, rect(0, 60, 100, 100))), "p").to_dict()
-    bad = {"id": "p", "error": "missing_eos: cut off"}
+    g = lambda *rooms: Generated("p", FloorPlan(b, door, rooms, "p"))   # noqa: E731
+    half = g(Room(RoomType.LIVING, rect(0, 0, 100, 50)))
+    near = g(Room(RoomType.LIVING, rect(0, 0, 100, 50)), Room(RoomType.BATHROOM, rect(0, 50, 100, 100)))
+    far = g(Room(RoomType.LIVING, rect(0, 0, 100, 40)), Room(RoomType.BALCONY, rect(0, 40, 100, 60)),
+            Room(RoomType.BATHROOM, rect(0, 60, 100, 100)))
+    bad = Generated("p", None, "missing_eos: cut off")
     assert select_best([bad, half, far, near]) is near     # both cover fully: near costs 0
     assert select_best([bad, half]) is half
     assert select_best([bad]) is bad
@@ -283,7 +284,7 @@ def test_completion_keeps_the_rooms_exactly_and_fills_around_them():
     # overlapping kept rooms are refused per prompt, not by a failed run
     bad = prompts[0].replace(id="bad", rooms=(Room(RoomType.LIVING, rect(*prompts[0].boundary[0], 60, 60)),) * 2)
     rec = generate(m, [bad], decoding="constrained", progress=False, sizes=LOOSE, keep_rooms=True)[0]
-    assert rec["error"].startswith("kept_rooms_overlap")
+    assert rec.code == "kept_rooms_overlap"
     with pytest.raises(ValueError, match="neither a room index nor a room type"):
         kept_rooms(plans[0], "sofa")
     with pytest.raises(ValueError, match="has 5 rooms"):

@@ -8,6 +8,7 @@ from transformers import GPT2LMHeadModel
 from ergoshort import tokens as tk
 from ergoshort.generate import generate, generate_ids
 from ergoshort.model import MODEL_PRESETS, CheckpointError, build_model, load_model, save_model
+from ergoshort.plan import Generated
 from ergoshort.train import lr_at, make_config, read_metrics, train
 from synthetic import guillotine_plan, l_shaped_plan
 
@@ -69,9 +70,9 @@ def test_each_batch_follows_the_seed(monkeypatch):
 
 
 def test_different_seeds_give_different_plans_in_every_batch(monkeypatch):
-    monkeypatch.setattr(tk, "try_decode", lambda s, pid: {"id": pid, "ids": list(s)})   # the raw draws
+    monkeypatch.setattr(tk, "try_decode", lambda s, pid: Generated(pid, None, "raw: draw", tuple(s)))   # the raw draws
     prompts = [l_shaped_plan(c) for c in "abc"]
-    draw = lambda seed: [r["ids"] for r in generate(tiny(), prompts, decoding="sample", batch_size=1, seed=seed,  # noqa: E731
+    draw = lambda seed: [r.ids for r in generate(tiny(), prompts, decoding="sample", batch_size=1, seed=seed,  # noqa: E731
                                                     progress=False, max_len=60)]
     a, b = draw(5), draw(6)
     assert draw(5) == a                                  # a seed repeats
@@ -106,8 +107,16 @@ def test_smoke_training_resume_and_generation(smoke_data, tmp_path, objective):
     steps = [r["step"] for r in read_metrics(run) if "loss" in r]
     assert steps == sorted(steps) and steps[-1] == 24 and len(steps) == len(set(steps))
     assert json.loads((run / "config.json").read_text())["objective"] == objective
-    recs = generate(load_model(run), [l_shaped_plan()], progress=False, max_len=80)
-    assert len(recs) == 1 and ("error" in recs[0] or recs[0]["rooms"])
+    prompt = l_shaped_plan()
+    (rec,) = generate(load_model(run), [prompt], progress=False, max_len=80)
+    # the trained run continues the prompt: a plan on the prompt's boundary and door, or a
+    # sequence that starts with the prompt's tokens and says why it did not parse
+    assert rec.id == prompt.id
+    if rec.plan is not None:
+        assert rec.plan.boundary == prompt.boundary and rec.plan.door == prompt.door and rec.plan.rooms
+    else:
+        assert rec.code in tk.PARSE_ERRORS
+        assert list(rec.ids[:len(tk.encode_ids(prompt, rooms=False, eos=False))]) == tk.encode_ids(prompt, rooms=False, eos=False)
 
 
 class _Kill(Exception):

@@ -51,6 +51,19 @@ def wait_for(predicate, timeout: float, what: str, driver=None):
     fail(f"timed out after {timeout:.0f} s waiting for {what}", driver)
 
 
+def settled(fn, tries: int = 8):
+    """`fn()`, called again when a re-render makes an element it holds stale (JupyterLab and the
+    widgets re-render whenever they like); a different error is raised at once."""
+    from selenium.common.exceptions import StaleElementReferenceException
+    for k in range(tries):
+        try:
+            return fn()
+        except StaleElementReferenceException:
+            if k == tries - 1:
+                raise
+            time.sleep(0.5)
+
+
 def click(find, driver, what: str, tries: int = 6):
     """Click the element `find()` returns; retried (re-found) when a re-render makes it stale or
     an overlay takes the click, then clicked through the DOM as a last resort."""
@@ -112,14 +125,27 @@ def main() -> int:
                 fail("a dialog opened (kernel selection?)", driver)
             driver.save_screenshot(str(SHOTS / f"{name[:2]}-opened.png"))
 
+            def panel():
+                """This notebook's panel: the one the current tab labelled `name` points at (a
+                reload restores earlier tabs too, and their panels can show for a moment)."""
+                tabs = [t for t in driver.find_elements(By.CSS_SELECTOR, ".lm-DockPanel .lm-TabBar-tab.lm-mod-current")
+                        if t.text.strip() == name]
+                return driver.find_element(By.ID, tabs[0].get_attribute("data-id")) if tabs else None
+
             def started():
-                prompts = driver.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel:not(.lm-mod-hidden) .jp-InputPrompt")
-                return any(p.text.strip() not in ("", "[ ]:") for p in prompts)
+                def look():
+                    here = panel()
+                    prompts = here.find_elements(By.CSS_SELECTOR, ".jp-InputPrompt") if here is not None else []
+                    return any(p.text.strip() not in ("", "[ ]:") for p in prompts)
+                return settled(look)
+
+            def second_cell():
+                return wait_for(lambda: panel().find_elements(By.CSS_SELECTOR, ".jp-Cell")[1:], 60,
+                                f"{name}'s cells to be shown", driver)[0]
 
             for _ in range(3):           # focus the notebook, then Run > Run All Cells; retry if nothing started
-                cells = driver.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel:not(.lm-mod-hidden) .jp-Cell")
-                driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", cells[1])
-                click(lambda: cells[1].find_element(By.CSS_SELECTOR, ".jp-InputPrompt"), driver, "a cell")
+                settled(lambda: driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", second_cell()))
+                click(lambda: second_cell().find_element(By.CSS_SELECTOR, ".jp-InputPrompt"), driver, "a cell")
                 click(lambda: [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-MenuBar-itemLabel")
                                if e.text == "Run"][0], driver, "the Run menu")
                 click(lambda: wait_for(lambda: [e for e in driver.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
@@ -138,18 +164,21 @@ def main() -> int:
 
         # notebook 03: the loss explorer
         open_and_run(NOTEBOOKS[0])
-        slider = wait_for(lambda: [s for s in driver.find_elements(By.CSS_SELECTOR, ".widget-slider")
-                                   if "move x" in s.text], 180, "the explorer's controls", driver)[0]
+        def slider():
+            return wait_for(lambda: [s for s in driver.find_elements(By.CSS_SELECTOR, ".widget-slider")
+                                     if "move x" in s.text], 180, "the explorer's controls", driver)[0]
+
+        slider()
         before = wait_for(figure, 60, "the explorer's figure", driver)
-        driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", slider)
+        settled(lambda: driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", slider()))
         driver.save_screenshot(str(SHOTS / "explorer-before.png"))
-        handle = click(lambda: slider.find_element(By.CSS_SELECTOR, ".noUi-handle"), driver, "the slider handle")
+        click(lambda: slider().find_element(By.CSS_SELECTOR, ".noUi-handle"), driver, "the slider handle")
         for _ in range(12):
-            handle.send_keys(Keys.ARROW_RIGHT)
-        readout = wait_for(lambda: slider.find_element(By.CSS_SELECTOR, ".widget-readout").text not in ("", "0") and
-                           slider.find_element(By.CSS_SELECTOR, ".widget-readout").text, 20, "the slider to move", driver)
+            settled(lambda: slider().find_element(By.CSS_SELECTOR, ".noUi-handle").send_keys(Keys.ARROW_RIGHT))
+        readout = wait_for(lambda: slider().find_element(By.CSS_SELECTOR, ".widget-readout").text not in ("", "0") and
+                           slider().find_element(By.CSS_SELECTOR, ".widget-readout").text, 20, "the slider to move", driver)
         after = wait_for(lambda: (figure() != before) and figure(), 60, "the figure to be redrawn", driver)
-        driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", slider)
+        settled(lambda: driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", slider()))
         driver.save_screenshot(str(SHOTS / "explorer-after.png"))
         print(f"notebook 03: opened as a notebook, kernel started with no dialog, move x -> {readout}, "
               f"figure redrawn ({len(before)} -> {len(after)} characters of PNG data URI)")
@@ -167,16 +196,20 @@ def main() -> int:
 
         driver.find_element(By.CSS_SELECTOR, ".jp-NotebookPanel-toolbar")   # still on a notebook
         open_and_run(NOTEBOOKS[1])
-        driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", button("Generate"))
+        settled(lambda: driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", button("Generate")))
         click(lambda: button("Generate"), driver, "Generate")
         first = wait_for(lambda: len(rooms()) >= 3 and rooms(), 180, "a generated plan", driver)
-        select = wait_for(lambda: [s for s in driver.find_elements(By.CSS_SELECTOR, ".widget-select-multiple select")]
-                          , 30, "the lock list", driver)[0]
-        pick = Select(select)
-        wait_for(lambda: len(pick.options) == len(first), 30, "the lock list to list the rooms", driver)
+
+        def lock_list():
+            return Select(wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, ".widget-select-multiple select"),
+                                   30, "the lock list", driver)[0])
+
+        wait_for(lambda: len(lock_list().options) == len(first), 30, "the lock list to list the rooms", driver)
         chosen = [1, 2]
         for k in chosen:
-            pick.select_by_index(k)
+            settled(lambda: lock_list().select_by_index(k))
+        wait_for(lambda: [o.text for o in lock_list().all_selected_options] == [lock_list().options[k].text for k in chosen],
+                 30, "the two rooms to be selected", driver)
         locked = [first[k].split(": ", 1)[1] for k in chosen]
         click(lambda: button("Regenerate the rest"), driver, "Regenerate the rest")
         second = wait_for(lambda: rooms() != first and "(locked)" in "\n".join(rooms()) and rooms(), 180,
