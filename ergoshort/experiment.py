@@ -65,14 +65,15 @@ def valid_and_covered(plans: Sequence[FloorPlan | None], min_coverage: float = 0
     return out
 
 
-def paired_summary(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPlan | None]) -> dict:
+def paired_summary(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPlan | None],
+                   protocol: str = DEFAULT_PROTOCOL) -> dict:
     """Both models on the same prompts: only prompts where both plans are valid and have a cost.
     Mean cost and perfect share of each, how often ours is lower / higher, per-term means."""
     import numpy as np
 
     from .ergonomics import ergonomic_costs
     ok = [i for i, (a, b) in enumerate(zip(valid_and_covered(baseline), valid_and_covered(ours))) if a and b]
-    ca, cb = ergonomic_costs([baseline[i] for i in ok]), ergonomic_costs([ours[i] for i in ok])
+    ca, cb = ergonomic_costs([baseline[i] for i in ok], protocol), ergonomic_costs([ours[i] for i in ok], protocol)
     pairs = [(a, b) for a, b in zip(ca, cb) if a.defined and b.defined]
     out: dict = {"prompts_both_valid": len(pairs)}
     if not pairs:

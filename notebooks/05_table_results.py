@@ -25,8 +25,10 @@ smoke: bool = False  # CI mode: a handful of prompts, tables to build/figures-sm
 publish: bool = False  # set by make figures: write figures/ from the prepared split
 n_prompts: int = 0  # test prompts to use, 0 for the whole test split
 constrained: bool = True  # add the constrained and best-of-N columns
-constrained_prompts: int = 0  # prompts for those columns, 0 for the same as greedy; slower on a CPU
+constrained_prompts: int = 0  # prompts for the constrained columns, 0 for the same as greedy
 best_of: int = 8  # N of best of N, 0 to leave it out
+best_of_prompts: int = 200  # prompts for the best-of-N columns, 0 for the same as constrained; N draws each
+protocol: str = "paper"  # paper: computed as the paper's evaluation code does; strict: as its text states
 
 # %%
 import json
@@ -37,50 +39,44 @@ from ergoshort import paths
 from ergoshort.experiment import as_plans, generated, paired_summary
 from ergoshort.metrics import evaluate, format_table, write_table_json
 from ergoshort.plan import atomic_write_text
+from ergoshort.results import paired_line
 from ergoshort.samples import notebook_plans
 
 FIG = paths.figure_dir(smoke, publish)
 limit = 12 if smoke else (n_prompts or None)
 test, source_note = notebook_plans("test", limit, smoke, publish)
 print(source_note)
-greedy = {name: as_plans(generated(name, test, "greedy", progress=not smoke)) for name in ("ce", "ergo")}
-tables = {"Baseline": evaluate(greedy["ce"]), "Ours": evaluate(greedy["ergo"])}
-tables["RPLAN"] = evaluate(test)
+greedy = {name: as_plans(generated(name, test, "greedy", progress=not smoke), protocol) for name in ("ce", "ergo")}
+tables = {"Baseline": evaluate(greedy["ce"], protocol), "Ours": evaluate(greedy["ergo"], protocol)}
+tables["RPLAN"] = evaluate(test, protocol)
 decoded = {"greedy": greedy}
 if constrained:
     sub = test[:constrained_prompts] if constrained_prompts else test
-    runs = {"constrained": dict(decoding="constrained")}
+    runs = {"constrained": (sub, dict(decoding="constrained"))}
     if best_of > 1:
-        runs[f"best of {best_of}"] = dict(decoding="constrained", samples=best_of)
-    for dec, kw in runs.items():
-        decoded[dec] = {name: as_plans(generated(name, sub, progress=not smoke, **kw)) for name in ("ce", "ergo")}
-        tables[f"Baseline, {dec}"] = evaluate(decoded[dec]["ce"])
-        tables[f"Ours, {dec}"] = evaluate(decoded[dec]["ergo"])
+        runs[f"best of {best_of}"] = (sub[:best_of_prompts] if best_of_prompts else sub,
+                                      dict(decoding="constrained", samples=best_of))
+    for dec, (prompts, kw) in runs.items():
+        decoded[dec] = {name: as_plans(generated(name, prompts, progress=not smoke, **kw), protocol)
+                        for name in ("ce", "ergo")}
+        tables[f"Baseline, {dec}"] = evaluate(decoded[dec]["ce"], protocol)
+        tables[f"Ours, {dec}"] = evaluate(decoded[dec]["ergo"], protocol)
 
 # %% [markdown]
 # The cascade compares each model over its own valid plans. A paired view, under each decoding:
 # the prompts where both plans are valid (and have a cost), cost of the same prompt side by side.
 
 # %%
-paired_all = {dec: paired_summary(d["ce"], d["ergo"]) for dec, d in decoded.items()}
-paired = paired_all["greedy"]
+paired_all = {dec: paired_summary(d["ce"], d["ergo"], protocol) for dec, d in decoded.items()}
 for dec, pr in paired_all.items():
-    if pr["prompts_both_valid"]:
-        print(f"{dec}: {pr['prompts_both_valid']} prompts, baseline {pr['baseline_cost_m']:.3f} m vs ours "
-              f"{pr['ours_cost_m']:.3f} m, perfect {pr['baseline_perfect_pct']:.1f}% vs {pr['ours_perfect_pct']:.1f}%")
+    print(paired_line(dec, pr))
 
 # %%
 md = format_table(tables, fmt="markdown")
 display(Markdown(md))
 note = (f"\n\n{len(test)} RPLAN test prompts (ground-truth boundary + front door), greedy decoding unless "
-        "marked; shipped `cpu`-preset models. Regenerate: `make figures` (notebook 05).\n")
-if constrained and len(sub) != len(test):
-    note += f"\nConstrained and best-of-N columns: the first {len(sub)} of those prompts.\n"
-if paired["prompts_both_valid"]:
-    note += (f"\nPaired, over the {paired['prompts_both_valid']} prompts where both greedy plans are valid and have a cost: "
-             f"baseline {paired['baseline_cost_m']:.3f} m, ours {paired['ours_cost_m']:.3f} m; perfect "
-             f"{paired['baseline_perfect_pct']:.1f}% vs {paired['ours_perfect_pct']:.1f}%; ours lower on "
-             f"{paired['ours_lower_pct']:.1f}% of them, higher on {paired['ours_higher_pct']:.1f}%.\n")
+        f"marked (the Plans row: how many prompts a column used); shipped `cpu`-preset models; protocol {protocol}. "
+        "Regenerate: `make figures` (notebook 05).\n\n" + "\n".join(paired_line(d, pr) for d, pr in paired_all.items()) + "\n")
 atomic_write_text(FIG / "table_results.md", [md + note])
 write_table_json(FIG / "table_results.json", tables)
 atomic_write_text(FIG / "table_results_paired.json", [json.dumps(paired_all, indent=2) + "\n"])
