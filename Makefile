@@ -3,7 +3,8 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 PIP    := $(VENV)/bin/pip
-TORCH  := torch==2.13.0
+# constraints.txt holds every exact version; torch is installed first and alone (the CPU wheel)
+TORCH  := $(shell grep -m1 '^torch==' constraints.txt)
 STAMP  := $(VENV)/.installed
 # RPLAN is read from a path, never shipped: the environment wins, else the shared copy if present.
 ERGOSHORT_RPLAN ?= $(abspath $(firstword $(wildcard ../shared/rplan/rplan_tell2design.zip)))
@@ -17,16 +18,16 @@ LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --quiet --upgrade pip
 	$(PIP) install --quiet $(TORCH)
-	$(PIP) install --quiet -e ".[dev,export]"
+	$(PIP) install --quiet -c constraints.txt -e ".[dev,export]"
 	touch $(STAMP)
 
 # JupyterLab on notebooks/: the .py notebooks open as notebooks with the project's kernel.
 $(LAB_STAMP): $(STAMP) .jupyter/lab-overrides.json
-	$(PIP) install --quiet -e ".[dev,export,notebook]"
+	$(PIP) install --quiet -c constraints.txt -e ".[dev,export,notebook]"
 	mkdir -p $(LAB_SETTINGS)
 	cp .jupyter/lab-overrides.json $(LAB_SETTINGS)/overrides.json
 	touch $(LAB_STAMP)

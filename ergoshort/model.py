@@ -2,8 +2,11 @@
 
 The index embeddings are added to the token embeddings and handed to GPT-2 as `inputs_embeds`
 (GPT-2 adds its position embeddings), so training and cached generation share one path.
-A checkpoint is a normal Hugging Face folder (config.json + model.safetensors); the
-project's own settings ride along in the config (`ergoshort_preset`) and `ergoshort.json`.
+A checkpoint is a normal Hugging Face folder (config.json + model.safetensors) whose config is a
+`PlanGPTConfig` (model_type `plangpt`: GPT-2's settings plus the two index vocabularies); the
+training settings that made it ride along in `ergoshort.json` (docs/formats.md). Folders written
+before that config class existed (model_type `gpt2` with `n_xy` / `n_vertex`, the shipped ones
+among them) still load.
 """
 from __future__ import annotations
 
@@ -14,7 +17,7 @@ from pathlib import Path
 
 import torch
 from torch import nn
-from transformers import GPT2Config, GPT2LMHeadModel
+from transformers import AutoConfig, AutoModelForCausalLM, GPT2Config, GPT2LMHeadModel
 
 from . import tokens as tk
 
@@ -27,12 +30,22 @@ class ModelConfig:
     n_positions: int = tk.CONTEXT_LENGTH
     dropout: float = 0.0
 
-    def gpt2_config(self) -> GPT2Config:
-        return GPT2Config(vocab_size=tk.VOCAB_SIZE, n_positions=self.n_positions, n_embd=self.n_embd,
-                          n_layer=self.n_layer, n_head=self.n_head, resid_pdrop=self.dropout,
-                          embd_pdrop=self.dropout, attn_pdrop=self.dropout, bos_token_id=tk.BOS,
-                          eos_token_id=tk.EOS, pad_token_id=tk.PAD, n_xy=3,
-                          n_vertex=self.n_positions // 2 + 2, tie_word_embeddings=True)
+    def hf_config(self) -> "PlanGPTConfig":
+        return PlanGPTConfig(vocab_size=tk.VOCAB_SIZE, n_positions=self.n_positions, n_embd=self.n_embd,
+                             n_layer=self.n_layer, n_head=self.n_head, resid_pdrop=self.dropout,
+                             embd_pdrop=self.dropout, attn_pdrop=self.dropout, bos_token_id=tk.BOS,
+                             eos_token_id=tk.EOS, pad_token_id=tk.PAD, n_xy=3,
+                             n_vertex=self.n_positions // 2 + 2, tie_word_embeddings=True)
+
+
+class PlanGPTConfig(GPT2Config):
+    """GPT-2's configuration plus the sizes of the xy-index (`n_xy`: none / x / y) and the
+    vertex-index (`n_vertex`: 0 and one per vertex a segment can have) vocabularies."""
+    model_type = "plangpt"
+
+    def __init__(self, n_xy: int = 3, n_vertex: int = tk.CONTEXT_LENGTH // 2 + 2, **kw):
+        super().__init__(**kw)
+        self.n_xy, self.n_vertex = n_xy, n_vertex
 
 
 MODEL_PRESETS = {
@@ -44,11 +57,12 @@ MODEL_PRESETS = {
 
 class PlanGPT(GPT2LMHeadModel):
     """GPT2LMHeadModel whose input embedding is token + xy-index + vertex-index (+ position)."""
+    config_class = PlanGPTConfig
 
-    def __init__(self, config: GPT2Config):
+    def __init__(self, config: PlanGPTConfig):
         super().__init__(config)
-        self.xy_embedding = nn.Embedding(getattr(config, "n_xy", 3), config.n_embd)
-        self.vertex_embedding = nn.Embedding(getattr(config, "n_vertex", config.n_positions // 2 + 2), config.n_embd)
+        self.xy_embedding = nn.Embedding(config.n_xy, config.n_embd)
+        self.vertex_embedding = nn.Embedding(config.n_vertex, config.n_embd)
         nn.init.normal_(self.xy_embedding.weight, std=0.02)
         nn.init.normal_(self.vertex_embedding.weight, std=0.02)
 
@@ -64,8 +78,12 @@ class PlanGPT(GPT2LMHeadModel):
         return super().forward(inputs_embeds=inputs_embeds, **kw)
 
 
+AutoConfig.register(PlanGPTConfig.model_type, PlanGPTConfig, exist_ok=True)
+AutoModelForCausalLM.register(PlanGPTConfig, PlanGPT, exist_ok=True)
+
+
 def build_model(cfg: ModelConfig) -> PlanGPT:
-    return PlanGPT(cfg.gpt2_config())
+    return PlanGPT(cfg.hf_config())
 
 
 def n_parameters(model: nn.Module) -> int:
@@ -109,9 +127,10 @@ def load_model(name_or_path: str | Path, device: str = "cpu", dtype=torch.float3
         cfg = json.loads((p / "config.json").read_text())
     except json.JSONDecodeError as e:
         raise CheckpointError(f"{p}/config.json is not valid JSON ({e})") from None
-    if cfg.get("model_type") != "gpt2" or "n_vertex" not in cfg:
+    legacy = cfg.get("model_type") == "gpt2" and "n_vertex" in cfg and "n_xy" in cfg
+    if cfg.get("model_type") != PlanGPTConfig.model_type and not legacy:
         raise CheckpointError(f"{p}: not an ergoshort checkpoint (model_type={cfg.get('model_type')!r}, "
-                              f"no vertex-index embedding in its config)")
+                              f"expected {PlanGPTConfig.model_type!r})")
     if not (p / "model.safetensors").exists():
         raise CheckpointError(f"{p}: model.safetensors is missing")
     from transformers.utils import logging as hf_logging
@@ -119,7 +138,9 @@ def load_model(name_or_path: str | Path, device: str = "cpu", dtype=torch.float3
     level = hf_logging.get_verbosity()
     hf_logging.set_verbosity_error()   # the library's load report: this function says what matters
     try:
-        model, info = PlanGPT.from_pretrained(p, dtype=dtype, output_loading_info=True)
+        config = PlanGPTConfig(**{k: v for k, v in cfg.items() if k not in ("model_type", "architectures")}) \
+            if legacy else PlanGPTConfig.from_pretrained(p)
+        model, info = PlanGPT.from_pretrained(p, config=config, dtype=dtype, output_loading_info=True)
     except Exception as e:  # a truncated file or shapes that disagree surface as several library errors
         if "mismatch" in str(e).lower():
             raise CheckpointError(f"{p}: config.json and model.safetensors disagree on weight shapes") from None

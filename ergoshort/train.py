@@ -28,6 +28,7 @@ from . import tokens as tk
 
 @dataclass
 class TrainConfig:
+    """One training run. The defaults are the `cpu` preset (the shipped models' settings)."""
     preset: str = "cpu"
     objective: str = "ce"            # ce | ergo
     data: str = "data/rplan"
@@ -35,7 +36,7 @@ class TrainConfig:
     model: ModelConfig = field(default_factory=ModelConfig)
     seed: int = 0
     batch_size: int = 32
-    max_steps: int = 3000
+    max_steps: int = 7000
     max_minutes: float = 0.0         # stop (and save) after this long; 0 = no limit
     lr: float = 1e-3
     lr_min: float = 1e-5
@@ -45,13 +46,13 @@ class TrainConfig:
     weight_decay: float = 0.01
     grad_clip: float = 1.0
     augmentation: str = "random"     # random | fixed | none
-    bucket: int = 0                  # batches of similar length within windows of this many batches (0 = off)
+    bucket: int = 50                 # batches of similar length within windows of this many batches (0 = off)
     beta: float = 10.0
     sigma: float = 1.0
     gamma: float = 30.0
-    eval_every: int = 250
+    eval_every: int = 400
     eval_plans: int = 256
-    ckpt_every: int = 250
+    ckpt_every: int = 200
     log_every: int = 10
     limit_train: int = 0             # use only the first N training plans (0 = all)
     mixed_precision: str = "no"      # no | bf16 | fp16 (Accelerate)
@@ -65,8 +66,7 @@ TRAIN_PRESETS = {
                   eval_plans=16, ckpt_every=12, log_every=4, limit_train=64, lr=3e-3),
     # 7,000 steps x 32 plans (3.1 epochs of augmented plans): 47 (ce) / 61 (ergo) minutes on
     # 2 cores, one run after the other (`make train-cpu`)
-    "cpu": dict(model=MODEL_PRESETS["cpu"], batch_size=32, max_steps=7000, lr=1e-3, warmup=100,
-                eval_every=400, eval_plans=256, ckpt_every=200, bucket=50),
+    "cpu": dict(model=MODEL_PRESETS["cpu"]),     # TrainConfig's defaults
     "paper": dict(model=MODEL_PRESETS["paper"], batch_size=32, max_steps=150 * 159_000 // 32, lr=1e-5,
                   lr_min=1e-12, schedule="cyclic", cycles=3, warmup=0, eval_every=2000, eval_plans=1024,
                   ckpt_every=2000, log_every=50, mixed_precision="bf16", bucket=50),

@@ -1,5 +1,6 @@
 import json
 import random
+from pathlib import Path
 
 import pytest
 import torch
@@ -156,3 +157,39 @@ def test_foreign_and_truncated_checkpoints_are_clear_errors(tmp_path):
     (d / "model.safetensors").write_bytes(data[: len(data) // 2])
     with pytest.raises(CheckpointError, match="cannot load"):
         load_model(d)
+
+
+def test_checkpoints_carry_their_own_config_class(tmp_path):
+    from transformers import AutoModelForCausalLM
+
+    from ergoshort.model import PlanGPTConfig
+    d = save_model(tiny(), tmp_path / "m")
+    cfg = json.loads((d / "config.json").read_text())
+    assert cfg["model_type"] == "plangpt" and cfg["n_xy"] == 3 and cfg["n_vertex"] == tk.CONTEXT_LENGTH // 2 + 2
+    assert isinstance(load_model(d).config, PlanGPTConfig)
+    auto = AutoModelForCausalLM.from_pretrained(d)                  # plain Hugging Face loading works too
+    ids = torch.tensor([tk.encode_ids(l_shaped_plan())])
+    assert torch.allclose(auto(input_ids=ids).logits, load_model(d)(input_ids=ids).logits, atol=1e-6)
+    # the shipped folders were written as model_type gpt2 with the index sizes: they still load
+    for name in ("ce", "ergo"):
+        m = load_model(name)
+        assert isinstance(m.config, PlanGPTConfig) and m.vertex_embedding.num_embeddings == m.config.n_vertex == 162
+    # a plain GPT-2 config (no index vocabularies) is refused, not loaded with random index embeddings
+    del cfg["n_vertex"]
+    cfg["model_type"] = "gpt2"
+    (d / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(CheckpointError, match="not an ergoshort checkpoint"):
+        load_model(d)
+
+
+def test_train_config_defaults_are_the_cpu_preset():
+    import dataclasses
+
+    from ergoshort.train import TrainConfig
+    assert make_config("cpu") == TrainConfig()
+    shipped = json.loads((Path(__file__).parents[1] / "ergoshort" / "pretrained" / "ce" / "ergoshort.json").read_text())
+    used = shipped["train_config"]
+    default = dataclasses.asdict(TrainConfig())
+    # the shipped baseline was trained with the defaults, apart from the machine it ran on
+    machine = {"threads", "device"}
+    assert {k: v for k, v in used.items() if k in default and k not in machine and v != default[k]} == {}
