@@ -128,24 +128,23 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
     return manifest
 
 
-def real_plans(split: str = "test", limit: int | None = None, workdir: str | Path | None = None,
-               strict: bool = False):
-    """Real plans for notebooks and tools: the prepared folder's split when `make data` has run,
-    else the first `limit` RPLAN plans converted now (all splits together, or with `strict`
-    only those that fall in `split`, so a test split is never mixed with training plans)."""
+def convert_sample(split: str = "test", limit: int | None = None, workdir: str | Path | None = None):
+    """About `limit` plans of one split converted now from RPLAN into `workdir` (build/sample),
+    for readers who have RPLAN but have not run `make data`: enough plans are converted that
+    about `limit` fall in `split` (5% of plans are valid, 5% test), and only those are returned,
+    so a test split is never mixed with training plans. Reading a prepared split is
+    `ergoshort.paths.read_split`."""
     from ergoshort import paths
     from ergoshort.plan import read_jsonl
-    full = paths.prepared_data()
-    if full is not None:
-        return read_jsonl(full / f"{split}.jsonl", limit=limit)
+    if split not in paths.SPLITS:
+        raise ValueError(f"split must be one of {', '.join(paths.SPLITS)}, got {split!r}")
     source = paths.rplan_source()
     if source is None:
         raise SourceError("RPLAN not found: set ERGOSHORT_RPLAN to the Tell2Design zip (see README)")
     work = Path(workdir or paths.BUILD / "sample")
-    # strict: convert enough plans that about `limit` of them fall in the split (5% for valid/test)
-    n = (20 * limit if strict and split != "train" else limit) if limit else 200
+    n = (20 * limit if split != "train" else limit) if limit else 200
     manifest = work / "manifest.json"
     if not manifest.exists() or json.loads(manifest.read_text()).get("total") != n:
         prepare(source, work, limit=n, workers=1, progress=n >= 1000)   # a bar when it takes a while
-    plans = [p for s in ((split,) if strict else ("train", "valid", "test")) for p in read_jsonl(work / f"{s}.jsonl")]
+    plans = read_jsonl(work / f"{split}.jsonl")
     return plans[:limit] if limit else plans

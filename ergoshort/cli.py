@@ -284,9 +284,11 @@ def _room_sizes(a) -> int:
     from . import paths
     from .constraints import learn_room_sizes
     from .plan import atomic_write_text, read_jsonl
-    train = Path(a.data) / "train.jsonl"
-    if not train.is_file():
-        raise UsageError(f"{train}: not found (run make data first)")
+    from .paths import MissingData, split_file
+    try:
+        train = split_file("train", a.data)
+    except MissingData as e:
+        raise UsageError(str(e)) from None
     out = check_output(Path(a.out) if a.out else paths.PRETRAINED / "room_sizes.json", a.force, inputs=[train])
     plans = read_jsonl(train)
     if not plans:
@@ -461,9 +463,12 @@ def _reproduce(a) -> int:
 
     from .reproduce import reproduce
     out = Path(a.out)
-    for split in ("train", "valid", "test"):
-        if not (Path(a.data) / f"{split}.jsonl").is_file():
-            raise UsageError(f"{Path(a.data) / (split + '.jsonl')}: not found (run make data first)")
+    from .paths import SPLITS, MissingData, split_file
+    try:
+        for split in SPLITS:
+            split_file(split, a.data)
+    except MissingData as e:
+        raise UsageError(str(e)) from None
     check_output(out, a.force, what="results folder")
     if out.exists() and a.force:
         if not (out / "results.json").exists() and any(out.iterdir()):

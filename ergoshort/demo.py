@@ -55,11 +55,11 @@ def run_demo(a) -> int:
         print(f"wrote {p}")
     export_demo_plans(gen, paths.BUILD / "demo")
 
-    source = paths.rplan_source()
-    if source is not None and source.exists():
-        from data_prep.pipeline import real_plans
-        test = real_plans("test", limit=a.eval_limit, strict=True)
-        print(f"\nmetrics on {len(test)} real RPLAN prompts (greedy), ground truth beside:")
+    from .samples import real_split
+    real = real_split("test", a.eval_limit)
+    if real is not None:
+        test, where = real
+        print(f"\nmetrics with {len(test)} real test prompts, greedy, ground truth beside ({where}):")
         tables = {name: table_for(generate(m, test, decoding="greedy", progress=True)) for name, m in models.items()}
         tables["RPLAN"] = evaluate(test)
     else:

@@ -123,3 +123,32 @@ def draw_sources_and_plans(images: Sequence, plans: Sequence[FloorPlan | None], 
         b.set_title("vector", fontsize=7)
     add_legend(fig, plans, bottom=min(0.3, 0.35 / max(nrows, 1)))
     return fig
+
+
+def rule_edges() -> list[tuple]:
+    """The desired proximities of the ergonomic rules as graph edges (room type or "front door"),
+    taken from `ergonomics`' rule tables (the paper's text)."""
+    from .ergonomics import BALCONY_NEIGHBOURS, BATHROOM_USERS, KITCHEN_USERS
+    T = RoomType
+    return ([(T.ENTRANCE, "front door")] + [(u, T.KITCHEN) for u in KITCHEN_USERS]
+            + [(u, T.BATHROOM) for u in BATHROOM_USERS] + [(T.BALCONY, n) for n in BALCONY_NEIGHBOURS])
+
+
+def draw_rule_graph(ax, title: str = "desired proximities"):
+    """The rules as a graph: room types on a circle in their colours, an edge per desired proximity."""
+    edges = rule_edges()
+    nodes = sorted({n for e in edges for n in e}, key=str)
+    xy = {n: (math.cos(2 * math.pi * k / len(nodes)), math.sin(2 * math.pi * k / len(nodes))) for k, n in enumerate(nodes)}
+    for a, b in edges:
+        ax.plot(*zip(xy[a], xy[b]), color="#777", lw=1.2, zorder=1)
+    for n, (x, y) in xy.items():
+        colour = DOOR_COLOR if n == "front door" else RoomType(n).color
+        ax.scatter([x], [y], s=1500, color=colour, edgecolor="#333", zorder=2)
+        label = "front\ndoor" if isinstance(n, str) else RoomType(n).label.replace(" room", "")
+        ax.text(x, y, label, ha="center", va="center", fontsize=6.5, zorder=3)
+    ax.set_xlim(-1.35, 1.35)
+    ax.set_ylim(-1.35, 1.35)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.set_title(title, fontsize=9)
+    return ax

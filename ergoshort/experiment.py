@@ -3,8 +3,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
+
+import numpy as np
 
 from . import paths
 from .metrics import DEFAULT_PROTOCOL, Table, as_plans, evaluate
@@ -65,27 +68,83 @@ def valid_and_covered(plans: Sequence[FloorPlan | None], min_coverage: float = 0
     return out
 
 
+def costs_where_valid(plans: Sequence[FloorPlan | None], min_coverage: float = 0.0,
+                      protocol: str = DEFAULT_PROTOCOL):
+    """Per prompt, the plan's ergonomic cost where it is parsed, valid and covers at least
+    `min_coverage` of its boundary; NaN elsewhere (and where the plan has no cost)."""
+    from .ergonomics import ergonomic_costs
+    good = valid_and_covered(plans, min_coverage)
+    costs = iter(c.total for c in ergonomic_costs([p for p, g in zip(plans, good) if g], protocol))
+    return np.array([next(costs) if g else np.nan for g in good])
+
+
+@dataclass
+class Paired:
+    """The two models on the same prompts: `prompts` are the indices where both plans are valid
+    (and cover `min_coverage`); `baseline` / `ours` their costs there (NaN: no cost)."""
+    prompts: list[int]
+    baseline: np.ndarray
+    ours: np.ndarray
+
+    @property
+    def gain(self):
+        """Baseline cost minus ours per pair (NaN where either has no cost)."""
+        return self.baseline - self.ours
+
+    def largest_gains(self, n: int) -> list[int]:
+        """Prompt indices of the `n` pairs whose cost fell most from baseline to ours (pairs where
+        either plan has no cost left out)."""
+        g = self.gain
+        order = [k for k in np.argsort(-np.nan_to_num(g, nan=-np.inf)) if not np.isnan(g[k])]
+        return [self.prompts[k] for k in order[:n]]
+
+
+def paired(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPlan | None], min_coverage: float = 0.0,
+           protocol: str = DEFAULT_PROTOCOL) -> Paired:
+    cb, co = costs_where_valid(baseline, min_coverage, protocol), costs_where_valid(ours, min_coverage, protocol)
+    both = [i for i, (a, b) in enumerate(zip(valid_and_covered(baseline, min_coverage),
+                                            valid_and_covered(ours, min_coverage))) if a and b]
+    return Paired(both, np.array([cb[i] for i in both]), np.array([co[i] for i in both]))
+
+
 def paired_summary(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPlan | None],
                    protocol: str = DEFAULT_PROTOCOL) -> dict:
     """Both models on the same prompts: only prompts where both plans are valid and have a cost.
     Mean cost and perfect share of each, how often ours is lower / higher, per-term means."""
-    import numpy as np
-
     from .ergonomics import ergonomic_costs
-    ok = [i for i, (a, b) in enumerate(zip(valid_and_covered(baseline), valid_and_covered(ours))) if a and b]
-    ca, cb = ergonomic_costs([baseline[i] for i in ok], protocol), ergonomic_costs([ours[i] for i in ok], protocol)
-    pairs = [(a, b) for a, b in zip(ca, cb) if a.defined and b.defined]
-    out: dict = {"prompts_both_valid": len(pairs)}
-    if not pairs:
+    pr = paired(baseline, ours, protocol=protocol)
+    ok = [i for i, a, b in zip(pr.prompts, pr.baseline, pr.ours) if not (np.isnan(a) or np.isnan(b))]
+    out: dict = {"prompts_both_valid": len(ok)}
+    if not ok:
         return out
-    a, b = (np.array([p[k].total for p in pairs]) for k in (0, 1))
+    ca, cb = ergonomic_costs([baseline[i] for i in ok], protocol), ergonomic_costs([ours[i] for i in ok], protocol)
+    a, b = np.array([c.total for c in ca]), np.array([c.total for c in cb])
 
-    def term_mean(k, term):
-        v = [p[k].terms[term] for p in pairs if not np.isnan(p[k].terms[term])]
+    def term_mean(costs, term):
+        v = [c.terms[term] for c in costs if not np.isnan(c.terms[term])]
         return float(np.mean(v)) if v else None
 
     out.update({"baseline_cost_m": float(a.mean()), "ours_cost_m": float(b.mean()),
                 "baseline_perfect_pct": float(100 * np.mean(a == 0)), "ours_perfect_pct": float(100 * np.mean(b == 0)),
                 "ours_lower_pct": float(100 * np.mean(b < a)), "ours_higher_pct": float(100 * np.mean(b > a)),
-                "terms_m": {t: {"baseline": term_mean(0, t), "ours": term_mean(1, t)} for t in pairs[0][0].terms}})
+                "terms_m": {t: {"baseline": term_mean(ca, t), "ours": term_mean(cb, t)} for t in ca[0].terms}})
     return out
+
+
+def qualitative_groups(test: Sequence[FloorPlan], baseline: Sequence[FloorPlan | None],
+                       ours: Sequence[FloorPlan | None], rows: int = 3, min_coverage: float = 0.95,
+                       protocol: str = DEFAULT_PROTOCOL) -> dict[str, list[int]]:
+    """The three qualitative criteria of `criteria` (the paper's Fig. 3 rows) as prompt indices,
+    best first, among the prompts where both plans are valid and cover `min_coverage`:
+    inaccessible bathroom (ours has fewer bathrooms reachable only through a bedroom; ties by the
+    cost gain), blind corridor (ours has less corridor-like area under 1.2 m wide), better room
+    arrangement (the largest cost drops)."""
+    from .criteria import blind_corridor_area, inaccessible_bathrooms
+    pr = paired(baseline, ours, min_coverage, protocol)
+    bath = np.array([inaccessible_bathrooms(baseline[i]) - inaccessible_bathrooms(ours[i]) for i in pr.prompts])
+    blind = np.array([blind_corridor_area(baseline[i]) - blind_corridor_area(ours[i]) for i in pr.prompts])
+    gain = np.nan_to_num(pr.gain, nan=-np.inf)
+    pick = lambda order, keep: [pr.prompts[k] for k in order if keep[k]][:rows]   # noqa: E731
+    return {"inaccessible bathroom": pick(np.lexsort((-gain, -bath)), bath > 0),
+            "blind corridor": pick(np.argsort(-blind), blind > 0),
+            "better room arrangement": pick(np.argsort(-gain), gain > 0)}

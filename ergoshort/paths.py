@@ -21,10 +21,41 @@ def rplan_source() -> Path | None:
     return SHARED_RPLAN if SHARED_RPLAN.exists() else None
 
 
+SPLITS = ("train", "valid", "test")
+
+
+class MissingData(FileNotFoundError):
+    """A prepared split that is not there; the message says how to make it."""
+
+
+def data_folder() -> Path:
+    """The prepared data folder: $ERGOSHORT_DATA, else data/rplan (where `make data` writes)."""
+    return Path(os.environ.get("ERGOSHORT_DATA", DATA))
+
+
 def prepared_data() -> Path | None:
-    """A prepared data folder ($ERGOSHORT_DATA or data/rplan) if it holds the splits."""
-    d = Path(os.environ.get("ERGOSHORT_DATA", DATA))
+    """The prepared data folder if it holds the splits."""
+    d = data_folder()
     return d if (d / "test.jsonl").exists() else None
+
+
+def split_file(split: str, folder: str | Path | None = None) -> Path:
+    """`folder`/<split>.jsonl (default folder: `data_folder()`), which must exist: one split, never
+    a mixture. A missing one raises MissingData saying how to prepare it."""
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
+    folder = Path(folder) if folder is not None else data_folder()
+    f = folder / f"{split}.jsonl"
+    if not f.is_file():
+        raise MissingData(f"{f}: no prepared {split} split; run `make data` (or "
+                          f"`python -m data_prep rplan --source SOURCE --out {folder}`, SOURCE the RPLAN zip or folder)")
+    return f
+
+
+def read_split(split: str, folder: str | Path | None = None, limit: int | None = None) -> list:
+    """The plans of one prepared split (see `split_file`), the first `limit` of them."""
+    from .plan import read_jsonl
+    return read_jsonl(split_file(split, folder), limit=limit)
 
 
 def figure_dir(smoke: bool, publish: bool = False) -> Path:

@@ -20,6 +20,8 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
+from .paths import read_split, split_file
+
 OBJECTIVES = ("ce", "ergo")
 TRAIN_SHARE = 0.7
 
@@ -47,7 +49,7 @@ def reproduce(preset: str, budget_minutes: float, out: str | Path, data: str | P
     from .metrics import evaluate, format_table, write_table_json
     from .experiment import as_plans
     from .model import load_model
-    from .plan import atomic_write_text, read_jsonl
+    from .plan import atomic_write_text
     from .train import check_config, make_config, train
     t_start = time.perf_counter()
     budget = budget_minutes * 60
@@ -64,7 +66,7 @@ def reproduce(preset: str, budget_minutes: float, out: str | Path, data: str | P
     left = budget - (time.perf_counter() - t_start)
     train_seconds = max(left * TRAIN_SHARE, 0.0)
     steps = max(int(train_seconds / sum(per_step.values())), 1)      # the expected steps per model
-    n_train = sum(1 for _ in open(Path(data) / "train.jsonl", encoding="utf-8"))
+    n_train = sum(1 for _ in open(split_file("train", data), encoding="utf-8"))
     report = {"preset": preset, "budget_minutes": budget_minutes, "device": device, "data": str(data),
               "calibration_s_per_step": per_step, "expected_steps": steps, "models": {}}
     for objective, cfg in cfgs.items():
@@ -86,7 +88,7 @@ def reproduce(preset: str, budget_minutes: float, out: str | Path, data: str | P
             "last_validation": {k: round(v, 4) for k, v in val[-1].items()} if val else None,
             "config": asdict(cfg)}
     # evaluation on the test split, greedy (the paper's protocol) and constrained
-    test = read_jsonl(Path(data) / "test.jsonl", limit=eval_limit)
+    test = read_split("test", data, limit=eval_limit)
     tables, t = {}, time.perf_counter()
     for objective in OBJECTIVES:
         model = load_model(runs / objective, device="cuda" if _cuda(device) else "cpu")
@@ -122,8 +124,7 @@ def _tokens_per_step(cfg, data) -> float:
     """Mean real (non-pad) tokens in a training batch, from the first batches."""
     from . import tokens as tk
     from .data import PlanBatches
-    from .plan import read_jsonl
-    plans = read_jsonl(Path(data) / "train.jsonl", limit=2000)
+    plans = read_split("train", data, limit=2000)
     b = PlanBatches(plans, cfg.batch_size, cfg.seed, cfg.augmentation, bucket=cfg.bucket)
     n = min(5, b.steps_per_epoch)
     return sum(int((b.batch(s)["input_ids"] != tk.PAD).sum()) for s in range(n)) / max(n, 1) if n else math.nan

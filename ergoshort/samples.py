@@ -75,6 +75,26 @@ def tiled_plans(n: int, seed: int = 0) -> list[FloorPlan]:
     return out
 
 
+def real_split(split: str, limit: int | None, publish: bool = False) -> tuple[list[FloorPlan], str] | None:
+    """(plans, where they come from) of one real split, or None when RPLAN is nowhere: the
+    prepared split (`make data`), else (not when publishing) a sample of that split converted
+    live. Never plans of another split."""
+    from . import paths
+    full = paths.prepared_data()
+    if full is not None:
+        plans = paths.read_split(split, full, limit=limit)
+        return plans, f"real RPLAN plans: {len(plans):,} of the prepared {split} split ({full})"
+    if publish:
+        raise NoPlans(f"figures/ is made from the prepared {split} split, which is missing: run `make data` first")
+    source = paths.rplan_source()
+    if source is not None and source.exists():
+        from data_prep.pipeline import convert_sample
+        plans = convert_sample(split, limit=limit)
+        return plans, (f"real RPLAN plans: {len(plans)} {split} plans converted live from {source.name} "
+                       f"(`make data` prepares the whole split)")
+    return None
+
+
 def notebook_plans(split: str, limit: int | None, smoke: bool, publish: bool = False) -> tuple[list[FloorPlan], str]:
     """(plans, where they come from) for a notebook.
 
@@ -83,20 +103,9 @@ def notebook_plans(split: str, limit: int | None, smoke: bool, publish: bool = F
     3. RPLAN reachable but not prepared: a sample converted live, only the plans of that split.
     4. No RPLAN anywhere: project-made tilings of the demo outlines, said so loudly.
     """
-    from . import paths
-    from .plan import read_jsonl
-    full = paths.prepared_data()
-    if full is not None:
-        plans = read_jsonl(full / f"{split}.jsonl", limit=limit)
-        return plans, f"real RPLAN plans: {len(plans):,} of the prepared {split} split ({full})"
-    if publish:
-        raise NoPlans(f"figures/ is made from the prepared {split} split, which is missing: run `make data` first")
-    source = paths.rplan_source()
-    if source is not None and source.exists():
-        from data_prep.pipeline import real_plans
-        plans = real_plans(split, limit=limit, strict=True)
-        return plans, (f"real RPLAN plans: {len(plans)} {split} plans converted live from {source.name} "
-                       f"(`make data` prepares the whole split)")
+    real = real_split(split, limit, publish)
+    if real is not None:
+        return real
     plans = tiled_plans(limit or 60)
     return plans, (f"RPLAN NOT FOUND: {len(plans)} plans made by the project (tilings of the demo outlines) "
                    "stand in so the notebook runs. They illustrate the code, they are not results; set "

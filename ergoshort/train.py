@@ -22,7 +22,7 @@ from .data import PlanBatches, collate
 from .guard import UsageError
 from .loss import make_objective
 from .model import MODEL_PRESETS, ModelConfig, PlanGPT, build_model, n_parameters, save_model
-from .plan import atomic_write_text, read_jsonl
+from .plan import atomic_write_text
 from . import tokens as tk
 
 
@@ -131,10 +131,12 @@ def check_config(cfg: TrainConfig) -> None:
                          f"{tk.CONTEXT_LENGTH}")
     if not 0 <= m.dropout < 1:
         raise UsageError(f"setting model.dropout={m.dropout}: must be in [0, 1)")
+    from .paths import MissingData, split_file
     for split in ("train", "valid"):
-        f = Path(cfg.data) / f"{split}.jsonl"
-        if not f.is_file():
-            raise UsageError(f"{f}: not found (--data must be a prepared folder; run make data)")
+        try:
+            split_file(split, cfg.data)
+        except MissingData as e:
+            raise UsageError(str(e)) from None
 
 
 def lr_at(cfg: TrainConfig, step: int, progress: float | None = None) -> float:
@@ -256,9 +258,9 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
         raise UsageError("setting device='cuda': no CUDA GPU here")
     acc = Accelerator(mixed_precision=cfg.mixed_precision, cpu=cfg.device == "cpu" or not torch.cuda.is_available())
     set_seed(cfg.seed)
-    data = Path(cfg.data)
-    train_plans = read_jsonl(data / "train.jsonl", limit=cfg.limit_train or None)
-    val_plans = read_jsonl(data / "valid.jsonl", limit=cfg.eval_plans)
+    from .paths import read_split
+    train_plans = read_split("train", cfg.data, limit=cfg.limit_train or None)
+    val_plans = read_split("valid", cfg.data, limit=cfg.eval_plans)
     val_batches = [collate([np.asarray(tk.encode_ids(p), np.int64) for p in val_plans[i:i + cfg.batch_size]])
                    for i in range(0, len(val_plans), cfg.batch_size)]   # encoded once, reused every eval
     batches = PlanBatches(train_plans, cfg.batch_size, cfg.seed, cfg.augmentation, bucket=cfg.bucket)

@@ -32,13 +32,10 @@ min_coverage: float = 0.95  # both plans must cover this share of the boundary
 # %%
 
 import matplotlib.pyplot as plt
-import numpy as np
 
 from ergoshort import paths
-from ergoshort.criteria import blind_corridor_area, inaccessible_bathrooms
 from ergoshort.draw import add_legend, draw_plan, save_figure
-from ergoshort.ergonomics import ergonomic_costs
-from ergoshort.experiment import as_plans, generated, valid_and_covered
+from ergoshort.experiment import as_plans, costs_where_valid, generated, qualitative_groups
 from ergoshort.samples import notebook_plans
 
 FIG = paths.figure_dir(smoke, publish)
@@ -47,20 +44,10 @@ test, source_note = notebook_plans("test", limit, smoke, publish)
 print(source_note)
 ours = as_plans(generated("ergo", test, "greedy", progress=not smoke))
 base = as_plans(generated("ce", test, "greedy", progress=not smoke))
-good_o, good_b = valid_and_covered(ours, min_coverage), valid_and_covered(base, min_coverage)
-pairs = [i for i in range(len(test)) if good_o[i] and good_b[i]]
-cost = lambda plans: np.array([c.total for c in ergonomic_costs(plans)])
-c_o, c_b = cost([ours[i] for i in pairs]), cost([base[i] for i in pairs])
-bath = np.array([inaccessible_bathrooms(base[i]) - inaccessible_bathrooms(ours[i]) for i in pairs])
-blind = np.array([blind_corridor_area(base[i]) - blind_corridor_area(ours[i]) for i in pairs])
-gain = np.nan_to_num(c_b - c_o, nan=-np.inf)
-groups = {
-    "inaccessible bathroom": [k for k in np.lexsort((-gain, -bath)) if bath[k] > 0][:rows_per_group],
-    "blind corridor": [k for k in np.argsort(-blind) if blind[k] > 0][:rows_per_group],
-    "better room arrangement": [k for k in np.argsort(-gain) if gain[k] > 0][:rows_per_group],
-}
-for g, ks in groups.items():
-    print(f"{g}: {len(ks)} rows; candidates {int((bath > 0).sum()) if 'bath' in g else int((blind > 0).sum()) if 'blind' in g else int((gain > 0).sum())} of {len(pairs)} valid pairs")
+groups = qualitative_groups(test, base, ours, rows_per_group, min_coverage)
+c_o, c_b = costs_where_valid(ours, min_coverage), costs_where_valid(base, min_coverage)
+for g, rows in groups.items():
+    print(f"{g}: {len(rows)} rows, prompts {[test[i].id for i in rows]}")
 
 # %% [markdown]
 # One band per criterion (its name on the left); each example is three plans side by side:
@@ -76,12 +63,11 @@ for r, (g, ks) in enumerate(groups.items()):
                     fontsize=9, weight="bold")
     if not ks:
         axes[r, 0].text(0.0, 0.5, "no candidate among these prompts", transform=axes[r, 0].transAxes, fontsize=7)
-    for c, k in enumerate(ks):
-        i = pairs[k]
-        draw_plan(ours[i], axes[r, 3 * c], title=f"ours, {c_o[k]:.2f} m")
-        draw_plan(base[i], axes[r, 3 * c + 1], title=f"baseline, {c_b[k]:.2f} m")
+    for c, i in enumerate(ks):
+        draw_plan(ours[i], axes[r, 3 * c], title=f"ours, {c_o[i]:.2f} m")
+        draw_plan(base[i], axes[r, 3 * c + 1], title=f"baseline, {c_b[i]:.2f} m")
         draw_plan(test[i], axes[r, 3 * c + 2], title=f"RPLAN {test[i].id}")
-add_legend(fig, [ours[pairs[k]] for ks in groups.values() for k in ks] + [test[pairs[k]] for ks in groups.values() for k in ks],
+add_legend(fig, [ours[i] for ks in groups.values() for i in ks] + [test[i] for ks in groups.values() for i in ks],
            bottom=0.07)
 save_figure(fig, FIG / "figure_qualitative.png")
 plt.show()
