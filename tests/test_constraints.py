@@ -289,3 +289,50 @@ def test_completion_keeps_the_rooms_exactly_and_fills_around_them():
         kept_rooms(plans[0], "sofa")
     with pytest.raises(ValueError, match="has 5 rooms"):
         kept_rooms(plans[0], "7")
+
+
+class Forced(torch.nn.Module):
+    """A tiny model whose logits are pushed hard towards a target sequence per row: a model that
+    certainly writes rooms, so the constrained decoder's effect on them can be checked exactly."""
+
+    def __init__(self, targets: list[list[int]], push: float = 40.0):
+        super().__init__()
+        torch.manual_seed(0)
+        self.inner = build_model(MODEL_PRESETS["smoke"]).eval()
+        self.config, self.targets, self.push = self.inner.config, targets, push
+
+    def forward(self, position_ids=None, **kw):
+        out = self.inner(position_ids=position_ids, **kw)
+        logits = out.logits.clone()
+        nxt = position_ids[:, -1] + 1                        # the index of the token to be chosen
+        for r, t in enumerate(self.targets):
+            if int(nxt[r]) < len(t):
+                logits[r, -1, t[int(nxt[r])]] += self.push
+        out.logits = logits
+        return out
+
+
+def test_a_model_that_writes_a_valid_plan_is_left_alone():
+    rng = random.Random(4)
+    targets = [guillotine_plan(rng, 5, f"t{i}") for i in range(4)]
+    model = Forced([tk.encode_ids(p) for p in targets])
+    greedy = [tk.decode(s) for s in generate_ids(model, [tk.encode_ids(p, rooms=False, eos=False) for p in targets])]
+    assert [g.rooms for g in greedy] == [p.rooms for p in targets]          # the push alone writes the targets
+    got = generate(model, targets, decoding="constrained", progress=False, sizes=LOOSE)
+    assert [g.plan.rooms for g in got] == [p.rooms for p in targets]        # and the masks allow every token of them
+
+
+def test_a_model_that_writes_overlapping_rooms_is_kept_valid():
+    rng = random.Random(5)
+    good = guillotine_plan(rng, 4, "o")
+    first = good.rooms[0]
+    bad = good.replace(rooms=(first, Room(RoomType.BATHROOM, first.polygon)) + good.rooms[1:])   # room 1 = room 0
+    model = Forced([tk.encode_ids(bad)])
+    (greedy,) = generate(model, [good], decoding="greedy", progress=False)
+    assert greedy.plan is not None and not plan_geometry([greedy.plan])[0].no_overlap   # unconstrained: it overlaps
+    stats = {}
+    (got,) = generate(model, [good], decoding="constrained", progress=False, sizes=LOOSE, stats=stats)
+    assert got.plan is not None and got.plan.rooms[0] == first
+    g = plan_geometry([got.plan])[0]
+    assert g.valid and g.no_overlap
+    assert got.plan.rooms[1] != bad.rooms[1]

@@ -84,11 +84,26 @@ def test_geometry_edge_cases():
 
 
 def test_table_cascade_of_denominators():
-    good = l_shaped_plan()
-    bowtie = good.replace(rooms=(Room(T.LIVING, ((0, 0), (10, 10), (10, 0), (0, 10))),))
-    t = evaluate([good, good, bowtie, None])
-    assert t.parsability == 75.0 and t.validity == pytest.approx(200 / 3)
-    assert t.fully_covered == 100.0 and t.no_overlap == 100.0 and t.valid == 2
+    box = rect(0, 0, 100, 40)
+    a = plan((T.MASTER, (0, 0, 40, 40)), (T.BATHROOM, (40, 0, 70, 40)), (T.KITCHEN, (70, 0, 100, 40)), boundary=box)
+    b = plan((T.MASTER, (0, 0, 40, 40)), (T.BATHROOM, (60, 0, 100, 40)), boundary=box)        # 20 apart, 80% covered
+    c = plan((T.STORAGE, (0, 0, 100, 40)), boundary=box)                                        # no rule applies
+    d = plan((T.MASTER, (0, 0, 100, 40)), (T.BATHROOM, (50, 10, 60, 20)), boundary=box)       # overlap; 0.7 m bathroom
+    bowtie = a.replace(rooms=(Room(T.LIVING, ((0, 0), (10, 10), (10, 0), (0, 10))),))
+    t = evaluate([a, b, c, d, bowtie, None])
+    assert (t.plans, t.parsed, t.valid) == (6, 5, 4)
+    assert t.parsability == pytest.approx(500 / 6) and t.validity == 80.0            # over all, then over parsed
+    assert t.fully_covered == 75.0 and t.no_overlap == 75.0                           # over the 4 valid: a, c, d / a, b, c
+    assert t.no_cost_plans == 1                                                       # c
+    assert t.ergonomic_cost_m == pytest.approx(20 * S / 3)                           # over a, b, d (0, 20 units, 0)
+    assert t.perfect_ergonomic_pct == pytest.approx(200 / 3)
+    assert t.mean_coverage == pytest.approx((1 + 0.8 + 1 + 1) / 4)
+    assert t.mean_overlap == pytest.approx(100 / 4100 / 4)
+    assert t.no_narrow_pct == 75.0                                                    # d's 0.7 m bathroom
+    assert t.required_rooms_pct == 25.0                                               # only a has a kitchen
+    assert t.protocol == "paper"
+    empty = evaluate([None, None])
+    assert empty.parsability == 0.0 and math.isnan(empty.validity) and math.isnan(empty.ergonomic_cost_m)
 
 
 def test_evaluate_cli_reports_malformed_lines_and_writes_json(tmp_path):

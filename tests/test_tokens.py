@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from ergoshort import augment, tokens as tk
-from ergoshort.tokens import (BOS, BOUNDARY, COORD_BASE, DOOR, EOS, PAD, VOCAB_SIZE, ParseError,
-                              coord_token, decode, encode, encode_ids, indices, room_token)
+from ergoshort.tokens import (BOS, BOUNDARY, COORD_BASE, DOOR, EOS, PAD, PARSE_ERRORS, VOCAB_SIZE, ParseError,
+                              coord_token, decode, encode, encode_ids, indices, room_token, try_decode)
 from synthetic import guillotine_plan, l_shaped_plan
 
 plans = st.builds(lambda seed, n: guillotine_plan(random.Random(seed), n),
@@ -18,7 +18,7 @@ def test_vocabulary_layout():
     assert room_token(12) == COORD_BASE - 1 and coord_token(255) == VOCAB_SIZE - 1
 
 
-def test_indices_match_the_design():
+def test_indices_follow_docs_sequence_md():
     e = encode(l_shaped_plan())
     ids = e.ids.tolist()
     assert ids[0] == BOS and ids[1] == BOUNDARY and ids[-1] == EOS
@@ -83,10 +83,21 @@ def test_every_parse_error_reason(ids, code):
 def test_fuzz_decode_gives_a_plan_or_a_parse_error(ids, framed):
     if framed:
         ids = [BOS, BOUNDARY] + ids + [EOS]
+    _plan_or_error_and_round_trip(ids)
+
+
+def _plan_or_error_and_round_trip(ids):
+    """decode gives a plan that encodes back to the same tokens, or a ParseError with a known
+    code, and try_decode says the same (keeping the ids of what did not parse)."""
+    got = try_decode(ids, "f")
     try:
-        decode(ids)
-    except ParseError:
-        pass
+        plan = decode(ids, "f")
+    except ParseError as e:
+        assert e.code in PARSE_ERRORS and got.code == e.code and got.plan is None
+        assert list(got.ids) == [int(t) for t in ids] or ids[-1] == PAD
+        return
+    assert encode_ids(plan) == [int(t) for t in ids]
+    assert got.plan == plan and got.error is None
 
 
 @settings(max_examples=200, deadline=None)
@@ -96,10 +107,7 @@ def test_fuzz_mutated_real_shaped_sequences(plan, data):
     for _ in range(data.draw(st.integers(1, 4))):
         i = data.draw(st.integers(0, len(ids) - 1))
         ids[i] = data.draw(st.integers(0, VOCAB_SIZE - 1))
-    try:
-        decode(ids)
-    except ParseError:
-        pass
+    _plan_or_error_and_round_trip(ids)
 
 
 def test_vectorised_indices_on_a_batch():
