@@ -57,6 +57,7 @@ notebooks: setup
 figures: setup $(DATA)/manifest.json
 	VENV=$(VENV) notebooks/run_all.sh full
 	$(PY) -m ergoshort demo --out figures/demo.png
+	$(PY) -m ergoshort.results    # the README's results block, from figures/table_results*.json
 
 data: $(DATA)/manifest.json
 

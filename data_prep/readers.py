@@ -14,7 +14,7 @@ import numpy as np
 
 OUTSIDE, EXTERIOR_WALL, FRONT_DOOR, INTERIOR_WALL, INTERIOR_DOOR = 13, 14, 15, 16, 17
 
-# ../shared/rplan/README.md: the Tell2Design colours and the RPLAN category each renders.
+# The Tell2Design rendering's colour for each RPLAN category (docs/formats.md lists the categories).
 T2D_COLOURS = {
     (238, 232, 170): 0, (255, 165, 0): 1, (240, 128, 128): 2, (173, 216, 230): 3,
     (218, 112, 214): 4, (255, 215, 0): 7, (107, 142, 35): 9, (255, 255, 0): 10,

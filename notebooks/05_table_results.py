@@ -19,6 +19,11 @@
 # simple, of a plausible size) and best of N (N constrained samples per prompt, the valid plan
 # covering most of the boundary kept, ties to the lower ergonomic cost). Two usability checks
 # sit below the paper's six rows: no narrow spaces and the required rooms.
+#
+# `protocol = "paper"` computes every column as the paper's evaluation code does (sequences cut
+# off at the context length parsed as far as they go, its kitchen and bathroom assignment), with
+# two of its bugs fixed; `"strict"` follows the paper's text instead (docs/evaluation.md). The
+# README's results block is written from the files this notebook saves (`make figures`).
 
 # %% tags=["parameters"]
 smoke: bool = False  # CI mode: a handful of prompts, tables to build/figures-smoke

@@ -14,7 +14,7 @@ from ergoshort import paths  # noqa: E402
 def rplan_zip() -> Path:
     p = paths.rplan_source()
     if p is None or not p.exists():
-        pytest.skip("RPLAN not available: set ERGOSHORT_RPLAN (CI has ../shared/rplan/rplan_tell2design.zip)")
+        pytest.skip("RPLAN not available: set ERGOSHORT_RPLAN to the Tell2Design colour zip (README, Data)")
     return p
 
 
@@ -23,7 +23,7 @@ def rplan_raw0() -> Path:
     src = paths.rplan_source()
     p = (src.parent / "raw" / "0.png") if src else None
     if p is None or not p.exists():
-        pytest.skip("raw RPLAN plan 0 not available (../shared/rplan/raw/0.png)")
+        pytest.skip("raw RPLAN plan 0 not available (raw/0.png beside the RPLAN zip)")
     return p
 
 

@@ -1,0 +1,36 @@
+"""The README's results block is what `make figures` wrote from figures/table_results*.json."""
+from pathlib import Path
+
+import pytest
+
+from ergoshort import results
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_readme_results_match_the_figures():
+    diff = results.check(ROOT / "README.md", ROOT / "figures")
+    assert diff is None, f"{diff}; run `python -m ergoshort.results` (make figures does)"
+
+
+def test_a_number_changed_by_hand_is_caught(tmp_path):
+    text = (ROOT / "README.md").read_text()
+    head, body, tail = results._split(text, ROOT / "README.md")
+    line = next(ln for ln in body.splitlines() if ln.startswith("| Validity"))
+    cells = line.split("|")
+    cells[2] = " 99.9 " if cells[2].strip() != "99.9" else " 99.8 "
+    edited = tmp_path / "README.md"
+    edited.write_text(head + results.BEGIN + body.replace(line, "|".join(cells)) + results.END + tail)
+    diff = results.check(edited, ROOT / "figures")
+    assert diff is not None and "Validity" in diff
+    assert results.main(["--readme", str(edited), "--figures", str(ROOT / "figures"), "--check"]) == 1
+    assert results.write(edited, ROOT / "figures") and results.check(edited, ROOT / "figures") is None
+    assert not results.write(edited, ROOT / "figures")           # already up to date
+
+
+def test_a_readme_without_the_block_is_a_clear_error(tmp_path):
+    bare = tmp_path / "README.md"
+    bare.write_text("# nothing here\n")
+    with pytest.raises(ValueError, match="results block"):
+        results.check(bare, ROOT / "figures")
+    assert results.main(["--readme", str(bare), "--figures", str(ROOT / "figures"), "--check"]) == 2
