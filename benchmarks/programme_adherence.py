@@ -1,7 +1,9 @@
 """Room programmes on real test prompts: python benchmarks/programme_adherence.py [N] [MODEL ...]
 For each model and programme (none included), constrained decoding on the first N test prompts
-(default 256, data/rplan/test.jsonl): share of valid plans that meet the programme, validity,
-full coverage, ergonomic cost and rooms rolled back per plan. Prints one JSON line per run."""
+(default 256, data/rplan/test.jsonl): share of valid plans that meet the programme (plans that
+end short are drawn again, then refused: `programme_unmet`), share of prompts that got a plan
+meeting it, validity, full coverage, ergonomic cost and rooms rolled back per plan. Prints one
+JSON line per run."""
 import json
 import sys
 import time
@@ -31,6 +33,8 @@ for name in models:
         table = evaluate(plans)
         print(json.dumps({"model": name, "programme": text or "none", "prompts": len(prompts),
                           "valid": len(valid), "meets_programme_pct": round(100 * met / max(len(valid), 1), 1),
+                          "prompts_with_a_plan_meeting_it_pct": round(100 * met / len(prompts), 1),
+                          "programme_unmet": sum(r.code == "programme_unmet" for r in recs),
                           "validity_pct": round(table.validity, 1), "fully_covered_pct": round(table.fully_covered, 1),
                           "ergonomic_cost_m": round(table.ergonomic_cost_m, 3),
                           "perfect_pct": round(table.perfect_ergonomic_pct, 1),

@@ -179,6 +179,9 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
                    help="room counts the constrained decoder enforces for the whole plan, e.g. "
                         "'bathroom=2,second>=2,balcony<=1' (types: living master kitchen bathroom dining child study "
                         "second guest balcony entrance storage wall_in)")
+    p.add_argument("--programme-draws", type=non_negative_int, default=8,
+                   help="samples drawn again for a prompt whose plan ended short of the programme; a prompt whose "
+                        "draws all fall short gets a programme_unmet record, never a plan that breaks it")
     p.add_argument("--batch-size", type=positive_int, default=64)
     p.add_argument("--temperature", type=positive_float, default=1.0)
     p.add_argument("--top-p", type=probability, default=0.9)
@@ -241,7 +244,8 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
             for batch in iter_generate(model, prompts, n=getattr(a, "n", 0), decoding=a.decoding,
                                        batch_size=a.batch_size, temperature=a.temperature, top_p=a.top_p,
                                        seed=a.seed, samples=a.samples, select=a.select, stats=stats, skip=done,
-                                       programme=a.programme, keep_rooms=keep_rooms):
+                                       programme=a.programme, programme_draws=a.programme_draws,
+                                       keep_rooms=keep_rooms):
                 append_records(f, batch)
                 n += len(batch)
                 ok += sum(r.plan is not None for r in batch)

@@ -116,8 +116,23 @@ class Programme:
 
     def satisfied_by(self, types) -> bool:
         """Does a plan with rooms of these types meet the programme?"""
+        return not self.shortfall(types)
+
+    def shortfall(self, types) -> str:
+        """What a plan with rooms of these types lacks (or has too many of), "" when it meets the
+        programme.
+
+        >>> Programme.parse("bathroom=2,second>=1").shortfall([RoomType.BATHROOM, RoomType.LIVING])
+        'bathroom 1 of 2, second 0 of at least 1'
+        """
         counts = np.bincount([int(t) for t in types], minlength=len(RoomType))
-        return all(c >= lo and (hi is None or c <= hi) for c, lo, hi in zip(counts, self.minimum, self.maximum))
+        out = []
+        for t in RoomType:
+            c, lo, hi = int(counts[t]), self.minimum[t], self.maximum[t]
+            if c < lo or (hi is not None and c > hi):
+                want = f"{lo}" if hi == lo else f"at least {lo}" if c < lo else f"at most {hi}"
+                out.append(f"{t.name.lower()} {c} of {want}")
+        return ", ".join(out)
 
 
 # --- room sizes ---------------------------------------------------------------------------

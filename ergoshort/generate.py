@@ -175,11 +175,13 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
     return seqs
 
 
-def select_best(records: Sequence[Generated], rule: str = "coverage-then-ergonomic") -> Generated:
-    """One plan from several drawn for the same prompt: among the valid ones, the largest covered
-    share of the boundary, ties (within 1e-9) broken by the lower ergonomic cost (a plan with no
-    cost counts as costlier than any with one), then by draw order. With no valid plan, the first
-    parsed one, else the first record."""
+def select_best(records: Sequence[Generated], rule: str = "coverage-then-ergonomic",
+                programme: Programme | None = None) -> Generated:
+    """One plan from several drawn for the same prompt: among the valid ones (with a programme,
+    the valid ones that meet it, if any do), the largest covered share of the boundary, ties
+    (within 1e-9) broken by the lower ergonomic cost (a plan with no cost counts as costlier than
+    any with one), then by draw order. With no valid plan, the first parsed one, else the first
+    record."""
     if rule not in SELECTIONS:
         raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {rule!r}")
     import math
@@ -193,6 +195,8 @@ def select_best(records: Sequence[Generated], rule: str = "coverage-then-ergonom
     valid = [(i, p, g) for (i, p), g in zip(parsed, geo) if g.valid]
     if not valid:
         return records[parsed[0][0]]
+    if programme:
+        valid = [v for v in valid if programme.satisfied_by([r.type for r in v[1].rooms])] or valid
     costs = ergonomic_costs([p for _, p, _ in valid])
     key = lambda k: (-round(valid[k][2].coverage, 9), math.inf if math.isnan(costs[k].total) else costs[k].total, k)
     best = min(range(len(valid)), key=key)
@@ -233,13 +237,19 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
                   batch_size: int = 64, progress: bool = True, samples: int = 1,
                   select: str = "coverage-then-ergonomic", seed: int = 0, stats: dict | None = None,
                   skip: set[str] | frozenset = frozenset(), keep_rooms: bool = False,
-                  **kw) -> Iterator[list[Generated]]:
+                  programme_draws: int = 8, **kw) -> Iterator[list[Generated]]:
     """`generate` one batch at a time: yields each batch's records (in prompt order) as soon as
     it is finished, so a caller can write them before the next batch starts. Prompts whose id is
     in `skip` (already written, when resuming) are left out; batches keep the positions, and so
     the seeds, they have in an uninterrupted run. With `keep_rooms` (lock and complete), each
     prompt's rooms are written into the prompt after the door and kept exactly; the model
-    writes the rest (under constrained decoding, around them)."""
+    writes the rest (under constrained decoding, around them).
+
+    With a room programme (`programme=`, constrained decodings), a plan that ended short of it
+    (the decoder found no place for a missing room) is drawn again `programme_draws` times with
+    `constrained-sample` and the best draw that meets it is kept; a prompt whose draws all fall
+    short gets the record `programme_unmet: <what is missing>`, never a plan that breaks the
+    programme."""
     if decoding not in DECODINGS:
         raise ValueError(f"decoding must be one of {', '.join(DECODINGS)}, got {decoding!r}")
     if batch_size < 1 or samples < 1:
@@ -252,6 +262,9 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
         decoding = "constrained-sample"
     if decoding.startswith("constrained") and prompts is None:
         raise ValueError("constrained decoding needs prompts (boundary + door)")
+    programme = kw.get("programme")
+    if isinstance(programme, str):
+        programme = kw["programme"] = Programme.parse(programme)
     if prompts is not None:
         work = [(p.id, p) for p in prompts]
     else:
@@ -286,13 +299,40 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
                 drawn = [tk.try_decode(s, chunk[it[0]][0]) for it, s in zip(items, seqs)]
                 for k in range(0, len(drawn), samples):
                     j = items[k][0]
-                    records[j] = select_best(drawn[k:k + samples], select) if samples > 1 else drawn[k]
+                    records[j] = select_best(drawn[k:k + samples], select, programme) if samples > 1 else drawn[k]
+                if programme:
+                    _meet_programme(model, records, {it[0]: it for it in items}, chunk, programme, programme_draws,
+                                    select, seed + 104_729 + b, prompts is not None, kw)
             bar.update(len(chunk))
             yield [records[j] for j in range(len(chunk))]
     finally:
         bar.close()
         if stats is not None:
             stats["rolled_back"] = rolled
+
+
+def _short(rec: Generated, programme: Programme) -> bool:
+    return rec.plan is not None and not programme.satisfied_by([r.type for r in rec.plan.rooms])
+
+
+def _meet_programme(model, records, item_of, chunk, programme, draws, select, seed, with_prompts, kw) -> None:
+    """Redraw the prompts whose plan ended short of the programme; refuse those still short."""
+    short = [j for j, r in records.items() if _short(r, programme)]
+    if short and draws > 0:
+        items = [item_of[j] for j in short for _ in range(draws)]
+        extra = {"kept": [it[3] for it in items]} if items[0][3] is not None else {}
+        seqs = generate_ids(model, [it[1] for it in items], "constrained-sample",
+                            boundaries=[it[2] for it in items] if with_prompts else None, seed=seed,
+                            **extra, **{k: v for k, v in kw.items() if k != "kept"})
+        for n, j in enumerate(short):
+            drawn = [tk.try_decode(sq, chunk[j][0]) for sq in seqs[n * draws:(n + 1) * draws]]
+            best = select_best(drawn, select, programme)
+            if best.plan is not None and not _short(best, programme):
+                records[j] = best
+    for j in [j for j, r in records.items() if _short(r, programme)]:
+        lacks = programme.shortfall([r.type for r in records[j].plan.rooms])
+        records[j] = Generated(chunk[j][0], None, f"programme_unmet: {lacks} (the decoder found no place for "
+                                                  f"the missing rooms in {1 + draws} draws)")
 
 
 def generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0, decoding: str = "greedy",

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from ergoshort import tokens as tk
-from ergoshort.constraints import PlanState, RoomSizes, boundary_cells, largest_square
+from ergoshort.constraints import PlanState, Programme, RoomSizes, boundary_cells, largest_square
 from ergoshort.experiment import as_plans
 from ergoshort.generate import generate, generate_ids, select_best
 from ergoshort.metrics import plan_geometry
@@ -254,6 +254,26 @@ def test_an_untrained_model_keeps_the_programme_maxima():
     assert all(not any(r.type == RoomType.BALCONY for r in p.rooms) for p in plans)
     with pytest.raises(ValueError, match="constrained"):
         generate(m, prompts[:1], decoding="greedy", progress=False, programme="bathroom<=1")
+
+
+def test_a_plan_short_of_its_programme_is_drawn_again_or_refused():
+    torch.manual_seed(0)
+    m = build_model(MODEL_PRESETS["smoke"]).eval()
+    rng = random.Random(6)
+    prompts = [guillotine_plan(rng, 4, f"p{i}") for i in range(6)]
+    want = Programme.parse("bathroom>=1,second>=1")
+    plain = generate(m, prompts, decoding="constrained", progress=False, sizes=LOOSE, programme=want, programme_draws=0)
+    again = generate(m, prompts, decoding="constrained", progress=False, sizes=LOOSE, programme=want, programme_draws=6)
+    for recs in (plain, again):
+        assert [r.id for r in recs] == [p.id for p in prompts]
+        for r in recs:                                   # a plan that meets it, or a refusal saying what is missing
+            assert (r.plan is not None and want.satisfied_by([x.type for x in r.plan.rooms])) or \
+                r.code in ("programme_unmet", "no_rooms"), r.error
+    assert sum(r.plan is not None for r in again) >= sum(r.plan is not None for r in plain)
+    # forty living rooms fit nowhere: every prompt is refused, naming what is missing
+    (r,) = generate(m, prompts[:1], decoding="constrained", progress=False, sizes=LOOSE, programme="living=40",
+                    programme_draws=2)
+    assert r.code == "programme_unmet" and "living" in r.error and "of 40" in r.error
 
 
 # --- lock and complete -----------------------------------------------------------------------
