@@ -67,6 +67,7 @@ def run_demo(a) -> int:
               "(set ERGOSHORT_RPLAN for the real test split):")
         tables = {name: table_for(gen[name] + scratch[name]) for name in models}
     print(format_table(tables))
+    print("(Table 1 as the paper's evaluation code computes it: docs/evaluation.md)")
     return 0
 
 
