@@ -136,8 +136,7 @@ def convert_sample(split: str = "test", limit: int | None = None, workdir: str |
     `ergoshort.paths.read_split`."""
     from ergoshort import paths
     from ergoshort.plan import read_jsonl
-    if split not in paths.SPLITS:
-        raise ValueError(f"split must be one of {', '.join(paths.SPLITS)}, got {split!r}")
+    paths.check_split(split)
     source = paths.rplan_source()
     if source is None:
         raise SourceError("RPLAN not found: set ERGOSHORT_RPLAN to the Tell2Design zip (see README)")

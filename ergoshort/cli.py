@@ -288,11 +288,8 @@ def _room_sizes(a) -> int:
     from . import paths
     from .constraints import learn_room_sizes
     from .plan import atomic_write_text, read_jsonl
-    from .paths import MissingData, split_file
-    try:
-        train = split_file("train", a.data)
-    except MissingData as e:
-        raise UsageError(str(e)) from None
+    from .paths import split_file
+    train = split_file("train", a.data)
     out = check_output(Path(a.out) if a.out else paths.PRETRAINED / "room_sizes.json", a.force, inputs=[train])
     plans = read_jsonl(train)
     if not plans:
@@ -467,12 +464,9 @@ def _reproduce(a) -> int:
 
     from .reproduce import reproduce
     out = Path(a.out)
-    from .paths import SPLITS, MissingData, split_file
-    try:
-        for split in SPLITS:
-            split_file(split, a.data)
-    except MissingData as e:
-        raise UsageError(str(e)) from None
+    from .paths import SPLITS, split_file
+    for split in SPLITS:
+        split_file(split, a.data)
     check_output(out, a.force, what="results folder")
     if out.exists() and a.force:
         if not (out / "results.json").exists() and any(out.iterdir()):

@@ -72,9 +72,10 @@ def ergonomic_costs(plans: Sequence[FloorPlan], protocol: str = "strict") -> lis
     """Costs of many plans with one vectorised shapely distance call, under `protocol`."""
     check_protocol(protocol)
     prepared = [_pairs_for(p, protocol) for p in plans]
-    geoms_a, geoms_b = [], []
+    geoms_a, geoms_b, polygons = [], [], []
     for plan, (_, _, pairs) in zip(plans, prepared):
         polys = plan.room_polygons()
+        polygons.append(polys)
         door = plan.door_segment()
         for i, j in pairs:
             geoms_a.append(polys[i])
@@ -82,17 +83,17 @@ def ergonomic_costs(plans: Sequence[FloorPlan], protocol: str = "strict") -> lis
     dist = shapely.distance(np.array(geoms_a, dtype=object), np.array(geoms_b, dtype=object)) * METRES_PER_UNIT \
         if geoms_a else np.zeros(0)
     out, k = [], 0
-    for plan, (idx, neighbours, pairs) in zip(plans, prepared):
+    for polys, (idx, neighbours, pairs) in zip(polygons, prepared):
         d = {pair: float(v) for pair, v in zip(pairs, dist[k:k + len(pairs)])}
         k += len(pairs)
-        near = _centroid_distances(plan, pairs) if protocol == "paper" else d
+        near = _centroid_distances(polys, pairs) if protocol == "paper" else d
         out.append(_combine(idx, neighbours, d, near, every_target=protocol == "paper"))
     return out
 
 
-def _centroid_distances(plan: FloorPlan, pairs) -> dict:
+def _centroid_distances(polys, pairs) -> dict:
     """Centroid-to-centroid distances for the room pairs (the paper code's assignment)."""
-    c = [p.centroid for p in plan.room_polygons()]
+    c = [p.centroid for p in polys]
     return {(i, j): (c[i].distance(c[j]) if j >= 0 else 0.0) for i, j in pairs}
 
 

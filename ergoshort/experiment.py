@@ -68,23 +68,37 @@ def valid_and_covered(plans: Sequence[FloorPlan | None], min_coverage: float = 0
     return out
 
 
+def _costs(plans: Sequence[FloorPlan | None], min_coverage: float, protocol: str) -> list:
+    """Per prompt, the plan's `ErgonomicCost` where it is parsed, valid and covers at least
+    `min_coverage` of its boundary, else None."""
+    from .ergonomics import ergonomic_costs
+    good = valid_and_covered(plans, min_coverage)
+    costs = iter(ergonomic_costs([p for p, g in zip(plans, good) if g], protocol))
+    return [next(costs) if g else None for g in good]
+
+
 def costs_where_valid(plans: Sequence[FloorPlan | None], min_coverage: float = 0.0,
                       protocol: str = DEFAULT_PROTOCOL):
     """Per prompt, the plan's ergonomic cost where it is parsed, valid and covers at least
     `min_coverage` of its boundary; NaN elsewhere (and where the plan has no cost)."""
-    from .ergonomics import ergonomic_costs
-    good = valid_and_covered(plans, min_coverage)
-    costs = iter(c.total for c in ergonomic_costs([p for p, g in zip(plans, good) if g], protocol))
-    return np.array([next(costs) if g else np.nan for g in good])
+    return np.array([c.total if c is not None else np.nan for c in _costs(plans, min_coverage, protocol)])
 
 
 @dataclass
 class Paired:
     """The two models on the same prompts: `prompts` are the indices where both plans are valid
-    (and cover `min_coverage`); `baseline` / `ours` their costs there (NaN: no cost)."""
+    (and cover `min_coverage`); `costs` the two models' `ErgonomicCost` there; `baseline` /
+    `ours` their totals (NaN: no cost)."""
     prompts: list[int]
-    baseline: np.ndarray
-    ours: np.ndarray
+    costs: tuple[list, list]
+
+    @property
+    def baseline(self) -> np.ndarray:
+        return np.array([c.total for c in self.costs[0]])
+
+    @property
+    def ours(self) -> np.ndarray:
+        return np.array([c.total for c in self.costs[1]])
 
     @property
     def gain(self):
@@ -101,23 +115,21 @@ class Paired:
 
 def paired(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPlan | None], min_coverage: float = 0.0,
            protocol: str = DEFAULT_PROTOCOL) -> Paired:
-    cb, co = costs_where_valid(baseline, min_coverage, protocol), costs_where_valid(ours, min_coverage, protocol)
-    both = [i for i, (a, b) in enumerate(zip(valid_and_covered(baseline, min_coverage),
-                                            valid_and_covered(ours, min_coverage))) if a and b]
-    return Paired(both, np.array([cb[i] for i in both]), np.array([co[i] for i in both]))
+    cb, co = _costs(baseline, min_coverage, protocol), _costs(ours, min_coverage, protocol)
+    both = [i for i, (a, b) in enumerate(zip(cb, co)) if a is not None and b is not None]
+    return Paired(both, ([cb[i] for i in both], [co[i] for i in both]))
 
 
 def paired_summary(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPlan | None],
                    protocol: str = DEFAULT_PROTOCOL) -> dict:
     """Both models on the same prompts: only prompts where both plans are valid and have a cost.
     Mean cost and perfect share of each, how often ours is lower / higher, per-term means."""
-    from .ergonomics import ergonomic_costs
     pr = paired(baseline, ours, protocol=protocol)
-    ok = [i for i, a, b in zip(pr.prompts, pr.baseline, pr.ours) if not (np.isnan(a) or np.isnan(b))]
+    ok = [k for k, (x, y) in enumerate(zip(*pr.costs)) if x.defined and y.defined]
     out: dict = {"prompts_both_valid": len(ok)}
     if not ok:
         return out
-    ca, cb = ergonomic_costs([baseline[i] for i in ok], protocol), ergonomic_costs([ours[i] for i in ok], protocol)
+    ca, cb = [pr.costs[0][k] for k in ok], [pr.costs[1][k] for k in ok]
     a, b = np.array([c.total for c in ca]), np.array([c.total for c in cb])
 
     def term_mean(costs, term):

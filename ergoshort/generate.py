@@ -196,7 +196,7 @@ def select_best(records: Sequence[Generated], rule: str = "coverage-then-ergonom
     if not valid:
         return records[parsed[0][0]]
     if programme:
-        valid = [v for v in valid if programme.satisfied_by([r.type for r in v[1].rooms])] or valid
+        valid = [v for v in valid if _meets(v[1], programme)] or valid
     costs = ergonomic_costs([p for _, p, _ in valid])
     key = lambda k: (-round(valid[k][2].coverage, 9), math.inf if math.isnan(costs[k].total) else costs[k].total, k)
     best = min(range(len(valid)), key=key)
@@ -302,7 +302,7 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
                     records[j] = select_best(drawn[k:k + samples], select, programme) if samples > 1 else drawn[k]
                 if programme:
                     _meet_programme(model, records, {it[0]: it for it in items}, chunk, programme, programme_draws,
-                                    select, seed + 104_729 + b, prompts is not None, kw)
+                                    select, seed + 104_729 + b, kw)
             bar.update(len(chunk))
             yield [records[j] for j in range(len(chunk))]
     finally:
@@ -311,19 +311,22 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
             stats["rolled_back"] = rolled
 
 
+def _meets(plan: FloorPlan, programme: Programme) -> bool:
+    return programme.satisfied_by([r.type for r in plan.rooms])
+
+
 def _short(rec: Generated, programme: Programme) -> bool:
-    return rec.plan is not None and not programme.satisfied_by([r.type for r in rec.plan.rooms])
+    return rec.plan is not None and not _meets(rec.plan, programme)
 
 
-def _meet_programme(model, records, item_of, chunk, programme, draws, select, seed, with_prompts, kw) -> None:
+def _meet_programme(model, records, item_of, chunk, programme, draws, select, seed, kw) -> None:
     """Redraw the prompts whose plan ended short of the programme; refuse those still short."""
     short = [j for j, r in records.items() if _short(r, programme)]
     if short and draws > 0:
         items = [item_of[j] for j in short for _ in range(draws)]
         extra = {"kept": [it[3] for it in items]} if items[0][3] is not None else {}
         seqs = generate_ids(model, [it[1] for it in items], "constrained-sample",
-                            boundaries=[it[2] for it in items] if with_prompts else None, seed=seed,
-                            **extra, **{k: v for k, v in kw.items() if k != "kept"})
+                            boundaries=[it[2] for it in items], seed=seed, **extra, **kw)
         for n, j in enumerate(short):
             drawn = [tk.try_decode(sq, chunk[j][0]) for sq in seqs[n * draws:(n + 1) * draws]]
             best = select_best(drawn, select, programme)

@@ -172,12 +172,12 @@ def evaluate(plans: Sequence[FloorPlan | None], protocol: str = DEFAULT_PROTOCOL
 def as_plans(records: Sequence[Generated], protocol: str = DEFAULT_PROTOCOL) -> list[FloorPlan | None]:
     """The plan of each record, None where there is none under the protocol's parsing rule:
     `paper` reads a sequence cut off without EOS as far as it goes (from the ids the record kept)."""
-    from .tokens import EOS, ParseError, decode
+    from .tokens import ParseError, decode
     check_protocol(protocol)
     out: list[FloorPlan | None] = []
     for r in records:
         plan = r.plan
-        if plan is None and protocol == "paper" and r.ids and EOS not in r.ids and r.code == "missing_eos":
+        if plan is None and protocol == "paper" and r.code == "missing_eos" and r.ids:
             try:
                 plan = decode(r.ids, r.id, cut_off=True)
             except ParseError:

@@ -39,11 +39,17 @@ def prepared_data() -> Path | None:
     return d if (d / "test.jsonl").exists() else None
 
 
-def split_file(split: str, folder: str | Path | None = None) -> Path:
-    """`folder`/<split>.jsonl (default folder: `data_folder()`), which must exist: one split, never
-    a mixture. A missing one raises MissingData saying how to prepare it."""
+def check_split(split: str) -> str:
     if split not in SPLITS:
         raise ValueError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
+    return split
+
+
+def split_file(split: str, folder: str | Path | None = None) -> Path:
+    """`folder`/<split>.jsonl (default folder: `data_folder()`), which must exist: one split, never
+    a mixture. A missing one raises MissingData (an OSError: the CLI prints it as one line)
+    saying how to prepare it."""
+    check_split(split)
     folder = Path(folder) if folder is not None else data_folder()
     f = folder / f"{split}.jsonl"
     if not f.is_file():

@@ -308,20 +308,27 @@ class Generated:
         return cls(plan.id, plan)
 
 
-def read_generated(path: str | os.PathLike, problems: list[str] | None = None) -> list[Generated]:
-    """Every line of a generated (or plain) plans file in order; a malformed line becomes an
-    error record (code `malformed`) and its message goes to `problems`."""
-    out = []
+def iter_generated(path: str | os.PathLike) -> Iterator[tuple[int, Generated, str | None]]:
+    """(line number, record, None) for every line of a generated (or plain) plans file; a
+    malformed line gives an error record (code `malformed`) and its message as the third item."""
     for n, obj, err in iter_records(path):
         if err is None:
             try:
-                out.append(Generated.from_dict(obj, where=f"{path}:{n}"))
+                yield n, Generated.from_dict(obj, where=f"{path}:{n}"), None
                 continue
             except PlanError as e:
                 err = str(e)
-        if problems is not None:
+        yield n, Generated(f"line-{n}", None, f"malformed: {err}"), err
+
+
+def read_generated(path: str | os.PathLike, problems: list[str] | None = None) -> list[Generated]:
+    """Every record of a generated (or plain) plans file in order; the messages of malformed
+    lines go to `problems`."""
+    out = []
+    for _, g, err in iter_generated(path):
+        if err is not None and problems is not None:
             problems.append(err)
-        out.append(Generated(f"line-{n}", None, f"malformed: {err}"))
+        out.append(g)
     return out
 
 
@@ -347,17 +354,13 @@ def iter_records(path: str | os.PathLike) -> Iterator[tuple[int, dict | None, st
 def iter_plans(path: str | os.PathLike) -> Iterator[tuple[FloorPlan | None, str | None, bool]]:
     """(plan, None, False) for every good line; (None, message, unparsed) for a bad one, where
     `unparsed` marks a generated line that carries an "error" rather than a malformed one."""
-    for n, obj, err in iter_records(path):
-        if err is None and isinstance(obj, dict) and "error" in obj:
-            yield None, f"{path}:{n}: plan {obj.get('id', '')!r} did not parse: {obj['error']}", True
-            continue
-        if err is None:
-            try:
-                yield FloorPlan.from_dict(obj, where=f"{path}:{n}"), None, False
-                continue
-            except PlanError as e:
-                err = str(e)
-        yield None, err, False
+    for n, g, err in iter_generated(path):
+        if g.plan is not None:
+            yield g.plan, None, False
+        elif err is None:
+            yield None, f"{path}:{n}: plan {g.id!r} did not parse: {g.error}", True
+        else:
+            yield None, err, False
 
 
 def read_jsonl(path: str | os.PathLike, skip_errors: bool = False, errors: list | None = None,

@@ -62,10 +62,11 @@ def check(readme: str | Path, figures: str | Path) -> str | None:
     want = "\n" + render(figures)
     if body == want:
         return None
-    for k, (a, b) in enumerate(zip(body.splitlines() + [""] * 99, want.splitlines() + [""] * 99)):
+    from itertools import zip_longest
+    for k, (a, b) in enumerate(zip_longest(body.splitlines(), want.splitlines(), fillvalue="")):
         if a != b:
             return f"{readme}, results block line {k}: {a!r} but the figures say {b!r}"
-    return f"{readme}: results block differs from the figures"
+    return f"{readme}: results block differs from the figures in its line breaks"
 
 
 def write(readme: str | Path, figures: str | Path) -> bool:

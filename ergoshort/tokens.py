@@ -167,6 +167,14 @@ def encode(plan: FloorPlan, rooms: bool = True, eos: bool = True) -> Encoded:
     return Encoded(ids, xy, vertex)
 
 
+def _unpadded(ids) -> list[int]:
+    """The ids as ints, trailing PAD removed."""
+    seq = [int(t) for t in np.asarray(ids).reshape(-1)]
+    while seq and seq[-1] == PAD:
+        seq.pop()
+    return seq
+
+
 def decode(ids: Sequence[int], plan_id: str = "", cut_off: bool = False) -> FloorPlan:
     """Parse a token sequence into a plan or raise ParseError with a precise reason.
     Trailing PAD is ignored; the sequence must run BOS ... EOS.
@@ -180,9 +188,7 @@ def decode(ids: Sequence[int], plan_id: str = "", cut_off: bool = False) -> Floo
     >>> len(decode(seq[:-1] + [room_token(2)], cut_off=True).rooms)
     1
     """
-    seq = [int(t) for t in np.asarray(ids).reshape(-1)]
-    while seq and seq[-1] == PAD:
-        seq.pop()
+    seq = _unpadded(ids)
     if cut_off and seq and EOS not in seq:
         if len(seq) > 1 and ROOM_BASE <= seq[-1] < COORD_BASE:
             seq.pop()
@@ -251,10 +257,7 @@ def try_decode(ids: Sequence[int], plan_id: str = "") -> Generated:
     try:
         return Generated(plan_id, decode(ids, plan_id))
     except ParseError as e:
-        seq = [int(t) for t in np.asarray(ids).reshape(-1)]
-        while seq and seq[-1] == PAD:
-            seq.pop()
-        return Generated(plan_id, None, f"{e.code}: {e}", tuple(seq))
+        return Generated(plan_id, None, f"{e.code}: {e}", tuple(_unpadded(ids)))
 
 
 __all__ = ["PARSE_ERRORS", "PAD", "BOS", "EOS", "BOUNDARY", "DOOR", "ROOM_BASE", "COORD_BASE", "VOCAB_SIZE",

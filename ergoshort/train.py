@@ -109,7 +109,8 @@ POSITIVE = ("batch_size", "max_steps", "eval_every", "eval_plans", "ckpt_every",
 
 
 def check_config(cfg: TrainConfig) -> None:
-    """Every setting checked before a run folder is written (ValueError naming the setting)."""
+    """Every setting checked before a run folder is written (ValueError naming the setting;
+    `paths.MissingData` for a split --data lacks)."""
     for key, allowed in CHOICES.items():
         if getattr(cfg, key) not in allowed:
             raise UsageError(f"setting {key}={getattr(cfg, key)!r}: use one of {', '.join(allowed)}")
@@ -131,12 +132,9 @@ def check_config(cfg: TrainConfig) -> None:
                          f"{tk.CONTEXT_LENGTH}")
     if not 0 <= m.dropout < 1:
         raise UsageError(f"setting model.dropout={m.dropout}: must be in [0, 1)")
-    from .paths import MissingData, split_file
+    from .paths import split_file
     for split in ("train", "valid"):
-        try:
-            split_file(split, cfg.data)
-        except MissingData as e:
-            raise UsageError(str(e)) from None
+        split_file(split, cfg.data)           # MissingData says how to prepare it
 
 
 def lr_at(cfg: TrainConfig, step: int, progress: float | None = None) -> float:

@@ -10,6 +10,12 @@ def rect(x0, y0, x1, y1):
     return canonical_polygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
 
 
+def rect_plan(*rooms, door=((0, 2), (0, 8)), boundary=None, pid: str = "h") -> FloorPlan:
+    """A hand plan of rectangular rooms: each room is (type, (x0, y0, x1, y1))."""
+    return FloorPlan(boundary or rect(0, 0, 250, 250), FrontDoor(*door),
+                     tuple(Room(t, rect(*b)) for t, b in rooms), pid)
+
+
 def guillotine_plan(rng: random.Random, n_rooms: int = 5, pid: str = "syn") -> FloorPlan:
     """A rectangular apartment cut into rectangles by random guillotine cuts: rooms tile the
     boundary exactly; the door sits on the top wall."""

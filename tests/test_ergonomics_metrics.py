@@ -8,12 +8,8 @@ import pytest
 
 from ergoshort.ergonomics import ergonomic_cost, ergonomic_costs
 from ergoshort.metrics import evaluate, load_for_evaluation, plan_geometry
-from ergoshort.plan import METRES_PER_UNIT as S, FloorPlan, FrontDoor, Room, RoomType as T, write_jsonl
-from synthetic import guillotine_plan, l_shaped_plan, rect
-
-
-def plan(*rooms, door=((0, 2), (0, 8)), boundary=rect(0, 0, 250, 250)):
-    return FloorPlan(boundary, FrontDoor(*door), tuple(Room(t, rect(*b)) for t, b in rooms), "h")
+from ergoshort.plan import METRES_PER_UNIT as S, Room, RoomType as T, write_jsonl
+from synthetic import guillotine_plan, l_shaped_plan, rect, rect_plan as plan
 
 
 def test_bathroom_about_1_5_m_from_the_nearest_bedroom():

@@ -9,12 +9,8 @@ import pytest
 from ergoshort import tokens as tk
 from ergoshort.ergonomics import ergonomic_cost
 from ergoshort.metrics import as_plans, evaluate, load_for_evaluation
-from ergoshort.plan import METRES_PER_UNIT as S, FloorPlan, FrontDoor, Generated, Room, RoomType as T, write_jsonl
-from synthetic import l_shaped_plan, rect
-
-
-def plan(*rooms, boundary=rect(0, 0, 250, 250)):
-    return FloorPlan(boundary, FrontDoor((0, 2), (0, 8)), tuple(Room(t, rect(*b)) for t, b in rooms), "h")
+from ergoshort.plan import METRES_PER_UNIT as S, FloorPlan, Generated, RoomType as T, write_jsonl
+from synthetic import l_shaped_plan, rect_plan as plan
 
 
 def test_paper_assigns_by_centroid_strict_by_polygon():
