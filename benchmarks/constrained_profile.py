@@ -1,0 +1,57 @@
+"""Where constrained decoding spends its time, beside greedy on the same prompts:
+python benchmarks/constrained_profile.py [--model ce] [--n 64] [--threads 2]
+Runs greedy, then constrained under cProfile, on the first N real test prompts (one batch), and
+prints JSON: both wall times, their ratio, the model's forward steps, and the seconds spent in
+the model's forward passes, in growing the KV cache (torch.cat), in attention, and in the
+decoder's masks (PlanState.allowed)."""
+import argparse
+import cProfile
+import json
+import pstats
+import time
+
+import torch
+
+from ergoshort.generate import generate
+from ergoshort.model import load_model
+from ergoshort.paths import read_split
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--model", default="ce")
+ap.add_argument("--n", type=int, default=64)
+ap.add_argument("--threads", type=int, default=2)
+a = ap.parse_args()
+torch.set_num_threads(a.threads)
+prompts = read_split("test", limit=a.n)
+model = load_model(a.model)
+generate(model, prompts[:8], decoding="constrained", progress=False)          # warm-up
+t = time.perf_counter()
+generate(model, prompts, decoding="greedy", batch_size=a.n, progress=False)
+greedy_s = time.perf_counter() - t
+prof = cProfile.Profile()
+t = time.perf_counter()
+prof.enable()
+generate(model, prompts, decoding="constrained", batch_size=a.n, progress=False)
+prof.disable()
+constrained_s = time.perf_counter() - t
+stats = pstats.Stats(prof).stats     # {(file, line, name): (cc, nc, tt, ct, callers)}
+
+
+def cumulative(file_part, name):
+    return sum(v[3] for (f, _, n), v in stats.items() if file_part in f and n == name)
+
+
+def calls(file_part, name):
+    return sum(v[1] for (f, _, n), v in stats.items() if file_part in f and n == name)
+
+
+print(json.dumps({
+    "model": a.model, "prompts": len(prompts), "threads": a.threads,
+    "greedy_s": round(greedy_s, 2), "constrained_s": round(constrained_s, 2),
+    "constrained_over_greedy_speed": round(greedy_s / constrained_s, 3),
+    "constrained_model_steps": calls("ergoshort/generate.py", "_step"),
+    "model_forward_s": round(cumulative("ergoshort/model.py", "forward"), 2),
+    "kv_cache_cat_s": round(sum(v[3] for (f, _, n), v in stats.items() if "method 'cat'" in n or n == "<built-in method torch.cat>"), 2),
+    "attention_s": round(cumulative("sdpa_attention.py", "sdpa_attention_forward"), 2),
+    "masks_s": round(cumulative("ergoshort/constraints.py", "allowed"), 2),
+}))
