@@ -37,9 +37,13 @@ import torch
 import torch.nn.functional as F
 
 from . import tokens as tk
-from .plan import GRID, RoomType
+from .metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M
+from .plan import GRID, METRES_PER_UNIT, RoomType
 
 N = GRID
+# the narrow-space test of `metrics.narrow_spaces` in grid units: an edge shorter than this ...
+NARROW_EDGE = NARROW_PASSAGE_M / METRES_PER_UNIT
+NARROW_DEPTH = NARROW_DEPTH_M / METRES_PER_UNIT     # ... between two edges longer than this
 
 
 
@@ -299,6 +303,9 @@ class PlanState:
         self.in_room = torch.zeros(B, dtype=torch.bool, device=device)
         self.n_coord, self.n_rooms, self.room_type = z(), z(), z()
         self.first_x, self.first_y, self.prev_x, self.prev_y, self.pending_x = z(), z(), z(), z(), z()
+        # the two vertices before the previous one and the first edge's length (rule 2d looks back)
+        self.back_x, self.back_y, self.back2_x, self.back2_y, self.first_edge = z(), z(), z(), z(), z()
+        self.banned = torch.zeros(B, len(RoomType), dtype=torch.bool, device=device)   # types rolled back
         if kept:   # rooms already written in the prompt (lock and complete): their cells are taken
             for r, rooms in enumerate(kept):
                 for t, polygon in rooms or ():
@@ -429,6 +436,39 @@ class PlanState:
                 break
         return out
 
+    @staticmethod
+    def _prefer(ok, better):
+        """Per row, the entries of `ok` that are also in `better` where there are any, else `ok`."""
+        both = ok & better
+        return torch.where(both.any(1, keepdim=True), both, ok)
+
+    @staticmethod
+    def _narrow(la, lb, lnew, same_turn):
+        """A narrow space (as `metrics.narrow_spaces` finds one) at edge a, between edges b and new."""
+        return (la < NARROW_EDGE) & (lb > NARROW_DEPTH) & (lnew > NARROW_DEPTH) & same_turn
+
+    def _narrow_horizontal(self, n_v):
+        """(B, x): a horizontal edge to x would make the vertical edge before it a narrow space,
+        or, at the first vertex's x, itself or the closing edge (rule 2d)."""
+        X = self.v[None]
+        py = self.prev_y[:, None]
+        ay = (self.prev_y - self.back_y)[:, None]                # edge a (vertical), before the new one
+        bx = (self.back_x - self.back2_x)[:, None]               # edge b (horizontal), before a
+        dx = X - self.prev_x[:, None]
+        out = (n_v >= 3)[:, None] & self._narrow(ay.abs(), bx.abs(), dx.abs(), torch.sign(bx * ay) == torch.sign(-ay * dx))
+        # at the first vertex's x the closing edge follows (down: a left turn), then the first edge
+        close = py - self.first_y[:, None]
+        wrap = self._narrow(dx.abs(), ay.abs(), close, ay > 0) | \
+            self._narrow(close, dx.abs(), self.first_edge[:, None], torch.ones_like(X, dtype=torch.bool))
+        return out | ((X == self.first_x[:, None]) & wrap)
+
+    def _narrow_vertical(self, n_v):
+        """(B, y): a vertical edge to y would make the horizontal edge before it a narrow space."""
+        ax = (self.prev_x - self.back_x)[:, None]
+        by = (self.back_y - self.back2_y)[:, None]
+        dy = self.v[None] - self.prev_y[:, None]
+        return (n_v >= 3)[:, None] & self._narrow(ax.abs(), by.abs(), dy.abs(), torch.sign(-by * ax) == torch.sign(ax * dy))
+
     def _steer(self, wants_end, remaining, n_v):
         steer = (remaining < 8) | (n_v >= self.steer_vertices)
         return steer if wants_end is None else steer | wants_end
@@ -473,6 +513,8 @@ class PlanState:
                     counts[i, self.room_type[r]] += 1
             fits = self.types_that_fit(free) & room_fits[rows, None]
             fits &= counts < self.prog_max[None]             # a type that is used up is masked
+            # after a rollback, another type than the one that got stuck, where another fits
+            fits = self._prefer(fits, ~self.banned[rows])
             if self.has_minimum:
                 # while a minimum is unmet and its type fits, only the missing types may start
                 missing = (counts < self.prog_min[None]) & fits
@@ -488,12 +530,12 @@ class PlanState:
             r = start_x.nonzero().squeeze(1)
             cx[r] = self.start_points(r).any(1)
         if horiz_x.any():
-            h = self.horizontal_targets() & (horiz_x & budget)[:, None]
+            h = self._prefer(self.horizontal_targets() & (horiz_x & budget)[:, None], ~self._narrow_horizontal(n_v))
             at_first = self.v[None] == self.first_x[:, None]
             steer = self._steer(wants_end, remaining, n_v)
             prefer = steer[:, None] & (h & at_first).any(1, keepdim=True)
             cx |= torch.where(prefer, h & at_first, h)
-        vt = self.vertical_targets() if (vert_x | vert_y).any() else None
+        vt = self._prefer(self.vertical_targets(), ~self._narrow_vertical(n_v)) if (vert_x | vert_y).any() else None
         if vert_x.any():
             # a vertical edge repeats the previous x; offered only where some y can follow
             cx |= (vert_x & vt.any(1) & budget)[:, None] & (self.v[None] == self.prev_x[:, None])
@@ -527,6 +569,7 @@ class PlanState:
         for r in ends_seg.nonzero().squeeze(1).tolist():
             self.free[r] &= ~self.close_interior[r]
             self.counts[r, self.room_type[r]] += 1
+            self.banned[r] = False
         self.n_rooms = self.n_rooms + ends_seg.long()
         val = (tok - tk.COORD_BASE).clamp(0, N - 1)
         x_step = is_coord & (self.n_coord % 2 == 0)
@@ -560,6 +603,11 @@ class PlanState:
         if first.any():
             fr = first.nonzero().squeeze(1)
             self.visited[fr, val[fr], self.pending_x[fr]] = True
+        self.back2_x = torch.where(later, self.back_x, torch.where(first, self.pending_x, self.back2_x))
+        self.back2_y = torch.where(later, self.back_y, torch.where(first, val, self.back2_y))
+        self.back_x = torch.where(later, self.prev_x, torch.where(first, self.pending_x, self.back_x))
+        self.back_y = torch.where(later, self.prev_y, torch.where(first, val, self.back_y))
+        self.first_edge = torch.where(later & (n_v == 1), self.pending_x - self.first_x, self.first_edge)
         self.prev_x = torch.where(y_step, self.pending_x, self.prev_x)
         self.prev_y = torch.where(y_step, val, self.prev_y)
         self.n_coord = torch.where(is_coord, self.n_coord + 1, torch.where(is_room, 0, self.n_coord))
@@ -586,6 +634,7 @@ class PlanState:
         self.in_room[rows] = False
         self.n_coord[rows] = 0
         self.rolled_back[rows] += 1
+        self.banned[rows, self.room_type[rows]] = True
         self.retries_left[rows] -= 1
         return self.retries_left[rows] >= 0
 

@@ -108,16 +108,16 @@ def test_an_edge_leaves_no_sliver_before_a_wall():
 
 
 def test_rooms_keep_their_minimum_width_and_area():
-    sizes = RoomSizes([100] * 13, [10] * 13)
+    sizes = RoomSizes([100] * 13, [20] * 13)
     s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes)
-    feed(s, room(3, 0, 0, 100, 0, 100, 5, 0, 5))
-    assert not s.closable[0]                                       # a 5-unit sliver may not close
+    feed(s, room(3, 0, 0, 100, 0, 100, 15, 0, 15))
+    assert not s.closable[0]                                       # 15 wide, 20 needed: may not close
     s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes)
-    feed(s, room(3, 0, 0, 100, 0, 100, 5, 10, 5, 10, 20, 0, 20))
-    assert s.closable[0]                                           # with a 10 x 20 end it holds a 10-square
+    feed(s, room(3, 0, 0, 100, 0, 100, 15, 20, 15, 20, 30, 0, 30))
+    assert s.closable[0]                                           # with a 20 x 30 end it holds a 20-square
     s = PlanState([rect(0, 0, 100, 100)], "cpu", RoomSizes([400] * 13, [5] * 13))
-    feed(s, room(3, 0, 0, 10, 0, 10, 10, 0, 10))
-    assert not s.closable[0]                                       # 100 cells < 400: too small
+    feed(s, room(3, 0, 0, 15, 0, 15, 15, 0, 15))
+    assert not s.closable[0]                                       # 225 cells < 400: too small
     assert largest_square(np.pad(np.ones((5, 40), bool), 2)) == 5
 
 
@@ -134,14 +134,49 @@ def test_a_stuck_room_is_rolled_back_and_its_start_forbidden():
     assert plan_geometry([plan])[0].valid and plan_geometry([plan])[0].no_overlap
 
 
+def test_an_edge_that_would_make_a_narrow_space_is_avoided():
+    from ergoshort.metrics import narrow_spaces
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE)
+    # (10, 10) -> (50, 10) -> (50, 15): a 5-unit jog after a 40-unit edge; turning left again and
+    # running 9+ units would make the jog a 0.35 m passage between two left turns
+    ok, _ = feed(s, room(0, 10, 10, 50, 10, 50, 15))
+    xs = set(ok[0, tk.COORD_BASE:].nonzero().flatten().tolist())
+    assert xs and not xs & set(range(10, 42)) and {42, 49, 60} <= xs
+    assert narrow_spaces([(10, 10), (50, 10), (50, 15), (41, 15), (41, 40), (10, 40)])      # what it avoids
+    assert not narrow_spaces([(10, 10), (50, 10), (50, 15), (60, 15), (60, 40), (10, 40)])
+    # the closing edge: back at the first vertex's x 10 units above it, after a 20-unit edge
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE)
+    ok, _ = feed(s, room(0, 10, 10, 50, 10, 50, 30, 30, 30, 30, 20))
+    assert not ok[0, tk.coord_token(10)] and ok[0, tk.coord_token(20)]
+    assert narrow_spaces([(10, 10), (50, 10), (50, 30), (30, 30), (30, 20), (10, 20)])
+
+
+def test_a_room_type_that_got_stuck_is_not_retried_first():
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE)
+    feed(s, room(int(RoomType.KITCHEN), 10, 10, 50, 10))
+    s.rollback(torch.tensor([0]))
+    ok, _ = s.allowed(LEFT)
+    assert not ok[0, tk.room_token(int(RoomType.KITCHEN))] and ok[0, tk.room_token(int(RoomType.BATHROOM))]
+    s2 = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE)        # a closed room clears the ban
+    feed(s2, room(int(RoomType.KITCHEN), 10, 10, 50, 10))
+    s2.rollback(torch.tensor([0]))
+    ok, _ = feed(s2, room(int(RoomType.BATHROOM), 60, 10, 90, 10, 90, 50, 60, 50))
+    assert s2.closable[0] and not ok[0, tk.room_token(int(RoomType.KITCHEN))]
+    s2.update(torch.tensor([tk.room_token(int(RoomType.LIVING))]))
+    s2.rollback(torch.tensor([0]))                              # back to the end of the bathroom
+    ok, _ = s2.allowed(LEFT)
+    assert ok[0, tk.room_token(int(RoomType.KITCHEN))] and not ok[0, tk.room_token(int(RoomType.LIVING))]
+
+
 def test_rollback_state_is_clean():
     s = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE)
     feed(s, room(0, 10, 10, 50, 10, 50, 50))
     assert bool(s.rollback(torch.tensor([0]))[0])
     assert not s.in_room[0] and not s.visited[0].any() and s.forbidden[0, 10, 10]
     ok, _ = s.allowed(LEFT)
-    assert ok[0, tk.ROOM_BASE:tk.COORD_BASE].all() and not ok[0, tk.EOS]   # no room yet: no EOS
-    ok, _ = feed(s, [tk.room_token(0), tk.coord_token(10)])
+    assert ok[0, tk.ROOM_BASE + 1:tk.COORD_BASE].all() and not ok[0, tk.EOS]   # no room yet: no EOS
+    assert not ok[0, tk.ROOM_BASE]                     # the type that got stuck is not retried first
+    ok, _ = feed(s, [tk.room_token(1), tk.coord_token(10)])
     assert not ok[0, tk.COORD_BASE + 10] and not ok[0, tk.COORD_BASE + 12] and ok[0, tk.COORD_BASE + 13]
 
 
@@ -332,9 +367,19 @@ class Forced(torch.nn.Module):
         return out
 
 
+def roomy_plans(seed: int, n: int, rooms: int) -> list[FloorPlan]:
+    """Synthetic tilings with no narrow space (which the decoder steers away from, rule 2d)."""
+    from ergoshort.metrics import narrow_spaces
+    rng, out = random.Random(seed), []
+    while len(out) < n:
+        p = guillotine_plan(rng, rooms, f"t{len(out)}")
+        if not any(narrow_spaces(r.polygon) for r in p.rooms):
+            out.append(p)
+    return out
+
+
 def test_a_model_that_writes_a_valid_plan_is_left_alone():
-    rng = random.Random(4)
-    targets = [guillotine_plan(rng, 5, f"t{i}") for i in range(4)]
+    targets = roomy_plans(4, 4, 5)
     model = Forced([tk.encode_ids(p) for p in targets])
     greedy = [tk.decode(s) for s in generate_ids(model, [tk.encode_ids(p, rooms=False, eos=False) for p in targets])]
     assert [g.rooms for g in greedy] == [p.rooms for p in targets]          # the push alone writes the targets
@@ -343,8 +388,7 @@ def test_a_model_that_writes_a_valid_plan_is_left_alone():
 
 
 def test_a_model_that_writes_overlapping_rooms_is_kept_valid():
-    rng = random.Random(5)
-    good = guillotine_plan(rng, 4, "o")
+    (good,) = roomy_plans(5, 1, 4)
     first = good.rooms[0]
     bad = good.replace(rooms=(first, Room(RoomType.BATHROOM, first.polygon)) + good.rooms[1:])   # room 1 = room 0
     model = Forced([tk.encode_ids(bad)])
