@@ -13,12 +13,15 @@ vertex the smallest (x, y), so the first edge runs +x and the interior lies left
    vertices (at least 4) and its closing edge is vertical at the first vertex's x;
 2. the cells on an edge's left (inside) must be free: an edge may run along the boundary or an
    earlier room's wall, never through an earlier room or outside the boundary;
+2d. where it has another way on, the path avoids an edge that would make a narrow space as
+   `metrics.narrow_spaces` finds one (a short edge between two like turns, long neighbours);
 3. the path may not cross or touch itself (no lattice point twice), and no vertex lies left of the
    first one (or level with it and lower), so the first vertex stays the canonical start;
 4. a room may close only when its closed polygon's interior (winding != 0) is all free (so it
    contains no earlier room) and it is plausible: area and narrowest width at least its type's
    minimum (`RoomSizes`: area, and the side of the largest square it holds);
-5. a room that can no longer be completed is reported `stuck`; the decoding loop rolls it back;
+5. a room that can no longer be completed is reported `stuck`; the decoding loop rolls it back,
+   and the retry starts elsewhere and, where another type fits, with another type;
 6. the plan may end (EOS) only when what is left free could not hold the smallest room: no
    free square of the smallest minimum width and too little free area (`end rule`);
 7. a room programme (`Programme`: per type at least / at most / exactly N): a type that is used
@@ -41,6 +44,9 @@ from .metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M
 from .plan import GRID, METRES_PER_UNIT, RoomType
 
 N = GRID
+# Raised whenever a rule changes what the constrained decoder writes: cached generations
+# (`experiment.generated`) are keyed by it.
+DECODER_VERSION = 2
 # the narrow-space test of `metrics.narrow_spaces` in grid units: an edge shorter than this ...
 NARROW_EDGE = NARROW_PASSAGE_M / METRES_PER_UNIT
 NARROW_DEPTH = NARROW_DEPTH_M / METRES_PER_UNIT     # ... between two edges longer than this
@@ -513,12 +519,12 @@ class PlanState:
                     counts[i, self.room_type[r]] += 1
             fits = self.types_that_fit(free) & room_fits[rows, None]
             fits &= counts < self.prog_max[None]             # a type that is used up is masked
-            # after a rollback, another type than the one that got stuck, where another fits
-            fits = self._prefer(fits, ~self.banned[rows])
             if self.has_minimum:
                 # while a minimum is unmet and its type fits, only the missing types may start
                 missing = (counts < self.prog_min[None]) & fits
                 fits &= missing | ~missing.any(1, keepdim=True)
+            # after a rollback, another type than the one that got stuck, where another may start
+            fits = self._prefer(fits, ~self.banned[rows])
             ok[rows, tk.ROOM_BASE:tk.COORD_BASE] = fits
             eos[rows] = ~fits.any(1)
         eos = eos & seg_end & ((self.n_rooms > 0) | self.closable)

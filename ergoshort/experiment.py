@@ -31,6 +31,9 @@ def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "gr
     folder = resolve(model_name)
     weights = (folder / "model.safetensors").stat()
     how = f"best{samples}" if samples > 1 else decoding
+    if samples > 1 or decoding.startswith("constrained"):
+        from .constraints import DECODER_VERSION
+        how += f"-v{DECODER_VERSION}"          # a changed decoder does not reuse older files
     tag = f"{Path(str(model_name)).name}_{how}_{len(prompts)}_{prompts_key(prompts)}_{int(weights.st_mtime)}"
     cache = cache or paths.BUILD / "generated"
     path = cache / f"{tag}.jsonl"

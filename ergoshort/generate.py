@@ -4,8 +4,9 @@ Prompts are the ground-truth boundary and front door (the paper's setting) or no
 plans from BOS). Greedy and sample decoding are the model alone. Constrained decoding
 (`constrained`: greedy under the masks, `constrained-sample`: sampling under them) keeps every
 plan valid and overlap-free by construction (`ergoshort.constraints`): a room that gets stuck is
-rolled back to the end of the previous room by masking its positions out of attention (the KV
-cache is never copied), and retried with its start point forbidden. Best of N draws N
+rolled back to the end of the previous room (its row of the preallocated KV cache, `RowCache`,
+writes the retry over it; nothing is copied or run again), and retried with its start point
+forbidden. Best of N draws N
 constrained samples per prompt and keeps one by a stated rule (`select_best`).
 """
 from __future__ import annotations
@@ -55,6 +56,39 @@ def _append(seqs, tok, lengths, finished, max_len):
             seqs[i].append(t)
     lengths = lengths + (~finished).long()
     return lengths, finished | (tok == tk.EOS) | (lengths >= max_len)
+
+
+class RowCache:
+    """Keys and values of B sequences in preallocated columns, written at a column of each row's
+    own (its sequence length, so a rolled-back row writes over the room it dropped): the cache
+    never grows or gets copied, and attention spans only the columns in use. A stand-in for the
+    library's cache with the one method GPT-2's attention calls (`update`)."""
+
+    def __init__(self, prefill, start: torch.Tensor, width: int):
+        layers = [(layer.keys, layer.values) for layer in prefill.layers]
+        B, H, P, D = layers[0][0].shape
+        self.keys = [k.new_zeros(B, H, width, D) for k, _ in layers]
+        self.values = [v.new_zeros(B, H, width, D) for _, v in layers]
+        for l, (k, v) in enumerate(layers):
+            self.keys[l][:, :, :P], self.values[l][:, :, :P] = k, v
+        self.start = start                          # first column of each row (left padding before it)
+        self.ar = torch.arange(B, device=start.device)
+        self.col = self.start.clone()
+        self.used = P
+
+    def point(self, length: torch.Tensor) -> torch.Tensor:
+        """Before a step: each row's next token goes to column start + length - 1. Returns the
+        4-D attention mask (B, 1, 1, columns in use) of the columns each row may see."""
+        self.col = self.start + length - 1
+        self.used = int(self.col.max()) + 1
+        c = torch.arange(self.used, device=self.col.device)[None]
+        return ((c >= self.start[:, None]) & (c <= self.col[:, None]))[:, None, None]
+
+    def update(self, key_states, value_states, layer_idx, *args, **kw):
+        k, v = self.keys[layer_idx], self.values[layer_idx]
+        k[self.ar, :, self.col] = key_states[:, :, 0]
+        v[self.ar, :, self.col] = value_states[:, :, 0]
+        return k[:, :, :self.used], v[:, :, :self.used]
 
 
 def _step(model, tok, run, mask, pos, cache):
@@ -119,11 +153,12 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
     gen = torch.Generator(device=dev).manual_seed(seed)
     state = PlanState(boundaries, dev, sizes, max_retries, programme=programme, kept=kept)
     out = model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos, use_cache=True)
-    cache, logits = out.cache, out.logits[:, -1].float()
     seqs = [list(p) for p in prompts]
     lengths = torch.tensor([len(p) for p in prompts], device=dev)
+    P = ids.shape[1]
+    cache = RowCache(out.cache, P - lengths, P - int(lengths.min()) + max_len)
+    logits = out.logits[:, -1].float()
     room_logits = logits.clone()                      # the logits that chose each row's current room
-    room_col = torch.zeros(B, dtype=torch.long, device=dev)   # cache column of that room's type token
     room_len = lengths.clone()                        # sequence length before that room
     finished = torch.zeros(B, dtype=torch.bool, device=dev)
     cap = 3 * max_len                                 # iterations, discarded tokens included
@@ -139,8 +174,7 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
             if in_room.numel():
                 retry_in = state.rollback(in_room)
                 for r, keep in zip(in_room.tolist(), retry_in.tolist()):
-                    seqs[r] = seqs[r][:int(room_len[r])]
-                    mask[r, int(room_col[r]):] = 0          # the dropped room leaves the attention
+                    seqs[r] = seqs[r][:int(room_len[r])]     # the dropped room's columns get written over
                     logits[r] = room_logits[r]
                     retry[(rows == r).nonzero().squeeze(1)] = keep
                 lengths[in_room] = room_len[in_room]
@@ -164,11 +198,8 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
         if bool(finished.all()):
             break
         run = torch.where(tk.is_coord(tok), run + 1, 0)
-        col = mask.shape[1]
-        room_col = torch.where(new_room, col, room_col)
         room_len = torch.where(new_room, lengths - 1, room_len)
-        mask = torch.cat([mask, torch.ones(B, 1, dtype=mask.dtype, device=dev)], 1)
-        cache, raw = _step(model, tok, run, mask, lengths - 1, cache)
+        _, raw = _step(model, tok, run, cache.point(lengths), lengths - 1, cache)
         logits = raw.float()
     if stats is not None:
         stats["rolled_back"] = state.rolled_back.tolist()

@@ -51,6 +51,40 @@ def test_index_embeddings_matter_and_the_cache_gives_the_same_logits():
     assert torch.allclose(torch.stack(step_logits[:-1], 1), full[:, k - 1:-1], atol=1e-5)
 
 
+def test_the_row_cache_writes_a_retry_over_what_was_rolled_back():
+    from ergoshort.generate import RowCache, _left_padded, _step
+    m = tiny()
+    full = tk.encode_ids(l_shaped_plan())
+    a, b = full[:14], full[:9]                              # two prompts of different lengths: left padding
+    ids, mask, xy, vx, pos, run = _left_padded([a, b], "cpu")
+    with torch.no_grad():
+        out = m(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos, use_cache=True)
+        lengths = torch.tensor([len(a), len(b)])
+        cache = RowCache(out.cache, ids.shape[1] - lengths, 64)
+        seqs = [list(a), list(b)]
+
+        def feed(row_tokens):
+            nonlocal lengths, run
+            tok = torch.tensor(row_tokens)
+            for i, t in enumerate(row_tokens):
+                seqs[i].append(t)
+            lengths = lengths + 1
+            run = torch.where(tk.is_coord(tok), run + 1, 0)
+            return _step(m, tok, run, cache.point(lengths), lengths - 1, cache)[1]
+
+        for t in range(5):                                  # row 1 writes 5 tokens of its own plan ...
+            feed([full[14 + t], full[9 + t]])
+        lengths[1] -= 5                                     # ... and rolls them back
+        seqs[1] = seqs[1][:len(b)]
+        run[1] = tk.coordinate_runs(torch.tensor([seqs[1]]))[0, -1]
+        other = [tk.EOS if t == tk.EOS else tk.coord_token(7 + t % 3) for t in full[9:13]]
+        for t in range(4):                                  # the retry writes other tokens over them
+            last = feed([full[19 + t], other[t]])
+    for i in (0, 1):                                        # both rows: the logits of a fresh run
+        ref = m(input_ids=torch.tensor([seqs[i]])).logits[0, -1]
+        assert torch.allclose(last[i], ref, atol=1e-5)
+
+
 def test_left_padded_batch_decodes_like_single_prompts():
     m = tiny()
     a = tk.encode_ids(l_shaped_plan(), rooms=False, eos=False)
