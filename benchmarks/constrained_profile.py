@@ -2,8 +2,8 @@
 python benchmarks/constrained_profile.py [--model ce] [--n 64] [--threads 2]
 Runs greedy, then constrained under cProfile, on the first N real test prompts (one batch), and
 prints JSON: both wall times, their ratio, the model's forward steps, and the seconds spent in
-the model's forward passes, in growing the KV cache (torch.cat), in attention, and in the
-decoder's masks (PlanState.allowed)."""
+the model's forward passes, in writing the KV cache (RowCache.update: constrained decoding's
+preallocated cache), in attention, and in the decoder's masks (PlanState.allowed)."""
 import argparse
 import cProfile
 import json
@@ -51,7 +51,7 @@ print(json.dumps({
     "constrained_over_greedy_speed": round(greedy_s / constrained_s, 3),
     "constrained_model_steps": calls("ergoshort/generate.py", "_step"),
     "model_forward_s": round(cumulative("ergoshort/model.py", "forward"), 2),
-    "kv_cache_cat_s": round(sum(v[3] for (f, _, n), v in stats.items() if "method 'cat'" in n or n == "<built-in method torch.cat>"), 2),
+    "kv_cache_write_s": round(cumulative("ergoshort/generate.py", "update"), 2),
     "attention_s": round(cumulative("sdpa_attention.py", "sdpa_attention_forward"), 2),
     "masks_s": round(cumulative("ergoshort/constraints.py", "allowed"), 2),
 }))
