@@ -225,9 +225,7 @@ def holds_squares(masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
 
 def _shifted(e: torch.Tensor, dx: int, dy: int) -> torch.Tensor:
     """e moved so that (y, x) reads (y + dy, x + dx); False beyond the grid."""
-    out = torch.zeros_like(e)
-    out[:, :e.shape[1] - dy, :e.shape[2] - dx] = e[:, dy:, dx:]
-    return out
+    return F.pad(e[:, dy:, dx:], (0, dx, 0, dy))
 
 
 def square_corners(free: torch.Tensor, w: int) -> torch.Tensor:
@@ -318,6 +316,7 @@ class PlanState:
                     self.free[r] &= ~torch.from_numpy(boundary_cells(polygon)).to(device)
                     self.counts[r, int(t)] += 1
                 self.n_rooms[r] = len(rooms or ())
+        self.free_t = self.free.transpose(1, 2).contiguous()   # (B, x, y): columns read as rows
         self.retries_left = torch.full((B,), max_retries, dtype=torch.long, device=device)
         self.rolled_back = z()
         self.done = torch.zeros(B, dtype=torch.bool, device=device)
@@ -331,7 +330,7 @@ class PlanState:
         return torch.where(((y >= 0) & (y < N))[:, None], self.free[self.ar, y.clamp(0, N - 1)], False)
 
     def _cells_col(self, x):      # free cells of column x (B, y)
-        return torch.where(((x >= 0) & (x < N))[:, None], self.free[self.ar, :, x.clamp(0, N - 1)], False)
+        return torch.where(((x >= 0) & (x < N))[:, None], self.free_t[self.ar, x.clamp(0, N - 1)], False)
 
     def _pts_row(self, y):
         return torch.where(((y >= 0) & (y < N))[:, None], self.visited[self.ar, y.clamp(0, N - 1)], True)
@@ -398,7 +397,7 @@ class PlanState:
         px, py, fy = self.prev_x[rows], self.prev_y[rows], self.first_y[rows]
         v = self.v
         col_pts = self.visited[rows, :, px]                    # (n, y) lattice points of column px
-        col_cells = self.free[rows, :, px]                     # (n, y) cells right of column px
+        col_cells = self.free_t[rows, px]                      # (n, y) cells right of column px
         inner = _between(fy + 1, py, v)
         edge_ok = (py > fy) & ~(col_pts & inner).any(1) & ~(~col_cells & _between(fy, py, v)).any(1)
         # interior: the closing edge (downwards at x = first_x) adds -1 left of it over [fy, py)
@@ -574,6 +573,7 @@ class PlanState:
         # close the room: its interior is taken
         for r in ends_seg.nonzero().squeeze(1).tolist():
             self.free[r] &= ~self.close_interior[r]
+            self.free_t[r] = self.free[r].T
             self.counts[r, self.room_type[r]] += 1
             self.banned[r] = False
         self.n_rooms = self.n_rooms + ends_seg.long()
