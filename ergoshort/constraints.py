@@ -316,7 +316,6 @@ class PlanState:
                     self.free[r] &= ~torch.from_numpy(boundary_cells(polygon)).to(device)
                     self.counts[r, int(t)] += 1
                 self.n_rooms[r] = len(rooms or ())
-        self.free_t = self.free.transpose(1, 2).contiguous()   # (B, x, y): columns read as rows
         self.retries_left = torch.full((B,), max_retries, dtype=torch.long, device=device)
         self.rolled_back = z()
         self.done = torch.zeros(B, dtype=torch.bool, device=device)
@@ -330,7 +329,7 @@ class PlanState:
         return torch.where(((y >= 0) & (y < N))[:, None], self.free[self.ar, y.clamp(0, N - 1)], False)
 
     def _cells_col(self, x):      # free cells of column x (B, y)
-        return torch.where(((x >= 0) & (x < N))[:, None], self.free_t[self.ar, x.clamp(0, N - 1)], False)
+        return torch.where(((x >= 0) & (x < N))[:, None], self.free[self.ar, :, x.clamp(0, N - 1)], False)
 
     def _pts_row(self, y):
         return torch.where(((y >= 0) & (y < N))[:, None], self.visited[self.ar, y.clamp(0, N - 1)], True)
@@ -397,7 +396,7 @@ class PlanState:
         px, py, fy = self.prev_x[rows], self.prev_y[rows], self.first_y[rows]
         v = self.v
         col_pts = self.visited[rows, :, px]                    # (n, y) lattice points of column px
-        col_cells = self.free_t[rows, px]                      # (n, y) cells right of column px
+        col_cells = self.free[rows, :, px]                     # (n, y) cells right of column px
         inner = _between(fy + 1, py, v)
         edge_ok = (py > fy) & ~(col_pts & inner).any(1) & ~(~col_cells & _between(fy, py, v)).any(1)
         # interior: the closing edge (downwards at x = first_x) adds -1 left of it over [fy, py)
@@ -452,27 +451,32 @@ class PlanState:
         """A narrow space (as `metrics.narrow_spaces` finds one) at edge a, between edges b and new."""
         return (la < NARROW_EDGE) & (lb > NARROW_DEPTH) & (lnew > NARROW_DEPTH) & same_turn
 
+    def _narrow_after(self, nx, ny, n_v):
+        """(B, N): a new edge (nx, ny) from the previous vertex would make the edge before it (a)
+        a narrow space, between the edge before that (b) and the new one: like turns are like
+        signs of the cross products b x a and a x new."""
+        ax, ay = (self.prev_x - self.back_x)[:, None], (self.prev_y - self.back_y)[:, None]
+        bx, by = (self.back_x - self.back2_x)[:, None], (self.back_y - self.back2_y)[:, None]
+        same_turn = torch.sign(bx * ay - by * ax) == torch.sign(ax * ny - ay * nx)
+        return (n_v >= 3)[:, None] & self._narrow(ax.abs() + ay.abs(), bx.abs() + by.abs(),
+                                                 nx.abs() + ny.abs(), same_turn)
+
     def _narrow_horizontal(self, n_v):
-        """(B, x): a horizontal edge to x would make the vertical edge before it a narrow space,
-        or, at the first vertex's x, itself or the closing edge (rule 2d)."""
+        """(B, x): a horizontal edge to x would make the edge before it a narrow space, or, at
+        the first vertex's x, itself or the closing edge (rule 2d)."""
         X = self.v[None]
-        py = self.prev_y[:, None]
-        ay = (self.prev_y - self.back_y)[:, None]                # edge a (vertical), before the new one
-        bx = (self.back_x - self.back2_x)[:, None]               # edge b (horizontal), before a
         dx = X - self.prev_x[:, None]
-        out = (n_v >= 3)[:, None] & self._narrow(ay.abs(), bx.abs(), dx.abs(), torch.sign(bx * ay) == torch.sign(-ay * dx))
+        ay = (self.prev_y - self.back_y)[:, None]
         # at the first vertex's x the closing edge follows (down: a left turn), then the first edge
-        close = py - self.first_y[:, None]
+        close = self.prev_y[:, None] - self.first_y[:, None]
         wrap = self._narrow(dx.abs(), ay.abs(), close, ay > 0) | \
             self._narrow(close, dx.abs(), self.first_edge[:, None], torch.ones_like(X, dtype=torch.bool))
-        return out | ((X == self.first_x[:, None]) & wrap)
+        return self._narrow_after(dx, torch.zeros_like(dx), n_v) | ((X == self.first_x[:, None]) & wrap)
 
     def _narrow_vertical(self, n_v):
-        """(B, y): a vertical edge to y would make the horizontal edge before it a narrow space."""
-        ax = (self.prev_x - self.back_x)[:, None]
-        by = (self.back_y - self.back2_y)[:, None]
+        """(B, y): a vertical edge to y would make the edge before it a narrow space."""
         dy = self.v[None] - self.prev_y[:, None]
-        return (n_v >= 3)[:, None] & self._narrow(ax.abs(), by.abs(), dy.abs(), torch.sign(-by * ax) == torch.sign(ax * dy))
+        return self._narrow_after(torch.zeros_like(dy), dy, n_v)
 
     def _steer(self, wants_end, remaining, n_v):
         steer = (remaining < 8) | (n_v >= self.steer_vertices)
@@ -573,7 +577,6 @@ class PlanState:
         # close the room: its interior is taken
         for r in ends_seg.nonzero().squeeze(1).tolist():
             self.free[r] &= ~self.close_interior[r]
-            self.free_t[r] = self.free[r].T
             self.counts[r, self.room_type[r]] += 1
             self.banned[r] = False
         self.n_rooms = self.n_rooms + ends_seg.long()
