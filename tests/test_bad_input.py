@@ -272,17 +272,13 @@ def test_sigint_leaves_valid_jsonl_and_resume_completes_it(tmp_path):
     out, ref = tmp_path / "g.jsonl", tmp_path / "ref.jsonl"
     cmd = [sys.executable, "-m", "ergoshort", "generate", "ce", "--prompts", str(prompts), "--batch-size", "4",
            "--decoding", "sample", "--seed", "3"]
-    proc = subprocess.Popen(cmd + ["--out", str(out)], stderr=subprocess.PIPE, text=True)
+    # as from a terminal: a run started in the background by a script inherits SIGINT ignored
+    proc = subprocess.Popen(cmd + ["--out", str(out)], stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while time.time() < deadline and (not out.exists() or out.read_text().count("\n") < 8):
         time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
-    for _ in range(12):           # under load a first SIGINT was seen to go unanswered: ask again
-        try:
-            proc.wait(timeout=5)
-            break
-        except subprocess.TimeoutExpired:
-            proc.send_signal(signal.SIGINT)
     err = proc.communicate(timeout=60)[1]
     assert proc.returncode == 130 and "Traceback" not in err and "--resume" in err
     lines = out.read_text().splitlines()
