@@ -334,6 +334,13 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
                 if float(acc.reduce(over, "max")) > 0:      # every process stops at the same step
                     log.write(json.dumps({"event": "time_limit", "step": step}) + "\n")
                     break
+        if step % cfg.eval_every and step > start and step < cfg.max_steps:
+            # stopped by the budget, a time limit or SIGTERM between evaluations: the saved model's
+            # own validation, so that runs of different lengths compare on their last weights
+            rec = {"step": step, **validate(acc.unwrap_model(model), objective, val_batches, acc.device)}
+            log.write(json.dumps(rec) + "\n")
+            for c in callbacks or []:
+                c.on_log(rec)
     finally:
         bar.close()
         _save_on_main(acc, run, model, opt, step, cfg)

@@ -180,6 +180,18 @@ def test_a_killed_and_resumed_run_ends_with_the_same_weights(smoke_data, tmp_pat
     assert len(losses_b) == 8                                      # no step lost, none repeated
 
 
+def test_a_run_stopped_by_its_time_limit_validates_the_weights_it_saves(smoke_data, tmp_path):
+    # stops after its first step, far from an evaluation step: the saved model still gets its own
+    # validation record, so that budgeted runs of different lengths compare on their last weights
+    run = tmp_path / "timed"
+    settings = {"max_steps": "50", "eval_every": "40", "max_minutes": "1e-9"}
+    train(make_config("smoke", settings, data=str(smoke_data), out=str(run)), progress=False)
+    recs = read_metrics(run)
+    stop = [r for r in recs if r.get("event") == "stop"][-1]["step"]
+    assert 0 < stop < 40
+    assert [r["step"] for r in recs if "val_ce" in r] == [stop]
+
+
 def test_foreign_and_truncated_checkpoints_are_clear_errors(tmp_path):
     with pytest.raises(CheckpointError, match="not a model folder"):
         load_model(tmp_path)
