@@ -45,8 +45,10 @@ from .plan import GRID, METRES_PER_UNIT, RoomType
 
 N = GRID
 # Raised whenever a rule changes what the constrained decoder writes: cached generations
-# (`experiment.generated`) are keyed by it.
-DECODER_VERSION = 2
+# (`experiment.generated`) are keyed by it. 2: rule 2d and the type ban; 3: a finished row takes
+# up the next prompt (`generate.REFILL_BATCHES`): the same plans under `constrained`, but the
+# random draws of `constrained-sample` and best of N come in another order, so they differ.
+DECODER_VERSION = 3
 # the narrow-space test of `metrics.narrow_spaces` in grid units: an edge shorter than this ...
 NARROW_EDGE = NARROW_PASSAGE_M / METRES_PER_UNIT
 NARROW_DEPTH = NARROW_DEPTH_M / METRES_PER_UNIT     # ... between two edges longer than this
@@ -323,6 +325,19 @@ class PlanState:
         self.v = torch.arange(N, device=device)
         self.closable = torch.zeros(B, dtype=torch.bool, device=device)
         self.close_interior: dict[int, torch.Tensor] = {}
+
+    # tensors shared by every row (the rest have one entry per row along their first dimension)
+    SHARED = ("prog_min", "prog_max", "min_area", "min_width", "ar", "v")
+
+    def replace_rows(self, rows: torch.Tensor, fresh: "PlanState") -> None:
+        """Start `rows` over as the rows of `fresh` (a state of len(rows) new prompts made with the
+        same sizes, programme and retries): a decoder that keeps its batch full hands a finished
+        row's place to the next prompt."""
+        for name, value in vars(fresh).items():
+            if isinstance(value, torch.Tensor) and name not in self.SHARED:
+                getattr(self, name)[rows] = value
+        for r in rows.tolist():
+            self.close_interior.pop(r, None)
 
     # --- what may come next ---------------------------------------------------------------
     def _cells_row(self, y):      # free cells of row y (B, x); rows outside the grid are not free

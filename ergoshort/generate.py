@@ -22,6 +22,9 @@ from .constraints import PlanState, Programme, RoomSizes
 from .plan import FloorPlan, Generated
 
 DECODINGS = ("greedy", "sample", "constrained", "constrained-sample")
+# Constrained decodings take the prompts of this many batches at a time and keep a batch's rows
+# busy: a row whose plan is finished starts the next prompt (docs/decoding.md, "Speed")
+REFILL_BATCHES = 4
 SELECTIONS = ("coverage-then-ergonomic",)
 
 def _sample(logits, temperature, top_p, gen):
@@ -76,6 +79,15 @@ class RowCache:
         self.col = self.start.clone()
         self.used = P
 
+    def refill(self, rows: torch.Tensor, prefill, start: torch.Tensor) -> None:
+        """Rows that take up new prompts: their prompts' keys and values (a left-padded prefill
+        of just those prompts) in the first columns, their own start column."""
+        for l, layer in enumerate(prefill.layers):
+            P = layer.keys.shape[2]
+            self.keys[l][rows, :, :P] = layer.keys
+            self.values[l][rows, :, :P] = layer.values
+        self.start[rows] = start
+
     def point(self, length: torch.Tensor) -> torch.Tensor:
         """Before a step: each row's next token goes to column start + length - 1. Returns the
         4-D attention mask (B, 1, 1, columns in use) of the columns each row may see."""
@@ -103,9 +115,11 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
                  temperature: float = 1.0, top_p: float = 0.9, seed: int = 0,
                  boundaries: list | None = None, sizes: RoomSizes | None = None, max_retries: int = 8,
                  stats: dict | None = None, programme: Programme | str | None = None,
-                 kept: list | None = None) -> list[list[int]]:
+                 kept: list | None = None, width: int | None = None) -> list[list[int]]:
     """Continue each prompt (token ids) until EOS or max_len; one batch, left-padded.
-    `stats` (a dict), if given, receives per-row `rolled_back` counts for constrained decoding."""
+    `stats` (a dict), if given, receives per-row `rolled_back` counts for constrained decoding.
+    Constrained decodings with `width`: at most that many rows in flight, a finished row taken
+    over by the next prompt (greedy and sample decoding always run the prompts as one batch)."""
     if decoding not in DECODINGS:
         raise ValueError(f"decoding must be one of {', '.join(DECODINGS)}, got {decoding!r}")
     if isinstance(programme, str):
@@ -119,7 +133,7 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
             raise ValueError("constrained decoding needs boundary + door prompts (ending with the door, "
                              "or with the kept rooms given in `kept`)")
         return _constrained_ids(model, prompts, boundaries, decoding == "constrained-sample", max_len,
-                                temperature, top_p, seed, sizes, max_retries, stats, programme, kept)
+                                temperature, top_p, seed, sizes, max_retries, stats, programme, kept, width)
     dev = next(model.parameters()).device
     B = len(prompts)
     ids, mask, xy, vx, pos, run = _left_padded(prompts, dev)
@@ -146,24 +160,43 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
 
 
 def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, top_p, seed, sizes,
-                     max_retries, stats, programme=None, kept=None):
+                     max_retries, stats, programme=None, kept=None, width=None):
+    """Constrained decoding of all `prompts` with at most `width` rows in flight: when rows
+    finish, the next prompts take their places (their prompts run through the model, their
+    decoding state starts afresh, their cache rows are written over), so that a batch does not
+    wait, mostly empty, for its slowest plan."""
     dev = next(model.parameters()).device
-    B = len(prompts)
-    ids, mask, xy, vx, pos, run = _left_padded(prompts, dev)
+    n_all = len(prompts)
+    W = min(width or n_all, n_all)
+    sizes = sizes or RoomSizes.load()
     gen = torch.Generator(device=dev).manual_seed(seed)
-    state = PlanState(boundaries, dev, sizes, max_retries, programme=programme, kept=kept)
-    out = model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos, use_cache=True)
-    seqs = [list(p) for p in prompts]
-    lengths = torch.tensor([len(p) for p in prompts], device=dev)
-    P = ids.shape[1]
-    cache = RowCache(out.cache, P - lengths, P - int(lengths.min()) + max_len)
+
+    def begin(idx):      # the prompts `idx` through the model, and their fresh decoding state
+        ids, mask, xy, vx, pos, run = _left_padded([prompts[i] for i in idx], dev)
+        st = PlanState([boundaries[i] for i in idx], dev, sizes, max_retries, programme=programme,
+                       kept=[kept[i] for i in idx] if kept else None)
+        out = model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos, use_cache=True)
+        lens = torch.tensor([len(prompts[i]) for i in idx], device=dev)
+        return st, out, ids.shape[1] - lens, run, lens
+
+    slot = list(range(W))                             # the prompt each row is decoding
+    state, out, start, run, lengths = begin(slot)
+    nxt = W                                           # the next prompt to start
+    seqs = [list(prompts[i]) for i in slot]
+    results: list = [None] * n_all
+    rolled = [0] * n_all
+    widest = max(len(p) for p in prompts) - min(len(p) for p in prompts)
+    cache = RowCache(out.cache, start, widest + max_len)
     logits = out.logits[:, -1].float()
     room_logits = logits.clone()                      # the logits that chose each row's current room
     room_len = lengths.clone()                        # sequence length before that room
-    finished = torch.zeros(B, dtype=torch.bool, device=dev)
-    cap = 3 * max_len                                 # iterations, discarded tokens included
-    for it in range(cap):
-        left = torch.minimum(max_len - lengths, torch.full_like(lengths, cap - it))
+    finished = torch.zeros(W, dtype=torch.bool, device=dev)
+    harvested = torch.zeros(W, dtype=torch.bool, device=dev)   # finished, its plan collected
+    it = torch.zeros(W, dtype=torch.long, device=dev)          # iterations of each row, discarded tokens included
+    cap = 3 * max_len
+    batch_refill = max(1, W // 8)                     # start prompts in groups: one model call each
+    while True:
+        left = torch.minimum(max_len - lengths, cap - it)
         top = logits.argmax(-1)
         wants_end = (top == tk.EOS) | tk.is_room_type(top)
         ok, stuck = state.allowed(left, wants_end)
@@ -179,7 +212,7 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
                     retry[(rows == r).nonzero().squeeze(1)] = keep
                 lengths[in_room] = room_len[in_room]
                 run[in_room] = 0
-                left = torch.minimum(max_len - lengths, torch.full_like(lengths, cap - it))
+                left = torch.minimum(max_len - lengths, cap - it)
                 wants_end = wants_end.clone()
                 wants_end[in_room] = False
                 ok, stuck_again = state.allowed(left, wants_end)
@@ -195,15 +228,33 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
         room_logits[new_room] = logits[new_room]
         state.update(tok)
         lengths, finished = _append(seqs, tok, lengths, finished, max_len)
-        if bool(finished.all()):
+        it += 1
+        finished |= it >= cap
+        for r in (finished & ~harvested).nonzero().squeeze(1).tolist():
+            results[slot[r]], rolled[slot[r]] = seqs[r], int(state.rolled_back[r])
+        harvested |= finished
+        if bool(harvested.all()) and nxt == n_all:
             break
         run = torch.where(tk.is_coord(tok), run + 1, 0)
         room_len = torch.where(new_room, lengths - 1, room_len)
         _, raw = _step(model, tok, run, cache.point(lengths), lengths - 1, cache)
         logits = raw.float()
+        free_rows = harvested.nonzero().squeeze(1)
+        if nxt < n_all and (len(free_rows) >= min(batch_refill, n_all - nxt)):
+            rows = free_rows[:n_all - nxt]
+            idx = list(range(nxt, nxt + len(rows)))
+            nxt += len(rows)
+            fresh, out, start, run_new, lens = begin(idx)
+            state.replace_rows(rows, fresh)
+            cache.refill(rows, out.cache, start)
+            for r, i in zip(rows.tolist(), idx):
+                seqs[r], slot[r] = list(prompts[i]), i
+            lengths[rows], room_len[rows], run[rows], it[rows] = lens, lens, run_new, 0
+            finished[rows] = harvested[rows] = False
+            logits[rows] = room_logits[rows] = out.logits[:, -1].float()
     if stats is not None:
-        stats["rolled_back"] = state.rolled_back.tolist()
-    return seqs
+        stats["rolled_back"] = rolled
+    return results
 
 
 def select_best(records: Sequence[Generated], rule: str = "coverage-then-ergonomic",
@@ -301,13 +352,15 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
     else:
         work = [(f"scratch-{i}", None) for i in range(n)]
     per_batch = max(1, batch_size // samples)      # whole prompts in a batch
+    # constrained decodings keep batch_size rows in flight over REFILL_BATCHES batches' prompts
+    per_chunk = per_batch * (REFILL_BATCHES if decoding.startswith("constrained") else 1)
     rolled: list[int] = []
     desc = f"generating ({decoding}{f', best of {samples}' if samples > 1 else ''})"
     bar = tqdm(total=len(work), desc=desc, disable=not progress, unit="plan")
     bar.update(sum(pid in skip for pid, _ in work))
     try:
-        for b in range(0, len(work), per_batch):
-            chunk = [(pid, p) for pid, p in work[b:b + per_batch] if pid not in skip]
+        for b in range(0, len(work), per_chunk):
+            chunk = [(pid, p) for pid, p in work[b:b + per_chunk] if pid not in skip]
             if not chunk:
                 continue
             records: dict[int, Generated] = {}
@@ -325,7 +378,8 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
                 extra = {"kept": [it[3] for it in items]} if keep_rooms else {}
                 seqs = generate_ids(model, [it[1] for it in items], decoding,
                                     boundaries=[it[2] for it in items] if prompts is not None else None,
-                                    seed=seed + b * samples, stats=batch_stats, **extra, **kw)
+                                    seed=seed + b * samples, stats=batch_stats, width=per_batch * samples,
+                                    **extra, **kw)
                 rolled += batch_stats.get("rolled_back", [])
                 drawn = [tk.try_decode(s, chunk[it[0]][0]) for it, s in zip(items, seqs)]
                 for k in range(0, len(drawn), samples):

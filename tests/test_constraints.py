@@ -205,6 +205,34 @@ def test_untrained_model_gives_only_valid_overlap_free_plans_on_real_prompts(rea
     _untrained_valid_and_overlap_free(real_plans[:64])
 
 
+def _refilled_like_one_batch(prompts, width):
+    """Constrained decoding with `width` rows in flight (finished rows take up the next prompts)
+    gives each prompt the sequence, and the rollbacks, that one batch of all of them gives."""
+    torch.manual_seed(0)
+    m = build_model(MODEL_PRESETS["smoke"]).eval()
+    ids = [tk.encode_ids(p, rooms=False, eos=False) for p in prompts]
+    bounds = [list(p.boundary) for p in prompts]
+    one, refilled = {}, {}
+    whole = generate_ids(m, ids, "constrained", boundaries=bounds, stats=one)
+    calls = []
+    m.register_forward_pre_hook(lambda mod, args, kw: calls.append(kw["input_ids"].shape), with_kwargs=True)
+    parts = generate_ids(m, ids, "constrained", boundaries=bounds, stats=refilled, width=width)
+    assert sum(shape[1] > 1 for shape in calls) > 1           # prompts were started more than once
+    assert max(shape[0] for shape in calls) <= width
+    assert parts == whole and refilled["rolled_back"] == one["rolled_back"]
+    assert sum(one["rolled_back"]) > 0                         # rows were rolled back on the way
+
+
+def test_rows_that_finish_take_up_the_next_prompts():
+    rng = random.Random(5)
+    _refilled_like_one_batch([guillotine_plan(rng, 4, f"r{i}") for i in range(9)] + [l_shaped_plan()], 3)
+
+
+@pytest.mark.rplan
+def test_rows_that_finish_take_up_the_next_real_prompts(real_plans):
+    _refilled_like_one_batch(real_plans[:24], 8)
+
+
 def test_best_of_n_prefers_coverage_then_lower_cost():
     b = rect(0, 0, 100, 100)
     door = FrontDoor((0, 10), (0, 20))
