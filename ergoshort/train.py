@@ -287,7 +287,11 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
     except ValueError:       # not in the main thread (e.g. a notebook worker)
         old_handler = None
     t0 = time.time()
-    bar = tqdm(total=cfg.max_steps, initial=start, desc=f"train {cfg.objective}", disable=not (progress and acc.is_main_process))
+    # a budgeted run counts its budget's seconds (its step count is not known ahead), others steps
+    timed = bool(cfg.budget_minutes)
+    bar = tqdm(total=round(60 * cfg.budget_minutes) if timed else cfg.max_steps, initial=0 if timed else start,
+               unit="s" if timed else "it", desc=f"train {cfg.objective}" + (" (budget)" if timed else ""),
+               disable=not (progress and acc.is_main_process))
     step = start
     model.train()
     try:
@@ -313,12 +317,12 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
                 acc.clip_grad_norm_(model.parameters(), cfg.grad_clip)
             opt.step()
             step += 1
-            bar.update(1)
+            bar.update(min(int(time.time() - t0), bar.total) - bar.n if timed else 1)
             if step % cfg.log_every == 0 or step == cfg.max_steps:
                 rec = {"step": step, "lr": lr, "elapsed_s": round(time.time() - t0, 1), **out.logs()}
                 log.write(json.dumps(rec) + "\n")
                 log.flush()
-                bar.set_postfix(ce=f"{rec['ce']:.3f}", le=f"{rec['le']:.2f}")
+                bar.set_postfix(step=step, ce=f"{rec['ce']:.3f}", le=f"{rec['le']:.2f}")
                 for c in callbacks or []:
                     c.on_log(rec)
             if step % cfg.eval_every == 0 or step == cfg.max_steps:
