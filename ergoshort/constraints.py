@@ -325,6 +325,7 @@ class PlanState:
         self.v = torch.arange(N, device=device)
         self.closable = torch.zeros(B, dtype=torch.bool, device=device)
         self.close_interior: dict[int, torch.Tensor] = {}
+        self._starts: dict[int, torch.Tensor] = {}    # start points of rows whose next token is the start's y
 
     # tensors shared by every row (the rest have one entry per row along their first dimension)
     SHARED = ("prog_min", "prog_max", "min_area", "min_width", "ar", "v")
@@ -338,6 +339,7 @@ class PlanState:
                 getattr(self, name)[rows] = value
         for r in rows.tolist():
             self.close_interior.pop(r, None)
+            self._starts.pop(r, None)
 
     # --- what may come next ---------------------------------------------------------------
     def _cells_row(self, y):      # free cells of row y (B, x); rows outside the grid are not free
@@ -549,10 +551,14 @@ class PlanState:
         ok[:, tk.EOS] = eos
 
         cx = torch.zeros(B, N, dtype=torch.bool, device=dev)
+        prev_starts, self._starts = self._starts, {}
         budget = remaining >= 4                                  # a vertex and the close still fit
         if start_x.any():
             r = start_x.nonzero().squeeze(1)
-            cx[r] = self.start_points(r).any(1)
+            sp = self.start_points(r)
+            cx[r] = sp.any(1)
+            # kept for the y that follows: nothing the x changes is in them
+            self._starts = {row: sp[i] for i, row in enumerate(r.tolist())}
         if horiz_x.any():
             h = self._prefer(self.horizontal_targets() & (horiz_x & budget)[:, None], ~self._narrow_horizontal(n_v))
             at_first = self.v[None] == self.first_x[:, None]
@@ -566,7 +572,9 @@ class PlanState:
         cy = torch.zeros(B, N, dtype=torch.bool, device=dev)
         if start_y.any():
             r = start_y.nonzero().squeeze(1)
-            cy[r] = self.start_points(r)[torch.arange(len(r), device=dev), :, self.pending_x[r]]
+            cached = [prev_starts.get(row) for row in r.tolist()]
+            sp = torch.stack(cached) if all(c is not None for c in cached) else self.start_points(r)
+            cy[r] = sp[torch.arange(len(r), device=dev), :, self.pending_x[r]]
         if horiz_y.any():
             cy |= horiz_y[:, None] & (self.v[None] == self.prev_y[:, None])
         if vert_y.any():
