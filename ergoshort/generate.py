@@ -23,7 +23,7 @@ from .plan import FloorPlan, Generated
 
 DECODINGS = ("greedy", "sample", "constrained", "constrained-sample")
 # Constrained decodings take the prompts of this many batches at a time and keep a batch's rows
-# busy: a row whose plan is finished starts the next prompt (docs/decoding.md, "Speed")
+# busy: a row whose plan is finished starts the next prompt (docs/decoding.md, "Keeping the batch busy")
 REFILL_BATCHES = 4
 SELECTIONS = ("coverage-then-ergonomic",)
 
