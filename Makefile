@@ -69,7 +69,7 @@ $(DATA)/manifest.json: | setup
 	  exit 2; fi
 	$(PY) -m data_prep rplan --source "$(ERGOSHORT_RPLAN)" --out $(DATA) --workers $(JOBS)
 
-# The shipped models: both `cpu` runs one after the other (47 + 61 min on 2 cores), then exported.
+# The shipped models: both `cpu` runs one after the other (10,827 steps each: 47 + 61 min on 2 cores), then exported.
 train-cpu: setup
 	@for obj in ce ergo; do \
 	  $(PY) -m ergoshort train --preset cpu --objective $$obj --data $(DATA) --out runs/cpu-$$obj --set threads=$(JOBS) \

@@ -36,7 +36,7 @@ class TrainConfig:
     model: ModelConfig = field(default_factory=ModelConfig)
     seed: int = 0
     batch_size: int = 32
-    max_steps: int = 7000
+    max_steps: int = 10_827
     max_minutes: float = 0.0         # stop (and save) after this long; 0 = no limit
     lr: float = 1e-3
     lr_min: float = 1e-5
@@ -64,8 +64,9 @@ class TrainConfig:
 TRAIN_PRESETS = {
     "smoke": dict(model=MODEL_PRESETS["smoke"], batch_size=8, max_steps=24, warmup=4, eval_every=12,
                   eval_plans=16, ckpt_every=12, log_every=4, limit_train=64, lr=3e-3),
-    # 7,000 steps x 32 plans (3.1 epochs of augmented plans): 47 (ce) / 61 (ergo) minutes on
-    # 2 cores, one run after the other (`make train-cpu`)
+    # 10,827 steps x 32 plans (4.8 epochs of augmented plans), length-bucketed: 47 (ce) / 61 (ergo)
+    # minutes on 2 cores, one run after the other (`make train-cpu`); 10,827 is where the shipped
+    # `ergo` run's 61-minute budget ended
     "cpu": dict(model=MODEL_PRESETS["cpu"]),     # TrainConfig's defaults
     "paper": dict(model=MODEL_PRESETS["paper"], batch_size=32, max_steps=150 * 159_000 // 32, lr=1e-5,
                   lr_min=1e-12, schedule="cyclic", cycles=3, warmup=0, eval_every=2000, eval_plans=1024,
