@@ -1,25 +1,39 @@
 """How often constrained decoding runs out of rollbacks, on the first N real test prompts:
-python benchmarks/stuck_rooms.py [N] [MODEL ...]   (default 128, ce ergo)
-Prints one JSON line per model: rooms rolled back per plan and the share of plans that used up
-their retries (and so ended at their last complete room), beside full coverage and the
-required-rooms share of the same plans."""
+python benchmarks/stuck_rooms.py [N] [MODEL ...] [--reserve] [--avoid-slivers] [--samples K] [--temperature T]
+(default 128 prompts of the test split, or --split valid; ce ergo; constrained). Prints one JSON line per model: rooms rolled back
+per drawn plan and the share of drawn plans that used up their retries (and so ended at their
+last complete room), beside full coverage, the required-rooms and no-narrow shares and the
+ergonomic cost of the kept plans. --reserve: a closing room leaves space for the required rooms a
+plan lacks (generate --reserve); --avoid-slivers: edges keep off walls that would leave a sliver
+beside them (rule 2e); --samples K: best of K constrained samples, drawn at --temperature (1.0)."""
+import argparse
 import json
-import sys
 
 from ergoshort.generate import generate
 from ergoshort.metrics import as_plans, evaluate
 from ergoshort.model import load_model
 from ergoshort.paths import read_split
 
-n = int(sys.argv[1]) if len(sys.argv) > 1 else 128
-models = sys.argv[2:] or ["ce", "ergo"]
+ap = argparse.ArgumentParser()
+ap.add_argument("n", nargs="?", type=int, default=128)
+ap.add_argument("models", nargs="*", default=["ce", "ergo"])
+ap.add_argument("--reserve", action="store_true")
+ap.add_argument("--avoid-slivers", action="store_true")
+ap.add_argument("--samples", type=int, default=1)
+ap.add_argument("--temperature", type=float, default=1.0)
+ap.add_argument("--split", default="test", choices=["valid", "test"])
+a = ap.parse_args()
 retries = 8                                    # generate's default max_retries
-prompts = read_split("test", limit=n)
-for name in models:
+prompts = read_split(a.split, limit=a.n)
+for name in a.models:
     stats: dict = {}
-    records = generate(load_model(name), prompts, decoding="constrained", stats=stats, progress=False)
+    records = generate(load_model(name), prompts, decoding="constrained", stats=stats, progress=False,
+                       samples=a.samples, temperature=a.temperature, reserve=a.reserve, avoid_slivers=a.avoid_slivers)
     rolled = stats["rolled_back"]
     t = evaluate(as_plans(records))
-    print(json.dumps({"model": name, "prompts": n, "rolled_back_per_plan": round(sum(rolled) / len(rolled), 2),
+    print(json.dumps({"model": name, "split": a.split, "prompts": a.n, "samples": a.samples, "temperature": a.temperature, "reserve": a.reserve,
+                      "avoid_slivers": a.avoid_slivers,
+                      "rolled_back_per_plan": round(sum(rolled) / len(rolled), 2),
                       "ran_out_of_retries_pct": round(100 * sum(k > retries for k in rolled) / len(rolled), 1),
-                      "fully_covered_pct": round(t.fully_covered, 1), "required_rooms_pct": round(t.required_rooms_pct, 1)}))
+                      "fully_covered_pct": round(t.fully_covered, 1), "required_rooms_pct": round(t.required_rooms_pct, 1),
+                      "no_narrow_pct": round(t.no_narrow_pct, 1), "ergonomic_cost_m": round(t.ergonomic_cost_m, 3)}))

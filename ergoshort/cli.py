@@ -182,8 +182,13 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
     p.add_argument("--programme-draws", type=non_negative_int, default=8,
                    help="samples drawn again for a prompt whose plan ended short of the programme; a prompt whose "
                         "draws all fall short gets a programme_unmet record, never a plan that breaks it")
+    p.add_argument("--reserve", action="store_true",
+                   help="constrained decodings: a room may not take the last place where a kitchen, a bathroom or a "
+                        "sleeping room the plan lacks would fit (more plans have all three, fewer cover the "
+                        "boundary; docs/decoding.md)")
     p.add_argument("--batch-size", type=positive_int, default=64)
-    p.add_argument("--temperature", type=positive_float, default=1.0)
+    p.add_argument("--temperature", type=positive_float, default=1.0,
+                   help="sampling temperature (best of N covers more at 0.7: docs/decoding.md)")
     p.add_argument("--top-p", type=probability, default=0.9)
     p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--device", type=device, default=None, help="cpu, cuda, cuda:N (default: cuda if present)")
@@ -193,9 +198,10 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
 
 
 def _check_programme(a) -> None:
-    if a.programme and not (a.decoding.startswith("constrained") or a.samples > 1):
-        raise UsageError("--programme is enforced by the constrained decoder: add --decoding constrained "
-                         "(or constrained-sample, or --samples N)")
+    for flag, given in (("--programme", a.programme), ("--reserve", a.reserve)):
+        if given and not (a.decoding.startswith("constrained") or a.samples > 1):
+            raise UsageError(f"{flag} is enforced by the constrained decoder: add --decoding constrained "
+                             "(or constrained-sample, or --samples N)")
 
 
 def _programme(text: str):
@@ -245,7 +251,7 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
                                        batch_size=a.batch_size, temperature=a.temperature, top_p=a.top_p,
                                        seed=a.seed, samples=a.samples, select=a.select, stats=stats, skip=done,
                                        programme=a.programme, programme_draws=a.programme_draws,
-                                       keep_rooms=keep_rooms):
+                                       keep_rooms=keep_rooms, reserve=a.reserve):
                 append_records(f, batch)
                 n += len(batch)
                 ok += sum(r.plan is not None for r in batch)

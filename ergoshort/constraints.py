@@ -40,7 +40,7 @@ import torch
 import torch.nn.functional as F
 
 from . import tokens as tk
-from .metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M
+from .metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M, REQUIRED
 from .plan import GRID, METRES_PER_UNIT, RoomType
 
 N = GRID
@@ -287,13 +287,25 @@ class PlanState:
 
     def __init__(self, boundaries: list, device, sizes: RoomSizes | None = None, max_retries: int = 8,
                  max_vertices: int = 40, gap: int | None = None, programme: Programme | None = None,
-                 kept: list | None = None):
+                 kept: list | None = None, reserve: bool = False, avoid_slivers: bool = False):
         B = len(boundaries)
         self.device = device
         prog = programme or Programme()
         self.prog_min = torch.tensor(prog.minimum, device=device)
         self.prog_max = torch.tensor([N * N if h is None else h for h in prog.maximum], device=device)
         self.has_minimum = bool(any(prog.minimum))
+        # rooms a closing room must leave space for (rows: groups of types, one room of any type
+        # meets a group): the programme's minimums, always; the required rooms (`reserve`), only
+        # where they still fit before the closing room, so a boundary too small for one is no trap
+        T = len(RoomType)
+        groups = [([t], n) for t, n in enumerate(prog.minimum) if n]
+        strict = len(groups)
+        groups += [([int(t) for t in g], 1) for g in REQUIRED] if reserve else []
+        self.groups = torch.zeros(len(groups), T, dtype=torch.long, device=device)
+        for i, (types, _) in enumerate(groups):
+            self.groups[i, types] = 1
+        self.group_min = torch.tensor([n for _, n in groups], dtype=torch.long, device=device)
+        self.group_strict = torch.arange(len(groups), device=device) < strict
         self.counts = torch.zeros(B, len(RoomType), dtype=torch.long, device=device)   # closed rooms per type
         self.sizes = sizes or RoomSizes.load()
         self.min_area = torch.tensor(self.sizes.min_area, device=device)
@@ -301,6 +313,7 @@ class PlanState:
         self.max_vertices = max_vertices
         self.steer_vertices = 12          # 90th percentile of real rooms' vertex counts: 10
         self.gap = self.sizes.smallest_width if gap is None else gap   # the narrowest leftover an edge may leave
+        self.avoid_slivers = avoid_slivers     # rule 2e: prefer edges that leave no sliver beside them
         self.free = torch.from_numpy(np.stack([boundary_cells(b) for b in boundaries])).to(device)
         self.visited = torch.zeros(B, N, N, dtype=torch.bool, device=device)
         self.forbidden = torch.zeros(B, N, N, dtype=torch.bool, device=device)   # start points rolled back
@@ -328,7 +341,7 @@ class PlanState:
         self._starts: dict[int, torch.Tensor] = {}    # start points of rows whose next token is the start's y
 
     # tensors shared by every row (the rest have one entry per row along their first dimension)
-    SHARED = ("prog_min", "prog_max", "min_area", "min_width", "ar", "v")
+    SHARED = ("prog_min", "prog_max", "min_area", "min_width", "ar", "v", "groups", "group_min", "group_strict")
 
     def replace_rows(self, rows: torch.Tensor, fresh: "PlanState") -> None:
         """Start `rows` over as the rows of `fresh` (a state of len(rows) new prompts made with the
@@ -398,6 +411,37 @@ class PlanState:
         left = F.pad(col_l, (1, 0))[:, :N] & ~self._pts_col(px - 1) & (px - 1 >= self.first_x)[:, None]
         return ok & (right | left)
 
+    def _short_run(self, line, start, step):
+        """(B, N): per position along lines of cells, whether the free run from line `start`
+        going `step` (+1 / -1) lines on is 1 to gap - 1 cells long, a wall or room beyond it: an
+        edge along line `start - step` there would leave a sliver on its outside (rule 2e)."""
+        alive = torch.ones(self.ar.shape[0], N, dtype=torch.bool, device=self.device)
+        count = torch.zeros(self.ar.shape[0], N, dtype=torch.long, device=self.device)
+        for k in range(self.gap):
+            alive = alive & line(start + k * step)
+            count += alive
+        return (count > 0) & (count < self.gap)
+
+    def _sliver_horizontal(self):
+        """(B, x): a horizontal edge to x would run beside a wall 1 to gap - 1 cells off its
+        outside (below when moving +x, above when moving -x)."""
+        px, py = self.prev_x, self.prev_y
+        X = self.v[None].expand(len(px), N)
+        pxe = px[:, None].expand_as(X)
+        below = _prefix(self._short_run(self._cells_row, py - 1, -1))
+        above = _prefix(self._short_run(self._cells_row, py, 1))
+        return ((X > pxe) & (_range_count(below, pxe, X) > 0)) | ((X < pxe) & (_range_count(above, X, pxe) > 0))
+
+    def _sliver_vertical(self):
+        """(B, y): a vertical edge to y would run beside a wall 1 to gap - 1 cells off its
+        outside (right when moving +y, left when moving -y)."""
+        px, py = self.prev_x, self.prev_y
+        Y = self.v[None].expand(len(py), N)
+        pye = py[:, None].expand_as(Y)
+        right = _prefix(self._short_run(self._cells_col, px, 1))
+        left = _prefix(self._short_run(self._cells_col, px - 1, -1))
+        return ((Y > pye) & (_range_count(right, pye, Y) > 0)) | ((Y < pye) & (_range_count(left, Y, pye) > 0))
+
     def start_points(self, rows: torch.Tensor) -> torch.Tensor:
         """(n, y, x) lattice points where the room of each row may start: a free square of half
         its type's minimum width up-right of it, and not a start that was rolled back."""
@@ -426,17 +470,22 @@ class PlanState:
         if ok.any():
             sel = ok.nonzero().squeeze(1)
             ok[sel] = holds_squares(interior[sel], self.min_width[t[sel]])
-        if self.has_minimum and ok.any():
-            # the programme's missing rooms must still fit in what this room leaves free
+        if len(self.group_min) and ok.any():
+            # the rooms still missing (programme, required rooms) must fit in what this room leaves free
             sel = ok.nonzero().squeeze(1)
             counts = self.counts[rows[sel]].clone()
             counts[torch.arange(len(sel), device=self.device), t[sel]] += 1
-            missing = counts < self.prog_min[None]
+            missing = (counts @ self.groups.T) < self.group_min[None]          # (n, groups)
             need = missing.any(1)
             if need.any():
-                s2 = sel[need]
-                fits = self.types_that_fit(self.free[rows[s2]] & ~interior[s2])
-                ok[s2] = ~(missing[need] & ~fits).any(1)
+                s2, missing = sel[need], missing[need]
+                after = (self.types_that_fit(self.free[rows[s2]] & ~interior[s2]).long() @ self.groups.T) > 0
+                binding = missing & self.group_strict[None]
+                soft = missing & ~self.group_strict[None]
+                if soft.any():
+                    before = (self.types_that_fit(self.free[rows[s2]]).long() @ self.groups.T) > 0
+                    binding |= soft & before
+                ok[s2] = ~(binding & ~after).any(1)
         for i, r in enumerate(rows.tolist()):
             if ok[i]:
                 self.close_interior[r] = interior[i]
@@ -561,11 +610,15 @@ class PlanState:
             self._starts = {row: sp[i] for i, row in enumerate(r.tolist())}
         if horiz_x.any():
             h = self._prefer(self.horizontal_targets() & (horiz_x & budget)[:, None], ~self._narrow_horizontal(n_v))
+            if self.avoid_slivers:
+                h = self._prefer(h, ~self._sliver_horizontal())
             at_first = self.v[None] == self.first_x[:, None]
             steer = self._steer(wants_end, remaining, n_v)
             prefer = steer[:, None] & (h & at_first).any(1, keepdim=True)
             cx |= torch.where(prefer, h & at_first, h)
         vt = self._prefer(self.vertical_targets(), ~self._narrow_vertical(n_v)) if (vert_x | vert_y).any() else None
+        if vt is not None and self.avoid_slivers:
+            vt = self._prefer(vt, ~self._sliver_vertical())
         if vert_x.any():
             # a vertical edge repeats the previous x; offered only where some y can follow
             cx |= (vert_x & vt.any(1) & budget)[:, None] & (self.v[None] == self.prev_x[:, None])

@@ -115,17 +115,22 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
                  temperature: float = 1.0, top_p: float = 0.9, seed: int = 0,
                  boundaries: list | None = None, sizes: RoomSizes | None = None, max_retries: int = 8,
                  stats: dict | None = None, programme: Programme | str | None = None,
-                 kept: list | None = None, width: int | None = None) -> list[list[int]]:
+                 kept: list | None = None, width: int | None = None, reserve: bool = False,
+                 avoid_slivers: bool = False) -> list[list[int]]:
     """Continue each prompt (token ids) until EOS or max_len; one batch, left-padded.
     `stats` (a dict), if given, receives per-row `rolled_back` counts for constrained decoding.
     Constrained decodings with `width`: at most that many rows in flight, a finished row taken
-    over by the next prompt (greedy and sample decoding always run the prompts as one batch)."""
+    over by the next prompt (greedy and sample decoding always run the prompts as one batch).
+    `reserve` (constrained decodings): a room may not close where it takes the last place for a
+    required room (kitchen, bathroom, sleeping room) the plan still lacks (off by default: it
+    costs coverage, docs/decoding.md). `avoid_slivers`: prefer edges that leave no gap narrower
+    than the smallest room beside them (rule 2e; off by default, measured in docs/decoding.md)."""
     if decoding not in DECODINGS:
         raise ValueError(f"decoding must be one of {', '.join(DECODINGS)}, got {decoding!r}")
     if isinstance(programme, str):
         programme = Programme.parse(programme)
-    if programme and not decoding.startswith("constrained"):
-        raise ValueError("a room programme is enforced by the constrained decoder: use constrained decoding")
+    if (programme or reserve) and not decoding.startswith("constrained"):
+        raise ValueError("a room programme and `reserve` are enforced by the constrained decoder: use constrained decoding")
     if decoding.startswith("constrained"):
         ends_ok = [len(p) >= tk.DOOR_TOKENS and (p[-tk.DOOR_TOKENS] == tk.DOOR or (kept and kept[i]))
                    for i, p in enumerate(prompts)]
@@ -133,7 +138,8 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
             raise ValueError("constrained decoding needs boundary + door prompts (ending with the door, "
                              "or with the kept rooms given in `kept`)")
         return _constrained_ids(model, prompts, boundaries, decoding == "constrained-sample", max_len,
-                                temperature, top_p, seed, sizes, max_retries, stats, programme, kept, width)
+                                temperature, top_p, seed, sizes, max_retries, stats, programme, kept, width,
+                                reserve, avoid_slivers)
     dev = next(model.parameters()).device
     B = len(prompts)
     ids, mask, xy, vx, pos, run = _left_padded(prompts, dev)
@@ -160,7 +166,8 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
 
 
 def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, top_p, seed, sizes,
-                     max_retries, stats, programme=None, kept=None, width=None):
+                     max_retries, stats, programme=None, kept=None, width=None, reserve=False,
+                     avoid_slivers=False):
     """Constrained decoding of all `prompts` with at most `width` rows in flight: when rows
     finish, the next prompts take their places (their prompts run through the model, their
     decoding state starts afresh, their cache rows are written over), so that a batch does not
@@ -174,7 +181,8 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
     def begin(idx):      # the prompts `idx` through the model, and their fresh decoding state
         ids, mask, xy, vx, pos, run = _left_padded([prompts[i] for i in idx], dev)
         st = PlanState([boundaries[i] for i in idx], dev, sizes, max_retries, programme=programme,
-                       kept=[kept[i] for i in idx] if kept else None)
+                       kept=[kept[i] for i in idx] if kept else None, reserve=reserve,
+                       avoid_slivers=avoid_slivers)
         out = model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos, use_cache=True)
         lens = torch.tensor([len(prompts[i]) for i in idx], device=dev)
         return st, out, ids.shape[1] - lens, run, lens

@@ -81,6 +81,8 @@ def plan_geometry(plans: Sequence[FloorPlan]) -> list[PlanGeometry]:
 NARROW_PASSAGE_M = 0.9      # a passage narrower than this between two corners that turn alike ...
 NARROW_DEPTH_M = 0.6        # ... whose neighbouring walls are longer than this is a narrow space
 SLEEPING = (RoomType.MASTER, RoomType.CHILD, RoomType.SECOND, RoomType.GUEST)
+# the rooms a plan needs, each group met by one room of any of its types
+REQUIRED = ((RoomType.KITCHEN,), (RoomType.BATHROOM,), SLEEPING)
 
 
 def narrow_spaces(polygon, passage_m: float = NARROW_PASSAGE_M, depth_m: float = NARROW_DEPTH_M) -> list[int]:
@@ -112,7 +114,7 @@ def narrow_spaces(polygon, passage_m: float = NARROW_PASSAGE_M, depth_m: float =
 def has_required_rooms(plan: FloorPlan) -> bool:
     """A kitchen, a bathroom and a sleeping room (master, child, second or guest)."""
     types = {r.type for r in plan.rooms}
-    return RoomType.KITCHEN in types and RoomType.BATHROOM in types and bool(types & set(SLEEPING))
+    return all(types & set(group) for group in REQUIRED)
 
 
 @dataclass

@@ -217,6 +217,7 @@ def test_strict_loading(tmp_path, capsys):
     (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--decoding", "constrained", "--programme", "sauna=1"],
      ["sauna"]),
     (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--programme", "bathroom=1"], ["--programme", "constrained"]),
+    (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--reserve"], ["--reserve", "constrained"]),
     (["complete", "{p}", "--keep", "sofa", "--out", "{o}"], ["sofa"]),
     (["complete", "{p}", "--keep", "9", "--out", "{o}"], ["--keep 9", "rooms"]),
     (["complete", "{p}", "--keep", "0", "--out", "{p}"], ["also an input"]),

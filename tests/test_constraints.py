@@ -293,6 +293,41 @@ def test_a_room_may_not_take_the_space_a_missing_room_needs():
     assert s.closable[0]
 
 
+def test_a_room_leaves_space_for_the_required_rooms_the_plan_lacks():
+    # kitchen 120 units wide: it never fits this boundary, so it binds nothing; the rest 10 wide
+    sizes = RoomSizes([100] * 13, [10, 10, 120] + [10] * 10)
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, gap=1, reserve=True)
+    feed(s, room(0, 0, 0, 100, 0, 100, 95, 0, 95))
+    assert not s.closable[0]                 # the living room would take the bathroom's last place
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, gap=1)
+    feed(s, room(0, 0, 0, 100, 0, 100, 95, 0, 95))
+    assert s.closable[0]
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, gap=1, reserve=True)
+    feed(s, room(0, 0, 0, 100, 0, 100, 80, 0, 80))
+    assert s.closable[0]                     # 20 units stay: a bathroom and a sleeping room fit
+    feed(s, room(3, 0, 80, 50, 80, 50, 100, 0, 100) + [tk.room_token(9)])
+    ok, _ = feed(s, [tk.coord_token(50), tk.coord_token(80), tk.coord_token(100), tk.coord_token(80),
+                     tk.coord_token(100), tk.coord_token(100), tk.coord_token(50)])
+    assert not s.closable[0]                 # a balcony over the last place of a sleeping room
+    s2 = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, gap=1, reserve=True)
+    feed(s2, room(0, 0, 0, 100, 0, 100, 80, 0, 80) + room(3, 0, 80, 50, 80, 50, 100, 0, 100)
+         + room(5, 50, 80, 100, 80, 100, 100, 50, 100))
+    assert s2.closable[0]                    # a child's room is a sleeping room: it may close there
+
+
+def test_an_edge_beside_a_wall_leaves_no_sliver_when_it_can():
+    sizes = RoomSizes([100] * 13, [10] * 13)                 # gap: 10
+    xs = {}
+    for avoid in (False, True):
+        s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, avoid_slivers=avoid)
+        feed(s, room(2, 0, 60, 30, 60, 30, 100, 0, 100))    # a kitchen in the top-left corner
+        ok, _ = feed(s, [tk.room_token(0)] + room(0, 0, 0, 40, 0, 40, 55)[1:])
+        xs[avoid] = set((ok[0, tk.COORD_BASE:].nonzero().flatten()).tolist())
+    # back to x = 0 along y = 55 the top edge would run 5 units under the kitchen: a sliver
+    assert 0 in xs[False] and 0 not in xs[True]
+    assert 30 in xs[True]                                    # stopping at the kitchen's corner leaves none
+
+
 def test_only_missing_types_start_while_a_minimum_is_unmet():
     from ergoshort.constraints import Programme
     sizes = RoomSizes([400] * 13, [10] * 13)

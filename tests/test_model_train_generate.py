@@ -237,5 +237,5 @@ def test_train_config_defaults_are_the_cpu_preset():
     used = shipped["train_config"]
     default = dataclasses.asdict(TrainConfig())
     # the shipped baseline was trained with the defaults, apart from the machine it ran on
-    machine = {"threads", "device"}
+    machine = {"threads", "device", "out"}     # where it ran, and its run folder
     assert {k: v for k, v in used.items() if k in default and k not in machine and v != default[k]} == {}
