@@ -5,11 +5,11 @@ per drawn plan and the share of drawn plans that used up their retries (and so e
 last complete room), beside full coverage, the required-rooms and no-narrow shares and the
 ergonomic cost of the kept plans. --reserve: a closing room leaves space for the required rooms a
 plan lacks (generate --reserve); --avoid-slivers: edges keep off walls that would leave a sliver
-beside them (rule 2e); --samples K: best of K constrained samples, drawn at --temperature (1.0)."""
+beside them (rule 2e); --samples K: best of K constrained samples, drawn at --temperature (default generate.BEST_OF_TEMPERATURE, 0.7)."""
 import argparse
 import json
 
-from ergoshort.generate import generate
+from ergoshort.generate import BEST_OF_TEMPERATURE, generate
 from ergoshort.metrics import as_plans, evaluate
 from ergoshort.model import load_model
 from ergoshort.paths import read_split
@@ -20,18 +20,19 @@ ap.add_argument("models", nargs="*", default=["ce", "ergo"])
 ap.add_argument("--reserve", action="store_true")
 ap.add_argument("--avoid-slivers", action="store_true")
 ap.add_argument("--samples", type=int, default=1)
-ap.add_argument("--temperature", type=float, default=1.0)
+ap.add_argument("--temperature", type=float, default=None)
 ap.add_argument("--split", default="test", choices=["valid", "test"])
 a = ap.parse_args()
+temperature = a.temperature if a.temperature is not None else (BEST_OF_TEMPERATURE if a.samples > 1 else 1.0)
 retries = 8                                    # generate's default max_retries
 prompts = read_split(a.split, limit=a.n)
 for name in a.models:
     stats: dict = {}
     records = generate(load_model(name), prompts, decoding="constrained", stats=stats, progress=False,
-                       samples=a.samples, temperature=a.temperature, reserve=a.reserve, avoid_slivers=a.avoid_slivers)
+                       samples=a.samples, temperature=temperature, reserve=a.reserve, avoid_slivers=a.avoid_slivers)
     rolled = stats["rolled_back"]
     t = evaluate(as_plans(records))
-    print(json.dumps({"model": name, "split": a.split, "prompts": a.n, "samples": a.samples, "temperature": a.temperature, "reserve": a.reserve,
+    print(json.dumps({"model": name, "split": a.split, "prompts": a.n, "samples": a.samples, "temperature": temperature, "reserve": a.reserve,
                       "avoid_slivers": a.avoid_slivers,
                       "rolled_back_per_plan": round(sum(rolled) / len(rolled), 2),
                       "ran_out_of_retries_pct": round(100 * sum(k > retries for k in rolled) / len(rolled), 1),

@@ -187,8 +187,8 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
                         "sleeping room the plan lacks would fit (more plans have all three, fewer cover the "
                         "boundary; docs/decoding.md)")
     p.add_argument("--batch-size", type=positive_int, default=64)
-    p.add_argument("--temperature", type=positive_float, default=1.0,
-                   help="sampling temperature (best of N covers more at 0.7: docs/decoding.md)")
+    p.add_argument("--temperature", type=positive_float, default=None,
+                   help="sampling temperature (default 1.0; best of N: 0.7, which covers more, docs/decoding.md)")
     p.add_argument("--top-p", type=probability, default=0.9)
     p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--device", type=device, default=None, help="cpu, cuda, cuda:N (default: cuda if present)")
@@ -248,10 +248,11 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
     with open(a.out, "a" if a.resume else "w", encoding="utf-8") as f:
         try:
             for batch in iter_generate(model, prompts, n=getattr(a, "n", 0), decoding=a.decoding,
-                                       batch_size=a.batch_size, temperature=a.temperature, top_p=a.top_p,
+                                       batch_size=a.batch_size, top_p=a.top_p,
                                        seed=a.seed, samples=a.samples, select=a.select, stats=stats, skip=done,
                                        programme=a.programme, programme_draws=a.programme_draws,
-                                       keep_rooms=keep_rooms, reserve=a.reserve):
+                                       keep_rooms=keep_rooms, reserve=a.reserve,
+                                       **({} if a.temperature is None else {"temperature": a.temperature})):
                 append_records(f, batch)
                 n += len(batch)
                 ok += sum(r.plan is not None for r in batch)

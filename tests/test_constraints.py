@@ -249,6 +249,18 @@ def test_best_of_n_prefers_coverage_then_lower_cost():
         select_best([half], "largest")
 
 
+def test_best_of_n_draws_at_its_own_temperature_unless_told():
+    from ergoshort.generate import BEST_OF_TEMPERATURE
+    torch.manual_seed(0)
+    m = build_model(MODEL_PRESETS["smoke"]).eval()
+    rng = random.Random(3)
+    prompts = [guillotine_plan(rng, 4, f"t{i}") for i in range(4)]
+    draw = lambda **kw: [r.to_dict() for r in generate(m, prompts, samples=2, progress=False, **kw)]  # noqa: E731
+    default = draw()
+    assert default == draw(temperature=BEST_OF_TEMPERATURE)
+    assert default != draw(temperature=1.0)
+
+
 def test_boundary_cells():
     m = boundary_cells(l_shaped_plan().boundary)
     assert m[20, 20] and m[59, 119] and not m[60, 119] and m[119, 79] and not m[119, 80]
