@@ -19,6 +19,7 @@ ap.add_argument("n", nargs="?", type=int, default=128)
 ap.add_argument("models", nargs="*", default=["ce", "ergo"])
 ap.add_argument("--reserve", action="store_true")
 ap.add_argument("--avoid-slivers", action="store_true")
+ap.add_argument("--required-first", action="store_true")
 ap.add_argument("--samples", type=int, default=1)
 ap.add_argument("--temperature", type=float, default=None)
 ap.add_argument("--split", default="test", choices=["valid", "test"])
@@ -29,11 +30,12 @@ prompts = read_split(a.split, limit=a.n)
 for name in a.models:
     stats: dict = {}
     records = generate(load_model(name), prompts, decoding="constrained", stats=stats, progress=False,
-                       samples=a.samples, temperature=temperature, reserve=a.reserve, avoid_slivers=a.avoid_slivers)
+                       samples=a.samples, temperature=temperature, reserve=a.reserve, avoid_slivers=a.avoid_slivers,
+                       required_first=a.required_first)
     rolled = stats["rolled_back"]
     t = evaluate(as_plans(records))
     print(json.dumps({"model": name, "split": a.split, "prompts": a.n, "samples": a.samples, "temperature": temperature, "reserve": a.reserve,
-                      "avoid_slivers": a.avoid_slivers,
+                      "avoid_slivers": a.avoid_slivers, "required_first": a.required_first,
                       "rolled_back_per_plan": round(sum(rolled) / len(rolled), 2),
                       "ran_out_of_retries_pct": round(100 * sum(k > retries for k in rolled) / len(rolled), 1),
                       "fully_covered_pct": round(t.fully_covered, 1), "required_rooms_pct": round(t.required_rooms_pct, 1),

@@ -186,6 +186,9 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
                    help="constrained decodings: a room may not take the last place where a kitchen, a bathroom or a "
                         "sleeping room the plan lacks would fit (more plans have all three, fewer cover the "
                         "boundary; docs/decoding.md)")
+    p.add_argument("--required-first", action="store_true",
+                   help="constrained decodings: while the plan lacks a kitchen, a bathroom or a sleeping room and "
+                        "one fits, the next room is one of them (more plans have all three; docs/decoding.md)")
     p.add_argument("--batch-size", type=positive_int, default=64)
     p.add_argument("--temperature", type=positive_float, default=None,
                    help="sampling temperature (default 1.0; best of N: 0.7, which covers more, docs/decoding.md)")
@@ -198,7 +201,7 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
 
 
 def _check_programme(a) -> None:
-    for flag, given in (("--programme", a.programme), ("--reserve", a.reserve)):
+    for flag, given in (("--programme", a.programme), ("--reserve", a.reserve), ("--required-first", a.required_first)):
         if given and not (a.decoding.startswith("constrained") or a.samples > 1):
             raise UsageError(f"{flag} is enforced by the constrained decoder: add --decoding constrained "
                              "(or constrained-sample, or --samples N)")
@@ -251,7 +254,7 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
                                        batch_size=a.batch_size, top_p=a.top_p,
                                        seed=a.seed, samples=a.samples, select=a.select, stats=stats, skip=done,
                                        programme=a.programme, programme_draws=a.programme_draws,
-                                       keep_rooms=keep_rooms, reserve=a.reserve,
+                                       keep_rooms=keep_rooms, reserve=a.reserve, required_first=a.required_first,
                                        **({} if a.temperature is None else {"temperature": a.temperature})):
                 append_records(f, batch)
                 n += len(batch)

@@ -287,7 +287,8 @@ class PlanState:
 
     def __init__(self, boundaries: list, device, sizes: RoomSizes | None = None, max_retries: int = 8,
                  max_vertices: int = 40, gap: int | None = None, programme: Programme | None = None,
-                 kept: list | None = None, reserve: bool = False, avoid_slivers: bool = False):
+                 kept: list | None = None, reserve: bool = False, avoid_slivers: bool = False,
+                 required_first: bool = False):
         B = len(boundaries)
         self.device = device
         prog = programme or Programme()
@@ -306,6 +307,15 @@ class PlanState:
             self.groups[i, types] = 1
         self.group_min = torch.tensor([n for _, n in groups], dtype=torch.long, device=device)
         self.group_strict = torch.arange(len(groups), device=device) < strict
+        # the required rooms' groups (rows), for `required_first`: while one is lacking and fits,
+        # a new room is of a lacking group's type, or the living room (the hub the model writes
+        # early, which the other rooms are placed around)
+        self.required = torch.zeros(len(REQUIRED), T, dtype=torch.long, device=device)
+        for i, g in enumerate(REQUIRED):
+            self.required[i, [int(t) for t in g]] = 1
+        self.hub = torch.zeros(T, dtype=torch.bool, device=device)
+        self.hub[int(RoomType.LIVING)] = True
+        self.required_first = required_first
         self.counts = torch.zeros(B, len(RoomType), dtype=torch.long, device=device)   # closed rooms per type
         self.sizes = sizes or RoomSizes.load()
         self.min_area = torch.tensor(self.sizes.min_area, device=device)
@@ -332,6 +342,10 @@ class PlanState:
                     self.counts[r, int(t)] += 1
                 self.n_rooms[r] = len(rooms or ())
         self.retries_left = torch.full((B,), max_retries, dtype=torch.long, device=device)
+        # rows that still keep space for the required rooms; one that uses up its retries so
+        # gives the reservation up and gets `fallback_retries` more (docs/decoding.md)
+        self.reserving = torch.full((B,), bool(reserve), dtype=torch.bool, device=device)
+        self.fallback_retries = max(1, max_retries // 2)
         self.rolled_back = z()
         self.done = torch.zeros(B, dtype=torch.bool, device=device)
         self.ar = torch.arange(B, device=device)
@@ -341,7 +355,8 @@ class PlanState:
         self._starts: dict[int, torch.Tensor] = {}    # start points of rows whose next token is the start's y
 
     # tensors shared by every row (the rest have one entry per row along their first dimension)
-    SHARED = ("prog_min", "prog_max", "min_area", "min_width", "ar", "v", "groups", "group_min", "group_strict")
+    SHARED = ("prog_min", "prog_max", "min_area", "min_width", "ar", "v", "groups", "group_min", "group_strict",
+              "required", "hub")
 
     def replace_rows(self, rows: torch.Tensor, fresh: "PlanState") -> None:
         """Start `rows` over as the rows of `fresh` (a state of len(rows) new prompts made with the
@@ -481,7 +496,7 @@ class PlanState:
                 s2, missing = sel[need], missing[need]
                 after = (self.types_that_fit(self.free[rows[s2]] & ~interior[s2]).long() @ self.groups.T) > 0
                 binding = missing & self.group_strict[None]
-                soft = missing & ~self.group_strict[None]
+                soft = missing & ~self.group_strict[None] & self.reserving[rows[s2], None]
                 if soft.any():
                     before = (self.types_that_fit(self.free[rows[s2]]).long() @ self.groups.T) > 0
                     binding |= soft & before
@@ -592,8 +607,13 @@ class PlanState:
                 # while a minimum is unmet and its type fits, only the missing types may start
                 missing = (counts < self.prog_min[None]) & fits
                 fits &= missing | ~missing.any(1, keepdim=True)
+            banned = self.banned[rows]
+            if self.required_first:
+                lacking = (counts @ self.required.T) < 1                   # (n, groups)
+                first = ((lacking.long() @ self.required) > 0) & fits & ~banned
+                fits = self._prefer(fits, first | (first.any(1, keepdim=True) & self.hub[None] & ~banned))
             # after a rollback, another type than the one that got stuck, where another may start
-            fits = self._prefer(fits, ~self.banned[rows])
+            fits = self._prefer(fits, ~banned)
             ok[rows, tk.ROOM_BASE:tk.COORD_BASE] = fits
             eos[rows] = ~fits.any(1)
         eos = eos & seg_end & ((self.n_rooms > 0) | self.closable)
@@ -721,6 +741,10 @@ class PlanState:
         self.rolled_back[rows] += 1
         self.banned[rows, self.room_type[rows]] = True
         self.retries_left[rows] -= 1
+        # out of retries while reserving: drop the reservation rather than the rest of the plan
+        fall = rows[(self.retries_left[rows] < 0) & self.reserving[rows]]
+        self.reserving[fall] = False
+        self.retries_left[fall] = self.fallback_retries
         return self.retries_left[rows] >= 0
 
 

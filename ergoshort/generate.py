@@ -120,7 +120,7 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
                  boundaries: list | None = None, sizes: RoomSizes | None = None, max_retries: int = 8,
                  stats: dict | None = None, programme: Programme | str | None = None,
                  kept: list | None = None, width: int | None = None, reserve: bool = False,
-                 avoid_slivers: bool = False) -> list[list[int]]:
+                 avoid_slivers: bool = False, required_first: bool = False) -> list[list[int]]:
     """Continue each prompt (token ids) until EOS or max_len; one batch, left-padded.
     `stats` (a dict), if given, receives per-row `rolled_back` counts for constrained decoding.
     Constrained decodings with `width`: at most that many rows in flight, a finished row taken
@@ -128,13 +128,16 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
     `reserve` (constrained decodings): a room may not close where it takes the last place for a
     required room (kitchen, bathroom, sleeping room) the plan still lacks (off by default: it
     costs coverage, docs/decoding.md). `avoid_slivers`: prefer edges that leave no gap narrower
-    than the smallest room beside them (rule 2e; off by default, measured in docs/decoding.md)."""
+    than the smallest room beside them (rule 2e; off by default, measured in docs/decoding.md).
+    `required_first`: while a plan lacks a required room and one fits, a new room is of a
+    lacking type (off by default: the ergonomic model loses its lead, docs/decoding.md)."""
     if decoding not in DECODINGS:
         raise ValueError(f"decoding must be one of {', '.join(DECODINGS)}, got {decoding!r}")
     if isinstance(programme, str):
         programme = Programme.parse(programme)
-    if (programme or reserve) and not decoding.startswith("constrained"):
-        raise ValueError("a room programme and `reserve` are enforced by the constrained decoder: use constrained decoding")
+    if (programme or reserve or required_first) and not decoding.startswith("constrained"):
+        raise ValueError("a room programme, `reserve` and `required_first` are enforced by the constrained decoder: "
+                         "use constrained decoding")
     if decoding.startswith("constrained"):
         ends_ok = [len(p) >= tk.DOOR_TOKENS and (p[-tk.DOOR_TOKENS] == tk.DOOR or (kept and kept[i]))
                    for i, p in enumerate(prompts)]
@@ -143,7 +146,7 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
                              "or with the kept rooms given in `kept`)")
         return _constrained_ids(model, prompts, boundaries, decoding == "constrained-sample", max_len,
                                 temperature, top_p, seed, sizes, max_retries, stats, programme, kept, width,
-                                reserve, avoid_slivers)
+                                reserve, avoid_slivers, required_first)
     dev = next(model.parameters()).device
     B = len(prompts)
     ids, mask, xy, vx, pos, run = _left_padded(prompts, dev)
@@ -171,7 +174,7 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
 
 def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, top_p, seed, sizes,
                      max_retries, stats, programme=None, kept=None, width=None, reserve=False,
-                     avoid_slivers=False):
+                     avoid_slivers=False, required_first=False):
     """Constrained decoding of all `prompts` with at most `width` rows in flight: when rows
     finish, the next prompts take their places (their prompts run through the model, their
     decoding state starts afresh, their cache rows are written over), so that a batch does not
@@ -186,7 +189,7 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
         ids, mask, xy, vx, pos, run = _left_padded([prompts[i] for i in idx], dev)
         st = PlanState([boundaries[i] for i in idx], dev, sizes, max_retries, programme=programme,
                        kept=[kept[i] for i in idx] if kept else None, reserve=reserve,
-                       avoid_slivers=avoid_slivers)
+                       avoid_slivers=avoid_slivers, required_first=required_first)
         out = model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos, use_cache=True)
         lens = torch.tensor([len(prompts[i]) for i in idx], device=dev)
         return st, out, ids.shape[1] - lens, run, lens

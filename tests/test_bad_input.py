@@ -218,6 +218,7 @@ def test_strict_loading(tmp_path, capsys):
      ["sauna"]),
     (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--programme", "bathroom=1"], ["--programme", "constrained"]),
     (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--reserve"], ["--reserve", "constrained"]),
+    (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--required-first"], ["--required-first", "constrained"]),
     (["complete", "{p}", "--keep", "sofa", "--out", "{o}"], ["sofa"]),
     (["complete", "{p}", "--keep", "9", "--out", "{o}"], ["--keep 9", "rooms"]),
     (["complete", "{p}", "--keep", "0", "--out", "{p}"], ["also an input"]),
