@@ -342,10 +342,6 @@ class PlanState:
                     self.counts[r, int(t)] += 1
                 self.n_rooms[r] = len(rooms or ())
         self.retries_left = torch.full((B,), max_retries, dtype=torch.long, device=device)
-        # rows that still keep space for the required rooms; one that uses up its retries so
-        # gives the reservation up and gets `fallback_retries` more (docs/decoding.md)
-        self.reserving = torch.full((B,), bool(reserve), dtype=torch.bool, device=device)
-        self.fallback_retries = max(1, max_retries // 2)
         self.rolled_back = z()
         self.done = torch.zeros(B, dtype=torch.bool, device=device)
         self.ar = torch.arange(B, device=device)
@@ -496,7 +492,7 @@ class PlanState:
                 s2, missing = sel[need], missing[need]
                 after = (self.types_that_fit(self.free[rows[s2]] & ~interior[s2]).long() @ self.groups.T) > 0
                 binding = missing & self.group_strict[None]
-                soft = missing & ~self.group_strict[None] & self.reserving[rows[s2], None]
+                soft = missing & ~self.group_strict[None]
                 if soft.any():
                     before = (self.types_that_fit(self.free[rows[s2]]).long() @ self.groups.T) > 0
                     binding |= soft & before
@@ -741,10 +737,6 @@ class PlanState:
         self.rolled_back[rows] += 1
         self.banned[rows, self.room_type[rows]] = True
         self.retries_left[rows] -= 1
-        # out of retries while reserving: drop the reservation rather than the rest of the plan
-        fall = rows[(self.retries_left[rows] < 0) & self.reserving[rows]]
-        self.reserving[fall] = False
-        self.retries_left[fall] = self.fallback_retries
         return self.retries_left[rows] >= 0
 
 

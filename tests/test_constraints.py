@@ -327,23 +327,6 @@ def test_a_room_leaves_space_for_the_required_rooms_the_plan_lacks():
     assert s2.closable[0]                    # a child's room is a sleeping room: it may close there
 
 
-def test_a_plan_out_of_retries_gives_up_the_reservation_not_the_plan():
-    sizes = RoomSizes([100] * 13, [10, 10, 120] + [10] * 10)
-    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, gap=1, reserve=True, max_retries=1)
-    # rooms that would leave two strips under 10 units: no place for a bathroom or a bedroom
-    attempt = lambda t, y: room(t, 0, y, 100, y, 100, 90 + y, 0, 90 + y)   # noqa: E731
-    for t, y, keeps in ((0, 5, True), (4, 8, True)):   # the last retry, then the fallback's first
-        feed(s, attempt(t, y))
-        assert not s.closable[0]
-        assert s.rollback(torch.tensor([0])).tolist() == [keeps]
-        assert bool(s.reserving[0]) == (t == 0)
-    assert int(s.retries_left[0]) == s.fallback_retries
-    feed(s, attempt(6, 2))
-    assert s.closable[0]                      # without the reservation the room may close
-    assert s.rollback(torch.tensor([0])).tolist() == [True]
-    assert s.rollback(torch.tensor([0])).tolist() == [False]   # the fallback's retries are the last
-
-
 def test_required_rooms_come_first_while_they_fit():
     from ergoshort.metrics import REQUIRED
     sizes = RoomSizes([100] * 13, [10] * 13)
