@@ -1,15 +1,16 @@
 """How often constrained decoding runs out of rollbacks, on the first N real test prompts:
-python benchmarks/stuck_rooms.py [N] [MODEL ...] [--reserve] [--avoid-slivers] [--samples K] [--temperature T]
+python benchmarks/stuck_rooms.py [N] [MODEL ...] [--[no-]reserve] [--[no-]required-first] [--avoid-slivers] [--samples K] [--temperature T]
 (default 128 prompts of the test split, or --split valid; ce ergo; constrained). Prints one JSON line per model: rooms rolled back
 per drawn plan and the share of drawn plans that used up their retries (and so ended at their
 last complete room), beside full coverage, the required-rooms and no-narrow shares and the
 ergonomic cost of the kept plans. --reserve: a closing room leaves space for the required rooms a
 plan lacks (generate --reserve); --avoid-slivers: edges keep off walls that would leave a sliver
-beside them (rule 2e); --samples K: best of K constrained samples, drawn at --temperature (default generate.BEST_OF_TEMPERATURE, 0.7)."""
+beside them (rule 2e); --samples K: best of K constrained samples, drawn with generate.BEST_OF's settings
+(temperature 0.7, --reserve, --required-first) unless given (--no-reserve, --no-required-first)."""
 import argparse
 import json
 
-from ergoshort.generate import BEST_OF_TEMPERATURE, generate
+from ergoshort.generate import BEST_OF, generate
 from ergoshort.metrics import as_plans, evaluate
 from ergoshort.model import load_model
 from ergoshort.paths import read_split
@@ -17,25 +18,26 @@ from ergoshort.paths import read_split
 ap = argparse.ArgumentParser()
 ap.add_argument("n", nargs="?", type=int, default=128)
 ap.add_argument("models", nargs="*", default=["ce", "ergo"])
-ap.add_argument("--reserve", action="store_true")
+ap.add_argument("--reserve", action=argparse.BooleanOptionalAction, default=None)
 ap.add_argument("--avoid-slivers", action="store_true")
-ap.add_argument("--required-first", action="store_true")
+ap.add_argument("--required-first", action=argparse.BooleanOptionalAction, default=None)
 ap.add_argument("--samples", type=int, default=1)
 ap.add_argument("--temperature", type=float, default=None)
 ap.add_argument("--split", default="test", choices=["valid", "test"])
 a = ap.parse_args()
-temperature = a.temperature if a.temperature is not None else (BEST_OF_TEMPERATURE if a.samples > 1 else 1.0)
 retries = 8                                    # generate's default max_retries
 prompts = read_split(a.split, limit=a.n)
+# unset options: generate's defaults (best of N: generate.BEST_OF; one draw: off, temperature 1.0)
+best = BEST_OF if a.samples > 1 else {"temperature": 1.0, "reserve": False, "required_first": False}
+opts = {k: best[k] if getattr(a, k) is None else getattr(a, k) for k in ("temperature", "reserve", "required_first")}
 for name in a.models:
     stats: dict = {}
     records = generate(load_model(name), prompts, decoding="constrained", stats=stats, progress=False,
-                       samples=a.samples, temperature=temperature, reserve=a.reserve, avoid_slivers=a.avoid_slivers,
-                       required_first=a.required_first)
+                       samples=a.samples, avoid_slivers=a.avoid_slivers, **opts)
     rolled = stats["rolled_back"]
     t = evaluate(as_plans(records))
-    print(json.dumps({"model": name, "split": a.split, "prompts": a.n, "samples": a.samples, "temperature": temperature, "reserve": a.reserve,
-                      "avoid_slivers": a.avoid_slivers, "required_first": a.required_first,
+    print(json.dumps({"model": name, "split": a.split, "prompts": a.n, "samples": a.samples, **opts,
+                      "avoid_slivers": a.avoid_slivers,
                       "rolled_back_per_plan": round(sum(rolled) / len(rolled), 2),
                       "ran_out_of_retries_pct": round(100 * sum(k > retries for k in rolled) / len(rolled), 1),
                       "fully_covered_pct": round(t.fully_covered, 1), "required_rooms_pct": round(t.required_rooms_pct, 1),

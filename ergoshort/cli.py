@@ -182,13 +182,14 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
     p.add_argument("--programme-draws", type=non_negative_int, default=8,
                    help="samples drawn again for a prompt whose plan ended short of the programme; a prompt whose "
                         "draws all fall short gets a programme_unmet record, never a plan that breaks it")
-    p.add_argument("--reserve", action="store_true",
+    p.add_argument("--reserve", action=argparse.BooleanOptionalAction, default=None,
                    help="constrained decodings: a room may not take the last place where a kitchen, a bathroom or a "
-                        "sleeping room the plan lacks would fit (more plans have all three, fewer cover the "
-                        "boundary; docs/decoding.md)")
-    p.add_argument("--required-first", action="store_true",
+                        "sleeping room the plan lacks would fit (default: on for best of N, off otherwise; "
+                        "docs/decoding.md)")
+    p.add_argument("--required-first", action=argparse.BooleanOptionalAction, default=None,
                    help="constrained decodings: while the plan lacks a kitchen, a bathroom or a sleeping room and "
-                        "one fits, the next room is one of them (more plans have all three; docs/decoding.md)")
+                        "one fits, the next room is one of them or the living room (default: on for best of N, "
+                        "off otherwise; docs/decoding.md)")
     p.add_argument("--batch-size", type=positive_int, default=64)
     p.add_argument("--temperature", type=positive_float, default=None,
                    help="sampling temperature (default 1.0; best of N: 0.7, which covers more, docs/decoding.md)")
@@ -254,8 +255,9 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
                                        batch_size=a.batch_size, top_p=a.top_p,
                                        seed=a.seed, samples=a.samples, select=a.select, stats=stats, skip=done,
                                        programme=a.programme, programme_draws=a.programme_draws,
-                                       keep_rooms=keep_rooms, reserve=a.reserve, required_first=a.required_first,
-                                       **({} if a.temperature is None else {"temperature": a.temperature})):
+                                       keep_rooms=keep_rooms,
+                                       **{k: v for k, v in (("temperature", a.temperature), ("reserve", a.reserve),
+                                                            ("required_first", a.required_first)) if v is not None}):
                 append_records(f, batch)
                 n += len(batch)
                 ok += sum(r.plan is not None for r in batch)

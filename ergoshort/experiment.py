@@ -30,8 +30,8 @@ def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "gr
     from .model import load_model, resolve
     folder = resolve(model_name)
     weights = (folder / "model.safetensors").stat()
-    from .generate import BEST_OF_TEMPERATURE
-    how = f"best{samples}-t{BEST_OF_TEMPERATURE}" if samples > 1 else decoding
+    from .generate import BEST_OF
+    how = f"best{samples}-" + "-".join(f"{k}{v}" for k, v in BEST_OF.items()) if samples > 1 else decoding
     if samples > 1 or decoding.startswith("constrained"):
         from .constraints import DECODER_VERSION
         how += f"-v{DECODER_VERSION}"          # a changed decoder does not reuse older files

@@ -26,10 +26,12 @@ DECODINGS = ("greedy", "sample", "constrained", "constrained-sample")
 # busy: a row whose plan is finished starts the next prompt (docs/decoding.md, "Keeping the batch busy")
 REFILL_BATCHES = 4
 SELECTIONS = ("coverage-then-ergonomic",)
-# Best of N draws at this temperature unless told otherwise: at 1.0 more than half the draws use
-# up their retries; on 64 validation prompts 0.7 covers the boundary fully in 82.8 / 84.4% of
-# plans (ce / ergo) against 62.5 / 57.8% at 1.0 (docs/decoding.md, "Best of N")
-BEST_OF_TEMPERATURE = 0.7
+# Best of N's draws, each setting unless told otherwise (docs/decoding.md, "Best of N"): at
+# temperature 1.0 more than half the draws use up their retries (0.7: 76.5 / 74.5% of plans fully
+# covered on 200 validation prompts); the required rooms first and kept space for (`required_first`,
+# `reserve`), which cost a single draw coverage, and which the selection of the best draw pays for
+BEST_OF = {"temperature": 0.7, "required_first": True, "reserve": True}
+BEST_OF_TEMPERATURE = BEST_OF["temperature"]
 
 def _sample(logits, temperature, top_p, gen):
     probs = torch.softmax(logits / max(temperature, 1e-6), -1)
@@ -357,7 +359,8 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
         if select not in SELECTIONS:
             raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {select!r}")
         decoding = "constrained-sample"
-        kw.setdefault("temperature", BEST_OF_TEMPERATURE)
+        for k, v in BEST_OF.items():
+            kw.setdefault(k, v)
     if decoding.startswith("constrained") and prompts is None:
         raise ValueError("constrained decoding needs prompts (boundary + door)")
     programme = kw.get("programme")
@@ -446,7 +449,7 @@ def generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0, deco
     """A `Generated` (the plan, or the error when a sequence does not parse or a prompt cannot be
     decoded, see `prompt_problem`) for each prompt plan (its boundary and door), or `n` whole
     plans from nothing. With `samples` > 1, each prompt is drawn `samples` times under
-    `constrained-sample` (at `BEST_OF_TEMPERATURE` unless `temperature=` is given) and
+    `constrained-sample` (with the settings of `BEST_OF` where they are not given) and
     `select_best` keeps one.
     `stats`, if given, collects `rolled_back` (rooms rolled back per plan, constrained decodings)."""
     return [r for batch in iter_generate(model, prompts, n, decoding, batch_size, progress, samples, select, seed,

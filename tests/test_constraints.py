@@ -249,16 +249,17 @@ def test_best_of_n_prefers_coverage_then_lower_cost():
         select_best([half], "largest")
 
 
-def test_best_of_n_draws_at_its_own_temperature_unless_told():
-    from ergoshort.generate import BEST_OF_TEMPERATURE
+def test_best_of_n_draws_with_its_own_settings_unless_told():
+    from ergoshort.generate import BEST_OF
     torch.manual_seed(0)
     m = build_model(MODEL_PRESETS["smoke"]).eval()
     rng = random.Random(3)
     prompts = [guillotine_plan(rng, 4, f"t{i}") for i in range(4)]
     draw = lambda **kw: [r.to_dict() for r in generate(m, prompts, samples=2, progress=False, **kw)]  # noqa: E731
     default = draw()
-    assert default == draw(temperature=BEST_OF_TEMPERATURE)
+    assert default == draw(**BEST_OF)
     assert default != draw(temperature=1.0)
+    assert default != draw(required_first=False, reserve=False)
 
 
 def test_boundary_cells():
