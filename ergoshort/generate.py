@@ -31,7 +31,6 @@ SELECTIONS = ("coverage-then-ergonomic",)
 # covered on 200 validation prompts); the required rooms first and kept space for (`required_first`,
 # `reserve`), which cost a single draw coverage, and which the selection of the best draw pays for
 BEST_OF = {"temperature": 0.7, "required_first": True, "reserve": True}
-BEST_OF_TEMPERATURE = BEST_OF["temperature"]
 
 def _sample(logits, temperature, top_p, gen):
     probs = torch.softmax(logits / max(temperature, 1e-6), -1)
