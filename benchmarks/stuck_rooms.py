@@ -10,7 +10,7 @@ beside them (rule 2e); --samples K: best of K constrained samples, drawn with ge
 import argparse
 import json
 
-from ergoshort.generate import BEST_OF, generate
+from ergoshort.generate import BEST_OF, CONSTRAINED, generate
 from ergoshort.metrics import as_plans, evaluate
 from ergoshort.model import load_model
 from ergoshort.paths import read_split
@@ -21,6 +21,7 @@ ap.add_argument("models", nargs="*", default=["ce", "ergo"])
 ap.add_argument("--reserve", action=argparse.BooleanOptionalAction, default=None)
 ap.add_argument("--avoid-slivers", action="store_true")
 ap.add_argument("--required-first", action=argparse.BooleanOptionalAction, default=None)
+ap.add_argument("--backtrack", type=int, default=None)
 ap.add_argument("--samples", type=int, default=1)
 ap.add_argument("--temperature", type=float, default=None)
 ap.add_argument("--split", default="test", choices=["valid", "test"])
@@ -28,8 +29,9 @@ a = ap.parse_args()
 retries = 8                                    # generate's default max_retries
 prompts = read_split(a.split, limit=a.n)
 # unset options: generate's defaults (best of N: generate.BEST_OF; one draw: off, temperature 1.0)
-best = BEST_OF if a.samples > 1 else {"temperature": 1.0, "reserve": False, "required_first": False}
-opts = {k: best[k] if getattr(a, k) is None else getattr(a, k) for k in ("temperature", "reserve", "required_first")}
+best = {**CONSTRAINED, **(BEST_OF if a.samples > 1 else {"temperature": 1.0})}
+opts = {k: best.get(k, False) if getattr(a, k) is None else getattr(a, k)
+        for k in ("temperature", "reserve", "required_first", "backtrack")}
 for name in a.models:
     stats: dict = {}
     records = generate(load_model(name), prompts, decoding="constrained", stats=stats, progress=False,
@@ -39,6 +41,7 @@ for name in a.models:
     print(json.dumps({"model": name, "split": a.split, "prompts": a.n, "samples": a.samples, **opts,
                       "avoid_slivers": a.avoid_slivers,
                       "rolled_back_per_plan": round(sum(rolled) / len(rolled), 2),
+                      "given_back_per_plan": round(sum(stats["given_back"]) / len(rolled), 3),
                       "ran_out_of_retries_pct": round(100 * sum(k > retries for k in rolled) / len(rolled), 1),
                       "fully_covered_pct": round(t.fully_covered, 1), "required_rooms_pct": round(t.required_rooms_pct, 1),
                       "no_narrow_pct": round(t.no_narrow_pct, 1), "ergonomic_cost_m": round(t.ergonomic_cost_m, 3)}))

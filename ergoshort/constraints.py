@@ -288,7 +288,7 @@ class PlanState:
     def __init__(self, boundaries: list, device, sizes: RoomSizes | None = None, max_retries: int = 8,
                  max_vertices: int = 40, gap: int | None = None, programme: Programme | None = None,
                  kept: list | None = None, reserve: bool = False, avoid_slivers: bool = False,
-                 required_first: bool = False):
+                 required_first: bool = False, backtrack: int = 0):
         B = len(boundaries)
         self.device = device
         prog = programme or Programme()
@@ -316,6 +316,14 @@ class PlanState:
         self.hub = torch.zeros(T, dtype=torch.bool, device=device)
         self.hub[int(RoomType.LIVING)] = True
         self.required_first = required_first
+        # `backtrack`: rooms a plan may give back (in all) when it would end lacking a required
+        # room; a row that gave rooms back writes its lacking rooms first (`give_back`)
+        self.backtrack_left = torch.full((B,), backtrack, dtype=torch.long, device=device)
+        self.lacking_first = torch.zeros(B, dtype=torch.bool, device=device)
+        self.given_back = torch.zeros(B, dtype=torch.long, device=device)
+        self.history: list[list] = [[] for _ in range(B)]    # (interior, type, serial) of each room closed so far
+        self.tried: list[set] = [set() for _ in range(B)]    # the rooms (serials) gone back to before
+        self.serial = 0
         self.counts = torch.zeros(B, len(RoomType), dtype=torch.long, device=device)   # closed rooms per type
         self.sizes = sizes or RoomSizes.load()
         self.min_area = torch.tensor(self.sizes.min_area, device=device)
@@ -342,6 +350,8 @@ class PlanState:
                     self.counts[r, int(t)] += 1
                 self.n_rooms[r] = len(rooms or ())
         self.retries_left = torch.full((B,), max_retries, dtype=torch.long, device=device)
+        # the best plan a row had before it gave rooms back: (required groups met, covered cells)
+        self.best_kept = [(-1, -1)] * B
         self.rolled_back = z()
         self.done = torch.zeros(B, dtype=torch.bool, device=device)
         self.ar = torch.arange(B, device=device)
@@ -361,9 +371,11 @@ class PlanState:
         for name, value in vars(fresh).items():
             if isinstance(value, torch.Tensor) and name not in self.SHARED:
                 getattr(self, name)[rows] = value
-        for r in rows.tolist():
+        for i, r in enumerate(rows.tolist()):
             self.close_interior.pop(r, None)
             self._starts.pop(r, None)
+            self.history[r], self.tried[r] = fresh.history[i], fresh.tried[i]
+            self.best_kept[r] = fresh.best_kept[i]
 
     # --- what may come next ---------------------------------------------------------------
     def _cells_row(self, y):      # free cells of row y (B, x); rows outside the grid are not free
@@ -507,15 +519,29 @@ class PlanState:
         area in all, and a free square of its minimum width. The end rule is that none fits."""
         area = free.flatten(1).sum(1)
         out = area[:, None] >= self.min_area[None]
-        todo = torch.arange(free.shape[0], device=free.device)
-        for w in sorted(self.min_width.unique().tolist(), reverse=True):
-            cols = (self.min_width == w).nonzero().squeeze(1)
-            held = holds_square(free[todo], int(w))
-            out[todo[~held][:, None], cols[None]] = False
-            todo = todo[~held]          # a row that holds a w-square holds every smaller one
+        widths = sorted(self.min_width.unique().tolist())
+        # a row that holds the widest square holds every smaller one; the others grow their
+        # squares through the widths in turn (one round of shifts per width, mostly), and
+        # drop out at the first they do not hold, and so hold no wider one
+        todo = (~holds_square(free, widths[-1])).nonzero().squeeze(1)
+        e, size = free[todo], 1
+        for w in widths[:-1]:
             if todo.numel() == 0:
                 break
+            while size < w:
+                t = min(size, w - size)
+                e = e & _shifted(e, t, 0) & _shifted(e, 0, t) & _shifted(e, t, t)
+                size += t
+            held = e.flatten(1).any(1)
+            out[todo[~held][:, None], (self.min_width >= w).nonzero().squeeze(1)[None]] = False
+            todo, e = todo[held], e[held]
+        out[todo[:, None], (self.min_width == widths[-1]).nonzero().squeeze(1)[None]] = False
         return out
+
+    def _lacking_types(self, counts: torch.Tensor) -> torch.Tensor:
+        """(n, room types): the types of the required groups that `counts` (n, types) lack."""
+        lacking = (counts @ self.required.T) < 1                   # (n, groups)
+        return (lacking.long() @ self.required) > 0
 
     @staticmethod
     def _prefer(ok, better):
@@ -604,10 +630,12 @@ class PlanState:
                 missing = (counts < self.prog_min[None]) & fits
                 fits &= missing | ~missing.any(1, keepdim=True)
             banned = self.banned[rows]
-            if self.required_first:
-                lacking = (counts @ self.required.T) < 1                   # (n, groups)
-                first = ((lacking.long() @ self.required) > 0) & fits & ~banned
-                fits = self._prefer(fits, first | (first.any(1, keepdim=True) & self.hub[None] & ~banned))
+            forced = self.lacking_first[rows]
+            if self.required_first or bool(forced.any()):
+                first = self._lacking_types(counts) & fits & ~banned
+                # the living room may come first too, except in a row that gave rooms back for them
+                hub = first.any(1, keepdim=True) & self.hub[None] & ~banned & ~forced[:, None]
+                fits = torch.where((forced | self.required_first)[:, None], self._prefer(fits, first | hub), fits)
             # after a rollback, another type than the one that got stuck, where another may start
             fits = self._prefer(fits, ~banned)
             ok[rows, tk.ROOM_BASE:tk.COORD_BASE] = fits
@@ -671,6 +699,8 @@ class PlanState:
             self.free[r] &= ~self.close_interior[r]
             self.counts[r, self.room_type[r]] += 1
             self.banned[r] = False
+            self.history[r].append((self.close_interior[r], int(self.room_type[r]), self.serial))
+            self.serial += 1
         self.n_rooms = self.n_rooms + ends_seg.long()
         val = (tok - tk.COORD_BASE).clamp(0, N - 1)
         x_step = is_coord & (self.n_coord % 2 == 0)
@@ -720,6 +750,84 @@ class PlanState:
         self.room_type = torch.where(is_room, tok - tk.ROOM_BASE, self.room_type)
         self.in_room = (self.in_room | is_room) & ~(tok == tk.EOS)
         self.done = self.done | (tok == tk.EOS) | (tok == tk.PAD)
+
+    def score(self, r: int) -> tuple[int, int]:
+        """Row r's plan as it would end now (the room being written closing, where it can):
+        (required groups met, cells covered). Giving rooms back may not leave a plan worse."""
+        counts, taken = self.counts[r].clone(), ~self.free[r]
+        if self.in_room[r] and r in self.close_interior:
+            counts[self.room_type[r]] += 1
+            taken = taken | self.close_interior[r]
+        return int(((counts @ self.required.T) > 0).sum()), int(taken.sum())
+
+    def give_back(self, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Rows about to end (their next token is EOS) that would lack a required room: drop
+        their last rooms -- the room being written counts as one -- as few as free a place where
+        each required group they would then lack has a type that fits, at most the rooms the row may still give back; that row then
+        writes its lacking rooms first. Returns the rooms each row gave back (0: it ends as it is),
+        and the rows whose plan, as it would have ended, is the best they have had (the caller
+        keeps it, and ends with it where what follows is worse: `score`)."""
+        depth = torch.zeros(len(rows), dtype=torch.long, device=self.device)
+        best = torch.zeros(len(rows), dtype=torch.bool, device=self.device)
+        for i, r in enumerate(rows.tolist()):
+            counts = self.counts[r].clone()
+            current = bool(self.in_room[r])
+            if current:
+                counts[self.room_type[r]] += 1          # EOS would close it
+            if not self._lacking_types(counts[None])[0].any():
+                continue
+            free, hist = self.free[r].clone(), self.history[r]
+            if current:
+                counts[self.room_type[r]] -= 1
+            for d in range(1, int(self.backtrack_left[r]) + 1):
+                j = d - current                          # closed rooms dropped
+                if j > len(hist):
+                    break
+                if j >= 1:
+                    interior, t, _ = hist[-j]
+                    free |= interior
+                    counts[t] -= 1
+                # not back to where the row went back to before (it would write the same again),
+                # and every group it would lack has a type that fits in what is free
+                if (hist[-j - 1][2] if j < len(hist) else -1) in self.tried[r]:
+                    continue
+                fits = self.types_that_fit(free[None]).long() @ self.required.T      # (1, groups)
+                lacking = (counts[None] @ self.required.T) < 1
+                if bool((fits > 0)[lacking].all()):
+                    depth[i] = d
+                    break
+        for i, (r, d) in enumerate(zip(rows.tolist(), depth.tolist())):
+            if d == 0:
+                continue
+            now = self.score(r)
+            if now > self.best_kept[r]:
+                self.best_kept[r], best[i] = now, True
+            last = int(self.room_type[r]) if self.in_room[r] else self.history[r][-1][1]
+            self.tried[r].add(self.history[r][-1 - (d - bool(self.in_room[r]))][2]
+                              if d - bool(self.in_room[r]) < len(self.history[r]) else -1)
+            if self.in_room[r]:
+                d_closed = d - 1
+                self.visited[r] = False
+                self.winding[r] = 0
+                self.in_room[r] = False
+                self.n_coord[r] = 0
+            else:
+                d_closed = d
+            for _ in range(d_closed):
+                interior, t, _ = self.history[r].pop()
+                self.free[r] |= interior
+                self.counts[r, t] -= 1
+                self.n_rooms[r] -= 1
+            # the last room given back comes back later, not next (a greedy decoder would write
+            # it again, the same), where another lacking type can come first
+            self.banned[r] = False
+            lacking = self._lacking_types(self.counts[r][None])[0]
+            if lacking.sum() > int(lacking[last]):
+                self.banned[r, last] = True
+            self.lacking_first[r] = True
+            self.backtrack_left[r] -= d
+            self.given_back[r] += d
+        return depth, best
 
     def rollback(self, rows: torch.Tensor) -> torch.Tensor:
         """Drop the room being written in `rows` (back to the end of the previous room) and

@@ -31,6 +31,8 @@ SELECTIONS = ("coverage-then-ergonomic",)
 # covered on 200 validation prompts); the required rooms first and kept space for (`required_first`,
 # `reserve`), which cost a single draw coverage, and which the selection of the best draw pays for
 BEST_OF = {"temperature": 0.7, "required_first": True, "reserve": True}
+# Every constrained decoding's settings unless told otherwise
+CONSTRAINED = {"backtrack": 12}
 
 def _sample(logits, temperature, top_p, gen):
     probs = torch.softmax(logits / max(temperature, 1e-6), -1)
@@ -121,7 +123,7 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
                  boundaries: list | None = None, sizes: RoomSizes | None = None, max_retries: int = 8,
                  stats: dict | None = None, programme: Programme | str | None = None,
                  kept: list | None = None, width: int | None = None, reserve: bool = False,
-                 avoid_slivers: bool = False, required_first: bool = False) -> list[list[int]]:
+                 avoid_slivers: bool = False, required_first: bool = False, backtrack: int = 0) -> list[list[int]]:
     """Continue each prompt (token ids) until EOS or max_len; one batch, left-padded.
     `stats` (a dict), if given, receives per-row `rolled_back` counts for constrained decoding.
     Constrained decodings with `width`: at most that many rows in flight, a finished row taken
@@ -147,7 +149,7 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
                              "or with the kept rooms given in `kept`)")
         return _constrained_ids(model, prompts, boundaries, decoding == "constrained-sample", max_len,
                                 temperature, top_p, seed, sizes, max_retries, stats, programme, kept, width,
-                                reserve, avoid_slivers, required_first)
+                                reserve, avoid_slivers, required_first, backtrack)
     dev = next(model.parameters()).device
     B = len(prompts)
     ids, mask, xy, vx, pos, run = _left_padded(prompts, dev)
@@ -175,7 +177,7 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
 
 def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, top_p, seed, sizes,
                      max_retries, stats, programme=None, kept=None, width=None, reserve=False,
-                     avoid_slivers=False, required_first=False):
+                     avoid_slivers=False, required_first=False, backtrack=0):
     """Constrained decoding of all `prompts` with at most `width` rows in flight: when rows
     finish, the next prompts take their places (their prompts run through the model, their
     decoding state starts afresh, their cache rows are written over), so that a batch does not
@@ -190,7 +192,7 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
         ids, mask, xy, vx, pos, run = _left_padded([prompts[i] for i in idx], dev)
         st = PlanState([boundaries[i] for i in idx], dev, sizes, max_retries, programme=programme,
                        kept=[kept[i] for i in idx] if kept else None, reserve=reserve,
-                       avoid_slivers=avoid_slivers, required_first=required_first)
+                       avoid_slivers=avoid_slivers, required_first=required_first, backtrack=backtrack)
         out = model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos, use_cache=True)
         lens = torch.tensor([len(prompts[i]) for i in idx], device=dev)
         return st, out, ids.shape[1] - lens, run, lens
@@ -201,6 +203,9 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
     seqs = [list(prompts[i]) for i in slot]
     results: list = [None] * n_all
     rolled = [0] * n_all
+    given = [0] * n_all
+    marks: list[list] = [[] for _ in slot]            # per row, (length before, logits that chose it) of each room
+    kept_plan: list = [None] * W                      # per row, its best plan before it gave rooms back
     widest = max(len(p) for p in prompts) - min(len(p) for p in prompts)
     cache = RowCache(out.cache, start, widest + max_len)
     logits = out.logits[:, -1].float()
@@ -224,6 +229,7 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
                 retry_in = state.rollback(in_room)
                 for r, keep in zip(in_room.tolist(), retry_in.tolist()):
                     seqs[r] = seqs[r][:int(room_len[r])]     # the dropped room's columns get written over
+                    marks[r].pop()
                     logits[r] = room_logits[r]
                     retry[(rows == r).nonzero().squeeze(1)] = keep
                 lengths[in_room] = room_len[in_room]
@@ -240,14 +246,21 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
         masked = logits.masked_fill(~ok, float("-inf"))
         tok = _sample(masked, temperature, top_p, gen) if sample else masked.argmax(-1)
         tok = torch.where(finished, torch.full_like(tok, tk.PAD), tok)
+        if backtrack:
+            tok = _give_back(state, tok, logits, lengths, run, seqs, marks, kept_plan, max_len, cap - it,
+                             wants_end, sample, temperature, top_p, gen)
         new_room = tk.is_room_type(tok)
         room_logits[new_room] = logits[new_room]
         state.update(tok)
         lengths, finished = _append(seqs, tok, lengths, finished, max_len)
+        for r in new_room.nonzero().squeeze(1).tolist():
+            marks[r].append((int(lengths[r]) - 1, logits[r].clone()))
         it += 1
         finished |= it >= cap
         for r in (finished & ~harvested).nonzero().squeeze(1).tolist():
-            results[slot[r]], rolled[slot[r]] = seqs[r], int(state.rolled_back[r])
+            better = kept_plan[r] is not None and state.best_kept[r] > state.score(r)
+            results[slot[r]], rolled[slot[r]] = kept_plan[r] if better else seqs[r], int(state.rolled_back[r])
+            given[slot[r]] = int(state.given_back[r])
         harvested |= finished
         if bool(harvested.all()) and nxt == n_all:
             break
@@ -264,13 +277,45 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
             state.replace_rows(rows, fresh)
             cache.refill(rows, out.cache, start)
             for r, i in zip(rows.tolist(), idx):
-                seqs[r], slot[r] = list(prompts[i]), i
+                seqs[r], slot[r], marks[r], kept_plan[r] = list(prompts[i]), i, [], None
             lengths[rows], room_len[rows], run[rows], it[rows] = lens, lens, run_new, 0
             finished[rows] = harvested[rows] = False
             logits[rows] = room_logits[rows] = out.logits[:, -1].float()
     if stats is not None:
         stats["rolled_back"] = rolled
+        stats["given_back"] = given
     return results
+
+
+def _give_back(state, tok, logits, lengths, run, seqs, marks, kept_plan, max_len, iters_left, wants_end, sample,
+               temperature, top_p, gen):
+    """Rows whose plan would end (EOS) lacking a required room give their last rooms back
+    (`PlanState.give_back`): their sequences, lengths and logits go back to before the first room
+    dropped, and they choose again (a lacking room, which now fits); a plan as it would have ended
+    is kept in `kept_plan` where it is the row's best so far. Returns the tokens."""
+    ending = (tok == tk.EOS).nonzero().squeeze(1)
+    if ending.numel() == 0:
+        return tok
+    depth, best = state.give_back(ending)
+    for r in ending[best].tolist():
+        kept_plan[r] = seqs[r] + [tk.EOS]
+    back = ending[depth > 0]
+    if back.numel() == 0:
+        return tok
+    for r, d in zip(back.tolist(), depth[depth > 0].tolist()):
+        for _ in range(d):
+            length, chose = marks[r].pop()
+        seqs[r] = seqs[r][:length]
+        lengths[r] = length
+        logits[r] = chose
+        run[r] = 0
+    wants_end = wants_end.clone()
+    wants_end[back] = False
+    ok, _ = state.allowed(torch.minimum(max_len - lengths, iters_left), wants_end)
+    masked = logits[back].masked_fill(~ok[back], float("-inf"))
+    tok = tok.clone()
+    tok[back] = _sample(masked, temperature, top_p, gen) if sample else masked.argmax(-1)
+    return tok
 
 
 def select_best(records: Sequence[Generated], rule: str = "coverage-then-ergonomic",
@@ -372,7 +417,11 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
     per_batch = max(1, batch_size // samples)      # whole prompts in a batch
     # constrained decodings keep batch_size rows in flight over REFILL_BATCHES batches' prompts
     per_chunk = per_batch * (REFILL_BATCHES if decoding.startswith("constrained") else 1)
+    if decoding.startswith("constrained"):
+        for k, v in CONSTRAINED.items():
+            kw.setdefault(k, v)
     rolled: list[int] = []
+    given: list[int] = []
     desc = f"generating ({decoding}{f', best of {samples}' if samples > 1 else ''})"
     bar = tqdm(total=len(work), desc=desc, disable=not progress, unit="plan")
     bar.update(sum(pid in skip for pid, _ in work))
@@ -399,6 +448,7 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
                                     seed=seed + b * samples, stats=batch_stats, width=per_batch * samples,
                                     **extra, **kw)
                 rolled += batch_stats.get("rolled_back", [])
+                given += batch_stats.get("given_back", [])
                 drawn = [tk.try_decode(s, chunk[it[0]][0]) for it, s in zip(items, seqs)]
                 for k in range(0, len(drawn), samples):
                     j = items[k][0]
@@ -412,6 +462,7 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
         bar.close()
         if stats is not None:
             stats["rolled_back"] = rolled
+            stats["given_back"] = given
 
 
 def _meets(plan: FloorPlan, programme: Programme) -> bool:
