@@ -1,12 +1,15 @@
 """How often constrained decoding runs out of rollbacks, on the first N real test prompts:
-python benchmarks/stuck_rooms.py [N] [MODEL ...] [--[no-]reserve] [--[no-]required-first] [--avoid-slivers] [--samples K] [--temperature T]
+python benchmarks/stuck_rooms.py [N] [MODEL ...] [--[no-]reserve] [--[no-]required-first] [--backtrack B] [--avoid-slivers]
+    [--samples K] [--temperature T]
 (default 128 prompts of the test split, or --split valid; ce ergo; constrained). Prints one JSON line per model: rooms rolled back
 per drawn plan and the share of drawn plans that used up their retries (and so ended at their
 last complete room), beside full coverage, the required-rooms and no-narrow shares and the
 ergonomic cost of the kept plans. --reserve: a closing room leaves space for the required rooms a
 plan lacks (generate --reserve); --avoid-slivers: edges keep off walls that would leave a sliver
 beside them (rule 2e); --samples K: best of K constrained samples, drawn with generate.BEST_OF's settings
-(temperature 0.7, --reserve, --required-first) unless given (--no-reserve, --no-required-first)."""
+(temperature 0.7, --reserve, --required-first, --backtrack 0) unless given (--no-reserve, --no-required-first);
+--backtrack B: rooms a plan that would end lacking a required room may give back (generate.CONSTRAINED: 24).
+Prints rooms given back per plan too."""
 import argparse
 import json
 

@@ -190,6 +190,10 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
                    help="constrained decodings: while the plan lacks a kitchen, a bathroom or a sleeping room and "
                         "one fits, the next room is one of them or the living room (default: on for best of N, "
                         "off otherwise; docs/decoding.md)")
+    p.add_argument("--backtrack", type=non_negative_int, default=None, metavar="N",
+                   help="constrained decodings: a plan that would end lacking a kitchen, a bathroom or a sleeping "
+                        "room gives up to N of its last rooms back and writes the lacking ones first (default: 24; "
+                        "best of N: 0; docs/decoding.md)")
     p.add_argument("--batch-size", type=positive_int, default=64)
     p.add_argument("--temperature", type=positive_float, default=None,
                    help="sampling temperature (default 1.0; best of N: 0.7, which covers more, docs/decoding.md)")
@@ -202,7 +206,8 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
 
 
 def _check_programme(a) -> None:
-    for flag, given in (("--programme", a.programme), ("--reserve", a.reserve), ("--required-first", a.required_first)):
+    for flag, given in (("--programme", a.programme), ("--reserve", a.reserve), ("--required-first", a.required_first),
+                        ("--backtrack", a.backtrack)):
         if given and not (a.decoding.startswith("constrained") or a.samples > 1):
             raise UsageError(f"{flag} is enforced by the constrained decoder: add --decoding constrained "
                              "(or constrained-sample, or --samples N)")
@@ -257,7 +262,8 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
                                        programme=a.programme, programme_draws=a.programme_draws,
                                        keep_rooms=keep_rooms,
                                        **{k: v for k, v in (("temperature", a.temperature), ("reserve", a.reserve),
-                                                            ("required_first", a.required_first)) if v is not None}):
+                                                            ("required_first", a.required_first),
+                                                            ("backtrack", a.backtrack)) if v is not None}):
                 append_records(f, batch)
                 n += len(batch)
                 ok += sum(r.plan is not None for r in batch)

@@ -47,8 +47,9 @@ N = GRID
 # Raised whenever a rule changes what the constrained decoder writes: cached generations
 # (`experiment.generated`) are keyed by it. 2: rule 2d and the type ban; 3: a finished row takes
 # up the next prompt (`generate.REFILL_BATCHES`): the same plans under `constrained`, but the
-# random draws of `constrained-sample` and best of N come in another order, so they differ.
-DECODER_VERSION = 3
+# random draws of `constrained-sample` and best of N come in another order, so they differ;
+# 4: a plan that would end lacking a required room gives rooms back (`generate.CONSTRAINED`).
+DECODER_VERSION = 4
 # the narrow-space test of `metrics.narrow_spaces` in grid units: an edge shorter than this ...
 NARROW_EDGE = NARROW_PASSAGE_M / METRES_PER_UNIT
 NARROW_DEPTH = NARROW_DEPTH_M / METRES_PER_UNIT     # ... between two edges longer than this
@@ -333,6 +334,7 @@ class PlanState:
         self.gap = self.sizes.smallest_width if gap is None else gap   # the narrowest leftover an edge may leave
         self.avoid_slivers = avoid_slivers     # rule 2e: prefer edges that leave no sliver beside them
         self.free = torch.from_numpy(np.stack([boundary_cells(b) for b in boundaries])).to(device)
+        self.area = self.free.flatten(1).sum(1)          # the boundary's cells
         self.visited = torch.zeros(B, N, N, dtype=torch.bool, device=device)
         self.forbidden = torch.zeros(B, N, N, dtype=torch.bool, device=device)   # start points rolled back
         self.winding = torch.zeros(B, N, N, dtype=torch.int16, device=device)
@@ -359,6 +361,7 @@ class PlanState:
         self.closable = torch.zeros(B, dtype=torch.bool, device=device)
         self.close_interior: dict[int, torch.Tensor] = {}
         self._starts: dict[int, torch.Tensor] = {}    # start points of rows whose next token is the start's y
+        self._fit_before: dict[int, torch.Tensor] = {}   # `_groups_fit_before`, per row
 
     # tensors shared by every row (the rest have one entry per row along their first dimension)
     SHARED = ("prog_min", "prog_max", "min_area", "min_width", "ar", "v", "groups", "group_min", "group_strict",
@@ -374,6 +377,7 @@ class PlanState:
         for i, r in enumerate(rows.tolist()):
             self.close_interior.pop(r, None)
             self._starts.pop(r, None)
+            self._fit_before.pop(r, None)
             self.history[r], self.tried[r] = fresh.history[i], fresh.tried[i]
             self.best_kept[r] = fresh.best_kept[i]
 
@@ -506,13 +510,22 @@ class PlanState:
                 binding = missing & self.group_strict[None]
                 soft = missing & ~self.group_strict[None]
                 if soft.any():
-                    before = (self.types_that_fit(self.free[rows[s2]]).long() @ self.groups.T) > 0
-                    binding |= soft & before
+                    binding |= soft & self._groups_fit_before(rows[s2])
                 ok[s2] = ~(binding & ~after).any(1)
         for i, r in enumerate(rows.tolist()):
             if ok[i]:
                 self.close_interior[r] = interior[i]
         return ok
+
+    def _groups_fit_before(self, rows: torch.Tensor) -> torch.Tensor:
+        """(n, groups): the groups with a type that fits in what `rows` have free before the room
+        they are closing; kept per row until its free cells change (a room closes or is given back)."""
+        todo = [r for r in rows.tolist() if r not in self._fit_before]
+        if todo:
+            idx = torch.tensor(todo, device=self.device)
+            fit = (self.types_that_fit(self.free[idx]).long() @ self.groups.T) > 0
+            self._fit_before.update(zip(todo, fit))
+        return torch.stack([self._fit_before[r] for r in rows.tolist()])
 
     def types_that_fit(self, free: torch.Tensor) -> torch.Tensor:
         """(n, room types): free cells (n, y, x) hold a room of the type: at least its minimum
@@ -585,6 +598,43 @@ class PlanState:
         steer = (remaining < 8) | (n_v >= self.steer_vertices)
         return steer if wants_end is None else steer | wants_end
 
+    def _room_types(self, rows: torch.Tensor, remaining: torch.Tensor) -> torch.Tensor:
+        """(n, room types): the types a new room in `rows` may have, the room they are closing
+        (where `allowed` found it closable) counted: those that fit in what stays free, while
+        the context holds a room (type token, 4 vertices, EOS), within the programme, with the
+        preferences (lacking required rooms first, not a type just rolled back)."""
+        free = self.free[rows].clone()
+        counts = self.counts[rows].clone()
+        for i, r in enumerate(rows.tolist()):
+            if r in self.close_interior:                 # the room closing now: its cells and its count
+                free[i] &= ~self.close_interior[r]
+                counts[i, self.room_type[r]] += 1
+        fits = self.types_that_fit(free) & (remaining[rows] >= 10)[:, None]
+        fits &= counts < self.prog_max[None]             # a type that is used up is masked
+        if self.has_minimum:
+            # while a minimum is unmet and its type fits, only the missing types may start
+            missing = (counts < self.prog_min[None]) & fits
+            fits &= missing | ~missing.any(1, keepdim=True)
+        banned = self.banned[rows]
+        forced = self.lacking_first[rows]
+        if self.required_first or bool(forced.any()):
+            first = self._lacking_types(counts) & fits & ~banned
+            # the living room may come first too, except in a row that gave rooms back for them
+            hub = first.any(1, keepdim=True) & self.hub[None] & ~banned & ~forced[:, None]
+            fits = torch.where((forced | self.required_first)[:, None], self._prefer(fits, first | hub), fits)
+        # after a rollback, another type than the one that got stuck, where another may start
+        return self._prefer(fits, ~banned)
+
+    def between_rooms(self, rows: torch.Tensor, remaining: torch.Tensor) -> torch.Tensor:
+        """(n, V) next-token mask of `rows`, which stand between rooms (the room they were
+        writing rolled back or given back): a room type that fits, else EOS. The same as
+        `allowed` gives them, without working out every other row again."""
+        ok = torch.zeros(len(rows), tk.VOCAB_SIZE, dtype=torch.bool, device=self.device)
+        fits = self._room_types(rows, remaining)
+        ok[:, tk.ROOM_BASE:tk.COORD_BASE] = fits
+        ok[:, tk.EOS] = ~fits.any(1) & (self.n_rooms[rows] > 0)
+        return ok
+
     def allowed(self, remaining: torch.Tensor, wants_end: torch.Tensor | None = None):
         """(mask (B, V) of allowed tokens, stuck rows). `remaining`: tokens left before the
         context ends. `wants_end`: rows where the model's top token ends the room; there, a
@@ -611,33 +661,12 @@ class PlanState:
             self.closable[cand] = self._close_check(cand)
         between = live & ~self.in_room                          # after a rollback: ROOM or EOS
         seg_end = between | self.closable
-        room_fits = remaining >= 10                              # type token, 4 vertices, EOS
         # ROOM<t> only where a room of type t still fits in what stays free; EOS where none does
         # (the end rule), or where no further room fits in the context
         eos = torch.zeros(B, dtype=torch.bool, device=dev)
         rows = seg_end.nonzero().squeeze(1)
         if rows.numel():
-            free = self.free[rows].clone()
-            counts = self.counts[rows].clone()
-            for i, r in enumerate(rows.tolist()):
-                if r in self.close_interior:                 # the room closing now: its cells and its count
-                    free[i] &= ~self.close_interior[r]
-                    counts[i, self.room_type[r]] += 1
-            fits = self.types_that_fit(free) & room_fits[rows, None]
-            fits &= counts < self.prog_max[None]             # a type that is used up is masked
-            if self.has_minimum:
-                # while a minimum is unmet and its type fits, only the missing types may start
-                missing = (counts < self.prog_min[None]) & fits
-                fits &= missing | ~missing.any(1, keepdim=True)
-            banned = self.banned[rows]
-            forced = self.lacking_first[rows]
-            if self.required_first or bool(forced.any()):
-                first = self._lacking_types(counts) & fits & ~banned
-                # the living room may come first too, except in a row that gave rooms back for them
-                hub = first.any(1, keepdim=True) & self.hub[None] & ~banned & ~forced[:, None]
-                fits = torch.where((forced | self.required_first)[:, None], self._prefer(fits, first | hub), fits)
-            # after a rollback, another type than the one that got stuck, where another may start
-            fits = self._prefer(fits, ~banned)
+            fits = self._room_types(rows, remaining)
             ok[rows, tk.ROOM_BASE:tk.COORD_BASE] = fits
             eos[rows] = ~fits.any(1)
         eos = eos & seg_end & ((self.n_rooms > 0) | self.closable)
@@ -697,6 +726,7 @@ class PlanState:
         # close the room: its interior is taken
         for r in ends_seg.nonzero().squeeze(1).tolist():
             self.free[r] &= ~self.close_interior[r]
+            self._fit_before.pop(r, None)
             self.counts[r, self.room_type[r]] += 1
             self.banned[r] = False
             self.history[r].append((self.close_interior[r], int(self.room_type[r]), self.serial))
@@ -754,11 +784,11 @@ class PlanState:
     def score(self, r: int) -> tuple[int, int]:
         """Row r's plan as it would end now (the room being written closing, where it can):
         (required groups met, cells covered). Giving rooms back may not leave a plan worse."""
-        counts, taken = self.counts[r].clone(), ~self.free[r]
+        counts, free = self.counts[r].clone(), self.free[r]
         if self.in_room[r] and r in self.close_interior:
             counts[self.room_type[r]] += 1
-            taken = taken | self.close_interior[r]
-        return int(((counts @ self.required.T) > 0).sum()), int(taken.sum())
+            free = free & ~self.close_interior[r]
+        return int(((counts @ self.required.T) > 0).sum()), int(self.area[r] - free.sum())
 
     def give_back(self, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Rows about to end (their next token is EOS) that would lack a required room: drop
@@ -807,12 +837,10 @@ class PlanState:
                               if d - bool(self.in_room[r]) < len(self.history[r]) else -1)
             if self.in_room[r]:
                 d_closed = d - 1
-                self.visited[r] = False
-                self.winding[r] = 0
-                self.in_room[r] = False
-                self.n_coord[r] = 0
+                self._leave_room(torch.tensor([r], device=self.device))
             else:
                 d_closed = d
+            self._fit_before.pop(r, None)
             for _ in range(d_closed):
                 interior, t, _ = self.history[r].pop()
                 self.free[r] |= interior
@@ -829,6 +857,17 @@ class PlanState:
             self.given_back[r] += d
         return depth, best
 
+    def _leave_room(self, rows: torch.Tensor) -> None:
+        """`rows` drop the room they are writing and stand between rooms."""
+        self.visited[rows] = False
+        self.winding[rows] = 0
+        self.in_room[rows] = False
+        self.n_coord[rows] = 0
+        self.closable[rows] = False
+        for r in rows.tolist():
+            self.close_interior.pop(r, None)
+            self._starts.pop(r, None)
+
     def rollback(self, rows: torch.Tensor) -> torch.Tensor:
         """Drop the room being written in `rows` (back to the end of the previous room) and
         forbid its start point on the retry. Returns, per row, whether retries are left."""
@@ -838,10 +877,7 @@ class PlanState:
         for d in range(-2, 3):      # the start and its near neighbours: a retry one unit off fails alike
             self.forbidden[started, (self.first_y[started] + d).clamp(0, N - 1), self.first_x[started]] = True
             self.forbidden[started, self.first_y[started], (self.first_x[started] + d).clamp(0, N - 1)] = True
-        self.visited[rows] = False
-        self.winding[rows] = 0
-        self.in_room[rows] = False
-        self.n_coord[rows] = 0
+        self._leave_room(rows)
         self.rolled_back[rows] += 1
         self.banned[rows, self.room_type[rows]] = True
         self.retries_left[rows] -= 1

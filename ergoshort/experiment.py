@@ -30,11 +30,13 @@ def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "gr
     from .model import load_model, resolve
     folder = resolve(model_name)
     weights = (folder / "model.safetensors").stat()
-    from .generate import BEST_OF
-    how = f"best{samples}-" + "-".join(f"{k}{v}" for k, v in BEST_OF.items()) if samples > 1 else decoding
+    from .generate import BEST_OF, CONSTRAINED
+    how = f"best{samples}" if samples > 1 else decoding
     if samples > 1 or decoding.startswith("constrained"):
         from .constraints import DECODER_VERSION
-        how += f"-v{DECODER_VERSION}"          # a changed decoder does not reuse older files
+        # the decoder's settings and version: a changed decoder does not reuse older files
+        how += "".join(f"-{k}{v}" for k, v in {**CONSTRAINED, **(BEST_OF if samples > 1 else {})}.items())
+        how += f"-v{DECODER_VERSION}"
     tag = f"{Path(str(model_name)).name}_{how}_{len(prompts)}_{prompts_key(prompts)}_{int(weights.st_mtime)}"
     cache = cache or paths.BUILD / "generated"
     path = cache / f"{tag}.jsonl"

@@ -29,10 +29,12 @@ SELECTIONS = ("coverage-then-ergonomic",)
 # Best of N's draws, each setting unless told otherwise (docs/decoding.md, "Best of N"): at
 # temperature 1.0 more than half the draws use up their retries (0.7: 76.5 / 74.5% of plans fully
 # covered on 200 validation prompts); the required rooms first and kept space for (`required_first`,
-# `reserve`), which cost a single draw coverage, and which the selection of the best draw pays for
-BEST_OF = {"temperature": 0.7, "required_first": True, "reserve": True}
-# Every constrained decoding's settings unless told otherwise
-CONSTRAINED = {"backtrack": 12}
+# `reserve`), which cost a single draw coverage, and which the selection of the best draw pays
+# for; no rooms given back (`backtrack`), which cost its draws coverage on validation prompts
+BEST_OF = {"temperature": 0.7, "required_first": True, "reserve": True, "backtrack": 0}
+# Every constrained decoding's settings unless told otherwise: a plan that would end lacking a
+# required room may give up to 24 rooms back (docs/decoding.md, "Giving rooms back")
+CONSTRAINED = {"backtrack": 24}
 
 def _sample(logits, temperature, top_p, gen):
     probs = torch.softmax(logits / max(temperature, 1e-6), -1)
@@ -133,14 +135,16 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
     costs coverage, docs/decoding.md). `avoid_slivers`: prefer edges that leave no gap narrower
     than the smallest room beside them (rule 2e; off by default, measured in docs/decoding.md).
     `required_first`: while a plan lacks a required room and one fits, a new room is of a
-    lacking type (off by default: the ergonomic model loses its lead, docs/decoding.md)."""
+    lacking type (off by default: the ergonomic model loses its lead, docs/decoding.md).
+    `backtrack`: rooms a plan that would end lacking a required room may give back, in all, to
+    make a place for it (`PlanState.give_back`); it never ends worse than before it gave any."""
     if decoding not in DECODINGS:
         raise ValueError(f"decoding must be one of {', '.join(DECODINGS)}, got {decoding!r}")
     if isinstance(programme, str):
         programme = Programme.parse(programme)
-    if (programme or reserve or required_first) and not decoding.startswith("constrained"):
-        raise ValueError("a room programme, `reserve` and `required_first` are enforced by the constrained decoder: "
-                         "use constrained decoding")
+    if (programme or reserve or required_first or backtrack) and not decoding.startswith("constrained"):
+        raise ValueError("a room programme, `reserve`, `required_first` and `backtrack` are enforced by the "
+                         "constrained decoder: use constrained decoding")
     if decoding.startswith("constrained"):
         ends_ok = [len(p) >= tk.DOOR_TOKENS and (p[-tk.DOOR_TOKENS] == tk.DOOR or (kept and kept[i]))
                    for i, p in enumerate(prompts)]
@@ -235,9 +239,10 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
                 lengths[in_room] = room_len[in_room]
                 run[in_room] = 0
                 left = torch.minimum(max_len - lengths, cap - it)
-                wants_end = wants_end.clone()
-                wants_end[in_room] = False
-                ok, stuck_again = state.allowed(left, wants_end)
+                # the rolled-back rows now stand between rooms; every other row's mask stands
+                ok[in_room] = state.between_rooms(in_room, left)
+                stuck_again = stuck.clone()
+                stuck_again[in_room] = ~ok[in_room].any(1)
             else:
                 stuck_again = stuck
             give_up = rows[~retry | stuck_again[rows]]
@@ -248,7 +253,7 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
         tok = torch.where(finished, torch.full_like(tok, tk.PAD), tok)
         if backtrack:
             tok = _give_back(state, tok, logits, lengths, run, seqs, marks, kept_plan, max_len, cap - it,
-                             wants_end, sample, temperature, top_p, gen)
+                             sample, temperature, top_p, gen)
         new_room = tk.is_room_type(tok)
         room_logits[new_room] = logits[new_room]
         state.update(tok)
@@ -287,8 +292,8 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
     return results
 
 
-def _give_back(state, tok, logits, lengths, run, seqs, marks, kept_plan, max_len, iters_left, wants_end, sample,
-               temperature, top_p, gen):
+def _give_back(state, tok, logits, lengths, run, seqs, marks, kept_plan, max_len, iters_left, sample, temperature,
+               top_p, gen):
     """Rows whose plan would end (EOS) lacking a required room give their last rooms back
     (`PlanState.give_back`): their sequences, lengths and logits go back to before the first room
     dropped, and they choose again (a lacking room, which now fits); a plan as it would have ended
@@ -309,10 +314,8 @@ def _give_back(state, tok, logits, lengths, run, seqs, marks, kept_plan, max_len
         lengths[r] = length
         logits[r] = chose
         run[r] = 0
-    wants_end = wants_end.clone()
-    wants_end[back] = False
-    ok, _ = state.allowed(torch.minimum(max_len - lengths, iters_left), wants_end)
-    masked = logits[back].masked_fill(~ok[back], float("-inf"))
+    ok = state.between_rooms(back, torch.minimum(max_len - lengths, iters_left))
+    masked = logits[back].masked_fill(~ok, float("-inf"))
     tok = tok.clone()
     tok[back] = _sample(masked, temperature, top_p, gen) if sample else masked.argmax(-1)
     return tok

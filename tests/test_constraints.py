@@ -357,6 +357,63 @@ def test_required_rooms_come_first_while_they_fit():
     assert starts(ok) == set(range(13)) - {2}                    # no kitchen fits: it binds nothing
 
 
+def test_a_plan_that_would_end_lacking_a_required_room_gives_rooms_back():
+    from ergoshort.metrics import REQUIRED
+    sizes = RoomSizes([100] * 13, [10] * 13)
+    sleeping = {int(t) for t in REQUIRED[2]}
+    starts = lambda ok: set(ok[0, tk.ROOM_BASE:tk.COORD_BASE].nonzero().flatten().tolist())   # noqa: E731
+    full = room(0, 0, 0, 100, 0, 100, 50, 0, 50) + room(3, 0, 50, 50, 50, 50, 100, 0, 100) \
+        + room(7, 50, 50, 100, 50, 100, 100, 50, 100)
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, backtrack=3)
+    ok, _ = feed(s, full)                          # living, bathroom, a bedroom closing: full, no kitchen
+    assert ok[0, tk.EOS] and not starts(ok)
+    assert s.score(0) == (2, 100 * 100)
+    depth, best = s.give_back(torch.tensor([0]))
+    assert depth.tolist() == [1] and best.tolist() == [True]          # the bedroom goes: a kitchen fits
+    assert s.free[0, 50:100, 50:100].all() and not s.in_room[0] and s.n_rooms[0] == 2
+    ok, _ = s.allowed(LEFT)
+    assert starts(ok) == {2} | sleeping - {7}     # lacking rooms first, not the living room, not the same bedroom
+    ok, _ = feed(s, room(2, 50, 50, 100, 50, 100, 100, 50, 100))      # a kitchen takes the place, closing
+    assert ok[0, tk.EOS]
+    depth, best = s.give_back(torch.tensor([0]))   # now without a sleeping room; back to the bathroom was tried
+    assert depth.tolist() == [2] and best.tolist() == [False] and s.n_rooms[0] == 1
+    assert s.free[0, 50:100, :100].all() and int(s.backtrack_left[0]) == 0
+    ok, _ = s.allowed(LEFT)
+    assert starts(ok) == {3} | sleeping           # the kitchen given back last does not come next
+    feed(s, room(3, 0, 50, 50, 50, 50, 100, 0, 100))
+    assert s.give_back(torch.tensor([0]))[0].tolist() == [0]          # nothing left to give back
+    no_kitchen_fits = RoomSizes([100] * 13, [10, 10, 120] + [10] * 10)
+    for backtrack, sizes_, rooms_ in ((0, sizes, full),                  # no budget
+                                      (3, no_kitchen_fits, full),        # no kitchen fits anywhere
+                                      (3, sizes, [tk.room_token(7)] + full[1:18] + [tk.room_token(2)] + full[19:])):
+        s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes_, backtrack=backtrack)
+        feed(s, rooms_)                                                  # (the last: nothing lacks)
+        assert s.give_back(torch.tensor([0]))[0].tolist() == [0]
+
+
+def test_giving_rooms_back_never_leaves_a_plan_worse():
+    # before its first give-back a greedy plan is the one decoded without giving back: the plan
+    # it ends with must be at least as good (required groups met, then cells covered)
+    from ergoshort.constraints import room_cells
+    from ergoshort.metrics import REQUIRED
+    torch.manual_seed(1)
+    m = build_model(MODEL_PRESETS["smoke"]).eval()
+    rng = random.Random(8)
+    prompts = [guillotine_plan(rng, 4, f"b{i}") for i in range(12)]
+    sizes = RoomSizes([300] * 13, [12] * 13, "test")
+
+    def score(plan):
+        types = {r.type for r in plan.rooms}
+        return sum(bool(types & set(g)) for g in REQUIRED), sum(int(room_cells(r.polygon).sum()) for r in plan.rooms)
+    stats: dict = {}
+    plain = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=0)
+    back = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=6, stats=stats)
+    assert sum(stats["given_back"]) > 0                     # the case arises
+    pairs = [(a.plan, b.plan) for a, b in zip(plain, back) if a.plan is not None]
+    assert pairs and all(b is not None and score(b) >= score(a) for a, b in pairs)
+    assert any(score(b) > score(a) for a, b in pairs)
+
+
 def test_an_edge_beside_a_wall_leaves_no_sliver_when_it_can():
     sizes = RoomSizes([100] * 13, [10] * 13)                 # gap: 10
     xs = {}
@@ -488,7 +545,8 @@ def test_a_model_that_writes_a_valid_plan_is_left_alone():
     model = Forced([tk.encode_ids(p) for p in targets])
     greedy = [tk.decode(s) for s in generate_ids(model, [tk.encode_ids(p, rooms=False, eos=False) for p in targets])]
     assert [g.rooms for g in greedy] == [p.rooms for p in targets]          # the push alone writes the targets
-    got = generate(model, targets, decoding="constrained", progress=False, sizes=LOOSE)
+    # (backtrack=0: some targets lack a required room, which giving rooms back would change)
+    got = generate(model, targets, decoding="constrained", progress=False, sizes=LOOSE, backtrack=0)
     assert [g.plan.rooms for g in got] == [p.rooms for p in targets]        # and the masks allow every token of them
 
 
