@@ -48,8 +48,12 @@ N = GRID
 # (`experiment.generated`) are keyed by it. 2: rule 2d and the type ban; 3: a finished row takes
 # up the next prompt (`generate.REFILL_BATCHES`): the same plans under `constrained`, but the
 # random draws of `constrained-sample` and best of N come in another order, so they differ;
-# 4: a plan that would end lacking a required room gives rooms back (`generate.CONSTRAINED`).
-DECODER_VERSION = 4
+# 4: a plan that would end lacking a required room gives rooms back (`generate.CONSTRAINED`);
+# 5: after giving rooms back, a retry, and a lacking room that got stuck is tried again first.
+DECODER_VERSION = 5
+# a row that gives rooms back has at least this many rollbacks left for the lacking rooms (more
+# than 1 lifted the required rooms further but took constrained decoding below half greedy's speed)
+RETRIES_ON_GIVE_BACK = 1
 # the narrow-space test of `metrics.narrow_spaces` in grid units: an edge shorter than this ...
 NARROW_EDGE = NARROW_PASSAGE_M / METRES_PER_UNIT
 NARROW_DEPTH = NARROW_DEPTH_M / METRES_PER_UNIT     # ... between two edges longer than this
@@ -345,6 +349,7 @@ class PlanState:
         # the two vertices before the previous one and the first edge's length (rule 2d looks back)
         self.back_x, self.back_y, self.back2_x, self.back2_y, self.first_edge = z(), z(), z(), z(), z()
         self.banned = torch.zeros(B, len(RoomType), dtype=torch.bool, device=device)   # types rolled back
+        self.given_type = torch.zeros(B, len(RoomType), dtype=torch.bool, device=device)   # the type given back last
         if kept:   # rooms already written in the prompt (lock and complete): their cells are taken
             for r, rooms in enumerate(kept):
                 for t, polygon in rooms or ():
@@ -618,7 +623,9 @@ class PlanState:
         banned = self.banned[rows]
         forced = self.lacking_first[rows]
         if self.required_first or bool(forced.any()):
-            first = self._lacking_types(counts) & fits & ~banned
+            # a row that gave rooms back retries a lacking type that got stuck (elsewhere: its start
+            # point is forbidden) rather than fill the place it made with another
+            first = self._lacking_types(counts) & fits & (~banned | forced[:, None]) & ~self.given_type[rows]
             # the living room may come first too, except in a row that gave rooms back for them
             hub = first.any(1, keepdim=True) & self.hub[None] & ~banned & ~forced[:, None]
             fits = torch.where((forced | self.required_first)[:, None], self._prefer(fits, first | hub), fits)
@@ -729,6 +736,7 @@ class PlanState:
             self._fit_before.pop(r, None)
             self.counts[r, self.room_type[r]] += 1
             self.banned[r] = False
+            self.given_type[r] = False
             self.history[r].append((self.close_interior[r], int(self.room_type[r]), self.serial))
             self.serial += 1
         self.n_rooms = self.n_rooms + ends_seg.long()
@@ -849,10 +857,13 @@ class PlanState:
             # the last room given back comes back later, not next (a greedy decoder would write
             # it again, the same), where another lacking type can come first
             self.banned[r] = False
+            self.given_type[r] = False
             lacking = self._lacking_types(self.counts[r][None])[0]
             if lacking.sum() > int(lacking[last]):
-                self.banned[r, last] = True
+                self.given_type[r, last] = True
             self.lacking_first[r] = True
+            # a retry for the lacking rooms, where the row had used its up
+            self.retries_left[r] = max(int(self.retries_left[r]), RETRIES_ON_GIVE_BACK)
             self.backtrack_left[r] -= d
             self.given_back[r] += d
         return depth, best

@@ -377,11 +377,22 @@ def test_a_plan_that_would_end_lacking_a_required_room_gives_rooms_back():
     assert ok[0, tk.EOS]
     depth, best = s.give_back(torch.tensor([0]))   # now without a sleeping room; back to the bathroom was tried
     assert depth.tolist() == [2] and best.tolist() == [False] and s.n_rooms[0] == 1
+    assert int(s.retries_left[0]) >= 1             # a retry for the lacking rooms
     assert s.free[0, 50:100, :100].all() and int(s.backtrack_left[0]) == 0
     ok, _ = s.allowed(LEFT)
     assert starts(ok) == {3} | sleeping           # the kitchen given back last does not come next
     feed(s, room(3, 0, 50, 50, 50, 50, 100, 0, 100))
     assert s.give_back(torch.tensor([0]))[0].tolist() == [0]          # nothing left to give back
+    # only the kitchen lacking: a kitchen that got stuck after the give-back comes again, not another room
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, backtrack=3)
+    feed(s, room(0, 0, 0, 100, 0, 100, 40, 0, 40) + room(7, 0, 40, 100, 40, 100, 70, 0, 70)
+         + room(3, 0, 70, 50, 70, 50, 100, 0, 100) + room(9, 50, 70, 100, 70, 100, 100, 50, 100))
+    s.retries_left[0] = 0
+    assert s.give_back(torch.tensor([0]))[0].tolist() == [1] and int(s.retries_left[0]) >= 1
+    feed(s, room(2, 50, 70, 60))
+    s.rollback(torch.tensor([0]))
+    ok, _ = s.allowed(LEFT)
+    assert starts(ok) == {2}
     no_kitchen_fits = RoomSizes([100] * 13, [10, 10, 120] + [10] * 10)
     for backtrack, sizes_, rooms_ in ((0, sizes, full),                  # no budget
                                       (3, no_kitchen_fits, full),        # no kitchen fits anywhere
