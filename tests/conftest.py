@@ -6,6 +6,14 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 os.environ.setdefault("MPLBACKEND", "Agg")
+# Under pytest-xdist each worker is a process: torch's default of a thread per core in every
+# worker, and in the CLI subprocesses tests start, oversubscribes the cores, and OpenMP's waiting
+# threads then slow everything many times over (a best-of-N test: 5.6 s alone, 158 s beside
+# another worker's CLI run). One thread each, unless told otherwise.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import torch
+    torch.set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
 
 from ergoshort import paths  # noqa: E402
 

@@ -273,7 +273,7 @@ def test_bad_prompts_become_error_records_and_the_run_goes_on(tmp_path):
 
 def test_sigint_leaves_valid_jsonl_and_resume_completes_it(tmp_path):
     rng = random.Random(5)
-    prompts = write_jsonl(tmp_path / "p.jsonl", [guillotine_plan(rng, 5, f"q{i}") for i in range(48)])
+    prompts = write_jsonl(tmp_path / "p.jsonl", [guillotine_plan(rng, 5, f"q{i}") for i in range(24)])
     out, ref = tmp_path / "g.jsonl", tmp_path / "ref.jsonl"
     cmd = [sys.executable, "-m", "ergoshort", "generate", "ce", "--prompts", str(prompts), "--batch-size", "4",
            "--decoding", "sample", "--seed", "3"]
@@ -287,7 +287,7 @@ def test_sigint_leaves_valid_jsonl_and_resume_completes_it(tmp_path):
     err = proc.communicate(timeout=60)[1]
     assert proc.returncode == 130 and "Traceback" not in err and "--resume" in err
     lines = out.read_text().splitlines()
-    assert 8 <= len(lines) < 48 and len(lines) % 4 == 0                 # whole batches only
+    assert 8 <= len(lines) < 24 and len(lines) % 4 == 0                 # whole batches only
     assert all(json.loads(line)["id"].startswith("q") for line in lines)  # every line valid JSON
     with open(out, "a") as f:
         f.write('{"id": "q99", "rooms"')                                 # a line cut short by a kill
@@ -295,7 +295,7 @@ def test_sigint_leaves_valid_jsonl_and_resume_completes_it(tmp_path):
     assert r.returncode == 0, r.stderr
     subprocess.run(cmd + ["--out", str(ref)], capture_output=True, check=True)
     assert sorted(out.read_text().splitlines()) == sorted(ref.read_text().splitlines())
-    assert written_ids(out) == {f"q{i}" for i in range(48)}
+    assert written_ids(out) == {f"q{i}" for i in range(24)}
 
 
 # --- fuzz --------------------------------------------------------------------------------
