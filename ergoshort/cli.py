@@ -273,6 +273,9 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
             raise
     rolled = stats.get("rolled_back")
     extra = f", {sum(rolled) / len(rolled):.2f} rooms rolled back per drawn plan" if rolled else ""
+    given = stats.get("given_back")
+    if given and any(given):
+        extra += f", {sum(given) / len(given):.2f} given back for a required room"
     print(f"wrote {a.out}: {n} plans, {ok} parsed ({100 * ok / max(n, 1):.1f}%){extra}"
           + (f"; {len(done)} kept from before" if done else ""))
     return 0
