@@ -13,7 +13,7 @@ Prints rooms given back per plan too."""
 import argparse
 import json
 
-from ergoshort.generate import BEST_OF, CONSTRAINED, generate
+from ergoshort.generate import decoder_settings, generate
 from ergoshort.metrics import as_plans, evaluate
 from ergoshort.model import load_model
 from ergoshort.paths import read_split
@@ -32,7 +32,7 @@ a = ap.parse_args()
 retries = 8                                    # generate's default max_retries
 prompts = read_split(a.split, limit=a.n)
 # unset options: generate's defaults (best of N: generate.BEST_OF; one draw: off, temperature 1.0)
-best = {**CONSTRAINED, **(BEST_OF if a.samples > 1 else {"temperature": 1.0})}
+best = {"temperature": 1.0, **decoder_settings("constrained", a.samples)}
 opts = {k: best.get(k, False) if getattr(a, k) is None else getattr(a, k)
         for k in ("temperature", "reserve", "required_first", "backtrack")}
 for name in a.models:

@@ -304,20 +304,22 @@ class PlanState:
         # meets a group): the programme's minimums, always; the required rooms (`reserve`), only
         # where they still fit before the closing room, so a boundary too small for one is no trap
         T = len(RoomType)
-        groups = [([t], n) for t, n in enumerate(prog.minimum) if n]
-        strict = len(groups)
-        groups += [([int(t) for t in g], 1) for g in REQUIRED] if reserve else []
-        self.groups = torch.zeros(len(groups), T, dtype=torch.long, device=device)
-        for i, (types, _) in enumerate(groups):
-            self.groups[i, types] = 1
-        self.group_min = torch.tensor([n for _, n in groups], dtype=torch.long, device=device)
-        self.group_strict = torch.arange(len(groups), device=device) < strict
-        # the required rooms' groups (rows), for `required_first`: while one is lacking and fits,
-        # a new room is of a lacking group's type, or the living room (the hub the model writes
-        # early, which the other rooms are placed around)
+        # the required rooms' groups (rows: kitchen, bathroom, sleeping room), for `reserve`,
+        # `required_first` and `give_back`
         self.required = torch.zeros(len(REQUIRED), T, dtype=torch.long, device=device)
         for i, g in enumerate(REQUIRED):
             self.required[i, [int(t) for t in g]] = 1
+        minimums = [(t, n) for t, n in enumerate(prog.minimum) if n]
+        self.groups = torch.zeros(len(minimums), T, dtype=torch.long, device=device)
+        for i, (t, _) in enumerate(minimums):
+            self.groups[i, t] = 1
+        self.groups = torch.cat([self.groups, self.required]) if reserve else self.groups
+        self.group_min = torch.tensor([n for _, n in minimums] + [1] * (len(self.groups) - len(minimums)),
+                                      dtype=torch.long, device=device)
+        self.group_strict = torch.arange(len(self.groups), device=device) < len(minimums)
+        # `required_first`: while a required group is lacking and fits, a new room is of a lacking
+        # group's type, or the living room (the hub the model writes early, which the other rooms
+        # are placed around)
         self.hub = torch.zeros(T, dtype=torch.bool, device=device)
         self.hub[int(RoomType.LIVING)] = True
         self.required_first = required_first
@@ -556,10 +558,13 @@ class PlanState:
         out[todo[:, None], (self.min_width == widths[-1]).nonzero().squeeze(1)[None]] = False
         return out
 
+    def _lacking_groups(self, counts: torch.Tensor) -> torch.Tensor:
+        """(n, required groups): the groups that room counts (n, types) have no room of."""
+        return (counts @ self.required.T) < 1
+
     def _lacking_types(self, counts: torch.Tensor) -> torch.Tensor:
         """(n, room types): the types of the required groups that `counts` (n, types) lack."""
-        lacking = (counts @ self.required.T) < 1                   # (n, groups)
-        return (lacking.long() @ self.required) > 0
+        return (self._lacking_groups(counts).long() @ self.required) > 0
 
     @staticmethod
     def _prefer(ok, better):
@@ -796,7 +801,7 @@ class PlanState:
         if self.in_room[r] and r in self.close_interior:
             counts[self.room_type[r]] += 1
             free = free & ~self.close_interior[r]
-        return int(((counts @ self.required.T) > 0).sum()), int(self.area[r] - free.sum())
+        return int((~self._lacking_groups(counts)).sum()), int(self.area[r] - free.sum())
 
     def give_back(self, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Rows about to end (their next token is EOS) that would lack a required room: drop
@@ -808,15 +813,10 @@ class PlanState:
         depth = torch.zeros(len(rows), dtype=torch.long, device=self.device)
         best = torch.zeros(len(rows), dtype=torch.bool, device=self.device)
         for i, r in enumerate(rows.tolist()):
-            counts = self.counts[r].clone()
-            current = bool(self.in_room[r])
-            if current:
-                counts[self.room_type[r]] += 1          # EOS would close it
-            if not self._lacking_types(counts[None])[0].any():
-                continue
+            counts, current = self.counts[r].clone(), int(self.in_room[r])
+            if not self._lacking_groups(counts[None] + current * self._one_hot(r))[0].any():
+                continue                                 # (EOS would close the room being written)
             free, hist = self.free[r].clone(), self.history[r]
-            if current:
-                counts[self.room_type[r]] -= 1
             for d in range(1, int(self.backtrack_left[r]) + 1):
                 j = d - current                          # closed rooms dropped
                 if j > len(hist):
@@ -827,11 +827,10 @@ class PlanState:
                     counts[t] -= 1
                 # not back to where the row went back to before (it would write the same again),
                 # and every group it would lack has a type that fits in what is free
-                if (hist[-j - 1][2] if j < len(hist) else -1) in self.tried[r]:
+                if self._point(r, j) in self.tried[r]:
                     continue
-                fits = self.types_that_fit(free[None]).long() @ self.required.T      # (1, groups)
-                lacking = (counts[None] @ self.required.T) < 1
-                if bool((fits > 0)[lacking].all()):
+                fits = (self.types_that_fit(free[None]).long() @ self.required.T) > 0      # (1, groups)
+                if bool(fits[self._lacking_groups(counts[None])].all()):
                     depth[i] = d
                     break
         for i, (r, d) in enumerate(zip(rows.tolist(), depth.tolist())):
@@ -841,13 +840,10 @@ class PlanState:
             if now > self.best_kept[r]:
                 self.best_kept[r], best[i] = now, True
             last = int(self.room_type[r]) if self.in_room[r] else self.history[r][-1][1]
-            self.tried[r].add(self.history[r][-1 - (d - bool(self.in_room[r]))][2]
-                              if d - bool(self.in_room[r]) < len(self.history[r]) else -1)
+            d_closed = d - int(self.in_room[r])
+            self.tried[r].add(self._point(r, d_closed))
             if self.in_room[r]:
-                d_closed = d - 1
                 self._leave_room(torch.tensor([r], device=self.device))
-            else:
-                d_closed = d
             self._fit_before.pop(r, None)
             for _ in range(d_closed):
                 interior, t, _ = self.history[r].pop()
@@ -867,6 +863,16 @@ class PlanState:
             self.backtrack_left[r] -= d
             self.given_back[r] += d
         return depth, best
+
+    def _one_hot(self, r: int) -> torch.Tensor:
+        """(1, types): one room of the type row r is writing."""
+        return (torch.arange(len(RoomType), device=self.device) == self.room_type[r]).long()[None]
+
+    def _point(self, r: int, j: int) -> int:
+        """Where row r stands with its last j closed rooms dropped: the serial of the last room
+        kept (-1: none), which names everything before it too."""
+        hist = self.history[r]
+        return hist[-j - 1][2] if j < len(hist) else -1
 
     def _leave_room(self, rows: torch.Tensor) -> None:
         """`rows` drop the room they are writing and stand between rooms."""

@@ -36,6 +36,14 @@ BEST_OF = {"temperature": 0.7, "required_first": True, "reserve": True, "backtra
 # required room may give up to 24 rooms back (docs/decoding.md, "Giving rooms back")
 CONSTRAINED = {"backtrack": 24}
 
+
+def decoder_settings(decoding: str, samples: int = 1) -> dict:
+    """The settings a decoding draws with unless told otherwise: every constrained decoding's
+    (`CONSTRAINED`), under best of N's own (`BEST_OF`)."""
+    if samples > 1:
+        return {**CONSTRAINED, **BEST_OF}
+    return dict(CONSTRAINED) if decoding.startswith("constrained") else {}
+
 def _sample(logits, temperature, top_p, gen):
     probs = torch.softmax(logits / max(temperature, 1e-6), -1)
     if top_p < 1.0:
@@ -208,13 +216,12 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
     results: list = [None] * n_all
     rolled = [0] * n_all
     given = [0] * n_all
-    marks: list[list] = [[] for _ in slot]            # per row, (length before, logits that chose it) of each room
+    # per row, each room's start: (sequence length before it, the logits that chose it)
+    marks: list[list] = [[] for _ in slot]
     kept_plan: list = [None] * W                      # per row, its best plan before it gave rooms back
     widest = max(len(p) for p in prompts) - min(len(p) for p in prompts)
     cache = RowCache(out.cache, start, widest + max_len)
     logits = out.logits[:, -1].float()
-    room_logits = logits.clone()                      # the logits that chose each row's current room
-    room_len = lengths.clone()                        # sequence length before that room
     finished = torch.zeros(W, dtype=torch.bool, device=dev)
     harvested = torch.zeros(W, dtype=torch.bool, device=dev)   # finished, its plan collected
     it = torch.zeros(W, dtype=torch.long, device=dev)          # iterations of each row, discarded tokens included
@@ -232,12 +239,8 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
             if in_room.numel():
                 retry_in = state.rollback(in_room)
                 for r, keep in zip(in_room.tolist(), retry_in.tolist()):
-                    seqs[r] = seqs[r][:int(room_len[r])]     # the dropped room's columns get written over
-                    marks[r].pop()
-                    logits[r] = room_logits[r]
+                    _rewind(r, 1, seqs, lengths, logits, run, marks)   # its columns get written over
                     retry[(rows == r).nonzero().squeeze(1)] = keep
-                lengths[in_room] = room_len[in_room]
-                run[in_room] = 0
                 left = torch.minimum(max_len - lengths, cap - it)
                 # the rolled-back rows now stand between rooms; every other row's mask stands
                 ok[in_room] = state.between_rooms(in_room, left)
@@ -255,7 +258,6 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
             tok = _give_back(state, tok, logits, lengths, run, seqs, marks, kept_plan, max_len, cap - it,
                              sample, temperature, top_p, gen)
         new_room = tk.is_room_type(tok)
-        room_logits[new_room] = logits[new_room]
         state.update(tok)
         lengths, finished = _append(seqs, tok, lengths, finished, max_len)
         for r in new_room.nonzero().squeeze(1).tolist():
@@ -270,7 +272,6 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
         if bool(harvested.all()) and nxt == n_all:
             break
         run = torch.where(tk.is_coord(tok), run + 1, 0)
-        room_len = torch.where(new_room, lengths - 1, room_len)
         _, raw = _step(model, tok, run, cache.point(lengths), lengths - 1, cache)
         logits = raw.float()
         free_rows = harvested.nonzero().squeeze(1)
@@ -283,13 +284,24 @@ def _constrained_ids(model, prompts, boundaries, sample, max_len, temperature, t
             cache.refill(rows, out.cache, start)
             for r, i in zip(rows.tolist(), idx):
                 seqs[r], slot[r], marks[r], kept_plan[r] = list(prompts[i]), i, [], None
-            lengths[rows], room_len[rows], run[rows], it[rows] = lens, lens, run_new, 0
+            lengths[rows], run[rows], it[rows] = lens, run_new, 0
             finished[rows] = harvested[rows] = False
-            logits[rows] = room_logits[rows] = out.logits[:, -1].float()
+            logits[rows] = out.logits[:, -1].float()
     if stats is not None:
         stats["rolled_back"] = rolled
         stats["given_back"] = given
     return results
+
+
+def _rewind(r, rooms, seqs, lengths, logits, run, marks) -> None:
+    """Row r back to before its last `rooms` rooms (the one being written counts): its sequence,
+    length and next-token logits as they were when the first of them was chosen."""
+    for _ in range(rooms):
+        length, chose = marks[r].pop()
+    seqs[r] = seqs[r][:length]
+    lengths[r] = length
+    logits[r] = chose
+    run[r] = 0
 
 
 def _give_back(state, tok, logits, lengths, run, seqs, marks, kept_plan, max_len, iters_left, sample, temperature,
@@ -308,12 +320,7 @@ def _give_back(state, tok, logits, lengths, run, seqs, marks, kept_plan, max_len
     if back.numel() == 0:
         return tok
     for r, d in zip(back.tolist(), depth[depth > 0].tolist()):
-        for _ in range(d):
-            length, chose = marks[r].pop()
-        seqs[r] = seqs[r][:length]
-        lengths[r] = length
-        logits[r] = chose
-        run[r] = 0
+        _rewind(r, d, seqs, lengths, logits, run, marks)
     ok = state.between_rooms(back, torch.minimum(max_len - lengths, iters_left))
     masked = logits[back].masked_fill(~ok, float("-inf"))
     tok = tok.clone()
@@ -406,8 +413,6 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
         if select not in SELECTIONS:
             raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {select!r}")
         decoding = "constrained-sample"
-        for k, v in BEST_OF.items():
-            kw.setdefault(k, v)
     if decoding.startswith("constrained") and prompts is None:
         raise ValueError("constrained decoding needs prompts (boundary + door)")
     programme = kw.get("programme")
@@ -420,9 +425,8 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
     per_batch = max(1, batch_size // samples)      # whole prompts in a batch
     # constrained decodings keep batch_size rows in flight over REFILL_BATCHES batches' prompts
     per_chunk = per_batch * (REFILL_BATCHES if decoding.startswith("constrained") else 1)
-    if decoding.startswith("constrained"):
-        for k, v in CONSTRAINED.items():
-            kw.setdefault(k, v)
+    for k, v in decoder_settings(decoding, samples).items():
+        kw.setdefault(k, v)
     rolled: list[int] = []
     given: list[int] = []
     desc = f"generating ({decoding}{f', best of {samples}' if samples > 1 else ''})"
@@ -502,9 +506,10 @@ def generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0, deco
     """A `Generated` (the plan, or the error when a sequence does not parse or a prompt cannot be
     decoded, see `prompt_problem`) for each prompt plan (its boundary and door), or `n` whole
     plans from nothing. With `samples` > 1, each prompt is drawn `samples` times under
-    `constrained-sample` (with the settings of `BEST_OF` where they are not given) and
-    `select_best` keeps one.
-    `stats`, if given, collects `rolled_back` (rooms rolled back per plan, constrained decodings)."""
+    `constrained-sample` (with best of N's settings, `decoder_settings`, where they are not given)
+    and `select_best` keeps one.
+    `stats`, if given, collects `rolled_back` and `given_back` (rooms rolled back and given back
+    per drawn plan, constrained decodings)."""
     return [r for batch in iter_generate(model, prompts, n, decoding, batch_size, progress, samples, select, seed,
                                          stats, **kw) for r in batch]
 
