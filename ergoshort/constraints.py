@@ -389,91 +389,91 @@ class PlanState:
             self.best_kept[r] = fresh.best_kept[i]
 
     # --- what may come next ---------------------------------------------------------------
-    def _cells_row(self, y):      # free cells of row y (B, x); rows outside the grid are not free
-        return torch.where(((y >= 0) & (y < N))[:, None], self.free[self.ar, y.clamp(0, N - 1)], False)
+    def _cells_row(self, rows, y):   # free cells of row y (n, x) of `rows`; rows outside the grid are not free
+        return torch.where(((y >= 0) & (y < N))[:, None], self.free[rows, y.clamp(0, N - 1)], False)
 
-    def _cells_col(self, x):      # free cells of column x (B, y)
-        return torch.where(((x >= 0) & (x < N))[:, None], self.free[self.ar, :, x.clamp(0, N - 1)], False)
+    def _cells_col(self, rows, x):   # free cells of column x (n, y)
+        return torch.where(((x >= 0) & (x < N))[:, None], self.free[rows, :, x.clamp(0, N - 1)], False)
 
-    def _pts_row(self, y):
-        return torch.where(((y >= 0) & (y < N))[:, None], self.visited[self.ar, y.clamp(0, N - 1)], True)
+    def _pts_row(self, rows, y):
+        return torch.where(((y >= 0) & (y < N))[:, None], self.visited[rows, y.clamp(0, N - 1)], True)
 
-    def _pts_col(self, x):
-        return torch.where(((x >= 0) & (x < N))[:, None], self.visited[self.ar, :, x.clamp(0, N - 1)], True)
+    def _pts_col(self, rows, x):
+        return torch.where(((x >= 0) & (x < N))[:, None], self.visited[rows, :, x.clamp(0, N - 1)], True)
 
-    def horizontal_targets(self):
-        """(B, x): end points of a horizontal edge from the previous vertex (rules 2, 3) that
-        leave a vertical move (or the close) open afterwards."""
-        px, py, v = self.prev_x, self.prev_y, self.v
-        vis = _prefix(self._pts_row(py))
-        cells_up = _prefix(~self._cells_row(py))          # moving +x: inside is row py
-        cells_dn = _prefix(~self._cells_row(py - 1))      # moving -x: inside is row py - 1
+    def horizontal_targets(self, rows):
+        """(n, x): end points of a horizontal edge from the previous vertex of `rows` (rules 2, 3)
+        that leave a vertical move (or the close) open afterwards."""
+        px, py, fx, fy, v = self.prev_x[rows], self.prev_y[rows], self.first_x[rows], self.first_y[rows], self.v
+        row_up, row_dn = self._cells_row(rows, py), self._cells_row(rows, py - 1)
+        vis = _prefix(self._pts_row(rows, py))
+        cells_up = _prefix(~row_up)                       # moving +x: inside is row py
+        cells_dn = _prefix(~row_dn)                       # moving -x: inside is row py - 1
         X = v[None].expand(len(px), N)
         pxe = px[:, None].expand_as(X)
         right = (X > pxe) & (_range_count(vis, pxe + 1, X + 1) == 0) & (_range_count(cells_up, pxe, X) == 0)
         left = (X < pxe) & (_range_count(vis, X, pxe) == 0) & (_range_count(cells_dn, X, pxe) == 0)
         g = self.gap
         if g > 1:   # no sliver: stop at the wall or at least `gap` cells before it (rule 2b)
-            right &= (_range_count(cells_up, X, (X + g).clamp_max(N)) == 0) | ~self._cells_row(py)
-            left &= (_range_count(cells_dn, (X - g).clamp_min(0), X) == 0) | ~F.pad(self._cells_row(py - 1), (1, 0))[:, :N]
-        at_first = X == self.first_x[:, None]
-        ok = (right | left) & (X >= self.first_x[:, None]) & ~(at_first & (py <= self.first_y)[:, None])
+            right &= (_range_count(cells_up, X, (X + g).clamp_max(N)) == 0) | ~row_up
+            left &= (_range_count(cells_dn, (X - g).clamp_min(0), X) == 0) | ~F.pad(row_dn, (1, 0))[:, :N]
+        at_first = X == fx[:, None]
+        ok = (right | left) & (X >= fx[:, None]) & ~(at_first & (py <= fy)[:, None])
         # look-ahead: from (x, py) some vertical move must exist (up: cell (x-1, py) free, down: cell (x, py-1))
-        row_up, row_dn = self._cells_row(py), self._cells_row(py - 1)
-        up = F.pad(row_up, (1, 0))[:, :N] & ~self._pts_row(py + 1)
-        dn = row_dn & ~self._pts_row(py - 1)
+        up = F.pad(row_up, (1, 0))[:, :N] & ~self._pts_row(rows, py + 1)
+        dn = row_dn & ~self._pts_row(rows, py - 1)
         return ok & (up | dn | at_first)
 
-    def vertical_targets(self):
-        """(B, y): end points of a vertical edge from the previous vertex that leave a
+    def vertical_targets(self, rows):
+        """(n, y): end points of a vertical edge from the previous vertex of `rows` that leave a
         horizontal move open afterwards; at the first vertex's x, only above it."""
-        px, py, v = self.prev_x, self.prev_y, self.v
-        vis = _prefix(self._pts_col(px))
-        cells_up = _prefix(~self._cells_col(px - 1))      # moving +y: inside is column px - 1
-        cells_dn = _prefix(~self._cells_col(px))          # moving -y: inside is column px
+        px, py, fx, fy, v = self.prev_x[rows], self.prev_y[rows], self.first_x[rows], self.first_y[rows], self.v
+        col_r, col_l = self._cells_col(rows, px), self._cells_col(rows, px - 1)
+        vis = _prefix(self._pts_col(rows, px))
+        cells_up = _prefix(~col_l)                        # moving +y: inside is column px - 1
+        cells_dn = _prefix(~col_r)                        # moving -y: inside is column px
         Y = v[None].expand(len(px), N)
         pye = py[:, None].expand_as(Y)
         up = (Y > pye) & (_range_count(vis, pye + 1, Y + 1) == 0) & (_range_count(cells_up, pye, Y) == 0)
         dn = (Y < pye) & (_range_count(vis, Y, pye) == 0) & (_range_count(cells_dn, Y, pye) == 0)
         g = self.gap
         if g > 1:
-            up &= (_range_count(cells_up, Y, (Y + g).clamp_max(N)) == 0) | ~self._cells_col(px - 1)
-            dn &= (_range_count(cells_dn, (Y - g).clamp_min(0), Y) == 0) | ~F.pad(self._cells_col(px), (1, 0))[:, :N]
-        ok = (up | dn) & ~((px == self.first_x)[:, None] & (Y <= self.first_y[:, None]))
-        col_r, col_l = self._cells_col(px), self._cells_col(px - 1)
-        right = col_r & ~self._pts_col(px + 1)
-        left = F.pad(col_l, (1, 0))[:, :N] & ~self._pts_col(px - 1) & (px - 1 >= self.first_x)[:, None]
+            up &= (_range_count(cells_up, Y, (Y + g).clamp_max(N)) == 0) | ~col_l
+            dn &= (_range_count(cells_dn, (Y - g).clamp_min(0), Y) == 0) | ~F.pad(col_r, (1, 0))[:, :N]
+        ok = (up | dn) & ~((px == fx)[:, None] & (Y <= fy[:, None]))
+        right = col_r & ~self._pts_col(rows, px + 1)
+        left = F.pad(col_l, (1, 0))[:, :N] & ~self._pts_col(rows, px - 1) & (px - 1 >= fx)[:, None]
         return ok & (right | left)
 
-    def _short_run(self, line, start, step):
-        """(B, N): per position along lines of cells, whether the free run from line `start`
+    def _short_run(self, line, rows, start, step):
+        """(n, N): per position along lines of cells, whether the free run from line `start`
         going `step` (+1 / -1) lines on is 1 to gap - 1 cells long, a wall or room beyond it: an
         edge along line `start - step` there would leave a sliver on its outside (rule 2e)."""
-        alive = torch.ones(self.ar.shape[0], N, dtype=torch.bool, device=self.device)
-        count = torch.zeros(self.ar.shape[0], N, dtype=torch.long, device=self.device)
+        alive = torch.ones(len(rows), N, dtype=torch.bool, device=self.device)
+        count = torch.zeros(len(rows), N, dtype=torch.long, device=self.device)
         for k in range(self.gap):
-            alive = alive & line(start + k * step)
+            alive = alive & line(rows, start + k * step)
             count += alive
         return (count > 0) & (count < self.gap)
 
-    def _sliver_horizontal(self):
-        """(B, x): a horizontal edge to x would run beside a wall 1 to gap - 1 cells off its
+    def _sliver_horizontal(self, rows):
+        """(n, x): a horizontal edge to x would run beside a wall 1 to gap - 1 cells off its
         outside (below when moving +x, above when moving -x)."""
-        px, py = self.prev_x, self.prev_y
+        px, py = self.prev_x[rows], self.prev_y[rows]
         X = self.v[None].expand(len(px), N)
         pxe = px[:, None].expand_as(X)
-        below = _prefix(self._short_run(self._cells_row, py - 1, -1))
-        above = _prefix(self._short_run(self._cells_row, py, 1))
+        below = _prefix(self._short_run(self._cells_row, rows, py - 1, -1))
+        above = _prefix(self._short_run(self._cells_row, rows, py, 1))
         return ((X > pxe) & (_range_count(below, pxe, X) > 0)) | ((X < pxe) & (_range_count(above, X, pxe) > 0))
 
-    def _sliver_vertical(self):
-        """(B, y): a vertical edge to y would run beside a wall 1 to gap - 1 cells off its
+    def _sliver_vertical(self, rows):
+        """(n, y): a vertical edge to y would run beside a wall 1 to gap - 1 cells off its
         outside (right when moving +y, left when moving -y)."""
-        px, py = self.prev_x, self.prev_y
+        px, py = self.prev_x[rows], self.prev_y[rows]
         Y = self.v[None].expand(len(py), N)
         pye = py[:, None].expand_as(Y)
-        right = _prefix(self._short_run(self._cells_col, px, 1))
-        left = _prefix(self._short_run(self._cells_col, px - 1, -1))
+        right = _prefix(self._short_run(self._cells_col, rows, px, 1))
+        left = _prefix(self._short_run(self._cells_col, rows, px - 1, -1))
         return ((Y > pye) & (_range_count(right, pye, Y) > 0)) | ((Y < pye) & (_range_count(left, Y, pye) > 0))
 
     def start_points(self, rows: torch.Tensor) -> torch.Tensor:
@@ -577,32 +577,33 @@ class PlanState:
         """A narrow space (as `metrics.narrow_spaces` finds one) at edge a, between edges b and new."""
         return (la < NARROW_EDGE) & (lb > NARROW_DEPTH) & (lnew > NARROW_DEPTH) & same_turn
 
-    def _narrow_after(self, nx, ny, n_v):
-        """(B, N): a new edge (nx, ny) from the previous vertex would make the edge before it (a)
-        a narrow space, between the edge before that (b) and the new one: like turns are like
-        signs of the cross products b x a and a x new."""
-        ax, ay = (self.prev_x - self.back_x)[:, None], (self.prev_y - self.back_y)[:, None]
-        bx, by = (self.back_x - self.back2_x)[:, None], (self.back_y - self.back2_y)[:, None]
+    def _narrow_after(self, rows, nx, ny, n_v):
+        """(n, N): a new edge (nx, ny) from the previous vertex of `rows` would make the edge
+        before it (a) a narrow space, between the edge before that (b) and the new one: like
+        turns are like signs of the cross products b x a and a x new."""
+        px, py, qx, qy = self.prev_x[rows], self.prev_y[rows], self.back_x[rows], self.back_y[rows]
+        ax, ay = (px - qx)[:, None], (py - qy)[:, None]
+        bx, by = (qx - self.back2_x[rows])[:, None], (qy - self.back2_y[rows])[:, None]
         same_turn = torch.sign(bx * ay - by * ax) == torch.sign(ax * ny - ay * nx)
         return (n_v >= 3)[:, None] & self._narrow(ax.abs() + ay.abs(), bx.abs() + by.abs(),
                                                  nx.abs() + ny.abs(), same_turn)
 
-    def _narrow_horizontal(self, n_v):
-        """(B, x): a horizontal edge to x would make the edge before it a narrow space, or, at
-        the first vertex's x, itself or the closing edge (rule 2d)."""
+    def _narrow_horizontal(self, rows, n_v):
+        """(n, x): a horizontal edge to x would make the edge before it a narrow space, or, at
+        the first vertex's x, itself or the closing edge (rule 2d). `n_v`: vertices of `rows`."""
         X = self.v[None]
-        dx = X - self.prev_x[:, None]
-        ay = (self.prev_y - self.back_y)[:, None]
+        dx = X - self.prev_x[rows, None]
+        ay = (self.prev_y[rows] - self.back_y[rows])[:, None]
         # at the first vertex's x the closing edge follows (down: a left turn), then the first edge
-        close = self.prev_y[:, None] - self.first_y[:, None]
+        close = self.prev_y[rows, None] - self.first_y[rows, None]
         wrap = self._narrow(dx.abs(), ay.abs(), close, ay > 0) | \
-            self._narrow(close, dx.abs(), self.first_edge[:, None], torch.ones_like(X, dtype=torch.bool))
-        return self._narrow_after(dx, torch.zeros_like(dx), n_v) | ((X == self.first_x[:, None]) & wrap)
+            self._narrow(close, dx.abs(), self.first_edge[rows, None], torch.ones_like(X, dtype=torch.bool))
+        return self._narrow_after(rows, dx, torch.zeros_like(dx), n_v) | ((X == self.first_x[rows, None]) & wrap)
 
-    def _narrow_vertical(self, n_v):
-        """(B, y): a vertical edge to y would make the edge before it a narrow space."""
-        dy = self.v[None] - self.prev_y[:, None]
-        return self._narrow_after(torch.zeros_like(dy), dy, n_v)
+    def _narrow_vertical(self, rows, n_v):
+        """(n, y): a vertical edge to y would make the edge before it a narrow space."""
+        dy = self.v[None] - self.prev_y[rows, None]
+        return self._narrow_after(rows, torch.zeros_like(dy), dy, n_v)
 
     def _steer(self, wants_end, remaining, n_v):
         steer = (remaining < 8) | (n_v >= self.steer_vertices)
@@ -694,16 +695,20 @@ class PlanState:
             # kept for the y that follows: nothing the x changes is in them
             self._starts = {row: sp[i] for i, row in enumerate(r.tolist())}
         if horiz_x.any():
-            h = self._prefer(self.horizontal_targets() & (horiz_x & budget)[:, None], ~self._narrow_horizontal(n_v))
+            r = (horiz_x & budget).nonzero().squeeze(1)
+            h = self._prefer(self.horizontal_targets(r), ~self._narrow_horizontal(r, n_v[r]))
             if self.avoid_slivers:
-                h = self._prefer(h, ~self._sliver_horizontal())
-            at_first = self.v[None] == self.first_x[:, None]
-            steer = self._steer(wants_end, remaining, n_v)
+                h = self._prefer(h, ~self._sliver_horizontal(r))
+            at_first = self.v[None] == self.first_x[r, None]
+            steer = self._steer(wants_end, remaining, n_v)[r]
             prefer = steer[:, None] & (h & at_first).any(1, keepdim=True)
-            cx |= torch.where(prefer, h & at_first, h)
-        vt = self._prefer(self.vertical_targets(), ~self._narrow_vertical(n_v)) if (vert_x | vert_y).any() else None
-        if vt is not None and self.avoid_slivers:
-            vt = self._prefer(vt, ~self._sliver_vertical())
+            cx[r] = torch.where(prefer, h & at_first, h)
+        vt = torch.zeros(B, N, dtype=torch.bool, device=dev)
+        if (vert_x | vert_y).any():
+            r = (vert_x | vert_y).nonzero().squeeze(1)
+            vt[r] = self._prefer(self.vertical_targets(r), ~self._narrow_vertical(r, n_v[r]))
+            if self.avoid_slivers:
+                vt[r] = self._prefer(vt[r], ~self._sliver_vertical(r))
         if vert_x.any():
             # a vertical edge repeats the previous x; offered only where some y can follow
             cx |= (vert_x & vt.any(1) & budget)[:, None] & (self.v[None] == self.prev_x[:, None])
