@@ -368,7 +368,10 @@ class PlanState:
         self.closable = torch.zeros(B, dtype=torch.bool, device=device)
         self.close_interior: dict[int, torch.Tensor] = {}
         self._starts: dict[int, torch.Tensor] = {}    # start points of rows whose next token is the start's y
-        self._fit_before: dict[int, torch.Tensor] = {}   # `_groups_fit_before`, per row
+        # `types_that_fit`, per row, of what it has free (kept until that changes) and of what it
+        # would have free with the room it is closing now (this step's, with `close_interior`)
+        self._fit_now: dict[int, torch.Tensor] = {}
+        self._fit_closing: dict[int, torch.Tensor] = {}
 
     # tensors shared by every row (the rest have one entry per row along their first dimension)
     SHARED = ("prog_min", "prog_max", "min_area", "min_width", "ar", "v", "groups", "group_min", "group_strict",
@@ -384,7 +387,7 @@ class PlanState:
         for i, r in enumerate(rows.tolist()):
             self.close_interior.pop(r, None)
             self._starts.pop(r, None)
-            self._fit_before.pop(r, None)
+            self._fit_now.pop(r, None)
             self.history[r], self.tried[r] = fresh.history[i], fresh.tried[i]
             self.best_kept[r] = fresh.best_kept[i]
 
@@ -513,7 +516,9 @@ class PlanState:
             need = missing.any(1)
             if need.any():
                 s2, missing = sel[need], missing[need]
-                after = (self.types_that_fit(self.free[rows[s2]] & ~interior[s2]).long() @ self.groups.T) > 0
+                fit = self.types_that_fit(self.free[rows[s2]] & ~interior[s2])
+                self._fit_closing.update(zip(rows[s2].tolist(), fit))
+                after = (fit.long() @ self.groups.T) > 0
                 binding = missing & self.group_strict[None]
                 soft = missing & ~self.group_strict[None]
                 if soft.any():
@@ -526,13 +531,23 @@ class PlanState:
 
     def _groups_fit_before(self, rows: torch.Tensor) -> torch.Tensor:
         """(n, groups): the groups with a type that fits in what `rows` have free before the room
-        they are closing; kept per row until its free cells change (a room closes or is given back)."""
-        todo = [r for r in rows.tolist() if r not in self._fit_before]
+        they are closing."""
+        return (self._fits(rows, closing=False).long() @ self.groups.T) > 0
+
+    def _fits(self, rows: torch.Tensor, closing: bool = True) -> torch.Tensor:
+        """(n, room types): `types_that_fit` of what `rows` have free -- with `closing`, less the
+        room each is closing now, where it has one (`close_interior`). Worked out once per free
+        state of a row: a row's free cells change only when a room closes or is given back."""
+        keys = [(r, closing and r in self.close_interior) for r in rows.tolist()]
+        todo = [k for k in keys if (self._fit_closing if k[1] else self._fit_now).get(k[0]) is None]
         if todo:
-            idx = torch.tensor(todo, device=self.device)
-            fit = (self.types_that_fit(self.free[idx]).long() @ self.groups.T) > 0
-            self._fit_before.update(zip(todo, fit))
-        return torch.stack([self._fit_before[r] for r in rows.tolist()])
+            free = self.free[torch.tensor([r for r, _ in todo], device=self.device)]
+            for i, (r, c) in enumerate(todo):
+                if c:
+                    free[i] &= ~self.close_interior[r]
+            for (r, c), fit in zip(todo, self.types_that_fit(free)):
+                (self._fit_closing if c else self._fit_now)[r] = fit
+        return torch.stack([(self._fit_closing if c else self._fit_now)[r] for r, c in keys])
 
     def types_that_fit(self, free: torch.Tensor) -> torch.Tensor:
         """(n, room types): free cells (n, y, x) hold a room of the type: at least its minimum
@@ -614,13 +629,11 @@ class PlanState:
         (where `allowed` found it closable) counted: those that fit in what stays free, while
         the context holds a room (type token, 4 vertices, EOS), within the programme, with the
         preferences (lacking required rooms first, not a type just rolled back)."""
-        free = self.free[rows].clone()
         counts = self.counts[rows].clone()
         for i, r in enumerate(rows.tolist()):
-            if r in self.close_interior:                 # the room closing now: its cells and its count
-                free[i] &= ~self.close_interior[r]
+            if r in self.close_interior:                 # the room closing now: its count
                 counts[i, self.room_type[r]] += 1
-        fits = self.types_that_fit(free) & (remaining[rows] >= 10)[:, None]
+        fits = self._fits(rows) & (remaining[rows] >= 10)[:, None]
         fits &= counts < self.prog_max[None]             # a type that is used up is masked
         if self.has_minimum:
             # while a minimum is unmet and its type fits, only the missing types may start
@@ -668,7 +681,7 @@ class PlanState:
 
         # closing (rule 4) at an even vertex count >= 4 standing at the first vertex's x
         self.closable = torch.zeros(B, dtype=torch.bool, device=dev)
-        self.close_interior = {}
+        self.close_interior, self._fit_closing = {}, {}
         cand = (vert_x & (n_v >= 4) & (self.prev_x == self.first_x)).nonzero().squeeze(1)
         if cand.numel():
             self.closable[cand] = self._close_check(cand)
@@ -743,7 +756,9 @@ class PlanState:
         # close the room: its interior is taken
         for r in ends_seg.nonzero().squeeze(1).tolist():
             self.free[r] &= ~self.close_interior[r]
-            self._fit_before.pop(r, None)
+            self._fit_now.pop(r, None)
+            if r in self._fit_closing:
+                self._fit_now[r] = self._fit_closing[r]
             self.counts[r, self.room_type[r]] += 1
             self.banned[r] = False
             self.given_type[r] = False
@@ -849,7 +864,7 @@ class PlanState:
             self.tried[r].add(self._point(r, d_closed))
             if self.in_room[r]:
                 self._leave_room(torch.tensor([r], device=self.device))
-            self._fit_before.pop(r, None)
+            self._fit_now.pop(r, None)
             for _ in range(d_closed):
                 interior, t, _ = self.history[r].pop()
                 self.free[r] |= interior
