@@ -49,8 +49,9 @@ N = GRID
 # up the next prompt (`generate.REFILL_BATCHES`): the same plans under `constrained`, but the
 # random draws of `constrained-sample` and best of N come in another order, so they differ;
 # 4: a plan that would end lacking a required room gives rooms back (`generate.CONSTRAINED`);
-# 5: after giving rooms back, a retry, and a lacking room that got stuck is tried again first.
-DECODER_VERSION = 5
+# 5: after giving rooms back, a retry, and a lacking room that got stuck is tried again first;
+# 6: ... and tried again as a rectangle (`PlanState.rectangle`).
+DECODER_VERSION = 6
 # a row that gives rooms back has at least this many rollbacks left for the lacking rooms (more
 # than 1 lifted the required rooms further but took constrained decoding below half greedy's speed)
 RETRIES_ON_GIVE_BACK = 1
@@ -257,6 +258,44 @@ def holds_square(free: torch.Tensor, w: int) -> torch.Tensor:
     return square_corners(free, w).flatten(1).any(1)
 
 
+def free_above(free: torch.Tensor) -> torch.Tensor:
+    """(n, y, x): how many cells from cell (x, y) upwards (y, y + 1, ...) are free in a row.
+
+    >>> f = torch.zeros(1, 4, 1, dtype=torch.bool); f[0, [0, 1, 3], 0] = True
+    >>> free_above(f)[0, :, 0].tolist()
+    [2, 1, 0, 1]
+    """
+    y = torch.arange(free.shape[1], device=free.device)[None, :, None]
+    taken = torch.where(free, free.shape[1], y)                      # the taken cells' own y
+    above = taken.flip(1).cummin(1).values.flip(1)                    # the first taken cell from y up
+    return above - y
+
+
+def rectangle_widths(up: torch.Tensor, width: int, area: int) -> torch.Tensor:
+    """(n, w): for the cells along a line from a lower-left corner (`up`: `free_above` of that
+    row from the corner's x on), whether a free rectangle w + 1 cells wide fits there that is at
+    least `width` wide and high and of at least `area` cells (its height then is free to go up
+    to the lowest of `up` under it)."""
+    reach = up.cummin(1).values                                       # the tallest rectangle, per width
+    w = torch.arange(1, up.shape[1] + 1, device=up.device)[None]
+    need = torch.maximum(torch.full_like(w, width), -(-area // w))
+    return (w >= width) & (reach >= need)
+
+
+def rectangle_corners(up: torch.Tensor, width: int, area: int) -> torch.Tensor:
+    """(n, y, x): a free rectangle of cells with lower-left cell (x, y), at least `width` wide and
+    high and of at least `area` cells, fits (`up`: `free_above` of the free cells). Wider than
+    area / width need not be tried: such a rectangle holds one that is exactly that wide."""
+    widest = max(width, -(-area // width))
+    reach, ok = up.clone(), torch.zeros_like(up, dtype=torch.bool)
+    for w in range(1, widest + 1):
+        if w > 1:
+            reach = torch.minimum(reach, F.pad(up[:, :, w - 1:], (0, w - 1)))
+        if w >= width:
+            ok |= reach >= max(width, -(-area // w))
+    return ok
+
+
 # --- grids --------------------------------------------------------------------------------
 
 def boundary_cells(boundary: Sequence[tuple[int, int]]) -> np.ndarray:
@@ -352,6 +391,9 @@ class PlanState:
         self.back_x, self.back_y, self.back2_x, self.back2_y, self.first_edge = z(), z(), z(), z(), z()
         self.banned = torch.zeros(B, len(RoomType), dtype=torch.bool, device=device)   # types rolled back
         self.given_type = torch.zeros(B, len(RoomType), dtype=torch.bool, device=device)   # the type given back last
+        # a row that gave rooms back and whose lacking room then got stuck draws its next lacking
+        # room as a rectangle (the model picks its corner, width and height among those that fit)
+        self.rectangle = torch.zeros(B, dtype=torch.bool, device=device)
         if kept:   # rooms already written in the prompt (lock and complete): their cells are taken
             for r, rooms in enumerate(kept):
                 for t, polygon in rooms or ():
@@ -479,12 +521,40 @@ class PlanState:
         left = _prefix(self._short_run(self._cells_col, rows, px - 1, -1))
         return ((Y > pye) & (_range_count(right, pye, Y) > 0)) | ((Y < pye) & (_range_count(left, Y, pye) > 0))
 
-    def start_points(self, rows: torch.Tensor) -> torch.Tensor:
+    def start_points(self, rows: torch.Tensor, rectangle: torch.Tensor | None = None) -> torch.Tensor:
         """(n, y, x) lattice points where the room of each row may start: a free square of half
-        its type's minimum width up-right of it, and not a start that was rolled back."""
+        its type's minimum width up-right of it, and not a start that was rolled back; for the
+        rows marked in `rectangle`, the lower-left corners of rectangles that fit the type."""
         free = self.free[rows]
         half = (self.min_width[self.room_type[rows]] // 2).clamp_min(1)
-        return _per_width(square_corners, free, half) & ~self.forbidden[rows]
+        out = _per_width(square_corners, free, half) & ~self.forbidden[rows]
+        if rectangle is not None:
+            for i in rectangle.nonzero().squeeze(1).tolist():
+                out[i] &= self._rectangle_mask(int(rows[i]), "start")
+        return out
+
+    def _rectangle_rows(self) -> torch.Tensor:
+        """(B,) rows writing a room of a lacking type as a rectangle (`rectangle`)."""
+        lacking = self._lacking_types(self.counts)[self.ar, self.room_type]
+        return self.rectangle & self.in_room & lacking
+
+    def _rectangle_mask(self, r: int, step: str) -> torch.Tensor:
+        """(N,) or, for `step` "start", (y, x): where row r, writing its room as a rectangle of at
+        least its type's minimum width and area, may put its start ("start"), its second vertex's
+        x ("width") or its third vertex's y ("height")."""
+        t = int(self.room_type[r])
+        width, area = int(self.min_width[t]), int(self.min_area[t])
+        up = free_above(self.free[r][None])[0]
+        fx, fy, v = int(self.first_x[r]), int(self.first_y[r]), self.v
+        if step == "start":
+            return rectangle_corners(up[None], width, area)[0]
+        out = torch.zeros(N, dtype=torch.bool, device=self.device)
+        if step == "width":
+            out[fx + 1:] = rectangle_widths(up[fy, fx:][None], width, area)[0][:N - fx - 1]
+            return out
+        w = int(self.prev_x[r]) - fx
+        reach = int(up[fy, fx:fx + w].min())
+        return (v >= fy + max(width, -(-area // w))) & (v <= fy + reach)
 
     def _close_check(self, rows: torch.Tensor) -> torch.Tensor:
         """For rows whose path stands at the first vertex's x after an even number (>= 4) of
@@ -681,6 +751,7 @@ class PlanState:
 
         # closing (rule 4) at an even vertex count >= 4 standing at the first vertex's x
         self.closable = torch.zeros(B, dtype=torch.bool, device=dev)
+        rect = self._rectangle_rows() if bool(self.rectangle.any()) else torch.zeros_like(live)
         self.close_interior, self._fit_closing = {}, {}
         cand = (vert_x & (n_v >= 4) & (self.prev_x == self.first_x)).nonzero().squeeze(1)
         if cand.numel():
@@ -703,13 +774,22 @@ class PlanState:
         budget = remaining >= 4                                  # a vertex and the close still fit
         if start_x.any():
             r = start_x.nonzero().squeeze(1)
-            sp = self.start_points(r)
+            sp = self.start_points(r, rect[r])
             cx[r] = sp.any(1)
             # kept for the y that follows: nothing the x changes is in them
             self._starts = {row: sp[i] for i, row in enumerate(r.tolist())}
         if horiz_x.any():
             r = (horiz_x & budget).nonzero().squeeze(1)
-            h = self._prefer(self.horizontal_targets(r), ~self._narrow_horizontal(r, n_v[r]))
+            raw = self.horizontal_targets(r)
+            for i in rect[r].nonzero().squeeze(1).tolist():
+                # a rectangle: its width, then back to the start (along cells the rectangle's
+                # masks made sure are free; a start beside a sliver has left it already)
+                row = int(r[i])
+                if n_v[row] == 1:
+                    raw[i] &= self._rectangle_mask(row, "width")
+                else:
+                    raw[i] = self.v == self.first_x[row]
+            h = self._prefer(raw, ~self._narrow_horizontal(r, n_v[r]))
             if self.avoid_slivers:
                 h = self._prefer(h, ~self._sliver_horizontal(r))
             at_first = self.v[None] == self.first_x[r, None]
@@ -719,7 +799,11 @@ class PlanState:
         vt = torch.zeros(B, N, dtype=torch.bool, device=dev)
         if (vert_x | vert_y).any():
             r = (vert_x | vert_y).nonzero().squeeze(1)
-            vt[r] = self._prefer(self.vertical_targets(r), ~self._narrow_vertical(r, n_v[r]))
+            raw = self.vertical_targets(r)
+            for i in rect[r].nonzero().squeeze(1).tolist():   # a rectangle: its height, then closed
+                row = int(r[i])
+                raw[i] &= self._rectangle_mask(row, "height") if n_v[row] == 2 else False
+            vt[r] = self._prefer(raw, ~self._narrow_vertical(r, n_v[r]))
             if self.avoid_slivers:
                 vt[r] = self._prefer(vt[r], ~self._sliver_vertical(r))
         if vert_x.any():
@@ -729,7 +813,7 @@ class PlanState:
         if start_y.any():
             r = start_y.nonzero().squeeze(1)
             cached = [prev_starts.get(row) for row in r.tolist()]
-            sp = torch.stack(cached) if all(c is not None for c in cached) else self.start_points(r)
+            sp = torch.stack(cached) if all(c is not None for c in cached) else self.start_points(r, rect[r])
             cy[r] = sp[torch.arange(len(r), device=dev), :, self.pending_x[r]]
         if horiz_y.any():
             cy |= horiz_y[:, None] & (self.v[None] == self.prev_y[:, None])
@@ -738,7 +822,7 @@ class PlanState:
         ok[:, coords] = cx | cy
         # closing autopilot: a room the model wants to end, that is long, or short of context,
         # closes the moment it can
-        close_now = self.closable & self._steer(wants_end, remaining, n_v)
+        close_now = self.closable & (self._steer(wants_end, remaining, n_v) | rect)
         ok[close_now, tk.COORD_BASE:] = False
         stuck = live & ~ok.any(1)
         if wants_end is not None:   # the model ends the room where it cannot close: a dead end
@@ -762,6 +846,7 @@ class PlanState:
             self.counts[r, self.room_type[r]] += 1
             self.banned[r] = False
             self.given_type[r] = False
+            self.rectangle[r] = False
             self.history[r].append((self.close_interior[r], int(self.room_type[r]), self.serial))
             self.serial += 1
         self.n_rooms = self.n_rooms + ends_seg.long()
@@ -878,6 +963,7 @@ class PlanState:
             if lacking.sum() > int(lacking[last]):
                 self.given_type[r, last] = True
             self.lacking_first[r] = True
+            self.rectangle[r] = False
             # a retry for the lacking rooms, where the row had used its up
             self.retries_left[r] = max(int(self.retries_left[r]), RETRIES_ON_GIVE_BACK)
             self.backtrack_left[r] -= d
@@ -916,6 +1002,9 @@ class PlanState:
             self.forbidden[started, self.first_y[started], (self.first_x[started] + d).clamp(0, N - 1)] = True
         self._leave_room(rows)
         self.rolled_back[rows] += 1
+        # a lacking room stuck after rooms were given back for it: its retry is a rectangle
+        lacking = self._lacking_types(self.counts[rows])[torch.arange(len(rows), device=self.device), self.room_type[rows]]
+        self.rectangle[rows] |= self.lacking_first[rows] & lacking
         self.banned[rows, self.room_type[rows]] = True
         self.retries_left[rows] -= 1
         return self.retries_left[rows] >= 0

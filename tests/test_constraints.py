@@ -402,6 +402,56 @@ def test_a_plan_that_would_end_lacking_a_required_room_gives_rooms_back():
         assert s.give_back(torch.tensor([0]))[0].tolist() == [0]
 
 
+def test_rectangle_corners_and_widths_agree_with_a_brute_force_search():
+    from ergoshort.constraints import free_above, rectangle_corners, rectangle_widths
+    rng = np.random.default_rng(3)
+    free = torch.from_numpy(rng.random((4, 14, 14)) < 0.85)
+    free[:, 2:9, 3:12] = True                              # one block that holds the larger ones
+    up = free_above(free)
+    for width, area in ((3, 9), (3, 20), (4, 30), (6, 40)):
+        fits = lambda i, y, x, w, h: bool(free[i, y:y + h, x:x + w].all()) and y + h <= 14 and x + w <= 14  # noqa: E731
+        sizes = [(w, h) for w in range(width, 15) for h in range(width, 15) if w * h >= area]
+        corners = rectangle_corners(up, width, area)
+        for i in range(4):
+            for y in range(14):
+                for x in range(14):
+                    assert bool(corners[i, y, x]) == any(fits(i, y, x, w, h) for w, h in sizes), (width, area, i, y, x)
+                    widths = rectangle_widths(up[i, y, x:][None], width, area)[0]
+                    assert {w + 1 for w in widths.nonzero().flatten().tolist()} == \
+                        {w for w in range(1, 15 - x) if any(fits(i, y, x, w, h) for ww, h in sizes if ww == w)}
+        assert corners.any()
+
+
+def test_a_lacking_room_stuck_after_a_give_back_is_retried_as_a_rectangle():
+    # kitchens here: at least 20 wide and high and 600 cells; the place given back is 50 x 30
+    sizes = RoomSizes([100, 100, 600] + [100] * 10, [10, 10, 20] + [10] * 10)
+    coords = lambda ok: set((ok[0, tk.COORD_BASE:].nonzero().flatten()).tolist())   # noqa: E731
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, backtrack=3)
+    feed(s, room(0, 0, 0, 100, 0, 100, 40, 0, 40) + room(7, 0, 40, 100, 40, 100, 70, 0, 70)
+         + room(3, 0, 70, 50, 70, 50, 100, 0, 100) + room(9, 50, 70, 100, 70, 100, 100, 50, 100))
+    assert s.give_back(torch.tensor([0]))[0].tolist() == [1]          # the balcony goes
+    feed(s, room(2, 50, 70, 60))                                     # a kitchen that gets stuck
+    s.rollback(torch.tensor([0]))
+    assert s.rectangle[0]
+    ok, _ = feed(s, [tk.room_token(2), tk.coord_token(60)])
+    assert coords(ok) == set(range(70, 81))         # a 20-high rectangle from y = 70 .. 80 (was: to 95)
+    ok, _ = feed(s, [tk.coord_token(70)])
+    assert 70 not in coords(ok) and {80, 90, 100} <= coords(ok)     # at least 20 wide (10 would not do)
+    ok, _ = feed(s, [tk.coord_token(80), tk.coord_token(70), tk.coord_token(80)])
+    assert coords(ok) == {100}                      # 20 wide: 30 high for 600 cells, all there is
+    ok, _ = feed(s, [tk.coord_token(100)])
+    assert coords(ok) == {60}                       # back to the start ...
+    ok, _ = feed(s, [tk.coord_token(60), tk.coord_token(100)])
+    assert s.closable[0] and not coords(ok)         # ... and closed
+    s.update(torch.tensor([tk.EOS]))
+    assert not s.rectangle[0] and not s.free[0, 70:100, 60:80].any()
+    # a room that does not lack: its rollback does not make a rectangle
+    s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, backtrack=3)
+    feed(s, room(2, 0, 0, 40, 0, 40, 40, 0, 40) + room(0, 40, 0, 100, 0, 100, 20))
+    s.rollback(torch.tensor([0]))
+    assert not s.rectangle[0]
+
+
 def test_giving_rooms_back_never_leaves_a_plan_worse():
     # before its first give-back a greedy plan is the one decoded without giving back: the plan
     # it ends with must be at least as good (required groups met, then cells covered)
