@@ -53,7 +53,7 @@ N = GRID
 # 6: ... and tried again as a rectangle (`PlanState.rectangle`).
 DECODER_VERSION = 6
 # a row that gives rooms back has at least this many rollbacks left for the lacking rooms (more
-# than 1 lifted the required rooms further but took constrained decoding below half greedy's speed)
+# lifted the required rooms less than retrying a stuck lacking room as a rectangle, and cost speed)
 RETRIES_ON_GIVE_BACK = 1
 # the narrow-space test of `metrics.narrow_spaces` in grid units: an edge shorter than this ...
 NARROW_EDGE = NARROW_PASSAGE_M / METRES_PER_UNIT
