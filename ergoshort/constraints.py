@@ -533,10 +533,13 @@ class PlanState:
                 out[i] &= self._rectangle_mask(int(rows[i]), "start")
         return out
 
+    def _writing_lacking(self, rows: torch.Tensor) -> torch.Tensor:
+        """(n,) the room `rows` are writing is of a required type their plan still lacks."""
+        return self._lacking_types(self.counts[rows]).gather(1, self.room_type[rows, None])[:, 0]
+
     def _rectangle_rows(self) -> torch.Tensor:
         """(B,) rows writing a room of a lacking type as a rectangle (`rectangle`)."""
-        lacking = self._lacking_types(self.counts)[self.ar, self.room_type]
-        return self.rectangle & self.in_room & lacking
+        return self.rectangle & self.in_room & self._writing_lacking(self.ar)
 
     def _rectangle_mask(self, r: int, step: str) -> torch.Tensor:
         """(N,) or, for `step` "start", (y, x): where row r, writing its room as a rectangle of at
@@ -1003,8 +1006,7 @@ class PlanState:
         self._leave_room(rows)
         self.rolled_back[rows] += 1
         # a lacking room stuck after rooms were given back for it: its retry is a rectangle
-        lacking = self._lacking_types(self.counts[rows])[torch.arange(len(rows), device=self.device), self.room_type[rows]]
-        self.rectangle[rows] |= self.lacking_first[rows] & lacking
+        self.rectangle[rows] |= self.lacking_first[rows] & self._writing_lacking(rows)
         self.banned[rows, self.room_type[rows]] = True
         self.retries_left[rows] -= 1
         return self.retries_left[rows] >= 0

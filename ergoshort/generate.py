@@ -44,6 +44,7 @@ def decoder_settings(decoding: str, samples: int = 1) -> dict:
         return {**CONSTRAINED, **BEST_OF}
     return dict(CONSTRAINED) if decoding.startswith("constrained") else {}
 
+
 def _sample(logits, temperature, top_p, gen):
     probs = torch.softmax(logits / max(temperature, 1e-6), -1)
     if top_p < 1.0:
