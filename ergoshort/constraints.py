@@ -50,8 +50,9 @@ N = GRID
 # random draws of `constrained-sample` and best of N come in another order, so they differ;
 # 4: a plan that would end lacking a required room gives rooms back (`generate.CONSTRAINED`);
 # 5: after giving rooms back, a retry, and a lacking room that got stuck is tried again first;
-# 6: ... and tried again as a rectangle (`PlanState.rectangle`).
-DECODER_VERSION = 6
+# 6: ... and tried again as a rectangle (`PlanState.rectangle`); 7: a row out of retries that can
+# give no rooms back (best of N's draws) tries a lacking room once more, as a rectangle.
+DECODER_VERSION = 7
 # a row that gives rooms back has at least this many rollbacks left for the lacking rooms (more
 # lifted the required rooms less than retrying a stuck lacking room as a rectangle, and cost speed)
 RETRIES_ON_GIVE_BACK = 1
@@ -1003,13 +1004,25 @@ class PlanState:
         for d in range(-2, 3):      # the start and its near neighbours: a retry one unit off fails alike
             self.forbidden[started, (self.first_y[started] + d).clamp(0, N - 1), self.first_x[started]] = True
             self.forbidden[started, self.first_y[started], (self.first_x[started] + d).clamp(0, N - 1)] = True
+        was_rectangle = self.rectangle[rows] & self._writing_lacking(rows)
         self._leave_room(rows)
         self.rolled_back[rows] += 1
         # a lacking room stuck after rooms were given back for it: its retry is a rectangle
         self.rectangle[rows] |= self.lacking_first[rows] & self._writing_lacking(rows)
         self.banned[rows, self.room_type[rows]] = True
         self.retries_left[rows] -= 1
-        return self.retries_left[rows] >= 0
+        left = self.retries_left[rows] >= 0
+        # a row out of retries that can give no rooms back (best of N's draws) and still lacks a
+        # required room of a type that fits: one last try, that room as a rectangle (it comes
+        # first: `lacking_first`), unless the room that got stuck was such a try
+        last = ~left & ~was_rectangle & (self.backtrack_left[rows] == 0)
+        if bool(last.any()):
+            lacking = self._lacking_types(self.counts[rows]) & self._fits(rows, closing=False)
+            last &= lacking.any(1)
+            self.rectangle[rows[last]] = self.lacking_first[rows[last]] = True
+            self.retries_left[rows[last]] = 0
+            left |= last
+        return left
 
 
 # --- learning the sizes from a training split ------------------------------------------------

@@ -452,6 +452,35 @@ def test_a_lacking_room_stuck_after_a_give_back_is_retried_as_a_rectangle():
     assert not s.rectangle[0]
 
 
+def test_a_draw_out_of_retries_that_lacks_a_room_tries_it_once_more_as_a_rectangle():
+    # best of N's draws give no rooms back: a kitchen stuck on the last retry gets one more try,
+    # as a rectangle, and comes first though it was just rolled back
+    sizes = RoomSizes([100, 100, 600] + [100] * 10, [10, 10, 20] + [10] * 10)
+    coords = lambda ok: set((ok[0, tk.COORD_BASE:].nonzero().flatten()).tolist())   # noqa: E731
+    types = lambda ok: ok[0, tk.ROOM_BASE:tk.COORD_BASE].nonzero().flatten().tolist()   # noqa: E731
+    rooms = (room(0, 0, 0, 100, 0, 100, 40, 0, 40) + room(7, 0, 40, 100, 40, 100, 70, 0, 70)
+             + room(3, 0, 70, 50, 70, 50, 100, 0, 100))
+
+    def stuck(backtrack, plan=rooms, last=room(2, 50, 70, 60)):
+        s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, max_retries=0, backtrack=backtrack)
+        feed(s, plan + last)
+        return s, s.rollback(torch.tensor([0])).tolist()
+    s, left = stuck(0)
+    assert left == [True] and s.rectangle[0] and s.lacking_first[0]
+    ok, _ = s.allowed(LEFT)
+    assert types(ok) == [int(RoomType.KITCHEN)]
+    ok, _ = feed(s, [tk.room_token(2), tk.coord_token(60)])
+    assert coords(ok) == set(range(70, 81))         # a rectangle's lower-left corner
+    feed(s, [tk.coord_token(70)])
+    assert s.rollback(torch.tensor([0])).tolist() == [False]     # that try stuck too: the plan ends
+    # a row that may still give rooms back leaves it to `give_back`
+    s, left = stuck(3)
+    assert left == [False] and not s.rectangle[0]
+    # a plan that lacks nothing ends when out of retries
+    s, left = stuck(0, rooms + room(2, 50, 70, 100, 70, 100, 90, 50, 90), room(9, 50, 90, 60))
+    assert left == [False] and not s.rectangle[0]
+
+
 def test_giving_rooms_back_never_leaves_a_plan_worse():
     # before its first give-back a greedy plan is the one decoded without giving back: the plan
     # it ends with must be at least as good (required groups met, then cells covered)
