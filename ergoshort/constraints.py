@@ -997,7 +997,8 @@ class PlanState:
 
     def rollback(self, rows: torch.Tensor) -> torch.Tensor:
         """Drop the room being written in `rows` (back to the end of the previous room) and
-        forbid its start point on the retry. Returns, per row, whether retries are left."""
+        forbid its start point on the retry. Returns, per row, whether retries are left (or, for
+        a row that can give no rooms back and still lacks a required room, one last try)."""
         if rows.numel() == 0:
             return torch.zeros(0, dtype=torch.bool, device=self.device)
         started = rows[self.n_coord[rows] >= 2]
