@@ -51,8 +51,10 @@ N = GRID
 # 4: a plan that would end lacking a required room gives rooms back (`generate.CONSTRAINED`);
 # 5: after giving rooms back, a retry, and a lacking room that got stuck is tried again first;
 # 6: ... and tried again as a rectangle (`PlanState.rectangle`); 7: a row out of retries that can
-# give no rooms back (best of N's draws) tries a lacking room once more, as a rectangle.
-DECODER_VERSION = 7
+# give no rooms back (best of N's draws) tries a lacking room once more, as a rectangle; 8: `reserve`
+# keeps a free rectangle of a lacking required room's size where there was one (best of N only:
+# constrained decoding, without `reserve`, writes the same plans as at 7).
+DECODER_VERSION = 8
 # a row that gives rooms back has at least this many rollbacks left for the lacking rooms (more
 # lifted the required rooms less than retrying a stuck lacking room as a rectangle, and cost speed)
 RETRIES_ON_GIVE_BACK = 1
@@ -281,6 +283,24 @@ def rectangle_widths(up: torch.Tensor, width: int, area: int) -> torch.Tensor:
     w = torch.arange(1, up.shape[1] + 1, device=up.device)[None]
     need = torch.maximum(torch.full_like(w, width), -(-area // w))
     return (w >= width) & (reach >= need)
+
+
+def holds_rectangles(free: torch.Tensor, widths: Sequence[int], areas: Sequence[int]) -> torch.Tensor:
+    """(n, k): free cells (n, y, x) hold a free rectangle at least widths[j] wide and high and of
+    at least areas[j] cells (the rectangle test of `rectangle_corners`, for k sizes at once: a
+    size fits where, for some width w, the tallest free rectangle w wide is tall enough)."""
+    up = free_above(free)
+    spans = [(w, max(w, -(-a // w))) for w, a in zip(widths, areas)]
+    out = torch.zeros(free.shape[0], len(spans), dtype=torch.bool, device=free.device)
+    reach = up
+    for w in range(1, max(hi for _, hi in spans) + 1):
+        if w > 1:
+            reach = torch.minimum(reach, F.pad(up[:, :, w - 1:], (0, w - 1)))
+        tallest = reach.flatten(1).amax(1)
+        for j, ((width, hi), area) in enumerate(zip(spans, areas)):
+            if width <= w <= hi:
+                out[:, j] |= tallest >= max(width, -(-area // w))
+    return out
 
 
 def rectangle_corners(up: torch.Tensor, width: int, area: int) -> torch.Tensor:
@@ -597,11 +617,24 @@ class PlanState:
                 soft = missing & ~self.group_strict[None]
                 if soft.any():
                     binding |= soft & self._groups_fit_before(rows[s2])
+                    # a required room that had a free rectangle of its size keeps one (`reserve`)
+                    held = soft & self._rectangle_groups(self.free[rows[s2]])
+                    if held.any():
+                        h = held.any(1).nonzero().squeeze(1)
+                        after[h] &= ~held[h] | self._rectangle_groups(self.free[rows[s2[h]]] & ~interior[s2[h]])
                 ok[s2] = ~(binding & ~after).any(1)
         for i, r in enumerate(rows.tolist()):
             if ok[i]:
                 self.close_interior[r] = interior[i]
         return ok
+
+    def _rectangle_groups(self, free: torch.Tensor) -> torch.Tensor:
+        """(n, groups): the required groups with a type that has a free rectangle of its minimum
+        width and area in `free` (n, y, x); the programme's groups are left False."""
+        types = self.required.any(0).nonzero().squeeze(1)
+        fit = torch.zeros(free.shape[0], len(RoomType), dtype=torch.long, device=self.device)
+        fit[:, types] = holds_rectangles(free, self.min_width[types].tolist(), self.min_area[types].tolist()).long()
+        return ((fit @ self.groups.T) > 0) & ~self.group_strict[None]
 
     def _groups_fit_before(self, rows: torch.Tensor) -> torch.Tensor:
         """(n, groups): the groups with a type that fits in what `rows` have free before the room

@@ -403,7 +403,7 @@ def test_a_plan_that_would_end_lacking_a_required_room_gives_rooms_back():
 
 
 def test_rectangle_corners_and_widths_agree_with_a_brute_force_search():
-    from ergoshort.constraints import free_above, rectangle_corners, rectangle_widths
+    from ergoshort.constraints import free_above, holds_rectangles, rectangle_corners, rectangle_widths
     rng = np.random.default_rng(3)
     free = torch.from_numpy(rng.random((4, 14, 14)) < 0.85)
     free[:, 2:9, 3:12] = True                              # one block that holds the larger ones
@@ -420,6 +420,32 @@ def test_rectangle_corners_and_widths_agree_with_a_brute_force_search():
                     assert {w + 1 for w in widths.nonzero().flatten().tolist()} == \
                         {w for w in range(1, 15 - x) if any(fits(i, y, x, w, h) for ww, h in sizes if ww == w)}
         assert corners.any()
+        assert holds_rectangles(free, [width, 1], [area, 1])[:, 0].tolist() == corners.flatten(1).any(1).tolist()
+    empty = torch.zeros(1, 14, 14, dtype=torch.bool)
+    assert holds_rectangles(empty, [1], [1]).tolist() == [[False]]
+    # one free block, w x h: sizes that just fit it, and one cell more
+    for w, h in ((3, 5), (6, 4), (7, 7), (2, 9)):
+        block = empty.clone()
+        block[0, 4:4 + h, 2:2 + w] = True
+        side = min(w, h)
+        assert holds_rectangles(block, [side, side, side + 1], [w * h, w * h + 1, side]).tolist() == [[True, False, False]]
+
+
+def test_reserve_keeps_a_rectangle_for_a_lacking_room_that_had_one():
+    # kitchens here: at least 20 wide and high and 600 cells. What is left is 50 x 25 (a 24 x 25
+    # kitchen fits); a balcony 28 x 14 in its corner would leave 858 cells and a 20-unit square
+    # (all the square test asks), but no rectangle of 600 at least 20 high and wide
+    sizes = RoomSizes([100, 100, 600] + [100] * 10, [10, 10, 20] + [10] * 10)
+    closes = {}
+    for reserve, w in ((False, 28), (True, 28), (True, 20)):
+        s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, reserve=reserve)
+        ok, _ = feed(s, room(7, 0, 0, 100, 0, 100, 75, 0, 75) + room(3, 0, 75, 50, 75, 50, 100, 0, 100)
+                     + room(9, 50, 75, 50 + w, 75, 50 + w, 89))
+        if ok[0, tk.coord_token(50)]:                               # back to x = 50 ...
+            feed(s, [tk.coord_token(50), tk.coord_token(89)])
+        closes[reserve, w] = bool(s.closable[0])                    # ... closes it
+    # refused only under reserve; a 20-wide balcony leaves 30 x 25 for the kitchen
+    assert closes == {(False, 28): True, (True, 28): False, (True, 20): True}
 
 
 def test_a_lacking_room_stuck_after_a_give_back_is_retried_as_a_rectangle():
