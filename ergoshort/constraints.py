@@ -436,6 +436,10 @@ class PlanState:
         self._fit_now: dict[int, torch.Tensor] = {}
         self._fit_closing: dict[int, torch.Tensor] = {}
 
+    # a row out of retries that can give no rooms back and lacks a required room tries it once
+    # more, as a rectangle (`rollback`; decoder version 7); False turns that off, for comparisons
+    last_try = True
+
     # tensors shared by every row (the rest have one entry per row along their first dimension)
     SHARED = ("prog_min", "prog_max", "min_area", "min_width", "ar", "v", "groups", "group_min", "group_strict",
               "required", "hub")
@@ -1049,7 +1053,7 @@ class PlanState:
         # a row out of retries that can give no rooms back (best of N's draws) and still lacks a
         # required room of a type that fits: one last try, that room as a rectangle (it comes
         # first: `lacking_first`), unless the room that got stuck was such a try
-        last = ~left & ~was_rectangle & (self.backtrack_left[rows] == 0)
+        last = ~left & ~was_rectangle & (self.backtrack_left[rows] == 0) & self.last_try
         if bool(last.any()):
             lacking = self._lacking_types(self.counts[rows]) & self._fits(rows, closing=False)
             last &= lacking.any(1)

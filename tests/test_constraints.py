@@ -507,9 +507,10 @@ def test_a_draw_out_of_retries_that_lacks_a_room_tries_it_once_more_as_a_rectang
     assert left == [False] and not s.rectangle[0]
 
 
-def test_giving_rooms_back_never_leaves_a_plan_worse():
-    # before its first give-back a greedy plan is the one decoded without giving back: the plan
-    # it ends with must be at least as good (required groups met, then cells covered)
+def test_giving_rooms_back_never_leaves_a_plan_worse(monkeypatch):
+    # before its first give-back a greedy plan is the one decoded without giving back (and
+    # without the last try of a row that cannot give back): the plan it ends with must be at
+    # least as good (required groups met, then cells covered)
     from ergoshort.constraints import room_cells
     from ergoshort.metrics import REQUIRED
     torch.manual_seed(1)
@@ -522,7 +523,9 @@ def test_giving_rooms_back_never_leaves_a_plan_worse():
         types = {r.type for r in plan.rooms}
         return sum(bool(types & set(g)) for g in REQUIRED), sum(int(room_cells(r.polygon).sum()) for r in plan.rooms)
     stats: dict = {}
-    plain = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=0)
+    with monkeypatch.context() as patch:
+        patch.setattr(PlanState, "last_try", False)
+        plain = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=0)
     back = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=6, stats=stats)
     assert sum(stats["given_back"]) > 0                     # the case arises
     pairs = [(a.plan, b.plan) for a, b in zip(plain, back) if a.plan is not None]
