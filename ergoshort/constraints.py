@@ -285,17 +285,23 @@ def rectangle_widths(up: torch.Tensor, width: int, area: int) -> torch.Tensor:
     return (w >= width) & (reach >= need)
 
 
+def _reach_by_width(up: torch.Tensor, widest: int):
+    """(w, reach) for w = 1 .. widest: reach (n, y, x) is the height of the tallest free
+    rectangle w cells wide with lower-left cell (x, y) (`up`: `free_above` of the free cells)."""
+    reach = up
+    for w in range(1, widest + 1):
+        if w > 1:
+            reach = torch.minimum(reach, F.pad(up[:, :, w - 1:], (0, w - 1)))
+        yield w, reach
+
+
 def holds_rectangles(free: torch.Tensor, widths: Sequence[int], areas: Sequence[int]) -> torch.Tensor:
     """(n, k): free cells (n, y, x) hold a free rectangle at least widths[j] wide and high and of
     at least areas[j] cells (the rectangle test of `rectangle_corners`, for k sizes at once: a
     size fits where, for some width w, the tallest free rectangle w wide is tall enough)."""
-    up = free_above(free)
     spans = [(w, max(w, -(-a // w))) for w, a in zip(widths, areas)]
     out = torch.zeros(free.shape[0], len(spans), dtype=torch.bool, device=free.device)
-    reach = up
-    for w in range(1, max(hi for _, hi in spans) + 1):
-        if w > 1:
-            reach = torch.minimum(reach, F.pad(up[:, :, w - 1:], (0, w - 1)))
+    for w, reach in _reach_by_width(free_above(free), max(hi for _, hi in spans)):
         tallest = reach.flatten(1).amax(1)
         for j, ((width, hi), area) in enumerate(zip(spans, areas)):
             if width <= w <= hi:
@@ -307,11 +313,8 @@ def rectangle_corners(up: torch.Tensor, width: int, area: int) -> torch.Tensor:
     """(n, y, x): a free rectangle of cells with lower-left cell (x, y), at least `width` wide and
     high and of at least `area` cells, fits (`up`: `free_above` of the free cells). Wider than
     area / width need not be tried: such a rectangle holds one that is exactly that wide."""
-    widest = max(width, -(-area // width))
-    reach, ok = up.clone(), torch.zeros_like(up, dtype=torch.bool)
-    for w in range(1, widest + 1):
-        if w > 1:
-            reach = torch.minimum(reach, F.pad(up[:, :, w - 1:], (0, w - 1)))
+    ok = torch.zeros_like(up, dtype=torch.bool)
+    for w, reach in _reach_by_width(up, max(width, -(-area // width))):
         if w >= width:
             ok |= reach >= max(width, -(-area // w))
     return ok
@@ -435,6 +438,7 @@ class PlanState:
         # would have free with the room it is closing now (this step's, with `close_interior`)
         self._fit_now: dict[int, torch.Tensor] = {}
         self._fit_closing: dict[int, torch.Tensor] = {}
+        self._rect_now: dict[int, torch.Tensor] = {}  # `_rectangle_groups` of what a row has free
 
     # a row out of retries that can give no rooms back and lacks a required room tries it once
     # more, as a rectangle (`rollback`; decoder version 7); False turns that off, for comparisons
@@ -454,7 +458,7 @@ class PlanState:
         for i, r in enumerate(rows.tolist()):
             self.close_interior.pop(r, None)
             self._starts.pop(r, None)
-            self._fit_now.pop(r, None)
+            self._free_changed(r)
             self.history[r], self.tried[r] = fresh.history[i], fresh.tried[i]
             self.best_kept[r] = fresh.best_kept[i]
 
@@ -622,7 +626,7 @@ class PlanState:
                 if soft.any():
                     binding |= soft & self._groups_fit_before(rows[s2])
                     # a required room that had a free rectangle of its size keeps one (`reserve`)
-                    held = soft & self._rectangle_groups(self.free[rows[s2]])
+                    held = soft & self._rectangles_now(rows[s2])
                     if held.any():
                         h = held.any(1).nonzero().squeeze(1)
                         after[h] &= ~held[h] | self._rectangle_groups(self.free[rows[s2[h]]] & ~interior[s2[h]])
@@ -631,6 +635,19 @@ class PlanState:
             if ok[i]:
                 self.close_interior[r] = interior[i]
         return ok
+
+    def _free_changed(self, r: int) -> None:
+        """Row r's free cells changed: what was worked out from them goes."""
+        self._fit_now.pop(r, None)
+        self._rect_now.pop(r, None)
+
+    def _rectangles_now(self, rows: torch.Tensor) -> torch.Tensor:
+        """`_rectangle_groups` of what `rows` have free, worked out once per free state."""
+        todo = [r for r in rows.tolist() if r not in self._rect_now]
+        if todo:
+            fit = self._rectangle_groups(self.free[torch.tensor(todo, device=self.device)])
+            self._rect_now.update(zip(todo, fit))
+        return torch.stack([self._rect_now[r] for r in rows.tolist()])
 
     def _rectangle_groups(self, free: torch.Tensor) -> torch.Tensor:
         """(n, groups): the required groups with a type that has a free rectangle of its minimum
@@ -881,7 +898,7 @@ class PlanState:
         # close the room: its interior is taken
         for r in ends_seg.nonzero().squeeze(1).tolist():
             self.free[r] &= ~self.close_interior[r]
-            self._fit_now.pop(r, None)
+            self._free_changed(r)
             if r in self._fit_closing:
                 self._fit_now[r] = self._fit_closing[r]
             self.counts[r, self.room_type[r]] += 1
@@ -990,7 +1007,7 @@ class PlanState:
             self.tried[r].add(self._point(r, d_closed))
             if self.in_room[r]:
                 self._leave_room(torch.tensor([r], device=self.device))
-            self._fit_now.pop(r, None)
+            self._free_changed(r)
             for _ in range(d_closed):
                 interior, t, _ = self.history[r].pop()
                 self.free[r] |= interior
@@ -1042,11 +1059,12 @@ class PlanState:
         for d in range(-2, 3):      # the start and its near neighbours: a retry one unit off fails alike
             self.forbidden[started, (self.first_y[started] + d).clamp(0, N - 1), self.first_x[started]] = True
             self.forbidden[started, self.first_y[started], (self.first_x[started] + d).clamp(0, N - 1)] = True
-        was_rectangle = self.rectangle[rows] & self._writing_lacking(rows)
+        lacking_room = self._writing_lacking(rows)
+        was_rectangle = self.rectangle[rows] & lacking_room
         self._leave_room(rows)
         self.rolled_back[rows] += 1
         # a lacking room stuck after rooms were given back for it: its retry is a rectangle
-        self.rectangle[rows] |= self.lacking_first[rows] & self._writing_lacking(rows)
+        self.rectangle[rows] |= self.lacking_first[rows] & lacking_room
         self.banned[rows, self.room_type[rows]] = True
         self.retries_left[rows] -= 1
         left = self.retries_left[rows] >= 0
