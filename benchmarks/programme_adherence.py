@@ -8,7 +8,7 @@ import json
 import sys
 import time
 
-from ergoshort.constraints import Programme
+from ergoshort.programme import Programme
 from ergoshort.experiment import as_plans
 from ergoshort.generate import generate
 from ergoshort.metrics import evaluate, plan_geometry

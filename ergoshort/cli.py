@@ -214,7 +214,7 @@ def _check_programme(a) -> None:
 
 
 def _programme(text: str):
-    from .constraints import Programme, ProgrammeError
+    from .programme import Programme, ProgrammeError
     try:
         return Programme.parse(text)
     except ProgrammeError as e:
@@ -307,7 +307,7 @@ def _room_sizes(a) -> int:
     from pathlib import Path
 
     from . import paths
-    from .constraints import learn_room_sizes
+    from .room_sizes import learn_room_sizes
     from .plan import atomic_write_text, read_jsonl
     from .paths import split_file
     train = split_file("train", a.data)

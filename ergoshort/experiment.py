@@ -30,13 +30,11 @@ def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "gr
     from .model import load_model, resolve
     folder = resolve(model_name)
     weights = (folder / "model.safetensors").stat()
-    from .generate import decoder_settings
+    from .generate import decoder_config
     how = f"best{samples}" if samples > 1 else decoding
     if samples > 1 or decoding.startswith("constrained"):
-        from .constraints import DECODER_VERSION
-        # the decoder's settings and version: a changed decoder does not reuse older files
-        how += "".join(f"-{k}{v}" for k, v in decoder_settings(decoding, samples).items())
-        how += f"-v{DECODER_VERSION}"
+        # the decoder's settings and rule set: a changed decoder does not reuse older files
+        how += "-" + decoder_config(decoding, samples).cache_key()
     tag = f"{Path(str(model_name)).name}_{how}_{len(prompts)}_{prompts_key(prompts)}_{int(weights.st_mtime)}"
     cache = cache or paths.BUILD / "generated"
     path = cache / f"{tag}.jsonl"

@@ -77,6 +77,16 @@ class PlanGPT(GPT2LMHeadModel):
             inputs_embeds = self.embed(input_ids, xy_ids, vertex_ids)
         return super().forward(inputs_embeds=inputs_embeds, **kw)
 
+    def prepare_inputs_for_generation(self, input_ids, *args, **kw):
+        """transformers' `generate` feeds only the new tokens once it has a cache; their indices
+        depend on the tokens before them, so they are worked out on the whole sequence here."""
+        inputs = super().prepare_inputs_for_generation(input_ids, *args, **kw)
+        ids = inputs.get("input_ids")
+        if ids is not None and "xy_ids" not in inputs:
+            xy, vx = tk.indices(input_ids)
+            inputs["xy_ids"], inputs["vertex_ids"] = xy[:, -ids.shape[1]:], vx[:, -ids.shape[1]:]
+        return inputs
+
 
 AutoConfig.register(PlanGPTConfig.model_type, PlanGPTConfig, exist_ok=True)
 AutoModelForCausalLM.register(PlanGPTConfig, PlanGPT, exist_ok=True)

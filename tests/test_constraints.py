@@ -6,7 +6,10 @@ import pytest
 import torch
 
 from ergoshort import tokens as tk
-from ergoshort.constraints import PlanState, Programme, RoomSizes, boundary_cells, largest_square
+from ergoshort.decoding import PlanState
+from ergoshort.decoding.grid import boundary_cells, largest_square
+from ergoshort.programme import Programme
+from ergoshort.room_sizes import RoomSizes
 from ergoshort.experiment import as_plans
 from ergoshort.generate import generate, generate_ids, select_best
 from ergoshort.metrics import plan_geometry
@@ -250,14 +253,14 @@ def test_best_of_n_prefers_coverage_then_lower_cost():
 
 
 def test_best_of_n_draws_with_its_own_settings_unless_told():
-    from ergoshort.generate import BEST_OF
+    from ergoshort.decoding import BEST_OF
     torch.manual_seed(0)
     m = build_model(MODEL_PRESETS["smoke"]).eval()
     rng = random.Random(3)
     prompts = [guillotine_plan(rng, 4, f"t{i}") for i in range(4)]
     draw = lambda **kw: [r.to_dict() for r in generate(m, prompts, samples=2, progress=False, **kw)]  # noqa: E731
     default = draw()
-    assert default == draw(**BEST_OF)
+    assert default == draw(**BEST_OF.settings(), backtrack=0)
     assert default != draw(temperature=1.0)
     assert default != draw(required_first=False, reserve=False)
 
@@ -270,7 +273,7 @@ def test_boundary_cells():
 # --- room programmes -------------------------------------------------------------------------
 
 def test_programme_parsing_and_errors():
-    from ergoshort.constraints import Programme, ProgrammeError
+    from ergoshort.programme import Programme, ProgrammeError
     p = Programme.parse("bathroom=2,second>=2,balcony<=1")
     assert p.satisfied_by([RoomType.BATHROOM] * 2 + [RoomType.SECOND] * 3 + [RoomType.LIVING])
     assert not p.satisfied_by([RoomType.BATHROOM] * 3 + [RoomType.SECOND] * 2)
@@ -283,7 +286,7 @@ def test_programme_parsing_and_errors():
 
 
 def test_a_used_up_type_is_masked():
-    from ergoshort.constraints import Programme
+    from ergoshort.programme import Programme
     s = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE, programme=Programme.parse("bathroom<=1,balcony=0"))
     ok, _ = s.allowed(LEFT)
     assert not ok[0, tk.room_token(9)] and ok[0, tk.room_token(3)]        # no balcony at all
@@ -292,7 +295,7 @@ def test_a_used_up_type_is_masked():
 
 
 def test_a_room_may_not_take_the_space_a_missing_room_needs():
-    from ergoshort.constraints import Programme
+    from ergoshort.programme import Programme
     sizes = RoomSizes([100] * 13, [10] * 13)
     both = Programme.parse("kitchen>=1,bathroom>=1")
     s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=both, gap=1)
@@ -403,7 +406,7 @@ def test_a_plan_that_would_end_lacking_a_required_room_gives_rooms_back():
 
 
 def test_rectangle_corners_and_widths_agree_with_a_brute_force_search():
-    from ergoshort.constraints import free_above, holds_rectangles, rectangle_corners, rectangle_widths
+    from ergoshort.decoding.grid import free_above, holds_rectangles, rectangle_corners, rectangle_widths
     rng = np.random.default_rng(3)
     free = torch.from_numpy(rng.random((4, 14, 14)) < 0.85)
     free[:, 2:9, 3:12] = True                              # one block that holds the larger ones
@@ -511,7 +514,7 @@ def test_giving_rooms_back_never_leaves_a_plan_worse(monkeypatch):
     # before its first give-back a greedy plan is the one decoded without giving back (and
     # without the last try of a row that cannot give back): the plan it ends with must be at
     # least as good (required groups met, then cells covered)
-    from ergoshort.constraints import room_cells
+    from ergoshort.room_sizes import room_cells
     from ergoshort.metrics import REQUIRED
     torch.manual_seed(1)
     m = build_model(MODEL_PRESETS["smoke"]).eval()
@@ -523,9 +526,7 @@ def test_giving_rooms_back_never_leaves_a_plan_worse(monkeypatch):
         types = {r.type for r in plan.rooms}
         return sum(bool(types & set(g)) for g in REQUIRED), sum(int(room_cells(r.polygon).sum()) for r in plan.rooms)
     stats: dict = {}
-    with monkeypatch.context() as patch:
-        patch.setattr(PlanState, "last_try", False)
-        plain = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=0)
+    plain = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=0, last_try=False)
     back = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=6, stats=stats)
     assert sum(stats["given_back"]) > 0                     # the case arises
     pairs = [(a.plan, b.plan) for a, b in zip(plain, back) if a.plan is not None]
@@ -547,7 +548,7 @@ def test_an_edge_beside_a_wall_leaves_no_sliver_when_it_can():
 
 
 def test_only_missing_types_start_while_a_minimum_is_unmet():
-    from ergoshort.constraints import Programme
+    from ergoshort.programme import Programme
     sizes = RoomSizes([400] * 13, [10] * 13)
     s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=Programme.parse("kitchen>=1,bathroom>=1"))
     ok, _ = s.allowed(LEFT)

@@ -52,7 +52,7 @@ def test_index_embeddings_matter_and_the_cache_gives_the_same_logits():
 
 
 def test_the_row_cache_writes_a_retry_over_what_was_rolled_back():
-    from ergoshort.generate import RowCache, _left_padded, _step
+    from ergoshort.decoding.cache import RowCache, left_padded as _left_padded, step as _step
     m = tiny()
     full = tk.encode_ids(l_shaped_plan())
     a, b = full[:14], full[:9]                              # two prompts of different lengths: left padding

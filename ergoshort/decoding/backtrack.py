@@ -1,0 +1,148 @@
+"""The retry and give-back policy, in one place: what happens to a row that is stuck, and to a
+plan that would end lacking a required room. The only writer of `RetryMemory`.
+
+- Rollback: a stuck room is dropped (back to the end of the previous room); its start point and
+  its near neighbours are forbidden, and its type is not preferred next (another type may come
+  first). A row has `max_retries` rollbacks; after that its plan ends where it stands.
+- Rectangle retry: a lacking required room that got stuck after rooms were given back for it is
+  retried as a rectangle (`rules/rectangle.py`).
+- Last try (`last_try`): a row out of retries that can give no rooms back (best of N's draws)
+  and still lacks a required room of a type that fits gets one more try, that room first, as a
+  rectangle; if that sticks too, the plan ends.
+- Giving back (`backtrack` rooms in all): a plan about to end (EOS) lacking a required room drops
+  its last rooms, as few as make a place where every lacking group has a type that fits, never
+  back to a point it went back to before; it then writes its lacking rooms first, with a retry
+  for them. It never ends worse than the best plan it had (`score`): the loop keeps that one.
+"""
+from __future__ import annotations
+
+import torch
+
+from .grid import N
+from .masks import StepMasks
+from .rules.capacity import Memo, fits, lacking_groups, lacking_types, types_that_fit
+from .rules.rectangle import writing_lacking
+from .state import DecodeState
+
+# a row that gives rooms back has at least this many rollbacks left for the lacking rooms
+RETRIES_ON_GIVE_BACK = 1
+# a retry one unit off a stuck start fails alike: the start and these offsets are forbidden
+FORBIDDEN_OFFSETS = range(-2, 3)
+
+
+def rooms_closed(state: DecodeState, rows: list[int]) -> None:
+    """A closed room ends what the policy kept for the room before it."""
+    for r in rows:
+        state.retry.banned[r] = False
+        state.retry.given_type[r] = False
+        state.retry.rectangle[r] = False
+
+
+def leave_room(state: DecodeState, memo: Memo, step: StepMasks, rows: torch.Tensor) -> None:
+    state.path.leave(rows)
+    step.leave(rows)
+    for r in rows.tolist():
+        memo.starts.pop(r, None)
+
+
+def rollback(state: DecodeState, memo: Memo, step: StepMasks, rows: torch.Tensor) -> torch.Tensor:
+    """Drop the room being written in `rows` and forbid its start. Returns, per row, whether it
+    may go on (a retry left, or the last try)."""
+    if rows.numel() == 0:
+        return torch.zeros(0, dtype=torch.bool, device=state.free.device)
+    p, retry = state.path, state.retry
+    started = rows[p.n_coord[rows] >= 2]
+    for d in FORBIDDEN_OFFSETS:
+        retry.forbidden[started, (p.first_y[started] + d).clamp(0, N - 1), p.first_x[started]] = True
+        retry.forbidden[started, p.first_y[started], (p.first_x[started] + d).clamp(0, N - 1)] = True
+    lacking_room = writing_lacking(state, rows)
+    was_rectangle = retry.rectangle[rows] & lacking_room
+    leave_room(state, memo, step, rows)
+    retry.rolled_back[rows] += 1
+    retry.rectangle[rows] |= retry.lacking_first[rows] & lacking_room
+    retry.banned[rows, p.room_type[rows]] = True
+    retry.retries_left[rows] -= 1
+    left = retry.retries_left[rows] >= 0
+    last = ~left & ~was_rectangle & (retry.backtrack_left[rows] == 0) & state.tables.config.last_try
+    if bool(last.any()):
+        lacking = lacking_types(state.counts[rows], state.tables) & fits(state, memo, rows)
+        last &= lacking.any(1)
+        retry.rectangle[rows[last]] = retry.lacking_first[rows[last]] = True
+        retry.retries_left[rows[last]] = 0
+        left |= last
+    return left
+
+
+def score(state: DecodeState, step: StepMasks, r: int) -> tuple[int, int]:
+    """Row r's plan as it would end now (the room being written closing, where it can):
+    (required groups met, cells covered)."""
+    counts, free = state.counts[r].clone(), state.free[r]
+    if state.path.in_room[r] and r in step.close_interior:
+        counts[state.path.room_type[r]] += 1
+        free = free & ~step.close_interior[r]
+    return int((~lacking_groups(counts[None], state.tables)[0]).sum()), int(state.area[r] - free.sum())
+
+
+def give_back_depth(state: DecodeState, r: int) -> int:
+    """How many rooms row r gives back (the room being written counts as one), 0 for none: the
+    fewest that free a place where each required group it would then lack has a type that fits."""
+    tables = state.tables
+    current = int(state.path.in_room[r])
+    counts = state.counts[r].clone()
+    if current:
+        counts[state.path.room_type[r]] += 1       # EOS would close the room being written
+    if not lacking_groups(counts[None], tables)[0].any():
+        return 0
+    counts = state.counts[r].clone()
+    free, hist = state.free[r].clone(), state.history[r]
+    for d in range(1, int(state.retry.backtrack_left[r]) + 1):
+        j = d - current                              # closed rooms dropped
+        if j > len(hist):
+            break
+        if j >= 1:
+            interior, t, _ = hist[-j]
+            free |= interior
+            counts[t] -= 1
+        if state.point(r, j) in state.retry.tried[r]:
+            continue                                 # it would write the same again
+        fit = (types_that_fit(free[None], tables).long() @ tables.required.T) > 0
+        if bool(fit[lacking_groups(counts[None], tables)].all()):
+            return d
+    return 0
+
+
+def give_back(state: DecodeState, memo: Memo, step: StepMasks, rows: torch.Tensor):
+    """Rows about to end (EOS) that would lack a required room give their last rooms back.
+    Returns (rooms given back per row, rows whose plan as it would have ended is their best so
+    far: the caller keeps it)."""
+    dev = state.free.device
+    depth = torch.tensor([give_back_depth(state, r) for r in rows.tolist()], dtype=torch.long, device=dev)
+    best = torch.zeros(len(rows), dtype=torch.bool, device=dev)
+    retry = state.retry
+    for i, (r, d) in enumerate(zip(rows.tolist(), depth.tolist())):
+        if d == 0:
+            continue
+        now = score(state, step, r)
+        if now > retry.best_kept[r]:
+            retry.best_kept[r], best[i] = now, True
+        in_room = bool(state.path.in_room[r])
+        last = int(state.path.room_type[r]) if in_room else state.history[r][-1][1]
+        closed = d - int(in_room)
+        retry.tried[r].add(state.point(r, closed))
+        if in_room:
+            leave_room(state, memo, step, torch.tensor([r], device=dev))
+        memo.free_changed(r)
+        state.drop_rooms(r, closed)
+        # the last room given back comes later, not next (a greedy decoder would write it
+        # again, the same), where another lacking type can come first
+        retry.banned[r] = False
+        retry.given_type[r] = False
+        lacking = lacking_types(state.counts[r][None], state.tables)[0]
+        if lacking.sum() > int(lacking[last]):
+            retry.given_type[r, last] = True
+        retry.lacking_first[r] = True
+        retry.rectangle[r] = False
+        retry.retries_left[r] = max(int(retry.retries_left[r]), RETRIES_ON_GIVE_BACK)
+        retry.backtrack_left[r] -= d
+        retry.given_back[r] += d
+    return depth, best

@@ -1,0 +1,74 @@
+"""The model's side of decoding: prompts into a batch, and a KV cache whose rows are written at a
+column of their own, so that a row that rolls back writes its retry over what it dropped and a
+finished row takes up a new prompt in place. This module and `loop.py` are the only code that
+calls the model.
+"""
+from __future__ import annotations
+
+import torch
+
+from .. import tokens as tk
+
+
+def left_padded(prompts: list[list[int]], dev):
+    """Prompts left-padded into one batch with their indices, mask and position ids."""
+    B, P = len(prompts), max(map(len, prompts))
+    ids = torch.full((B, P), tk.PAD, dtype=torch.long)
+    mask = torch.zeros((B, P), dtype=torch.long)
+    for i, p in enumerate(prompts):
+        ids[i, P - len(p):] = torch.tensor(p)
+        mask[i, P - len(p):] = 1
+    xy, vx = tk.indices(ids)
+    pos = (mask.cumsum(1) - 1).clamp_min(0)
+    # coordinates in a row at the end of each prompt (the next token's indices follow from it)
+    run = tk.coordinate_runs(ids)[:, -1]
+    return ids.to(dev), mask.to(dev), xy.to(dev), vx.to(dev), pos.to(dev), run.to(dev)
+
+
+class RowCache:
+    """Keys and values of B sequences in preallocated columns, written at a column of each row's
+    own (its sequence length, so a rolled-back row writes over the room it dropped): the cache
+    never grows or gets copied, and attention spans only the columns in use. A stand-in for the
+    library's cache with the one method GPT-2's attention calls (`update`)."""
+
+    def __init__(self, prefill, start: torch.Tensor, width: int):
+        layers = [(layer.keys, layer.values) for layer in prefill.layers]
+        B, H, P, D = layers[0][0].shape
+        self.keys = [k.new_zeros(B, H, width, D) for k, _ in layers]
+        self.values = [v.new_zeros(B, H, width, D) for _, v in layers]
+        for l, (k, v) in enumerate(layers):
+            self.keys[l][:, :, :P], self.values[l][:, :, :P] = k, v
+        self.start = start                          # first column of each row (left padding before it)
+        self.ar = torch.arange(B, device=start.device)
+        self.col = self.start.clone()
+        self.used = P
+
+    def refill(self, rows: torch.Tensor, prefill, start: torch.Tensor) -> None:
+        """Rows that take up new prompts: their prompts' keys and values (a left-padded prefill
+        of just those prompts) in the first columns, their own start column."""
+        for l, layer in enumerate(prefill.layers):
+            P = layer.keys.shape[2]
+            self.keys[l][rows, :, :P] = layer.keys
+            self.values[l][rows, :, :P] = layer.values
+        self.start[rows] = start
+
+    def point(self, length: torch.Tensor) -> torch.Tensor:
+        """Before a step: each row's next token goes to column start + length - 1. Returns the
+        4-D attention mask (B, 1, 1, columns in use) of the columns each row may see."""
+        self.col = self.start + length - 1
+        self.used = int(self.col.max()) + 1
+        c = torch.arange(self.used, device=self.col.device)[None]
+        return ((c >= self.start[:, None]) & (c <= self.col[:, None]))[:, None, None]
+
+    def update(self, key_states, value_states, layer_idx, *args, **kw):
+        k, v = self.keys[layer_idx], self.values[layer_idx]
+        k[self.ar, :, self.col] = key_states[:, :, 0]
+        v[self.ar, :, self.col] = value_states[:, :, 0]
+        return k[:, :, :self.used], v[:, :, :self.used]
+
+
+def step(model, tok, run, mask, pos, cache):
+    nxy, nvx = tk.next_indices(run)
+    out = model(input_ids=tok[:, None], xy_ids=nxy[:, None], vertex_ids=nvx[:, None], attention_mask=mask,
+                position_ids=pos[:, None].clamp_max(model.config.n_positions - 1), cache=cache, use_cache=True)
+    return out.cache, out.logits[:, -1]

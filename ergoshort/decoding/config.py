@@ -1,0 +1,87 @@
+"""What the constrained decoder is told: one frozen configuration, its named presets, and the
+cache key that names the plans it writes.
+
+>>> CONSTRAINED.backtrack, BEST_OF.temperature, BEST_OF.reserve
+(24, 0.7, True)
+>>> DecoderConfig().replace(backtrack=3).backtrack
+3
+>>> DecoderConfig().replace(backtracks=3)
+Traceback (most recent call last):
+...
+ValueError: unknown decoder setting 'backtracks'; settings: backtrack, gap, last_try, max_retries, max_vertices, programme, required_first, reserve, sizes, temperature, top_p
+>>> CONSTRAINED.cache_key() == CONSTRAINED.replace().cache_key() != BEST_OF.cache_key()
+True
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
+
+from ..programme import Programme
+from ..room_sizes import RoomSizes
+
+# The rule set's version: raised whenever a rule changes which plans a configuration writes, so
+# that cached generations (`experiment.generated`) made by other rules are not reused.
+RULESET_VERSION = 8
+
+
+@dataclass(frozen=True)
+class DecoderConfig:
+    """Settings of one constrained decoding. Rules that are on or off are fields here, read by
+    the rule that owns them; the rules themselves never keep flags of their own."""
+    max_retries: int = 8            # rollbacks a plan may make before it ends where it stands
+    max_vertices: int = 40          # a room that reaches this many vertices unclosed is stuck
+    gap: int | None = None          # narrowest leftover an edge may leave (None: the smallest room's width)
+    programme: Programme = field(default_factory=Programme)
+    reserve: bool = False           # a closing room keeps a place (a rectangle) for each lacking required room
+    avoid_slivers: bool = False     # prefer edges that leave no sliver beside them
+    required_first: bool = False    # while a required room is lacking and fits, new rooms are of its type
+    backtrack: int = 0              # rooms a plan may give back, in all, to make a place for a lacking one
+    last_try: bool = True           # out of retries, a lacking required room gets one try as a rectangle
+    temperature: float = 1.0        # sampling only
+    top_p: float = 0.9              # sampling only
+    sizes: RoomSizes | None = None  # None: the shipped `room_sizes.json`
+
+    def replace(self, **changes) -> "DecoderConfig":
+        names = {f.name for f in dataclasses.fields(self)}
+        for k in changes:
+            if k not in names:
+                raise ValueError(f"unknown decoder setting {k!r}; settings: {', '.join(sorted(names - {'avoid_slivers'}))}")
+        if isinstance(changes.get("programme"), str):
+            changes["programme"] = Programme.parse(changes["programme"])
+        if changes.get("programme") is None and "programme" in changes:
+            changes["programme"] = Programme()
+        return dataclasses.replace(self, **changes)
+
+    def settings(self) -> dict:
+        """The fields that differ from the defaults (what a preset changes).
+
+        >>> BEST_OF.settings()
+        {'reserve': True, 'required_first': True, 'temperature': 0.7}
+        """
+        base = DecoderConfig()
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if getattr(self, f.name) != getattr(base, f.name)}
+
+    def room_sizes(self) -> RoomSizes:
+        return self.sizes or RoomSizes.load()
+
+    def cache_key(self) -> str:
+        """A short name of what this configuration writes: every field that changes plans, and
+        the rule set's version."""
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        fields["programme"] = str(fields["programme"])
+        fields["sizes"] = self.room_sizes().to_dict()
+        text = json.dumps({"rules": RULESET_VERSION, **fields}, sort_keys=True, default=str)
+        return f"r{RULESET_VERSION}-" + hashlib.blake2b(text.encode(), digest_size=5).hexdigest()
+
+
+# Every constrained decoding: a plan that would end lacking a required room may give rooms back.
+CONSTRAINED = DecoderConfig(backtrack=24)
+# Best of N's draws: cooler samples (at 1.0 most draws use up their retries), the required rooms
+# first and kept space for (which a single draw pays for in coverage and the selection recovers),
+# no rooms given back (which costs the draws coverage).
+BEST_OF = DecoderConfig(temperature=0.7, required_first=True, reserve=True, backtrack=0)
+PRESETS = {"constrained": CONSTRAINED, "best-of": BEST_OF}

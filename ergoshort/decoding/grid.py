@@ -1,0 +1,172 @@
+"""Free space on the 256 grid, batched: squares, rectangles and runs of cells, as pure functions
+of boolean cell masks (n, y, x). Cell (x, y) is the unit square [x, x+1] x [y, y+1]. The decoder's
+rules ask these questions; nothing here knows about rooms being written.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from ..plan import GRID
+
+N = GRID
+
+
+def largest_square(mask: np.ndarray | torch.Tensor) -> int:
+    """Side of the largest square of cells inside `mask` (0 for an empty mask): a room's width
+    in the sense that a sliver, however long, has a small one.
+
+    >>> m = np.zeros((20, 20), bool); m[2:8, 2:12] = True        # 6 x 10 rectangle
+    >>> largest_square(m)
+    6
+    >>> m[8:18, 2:4] = True                                       # plus a 2-wide arm: still 6
+    >>> largest_square(m)
+    6
+    >>> largest_square(np.zeros((4, 4), bool))
+    0
+    """
+    t = torch.as_tensor(np.asarray(mask) if not torch.is_tensor(mask) else mask).bool()[None]
+    if not t.any():
+        return 0
+    ys, xs = t[0].any(1).nonzero(), t[0].any(0).nonzero()
+    lo, hi = 1, min(int(ys.max() - ys.min()) + 1, int(xs.max() - xs.min()) + 1)
+    while lo < hi:                              # holding a w-square is monotone in w: binary search
+        mid = (lo + hi + 1) // 2
+        if bool(holds_square(t, mid)[0]):
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+def per_width(fn, masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
+    """fn(masks[i], widths[i]) for every i, one call per distinct width."""
+    out = None
+    for w in widths.unique().tolist():
+        sel = (widths == w).nonzero().squeeze(1)
+        part = fn(masks[sel], int(w))
+        out = part.new_zeros((masks.shape[0],) + part.shape[1:]) if out is None else out
+        out[sel] = part
+    return out
+
+
+def holds_squares(masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
+    """(n,) bool: mask i holds a widths[i] x widths[i] square of cells."""
+    return per_width(holds_square, masks, widths)
+
+
+def shifted(e: torch.Tensor, dx: int, dy: int) -> torch.Tensor:
+    """e moved so that (y, x) reads (y + dy, x + dx); False beyond the grid."""
+    return F.pad(e[:, dy:, dx:], (0, dx, 0, dy))
+
+
+def square_corners(free: torch.Tensor, w: int) -> torch.Tensor:
+    """(n, y, x): the w x w square of cells with lower-left cell (x, y) is all free. Grown by
+    steps: four s-squares at offsets 0 and t (t <= s) cover an (s + t)-square, so log2(w) rounds
+    of four shifted ANDs.
+
+    >>> f = torch.zeros(1, 8, 8, dtype=torch.bool); f[0, 1:6, 2:7] = True     # a 5 x 5 block
+    >>> square_corners(f, 5)[0].nonzero().tolist(), bool(square_corners(f, 6).any())
+    ([[1, 2]], False)
+    """
+    e, size = free.clone(), 1
+    while size < w:
+        t = min(size, w - size)
+        e = e & shifted(e, t, 0) & shifted(e, 0, t) & shifted(e, t, t)
+        size += t
+    return e
+
+
+def holds_square(free: torch.Tensor, w: int) -> torch.Tensor:
+    """(n,) bool: some w x w square of cells is all free."""
+    return square_corners(free, w).flatten(1).any(1)
+
+
+def free_above(free: torch.Tensor) -> torch.Tensor:
+    """(n, y, x): how many cells from cell (x, y) upwards (y, y + 1, ...) are free in a row.
+
+    >>> f = torch.zeros(1, 4, 1, dtype=torch.bool); f[0, [0, 1, 3], 0] = True
+    >>> free_above(f)[0, :, 0].tolist()
+    [2, 1, 0, 1]
+    """
+    y = torch.arange(free.shape[1], device=free.device)[None, :, None]
+    taken = torch.where(free, free.shape[1], y)                      # the taken cells' own y
+    above = taken.flip(1).cummin(1).values.flip(1)                    # the first taken cell from y up
+    return above - y
+
+
+def rectangle_widths(up: torch.Tensor, width: int, area: int) -> torch.Tensor:
+    """(n, w): for the cells along a line from a lower-left corner (`up`: `free_above` of that
+    row from the corner's x on), whether a free rectangle w + 1 cells wide fits there that is at
+    least `width` wide and high and of at least `area` cells (its height then is free to go up
+    to the lowest of `up` under it)."""
+    reach = up.cummin(1).values                                       # the tallest rectangle, per width
+    w = torch.arange(1, up.shape[1] + 1, device=up.device)[None]
+    need = torch.maximum(torch.full_like(w, width), -(-area // w))
+    return (w >= width) & (reach >= need)
+
+
+def reach_by_width(up: torch.Tensor, widest: int):
+    """(w, reach) for w = 1 .. widest: reach (n, y, x) is the height of the tallest free
+    rectangle w cells wide with lower-left cell (x, y) (`up`: `free_above` of the free cells)."""
+    reach = up
+    for w in range(1, widest + 1):
+        if w > 1:
+            reach = torch.minimum(reach, F.pad(up[:, :, w - 1:], (0, w - 1)))
+        yield w, reach
+
+
+def holds_rectangles(free: torch.Tensor, widths: Sequence[int], areas: Sequence[int]) -> torch.Tensor:
+    """(n, k): free cells (n, y, x) hold a free rectangle at least widths[j] wide and high and of
+    at least areas[j] cells (the rectangle test of `rectangle_corners`, for k sizes at once: a
+    size fits where, for some width w, the tallest free rectangle w wide is tall enough)."""
+    spans = [(w, max(w, -(-a // w))) for w, a in zip(widths, areas)]
+    out = torch.zeros(free.shape[0], len(spans), dtype=torch.bool, device=free.device)
+    for w, reach in reach_by_width(free_above(free), max(hi for _, hi in spans)):
+        tallest = reach.flatten(1).amax(1)
+        for j, ((width, hi), area) in enumerate(zip(spans, areas)):
+            if width <= w <= hi:
+                out[:, j] |= tallest >= max(width, -(-area // w))
+    return out
+
+
+def rectangle_corners(up: torch.Tensor, width: int, area: int) -> torch.Tensor:
+    """(n, y, x): a free rectangle of cells with lower-left cell (x, y), at least `width` wide and
+    high and of at least `area` cells, fits (`up`: `free_above` of the free cells). Wider than
+    area / width need not be tried: such a rectangle holds one that is exactly that wide."""
+    ok = torch.zeros_like(up, dtype=torch.bool)
+    for w, reach in reach_by_width(up, max(width, -(-area // width))):
+        if w >= width:
+            ok |= reach >= max(width, -(-area // w))
+    return ok
+
+
+# --- grids --------------------------------------------------------------------------------
+
+def boundary_cells(boundary: Sequence[tuple[int, int]]) -> np.ndarray:
+    """(y, x) cells whose centre lies inside the boundary polygon.
+
+    >>> boundary_cells([(0, 0), (2, 0), (2, 1), (0, 1)])[:2, :3].astype(int).tolist()
+    [[1, 1, 0], [0, 0, 0]]
+    """
+    from matplotlib.path import Path as MplPath
+    yy, xx = np.mgrid[0:N, 0:N]
+    return MplPath(np.asarray(boundary, float)).contains_points(
+        np.stack([xx.ravel() + 0.5, yy.ravel() + 0.5], 1)).reshape(N, N)
+
+
+def between(lo: torch.Tensor, hi: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """(B, N): lo[b] <= v < hi[b]."""
+    return (v[None] >= lo[:, None]) & (v[None] < hi[:, None])
+
+
+def range_count(prefix: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Count of bad entries in [a, b) per (row, candidate) from an exclusive prefix sum (B, N+1)."""
+    return prefix.gather(1, b.clamp(0, N)) - prefix.gather(1, a.clamp(0, N))
+
+
+def prefix_count(bad: torch.Tensor) -> torch.Tensor:
+    return F.pad(bad.long().cumsum(1), (1, 0))

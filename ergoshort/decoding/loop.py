@@ -1,0 +1,204 @@
+"""The constrained decoding loop. Each step reads as: masks (`masks.step_masks`), the policy for
+stuck rows (`backtrack.rollback`), the sampler, the policy for plans about to end lacking a room
+(`backtrack.give_back`), advance (state, sequences, cache). At most `width` rows are in flight:
+when rows finish, the next prompts take their places (their prompts run through the model, their
+state starts afresh, their cache rows are written over), so that a batch does not wait, mostly
+empty, for its slowest plan.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from .. import tokens as tk
+from . import backtrack
+from .cache import RowCache, left_padded, step
+from .config import DecoderConfig
+from .masks import StepMasks, between_rooms, step_masks
+from .rules.capacity import Memo
+from .sampling import choose
+from .state import DecodeState, Tables, advance
+
+
+@dataclass
+class Rows:
+    """The sequences side of the rows in flight."""
+    slot: list                      # the prompt each row is decoding
+    seqs: list                      # its token ids so far
+    lengths: torch.Tensor
+    run: torch.Tensor               # coordinates in a row at the end (the next token's indices)
+    marks: list                     # per row, each room's start: (sequence length before it, the logits that chose it)
+    kept_plan: list                 # per row, its best plan before it gave rooms back
+    it: torch.Tensor                # iterations of each row, discarded tokens included
+    finished: torch.Tensor
+    harvested: torch.Tensor         # finished, and its plan collected
+
+    def rewind(self, r: int, rooms: int, logits: torch.Tensor) -> None:
+        """Row r back to before its last `rooms` rooms (the one being written counts): its
+        sequence, length and next-token logits as they were when the first of them was chosen."""
+        for _ in range(rooms):
+            length, chose = self.marks[r].pop()
+        self.seqs[r] = self.seqs[r][:length]
+        self.lengths[r] = length
+        logits[r] = chose
+        self.run[r] = 0
+
+
+class Decoder:
+    """One constrained decoding of `prompts` (token ids ending with the door, or with kept rooms)."""
+
+    def __init__(self, model, prompts, boundaries, config: DecoderConfig, sampled: bool, max_len: int,
+                 seed: int, kept=None, width: int | None = None):
+        self.model, self.prompts, self.boundaries, self.kept = model, prompts, boundaries, kept
+        self.config, self.sampled, self.max_len = config, sampled, max_len
+        self.dev = next(model.parameters()).device
+        self.tables = Tables.build(config, self.dev)
+        self.gen = torch.Generator(device=self.dev).manual_seed(seed)
+        self.cap = 3 * max_len                       # iterations a row may take, rolled-back tokens included
+        self.n_all = len(prompts)
+        self.results: list = [None] * self.n_all
+        self.rolled = [0] * self.n_all
+        self.given = [0] * self.n_all
+        self.slots0 = list(range(min(width or self.n_all, self.n_all)))
+
+    def begin(self, idx: list[int]):
+        """The prompts `idx` through the model, and their fresh decoding state."""
+        ids, mask, xy, vx, pos, run = left_padded([self.prompts[i] for i in idx], self.dev)
+        state = DecodeState.start([self.boundaries[i] for i in idx], self.config, self.dev,
+                                  [self.kept[i] for i in idx] if self.kept else None, self.tables)
+        out = self.model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos,
+                         use_cache=True)
+        lens = torch.tensor([len(self.prompts[i]) for i in idx], device=self.dev)
+        return state, out, ids.shape[1] - lens, run, lens
+
+    def run(self) -> list[list[int]]:
+        W = len(self.slots0)
+        self.state, out, start, run, lengths = self.begin(self.slots0)
+        z = lambda: torch.zeros(W, dtype=torch.bool, device=self.dev)
+        self.rows = Rows(list(self.slots0), [list(self.prompts[i]) for i in self.slots0], lengths, run,
+                         [[] for _ in range(W)], [None] * W, torch.zeros(W, dtype=torch.long, device=self.dev),
+                         z(), z())
+        self.memo, self.nxt = Memo(), W
+        widest = max(map(len, self.prompts)) - min(map(len, self.prompts))
+        self.cache = RowCache(out.cache, start, widest + self.max_len)
+        logits = out.logits[:, -1].float()
+        while True:
+            tok = self.choose(logits)
+            self.advance(tok, logits)
+            rows = self.rows
+            if bool(rows.harvested.all()) and self.nxt == self.n_all:
+                return self.results
+            rows.run = torch.where(tk.is_coord(tok), rows.run + 1, 0)
+            _, raw = step(self.model, tok, rows.run, self.cache.point(rows.lengths), rows.lengths - 1, self.cache)
+            logits = raw.float()
+            self.refill(logits)
+
+    def left(self) -> torch.Tensor:
+        return torch.minimum(self.max_len - self.rows.lengths, self.cap - self.rows.it)
+
+    def choose(self, logits: torch.Tensor) -> torch.Tensor:
+        """The next token of every row: masks, the stuck rows' rollback, the sampler, and the
+        give-back of plans about to end lacking a required room."""
+        top = logits.argmax(-1)
+        wants_end = (top == tk.EOS) | tk.is_room_type(top)
+        self.step = step_masks(self.state, self.memo, self.left(), wants_end)
+        if bool(self.step.stuck.any()):
+            self.roll_back_stuck(logits)
+        masked = logits.masked_fill(~self.step.ok, float("-inf"))
+        tok = choose(masked, self.sampled, self.config.temperature, self.config.top_p, self.gen)
+        tok = torch.where(self.rows.finished, torch.full_like(tok, tk.PAD), tok)
+        return self.give_back(tok, logits) if self.config.backtrack else tok
+
+    def roll_back_stuck(self, logits: torch.Tensor) -> None:
+        """Stuck rows in a room drop it and stand between rooms; a row out of retries, or stuck
+        between rooms, ends its plan here."""
+        st, ok = self.step, self.step.ok
+        rows = st.stuck.nonzero().squeeze(1)
+        in_room = rows[self.state.path.in_room[rows]]
+        go_on = torch.ones(len(rows), dtype=torch.bool, device=self.dev)
+        stuck_again = st.stuck.clone()
+        if in_room.numel():
+            keep = backtrack.rollback(self.state, self.memo, st, in_room)
+            for r, k in zip(in_room.tolist(), keep.tolist()):
+                self.rows.rewind(r, 1, logits)          # its cache columns get written over
+                go_on[(rows == r).nonzero().squeeze(1)] = k
+            ok[in_room] = between_rooms(self.state, self.memo, in_room, self.left())
+            stuck_again[in_room] = ~ok[in_room].any(1)
+        give_up = rows[~go_on | stuck_again[rows]]
+        ok[give_up] = False
+        ok[give_up, tk.EOS] = True
+
+    def give_back(self, tok: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
+        """Rows whose plan would end (EOS) lacking a required room give rooms back and choose
+        again; a plan as it would have ended is kept where it is the row's best so far."""
+        ending = (tok == tk.EOS).nonzero().squeeze(1)
+        if ending.numel() == 0:
+            return tok
+        depth, best = backtrack.give_back(self.state, self.memo, self.step, ending)
+        for r in ending[best].tolist():
+            self.rows.kept_plan[r] = self.rows.seqs[r] + [tk.EOS]
+        back = ending[depth > 0]
+        if back.numel() == 0:
+            return tok
+        for r, d in zip(back.tolist(), depth[depth > 0].tolist()):
+            self.rows.rewind(r, d, logits)
+        ok = between_rooms(self.state, self.memo, back, self.left())
+        masked = logits[back].masked_fill(~ok, float("-inf"))
+        tok = tok.clone()
+        tok[back] = choose(masked, self.sampled, self.config.temperature, self.config.top_p, self.gen)
+        return tok
+
+    def advance(self, tok: torch.Tensor, logits: torch.Tensor) -> None:
+        """State, sequences and bookkeeping after the chosen tokens; finished rows' plans are
+        collected (the kept plan where it scores better than the plan as it ended)."""
+        rows, state = self.rows, self.state
+        new_room = tk.is_room_type(tok)
+        closed = advance(state, tok, self.step.close_interior)
+        for r in closed:
+            self.memo.room_closed(r)
+        backtrack.rooms_closed(state, closed)
+        for i, t in enumerate(tok.tolist()):
+            if not rows.finished[i]:
+                rows.seqs[i].append(t)
+        rows.lengths = rows.lengths + (~rows.finished).long()
+        rows.finished = rows.finished | (tok == tk.EOS) | (rows.lengths >= self.max_len)
+        for r in new_room.nonzero().squeeze(1).tolist():
+            rows.marks[r].append((int(rows.lengths[r]) - 1, logits[r].clone()))
+        rows.it += 1
+        rows.finished |= rows.it >= self.cap
+        for r in (rows.finished & ~rows.harvested).nonzero().squeeze(1).tolist():
+            better = rows.kept_plan[r] is not None and state.retry.best_kept[r] > backtrack.score(state, self.step, r)
+            p = rows.slot[r]
+            self.results[p] = rows.kept_plan[r] if better else rows.seqs[r]
+            self.rolled[p], self.given[p] = int(state.retry.rolled_back[r]), int(state.retry.given_back[r])
+        rows.harvested |= rows.finished
+
+    def refill(self, logits: torch.Tensor) -> None:
+        """Finished rows take up the next prompts, a group at a time (one model call each)."""
+        rows = self.rows
+        free_rows = rows.harvested.nonzero().squeeze(1)
+        if self.nxt >= self.n_all or len(free_rows) < min(max(1, len(rows.slot) // 8), self.n_all - self.nxt):
+            return
+        take = free_rows[:self.n_all - self.nxt]
+        idx = list(range(self.nxt, self.nxt + len(take)))
+        self.nxt += len(take)
+        fresh, out, start, run_new, lens = self.begin(idx)
+        self.state.replace_rows(take, fresh)
+        self.cache.refill(take, out.cache, start)
+        for r, i in zip(take.tolist(), idx):
+            rows.seqs[r], rows.slot[r], rows.marks[r], rows.kept_plan[r] = list(self.prompts[i]), i, [], None
+            self.memo.forget(r)
+        rows.lengths[take], rows.run[take], rows.it[take] = lens, run_new, 0
+        rows.finished[take] = rows.harvested[take] = False
+        logits[take] = out.logits[:, -1].float()
+
+
+def constrained_ids(model, prompts, boundaries, config: DecoderConfig, sampled: bool, max_len: int, seed: int,
+                    kept=None, width: int | None = None, stats: dict | None = None) -> list[list[int]]:
+    """Constrained decoding of all `prompts`, at most `width` rows in flight."""
+    dec = Decoder(model, prompts, boundaries, config, sampled, max_len, seed, kept, width)
+    out = dec.run()
+    if stats is not None:
+        stats["rolled_back"], stats["given_back"] = dec.rolled, dec.given
+    return out

@@ -1,0 +1,205 @@
+"""The next-token mask of every row, from the rules, per phase of the grammar. Reads the state,
+writes none of it: what a step found (which rooms may close, and their interiors) is returned
+in `StepMasks`, and `state.advance` takes it from there.
+
+Phases (a room's k-th vertex is its k-th (x, y) pair): between rooms or at a closable room, a
+room type or EOS (capacity, programme, type preferences); a start's x and y (path); after a
+horizontal edge's x, the y repeats; a vertical edge repeats the x and picks a y. A room the
+model wants to end, that is long, or short of context closes the moment it can. A live row with
+nothing allowed, or whose room cannot be completed, is `stuck`; the retry policy
+(`backtrack.py`) decides what happens to it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from .. import tokens as tk
+from .grid import N
+from .rules import capacity, closing, path, preferences, programme, rectangle
+from .state import DecodeState
+
+
+@dataclass
+class StepMasks:
+    ok: torch.Tensor                # (B, V) allowed tokens
+    stuck: torch.Tensor             # (B,) rows that must be rolled back
+    closable: torch.Tensor          # (B,) rows whose room may close now
+    close_interior: dict            # {row: (y, x) interior} of the closable rows
+
+    def leave(self, rows: torch.Tensor) -> None:
+        """`rows` left their room (rolled back or given back): nothing of theirs closes."""
+        self.closable[rows] = False
+        for r in rows.tolist():
+            self.close_interior.pop(r, None)
+
+
+def room_types(state: DecodeState, memo: capacity.Memo, rows: torch.Tensor, remaining: torch.Tensor,
+               close_interior: dict) -> torch.Tensor:
+    """(n, room types): the types a new room in `rows` may have, the room they are closing now
+    counted: those that fit in what stays free, while the context holds a room (type token, 4
+    vertices, EOS), within the programme, with the type preferences."""
+    counts = state.counts[rows].clone()
+    for i, r in enumerate(rows.tolist()):
+        if r in close_interior:
+            counts[i, state.path.room_type[r]] += 1
+    fits = capacity.fits(state, memo, rows, close_interior) & (remaining[rows] >= 10)[:, None]
+    fits = programme.programme_types(state.tables, counts, fits)
+    return type_preferences(state, rows, counts, fits)
+
+
+def type_preferences(state: DecodeState, rows: torch.Tensor, counts: torch.Tensor, fits: torch.Tensor) -> torch.Tensor:
+    """Which of the types that may come next are preferred: with `required_first` (and in a row
+    that gave rooms back) a lacking required type, or the living room, the hub the others are
+    placed around; after a rollback, another type than the one that got stuck."""
+    retry = state.retry
+    banned, forced = retry.banned[rows], retry.lacking_first[rows]
+    required_first = state.tables.config.required_first
+    if required_first or bool(forced.any()):
+        # a row that gave rooms back retries a lacking type that got stuck (elsewhere: its start
+        # is forbidden) rather than fill the place it made with another
+        first = capacity.lacking_types(counts, state.tables) & fits & (~banned | forced[:, None]) & ~retry.given_type[rows]
+        hub = first.any(1, keepdim=True) & state.tables.hub[None] & ~banned & ~forced[:, None]
+        fits = torch.where((forced | required_first)[:, None], preferences.prefer(fits, first | hub), fits)
+    return preferences.prefer(fits, ~banned)
+
+
+def between_rooms(state: DecodeState, memo: capacity.Memo, rows: torch.Tensor, remaining: torch.Tensor) -> torch.Tensor:
+    """(n, V) mask of `rows`, which stand between rooms (their room was rolled back or given
+    back): a room type that fits, else EOS."""
+    ok = torch.zeros(len(rows), tk.VOCAB_SIZE, dtype=torch.bool, device=state.free.device)
+    fits = room_types(state, memo, rows, remaining, {})
+    ok[:, tk.ROOM_BASE:tk.COORD_BASE] = fits
+    ok[:, tk.EOS] = ~fits.any(1) & (state.n_rooms[rows] > 0)
+    return ok
+
+
+@dataclass
+class _Phase:
+    """Which rows are at which point of a room (B,) each."""
+    live: torch.Tensor
+    n_v: torch.Tensor
+    start_x: torch.Tensor
+    start_y: torch.Tensor
+    horiz_x: torch.Tensor           # after vertex k (odd): edge k is horizontal
+    vert_x: torch.Tensor            # after vertex k (even): edge k is vertical
+    horiz_y: torch.Tensor           # the y of the vertex after a horizontal edge
+    vert_y: torch.Tensor
+
+    @classmethod
+    def of(cls, state: DecodeState) -> "_Phase":
+        p = state.path
+        live, n_v = ~state.done, p.n_vertices
+        pick_x = live & p.in_room & (p.n_coord % 2 == 0)
+        pick_y = live & p.in_room & (p.n_coord % 2 == 1)
+        odd, even = (n_v > 0) & (n_v % 2 == 1), (n_v > 0) & (n_v % 2 == 0)
+        return cls(live, n_v, pick_x & (n_v == 0), pick_y & (n_v == 0), pick_x & odd, pick_x & even,
+                   pick_y & odd, pick_y & even)
+
+
+def step_masks(state: DecodeState, memo: capacity.Memo, remaining: torch.Tensor,
+               wants_end: torch.Tensor | None = None) -> StepMasks:
+    """Every row's mask for the next token. `remaining`: tokens left before the context ends.
+    `wants_end`: rows whose model's top token ends the room (they are steered to the close)."""
+    B, dev = state.B, state.free.device
+    ph = _Phase.of(state)
+    rect = rectangle.rectangle_rows(state)
+    memo.fit_closing = {}
+    closable = torch.zeros(B, dtype=torch.bool, device=dev)
+    cand = (ph.vert_x & (ph.n_v >= 4) & (state.path.prev_x == state.path.first_x)).nonzero().squeeze(1)
+    closable[cand], interiors = closing.close_check(state, memo, cand)
+    ok = torch.zeros(B, tk.VOCAB_SIZE, dtype=torch.bool, device=dev)
+    _segment_end(state, memo, ok, ph.live & ~state.path.in_room, closable, remaining, interiors)
+    budget = remaining >= 4                                  # a vertex and the close still fit
+    vt = _vertical_ends(state, ph, rect)
+    prev_starts, memo.starts = memo.starts, {}
+    cx = _x_mask(state, memo, ph, rect, vt, budget, preferences.steer(state, wants_end, remaining))
+    cy = _y_mask(state, prev_starts, ph, rect, vt)
+    ok[:, tk.COORD_BASE:] = cx | cy
+    close_now = closable & (preferences.steer(state, wants_end, remaining) | rect)
+    ok[close_now, tk.COORD_BASE:] = False
+    stuck = ph.live & ~ok.any(1)
+    at_close = ph.vert_x & (ph.n_v >= 4) & (state.path.prev_x == state.path.first_x)
+    if wants_end is not None:   # the model ends the room where it cannot close: a dead end
+        stuck |= ph.live & wants_end & at_close & ~closable
+    stuck |= ph.live & state.path.in_room & (ph.n_v >= state.tables.config.max_vertices) & ~closable
+    ok[state.done, tk.PAD] = True
+    return StepMasks(ok, stuck, closable, interiors)
+
+
+def _segment_end(state, memo, ok, between, closable, remaining, interiors) -> None:
+    """Rows between rooms or at a closable room: a room type that fits in what stays free, EOS
+    where none does (the end rule) or the context holds no further room."""
+    seg_end = between | closable
+    eos = torch.zeros_like(seg_end)
+    rows = seg_end.nonzero().squeeze(1)
+    if rows.numel():
+        fits = room_types(state, memo, rows, remaining, interiors)
+        ok[rows, tk.ROOM_BASE:tk.COORD_BASE] = fits
+        eos[rows] = ~fits.any(1)
+    ok[:, tk.EOS] = eos & seg_end & ((state.n_rooms > 0) | closable)
+
+
+def _vertical_ends(state, ph: _Phase, rect) -> torch.Tensor:
+    """(B, N): where a vertical edge may end, for the rows about to write one (x or y)."""
+    vt = torch.zeros(state.B, N, dtype=torch.bool, device=state.free.device)
+    if not (ph.vert_x | ph.vert_y).any():
+        return vt
+    r = (ph.vert_x | ph.vert_y).nonzero().squeeze(1)
+    raw = path.vertical_targets(state, r)
+    for i in rect[r].nonzero().squeeze(1).tolist():          # a rectangle: its height, then closed
+        row = int(r[i])
+        raw[i] &= rectangle.rectangle_height(state, row) if ph.n_v[row] == 2 else False
+    vt[r] = preferences.edge_preferences(state, r, raw, path.VERTICAL)
+    return vt
+
+
+def _x_mask(state, memo, ph: _Phase, rect, vt, budget, steer) -> torch.Tensor:
+    """(B, N): allowed x coordinates: a start's x, a horizontal edge's end, or the previous x
+    repeated for a vertical edge (where some y can follow)."""
+    p, v = state.path, state.tables.v
+    cx = torch.zeros(state.B, N, dtype=torch.bool, device=state.free.device)
+    if ph.start_x.any():
+        r = ph.start_x.nonzero().squeeze(1)
+        sp = _starts(state, r, rect)
+        cx[r] = sp.any(1)
+        memo.starts = {row: sp[i] for i, row in enumerate(r.tolist())}   # for the y that follows
+    if ph.horiz_x.any():
+        r = (ph.horiz_x & budget).nonzero().squeeze(1)
+        raw = path.horizontal_targets(state, r)
+        for i in rect[r].nonzero().squeeze(1).tolist():
+            row = int(r[i])   # a rectangle: its width, then back to the start
+            raw[i] = rectangle.rectangle_width(state, row) & raw[i] if ph.n_v[row] == 1 else v == p.first_x[row]
+        h = preferences.edge_preferences(state, r, raw, path.HORIZONTAL)
+        at_first = v[None] == p.first_x[r, None]
+        prefer_close = steer[r][:, None] & (h & at_first).any(1, keepdim=True)
+        cx[r] = torch.where(prefer_close, h & at_first, h)
+    if ph.vert_x.any():
+        cx |= (ph.vert_x & vt.any(1) & budget)[:, None] & (v[None] == p.prev_x[:, None])
+    return cx
+
+
+def _y_mask(state, prev_starts: dict, ph: _Phase, rect, vt) -> torch.Tensor:
+    """(B, N): allowed y coordinates: a start's y (of the starts at the chosen x), the previous
+    y repeated after a horizontal edge, a vertical edge's end."""
+    p, v = state.path, state.tables.v
+    cy = torch.zeros(state.B, N, dtype=torch.bool, device=state.free.device)
+    if ph.start_y.any():
+        r = ph.start_y.nonzero().squeeze(1)
+        cached = [prev_starts.get(row) for row in r.tolist()]
+        sp = torch.stack(cached) if all(c is not None for c in cached) else _starts(state, r, rect)
+        cy[r] = sp[torch.arange(len(r), device=cy.device), :, p.pending_x[r]]
+    if ph.horiz_y.any():
+        cy |= ph.horiz_y[:, None] & (v[None] == p.prev_y[:, None])
+    if ph.vert_y.any():
+        cy |= ph.vert_y[:, None] & vt
+    return cy
+
+
+def _starts(state, rows, rect) -> torch.Tensor:
+    """(n, y, x) start points of `rows`; for rows in rectangle mode, rectangles' corners."""
+    out = path.start_points(state, rows)
+    for i in rect[rows].nonzero().squeeze(1).tolist():
+        out[i] &= rectangle.rectangle_starts(state, int(rows[i]))
+    return out

@@ -1,0 +1,51 @@
+"""The closing rule: when the room being written may close.
+
+A room may close at an even vertex count of at least 4 standing at the first vertex's x, when
+the closing edge (down to the first vertex) crosses no visited point and no taken cell, its
+interior (winding number != 0) is all free (so it contains no earlier room), it is at least its
+type's minimum area and holds a square of its minimum width, and it leaves a place for every
+room the programme (and, with `reserve`, the required rooms) still needs.
+"""
+from __future__ import annotations
+
+import torch
+
+from ..grid import between, holds_squares
+from ..state import DecodeState
+from .capacity import Memo, leaves_room_for_missing
+
+
+def closing_interior(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
+    """(n, y, x): the interior of each row's room if it closed now. The closing edge runs down
+    at x = first_x over [first_y, prev_y) and adds -1 left of it."""
+    p, v = state.path, state.tables.v
+    px, py, fy = p.prev_x[rows], p.prev_y[rows], p.first_y[rows]
+    close_w = -(between(fy, py, v)[:, :, None] & (v[None, None, :] < px[:, None, None])).to(torch.int16)
+    return (p.winding[rows] + close_w) != 0
+
+
+def closing_edge_ok(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
+    """(n,) the closing edge goes down to the first vertex along free cells and unvisited points."""
+    p, v = state.path, state.tables.v
+    px, py, fy = p.prev_x[rows], p.prev_y[rows], p.first_y[rows]
+    col_pts = p.visited[rows, :, px]                    # (n, y) lattice points of column px
+    col_cells = state.free[rows, :, px]                 # (n, y) cells right of column px
+    return (py > fy) & ~(col_pts & between(fy + 1, py, v)).any(1) & ~(~col_cells & between(fy, py, v)).any(1)
+
+
+def close_check(state: DecodeState, memo: Memo, rows: torch.Tensor) -> tuple[torch.Tensor, dict]:
+    """For rows standing at the first vertex's x after an even number (>= 4) of vertices:
+    (may the room close here (n,), {row: its interior} for the rows that may)."""
+    if rows.numel() == 0:
+        return torch.zeros(0, dtype=torch.bool, device=state.free.device), {}
+    interior = closing_interior(state, rows)
+    ok = closing_edge_ok(state, rows) & ~(interior & ~state.free[rows]).flatten(1).any(1)
+    t = state.path.room_type[rows]
+    ok &= interior.flatten(1).sum(1) >= state.tables.min_area[t]
+    if ok.any():
+        sel = ok.nonzero().squeeze(1)
+        ok[sel] = holds_squares(interior[sel], state.tables.min_width[t[sel]])
+    if len(state.tables.group_min) and ok.any():
+        sel = ok.nonzero().squeeze(1)
+        ok[sel] = leaves_room_for_missing(state, memo, rows[sel], interior[sel])
+    return ok, {r: interior[i] for i, r in enumerate(rows.tolist()) if ok[i]}

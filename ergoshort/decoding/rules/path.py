@@ -1,0 +1,118 @@
+"""Path rules: where the room being written may start and where its next edge may end.
+
+The codec writes a room in one fixed form (positive orientation, first vertex the smallest
+(x, y), first edge along +x), so its interior lies left of every edge. Hence:
+- edges alternate horizontal / vertical, the first horizontal, and the closing edge is vertical
+  at the first vertex's x;
+- an edge's cells on its left (inside) must be free: it may run along the boundary or an earlier
+  room's wall, never through either;
+- the path visits no lattice point twice, and no vertex lies left of the first one (or level
+  with it and lower), so the first vertex stays the canonical start;
+- an edge ends at the wall or at least `gap` cells before it, so it leaves no sliver;
+- an edge ends only where the next edge (or the close) can go on.
+A horizontal edge at line y moves along x; a vertical one at line x moves along y. Both are one
+computation over an axis (`edge_ends`) with `s`, the side its inside is on: +1 for horizontal
+edges (moving +x, the inside is the row above), -1 for vertical ones (moving +y, the inside is
+the column to the left).
+"""
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+from ..grid import N, per_width, prefix_count, range_count, square_corners
+from ..state import DecodeState
+
+HORIZONTAL, VERTICAL = +1, -1
+
+
+def cells_line(state: DecodeState, rows: torch.Tensor, s: int, k: torch.Tensor) -> torch.Tensor:
+    """(n, N) free cells of row y = k (s = +1) or column x = k (s = -1) of `rows`; lines off the
+    grid are not free."""
+    inside = ((k >= 0) & (k < N))[:, None]
+    k = k.clamp(0, N - 1)
+    line = state.free[rows, k] if s == HORIZONTAL else state.free[rows, :, k]
+    return torch.where(inside, line, False)
+
+
+def points_line(state: DecodeState, rows: torch.Tensor, s: int, k: torch.Tensor) -> torch.Tensor:
+    """(n, N) lattice points the path of `rows` visited on line k; lines off the grid count as
+    visited (no edge goes there)."""
+    inside = ((k >= 0) & (k < N))[:, None]
+    k = k.clamp(0, N - 1)
+    line = state.path.visited[rows, k] if s == HORIZONTAL else state.path.visited[rows, :, k]
+    return torch.where(inside, line, True)
+
+
+def along(state: DecodeState, rows: torch.Tensor, s: int):
+    """(line, position) of the previous vertex of `rows` for an edge of kind s: a horizontal
+    edge lies on line y and moves along x, a vertical one the other way."""
+    p = state.path
+    return (p.prev_y[rows], p.prev_x[rows]) if s == HORIZONTAL else (p.prev_x[rows], p.prev_y[rows])
+
+
+def sides(state: DecodeState, rows: torch.Tensor, s: int):
+    """(ahead, behind): the free cells an edge of kind s has on its inside when it moves + and
+    when it moves - along its line."""
+    line, _ = along(state, rows, s)
+    return cells_line(state, rows, s, line - (1 - s) // 2), cells_line(state, rows, s, line - (1 + s) // 2)
+
+
+def edge_ends(state: DecodeState, rows: torch.Tensor, s: int):
+    """(forward, backward) (n, N): end positions of an edge of kind s from the previous vertex,
+    moving + and -, that cross no visited point and no taken cell on their inside, and stop at
+    the wall or at least `gap` cells before it."""
+    line, pos = along(state, rows, s)
+    ahead, behind = sides(state, rows, s)
+    vis = prefix_count(points_line(state, rows, s, line))
+    taken_ahead, taken_behind = prefix_count(~ahead), prefix_count(~behind)
+    V = state.tables.v[None].expand(len(pos), N)
+    P = pos[:, None].expand_as(V)
+    fwd = (V > P) & (range_count(vis, P + 1, V + 1) == 0) & (range_count(taken_ahead, P, V) == 0)
+    bwd = (V < P) & (range_count(vis, V, P) == 0) & (range_count(taken_behind, V, P) == 0)
+    g = state.tables.gap
+    if g > 1:
+        fwd &= (range_count(taken_ahead, V, (V + g).clamp_max(N)) == 0) | ~ahead
+        bwd &= (range_count(taken_behind, (V - g).clamp_min(0), V) == 0) | ~F.pad(behind, (1, 0))[:, :N]
+    return fwd, bwd
+
+
+def turns(state: DecodeState, rows: torch.Tensor, s: int):
+    """(to the ahead side, to the behind side) (n, N): from an end position on the line, the
+    next edge can leave towards the side that was ahead (its first cell free, its first point
+    unvisited) or the side that was behind."""
+    line, _ = along(state, rows, s)
+    ahead, behind = sides(state, rows, s)
+    to_ahead = F.pad(ahead, (1, 0))[:, :N] & ~points_line(state, rows, s, line + s)
+    to_behind = behind & ~points_line(state, rows, s, line - s)
+    return to_ahead, to_behind
+
+
+def horizontal_targets(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
+    """(n, x): where a horizontal edge from the previous vertex of `rows` may end: not left of
+    the first vertex, at its x only above it, and with a vertical move (or the close) after."""
+    fwd, bwd = edge_ends(state, rows, HORIZONTAL)
+    p = state.path
+    X = state.tables.v[None]
+    at_first = X == p.first_x[rows, None]
+    ok = (fwd | bwd) & (X >= p.first_x[rows, None]) & ~(at_first & (p.prev_y[rows] <= p.first_y[rows])[:, None])
+    up, down = turns(state, rows, HORIZONTAL)
+    return ok & (up | down | at_first)
+
+
+def vertical_targets(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
+    """(n, y): where a vertical edge may end: at the first vertex's x only above it, and with a
+    horizontal move after (not left of the first vertex)."""
+    fwd, bwd = edge_ends(state, rows, VERTICAL)
+    p = state.path
+    Y = state.tables.v[None]
+    ok = (fwd | bwd) & ~((p.prev_x[rows] == p.first_x[rows])[:, None] & (Y <= p.first_y[rows, None]))
+    left, right = turns(state, rows, VERTICAL)
+    return ok & (right | (left & (p.prev_x[rows] - 1 >= p.first_x[rows])[:, None]))
+
+
+def start_points(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
+    """(n, y, x) lattice points where the room of each row may start: a free square of half its
+    type's minimum width up-right of it, and not a start point that was rolled back."""
+    half = (state.tables.min_width[state.path.room_type[rows]] // 2).clamp_min(1)
+    return per_width(square_corners, state.free[rows], half) & ~state.retry.forbidden[rows]

@@ -1,0 +1,107 @@
+"""Soft rules: they narrow a mask where something else stays allowed, and never leave a row
+with nothing (`prefer`).
+
+- No narrow space: an edge that would make the edge before it a narrow space as
+  `metrics.narrow_spaces` finds one (a short edge between two long ones that turn alike) is
+  avoided while another end is allowed.
+- No sliver (`avoid_slivers`): an edge that would run 1 to gap - 1 cells beside a wall on its
+  outside is avoided.
+- Steering to the close: a room the model wants to end (its top token ends the room), that has
+  many vertices, or that is short of context, prefers the edge that makes it closable.
+"""
+from __future__ import annotations
+
+import torch
+
+from ...metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M
+from ...plan import METRES_PER_UNIT
+from ..grid import N, prefix_count, range_count
+from ..state import STEER_VERTICES, DecodeState
+from .path import HORIZONTAL, along, cells_line
+
+NARROW_EDGE = NARROW_PASSAGE_M / METRES_PER_UNIT     # an edge shorter than this ...
+NARROW_DEPTH = NARROW_DEPTH_M / METRES_PER_UNIT      # ... between two edges longer than this
+
+
+def prefer(ok: torch.Tensor, better: torch.Tensor) -> torch.Tensor:
+    """Per row, the entries of `ok` that are also in `better` where there are any, else `ok`.
+
+    >>> prefer(torch.tensor([[True, True], [True, False]]), torch.tensor([[False, True], [False, True]])).tolist()
+    [[False, True], [True, False]]
+    """
+    both = ok & better
+    return torch.where(both.any(1, keepdim=True), both, ok)
+
+
+def narrow(la, lb, lnew, same_turn):
+    """A narrow space at edge a (length la), between edges b and new."""
+    return (la < NARROW_EDGE) & (lb > NARROW_DEPTH) & (lnew > NARROW_DEPTH) & same_turn
+
+
+def narrow_after(state: DecodeState, rows, nx, ny) -> torch.Tensor:
+    """(n, N): a new edge (nx, ny) from the previous vertex would make the edge before it (a) a
+    narrow space, between the edge before that (b) and the new one: like turns are like signs of
+    the cross products b x a and a x new."""
+    p = state.path
+    ax, ay = (p.prev_x[rows] - p.back_x[rows])[:, None], (p.prev_y[rows] - p.back_y[rows])[:, None]
+    bx, by = (p.back_x[rows] - p.back2_x[rows])[:, None], (p.back_y[rows] - p.back2_y[rows])[:, None]
+    same_turn = torch.sign(bx * ay - by * ax) == torch.sign(ax * ny - ay * nx)
+    return (p.n_vertices[rows] >= 3)[:, None] & narrow(ax.abs() + ay.abs(), bx.abs() + by.abs(),
+                                                       nx.abs() + ny.abs(), same_turn)
+
+
+def narrow_horizontal(state: DecodeState, rows) -> torch.Tensor:
+    """(n, x): a horizontal edge to x would make the edge before it a narrow space, or, at the
+    first vertex's x, itself or the closing edge (the closing edge, a left turn, follows, then
+    the first edge)."""
+    p = state.path
+    X = state.tables.v[None]
+    dx = X - p.prev_x[rows, None]
+    ay = (p.prev_y[rows] - p.back_y[rows])[:, None]
+    close = p.prev_y[rows, None] - p.first_y[rows, None]
+    wrap = narrow(dx.abs(), ay.abs(), close, ay > 0) | \
+        narrow(close, dx.abs(), p.first_edge[rows, None], torch.ones_like(X, dtype=torch.bool))
+    return narrow_after(state, rows, dx, torch.zeros_like(dx)) | ((X == p.first_x[rows, None]) & wrap)
+
+
+def narrow_vertical(state: DecodeState, rows) -> torch.Tensor:
+    """(n, y): a vertical edge to y would make the edge before it a narrow space."""
+    dy = state.tables.v[None] - state.path.prev_y[rows, None]
+    return narrow_after(state, rows, torch.zeros_like(dy), dy)
+
+
+def _short_run(state: DecodeState, rows, s: int, start, step: int) -> torch.Tensor:
+    """(n, N): per position along lines of kind s, whether the free run from line `start` going
+    `step` lines on is 1 to gap - 1 cells long: an edge beside it leaves a sliver."""
+    gap = state.tables.gap
+    alive = torch.ones(len(rows), N, dtype=torch.bool, device=state.free.device)
+    count = torch.zeros(len(rows), N, dtype=torch.long, device=state.free.device)
+    for k in range(gap):
+        alive = alive & cells_line(state, rows, s, start + k * step)
+        count += alive
+    return (count > 0) & (count < gap)
+
+
+def sliver(state: DecodeState, rows, s: int) -> torch.Tensor:
+    """(n, N): an edge of kind s to each position would run beside a wall 1 to gap - 1 cells off
+    its outside (the behind side when moving +, the ahead side when moving -)."""
+    line, pos = along(state, rows, s)
+    V = state.tables.v[None].expand(len(pos), N)
+    P = pos[:, None].expand_as(V)
+    out_fwd = prefix_count(_short_run(state, rows, s, line - (1 + s) // 2, -s))
+    out_bwd = prefix_count(_short_run(state, rows, s, line - (1 - s) // 2, s))
+    return ((V > P) & (range_count(out_fwd, P, V) > 0)) | ((V < P) & (range_count(out_bwd, V, P) > 0))
+
+
+def steer(state: DecodeState, wants_end, remaining) -> torch.Tensor:
+    """(B,) rows steered to close their room the moment they can."""
+    out = (remaining < 8) | (state.path.n_vertices >= STEER_VERTICES)
+    return out if wants_end is None else out | wants_end
+
+
+def edge_preferences(state: DecodeState, rows, raw: torch.Tensor, s: int) -> torch.Tensor:
+    """The soft rules on edge ends `raw` (n, N) of kind s: no narrow space, then no sliver."""
+    out = prefer(raw, ~(narrow_horizontal(state, rows) if s == HORIZONTAL else narrow_vertical(state, rows)))
+    if state.tables.config.avoid_slivers:
+        out = prefer(out, ~sliver(state, rows, s))
+    return out

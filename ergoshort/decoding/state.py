@@ -1,0 +1,271 @@
+"""The decoding state of B plans as data, and its one transition (`advance`, a chosen token).
+
+Per row: `free` (y, x) cells inside the boundary not yet taken by a closed room, the rooms closed
+so far (`counts` per type, `history` of their interiors, so a plan can give rooms back), and the
+room being written (`RoomPath`: its first, previous and earlier vertices, the lattice points it
+visited and the partial winding numbers of its vertical edges, which give its interior when it
+closes). What the retry policy remembers between rooms is apart, in `RetryMemory`; only
+`backtrack.py` writes it. Rules read all of this and write none of it.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from .. import tokens as tk
+from ..metrics import REQUIRED
+from ..plan import RoomType
+from .config import DecoderConfig
+from .grid import N, between, boundary_cells
+
+T = len(RoomType)
+# 90th percentile of real rooms' vertex counts is 10: past this many, a room closes when it can
+STEER_VERTICES = 12
+
+
+@dataclass
+class Tables:
+    """What every row shares: the configuration as tensors on the decoding device."""
+    config: DecoderConfig
+    min_area: torch.Tensor          # (T,) cells
+    min_width: torch.Tensor         # (T,) side of the largest square
+    prog_min: torch.Tensor          # (T,) the programme's minimum per type
+    prog_max: torch.Tensor          # (T,) its maximum (N * N: none)
+    required: torch.Tensor          # (3, T) the required groups: kitchen, bathroom, sleeping room
+    groups: torch.Tensor            # (G, T) rooms a closing room must leave space for: programme, then `reserve`
+    group_min: torch.Tensor         # (G,) rooms each group needs
+    group_strict: torch.Tensor      # (G,) a programme group (always binding), not a required one
+    hub: torch.Tensor               # (T,) the living room: may come first among the required rooms
+    gap: int
+    v: torch.Tensor                 # (N,) 0 .. N - 1
+
+    @classmethod
+    def build(cls, config: DecoderConfig, device) -> "Tables":
+        sizes, prog = config.room_sizes(), config.programme
+        required = torch.zeros(len(REQUIRED), T, dtype=torch.long, device=device)
+        for i, g in enumerate(REQUIRED):
+            required[i, [int(t) for t in g]] = 1
+        minimums = [(t, n) for t, n in enumerate(prog.minimum) if n]
+        groups = torch.zeros(len(minimums), T, dtype=torch.long, device=device)
+        for i, (t, _) in enumerate(minimums):
+            groups[i, t] = 1
+        groups = torch.cat([groups, required]) if config.reserve else groups
+        hub = torch.zeros(T, dtype=torch.bool, device=device)
+        hub[int(RoomType.LIVING)] = True
+        return cls(config, torch.tensor(sizes.min_area, device=device), torch.tensor(sizes.min_width, device=device),
+                   torch.tensor(prog.minimum, device=device),
+                   torch.tensor([N * N if h is None else h for h in prog.maximum], device=device),
+                   required, groups,
+                   torch.tensor([n for _, n in minimums] + [1] * (len(groups) - len(minimums)), dtype=torch.long,
+                                device=device),
+                   torch.arange(len(groups), device=device) < len(minimums), hub,
+                   sizes.smallest_width if config.gap is None else config.gap, torch.arange(N, device=device))
+
+    @property
+    def has_minimum(self) -> bool:
+        return bool(self.prog_min.any())
+
+
+def _rows_of(obj, rows: torch.Tensor, fresh) -> None:
+    """Rows `rows` of every per-row field of dataclass `obj` become the rows of `fresh`."""
+    for f in dataclasses.fields(obj):
+        mine, theirs = getattr(obj, f.name), getattr(fresh, f.name)
+        if isinstance(mine, torch.Tensor):
+            mine[rows] = theirs
+        elif isinstance(mine, list):
+            for i, r in enumerate(rows.tolist()):
+                mine[r] = theirs[i]
+
+
+@dataclass
+class RoomPath:
+    """The room each row is writing (vertex k is the k-th (x, y) pair after its type token)."""
+    in_room: torch.Tensor           # (B,) between a room's type token and its end
+    n_coord: torch.Tensor           # (B,) coordinates written of this room
+    room_type: torch.Tensor         # (B,)
+    first_x: torch.Tensor
+    first_y: torch.Tensor
+    prev_x: torch.Tensor            # the last whole vertex
+    prev_y: torch.Tensor
+    pending_x: torch.Tensor         # an x waiting for its y
+    back_x: torch.Tensor            # the vertex before the previous one ...
+    back_y: torch.Tensor
+    back2_x: torch.Tensor           # ... and the one before that (the narrow-space rule looks back)
+    back2_y: torch.Tensor
+    first_edge: torch.Tensor        # length of the first edge
+    visited: torch.Tensor           # (B, y, x) lattice points on the path
+    winding: torch.Tensor           # (B, y, x) int16: winding numbers of the vertical edges so far
+
+    @classmethod
+    def empty(cls, B: int, device) -> "RoomPath":
+        z = lambda: torch.zeros(B, dtype=torch.long, device=device)
+        return cls(torch.zeros(B, dtype=torch.bool, device=device), *(z() for _ in range(12)),
+                   torch.zeros(B, N, N, dtype=torch.bool, device=device),
+                   torch.zeros(B, N, N, dtype=torch.int16, device=device))
+
+    @property
+    def n_vertices(self) -> torch.Tensor:
+        return self.n_coord // 2
+
+    def leave(self, rows: torch.Tensor) -> None:
+        """`rows` drop the room they are writing and stand between rooms."""
+        self.visited[rows] = False
+        self.winding[rows] = 0
+        self.in_room[rows] = False
+        self.n_coord[rows] = 0
+
+
+@dataclass
+class RetryMemory:
+    """What the retry and give-back policy (`backtrack.py`) keeps per row between rooms."""
+    forbidden: torch.Tensor         # (B, y, x) start points rolled back
+    banned: torch.Tensor            # (B, T) types rolled back since the last closed room
+    given_type: torch.Tensor        # (B, T) the type given back last: not next
+    rectangle: torch.Tensor         # (B,) the next lacking room is written as a rectangle
+    lacking_first: torch.Tensor     # (B,) gave rooms back: writes its lacking rooms first
+    retries_left: torch.Tensor      # (B,) rollbacks left
+    backtrack_left: torch.Tensor    # (B,) rooms it may still give back
+    given_back: torch.Tensor        # (B,) rooms given back so far
+    rolled_back: torch.Tensor       # (B,) rooms rolled back so far
+    tried: list                     # per row, the points (room serials) gone back to before
+    best_kept: list                 # per row, the score of the best plan it had before giving back
+
+    @classmethod
+    def fresh(cls, B: int, config: DecoderConfig, device) -> "RetryMemory":
+        full = lambda v: torch.full((B,), v, dtype=torch.long, device=device)
+        flags = lambda *s: torch.zeros(B, *s, dtype=torch.bool, device=device)
+        return cls(flags(N, N), flags(T), flags(T), flags(), flags(), full(config.max_retries),
+                   full(config.backtrack), full(0), full(0), [set() for _ in range(B)], [(-1, -1)] * B)
+
+
+@dataclass
+class DecodeState:
+    tables: Tables
+    free: torch.Tensor              # (B, y, x)
+    area: torch.Tensor              # (B,) the boundary's cells
+    counts: torch.Tensor            # (B, T) closed rooms per type (kept rooms included)
+    n_rooms: torch.Tensor           # (B,) rooms in the sequence
+    done: torch.Tensor              # (B,) ended (EOS or PAD)
+    history: list                   # per row, (interior, type, serial) of each room closed so far
+    path: RoomPath
+    retry: RetryMemory
+    serial: int = 0                 # one counter for the batch: room serials stay unique
+
+    @classmethod
+    def start(cls, boundaries: list, config: DecoderConfig, device, kept: list | None = None,
+              tables: Tables | None = None) -> "DecodeState":
+        """B plans after their prompt (boundary + door, and with `kept` their kept rooms)."""
+        B = len(boundaries)
+        tables = tables or Tables.build(config, device)
+        free = torch.from_numpy(np.stack([boundary_cells(b) for b in boundaries])).to(device)
+        area = free.flatten(1).sum(1)
+        counts = torch.zeros(B, T, dtype=torch.long, device=device)
+        n_rooms = torch.zeros(B, dtype=torch.long, device=device)
+        for r, rooms in enumerate(kept or ()):      # lock and complete: kept rooms' cells are taken
+            for t, polygon in rooms or ():
+                free[r] &= ~torch.from_numpy(boundary_cells(polygon)).to(device)
+                counts[r, int(t)] += 1
+            n_rooms[r] = len(rooms or ())
+        return cls(tables, free, area, counts, n_rooms, torch.zeros(B, dtype=torch.bool, device=device),
+                   [[] for _ in range(B)], RoomPath.empty(B, device), RetryMemory.fresh(B, config, device))
+
+    @property
+    def B(self) -> int:
+        return self.free.shape[0]
+
+    def replace_rows(self, rows: torch.Tensor, fresh: "DecodeState") -> None:
+        """Start `rows` over as the rows of `fresh` (new prompts under the same configuration): a
+        decoder that keeps its batch full hands a finished row's place to the next prompt."""
+        for name in ("free", "area", "counts", "n_rooms", "done"):
+            getattr(self, name)[rows] = getattr(fresh, name)
+        for i, r in enumerate(rows.tolist()):
+            self.history[r] = fresh.history[i]
+        _rows_of(self.path, rows, fresh.path)
+        _rows_of(self.retry, rows, fresh.retry)
+
+    def close_room(self, r: int, interior: torch.Tensor) -> None:
+        """Row r's room is complete: its cells are taken and it joins the history."""
+        self.free[r] &= ~interior
+        t = int(self.path.room_type[r])
+        self.counts[r, t] += 1
+        self.history[r].append((interior, t, self.serial))
+        self.serial += 1
+
+    def drop_rooms(self, r: int, k: int) -> None:
+        """Row r gives its last k closed rooms back: their cells are free again."""
+        for _ in range(k):
+            interior, t, _ = self.history[r].pop()
+            self.free[r] |= interior
+            self.counts[r, t] -= 1
+            self.n_rooms[r] -= 1
+
+    def point(self, r: int, j: int) -> int:
+        """Where row r stands with its last j closed rooms dropped: the serial of the last room
+        kept (-1: none), which names everything before it too."""
+        hist = self.history[r]
+        return hist[-j - 1][2] if j < len(hist) else -1
+
+
+def advance(state: DecodeState, tok: torch.Tensor, close_interior: dict) -> list[int]:
+    """Advance every row by its chosen token (PAD on finished rows). `close_interior`: the
+    interior of each row whose room was found closable for this step (`masks.StepMasks`).
+    Returns the rows whose room closed (their free cells changed)."""
+    p = state.path
+    is_coord, is_room = tk.is_coord(tok), tk.is_room_type(tok)
+    ends_seg = (is_room | (tok == tk.EOS)) & p.in_room
+    closed = ends_seg.nonzero().squeeze(1).tolist()
+    for r in closed:
+        state.close_room(r, close_interior[r])
+    state.n_rooms += ends_seg.long()
+    val = (tok - tk.COORD_BASE).clamp(0, N - 1)
+    x_step = is_coord & (p.n_coord % 2 == 0)
+    y_step = is_coord & (p.n_coord % 2 == 1)
+    p.pending_x = torch.where(x_step, val, p.pending_x)
+    n_v = p.n_vertices
+    first = y_step & (n_v == 0)
+    later = y_step & (n_v > 0)
+    p.first_x = torch.where(first, p.pending_x, p.first_x)
+    p.first_y = torch.where(first, val, p.first_y)
+    _trace_edges(p, later.nonzero().squeeze(1), val, state.tables.v)
+    if first.any():
+        fr = first.nonzero().squeeze(1)
+        p.visited[fr, val[fr], p.pending_x[fr]] = True
+    p.back2_x = torch.where(later, p.back_x, torch.where(first, p.pending_x, p.back2_x))
+    p.back2_y = torch.where(later, p.back_y, torch.where(first, val, p.back2_y))
+    p.back_x = torch.where(later, p.prev_x, torch.where(first, p.pending_x, p.back_x))
+    p.back_y = torch.where(later, p.prev_y, torch.where(first, val, p.back_y))
+    p.first_edge = torch.where(later & (n_v == 1), p.pending_x - p.first_x, p.first_edge)
+    p.prev_x = torch.where(y_step, p.pending_x, p.prev_x)
+    p.prev_y = torch.where(y_step, val, p.prev_y)
+    p.n_coord = torch.where(is_coord, p.n_coord + 1, torch.where(is_room, 0, p.n_coord))
+    if is_room.any():
+        sr = is_room.nonzero().squeeze(1)
+        p.visited[sr] = False
+        p.winding[sr] = 0
+    p.room_type = torch.where(is_room, tok - tk.ROOM_BASE, p.room_type)
+    p.in_room = (p.in_room | is_room) & ~(tok == tk.EOS)
+    state.done |= (tok == tk.EOS) | (tok == tk.PAD)
+    return closed
+
+
+def _trace_edges(p: RoomPath, rows: torch.Tensor, val: torch.Tensor, v: torch.Tensor) -> None:
+    """The new edges of `rows` (previous vertex to (pending_x, val)): their lattice points, and
+    for vertical edges their winding (+1 up, -1 down, on the cells left of the edge)."""
+    if rows.numel() == 0:
+        return
+    nx, ny = p.pending_x[rows], val[rows]
+    ox, oy = p.prev_x[rows], p.prev_y[rows]
+    vertical = nx == ox
+    lo_y, hi_y = torch.minimum(oy, ny), torch.maximum(oy, ny)
+    lo_x, hi_x = torch.minimum(ox, nx), torch.maximum(ox, nx)
+    vrows, hrows = vertical.nonzero().squeeze(1), (~vertical).nonzero().squeeze(1)
+    if vrows.numel():
+        p.visited[rows[vrows], :, nx[vrows]] |= between(lo_y, hi_y + 1, v)[vrows]
+        sign = torch.where(ny[vrows] > oy[vrows], 1, -1).to(torch.int16)
+        band = between(lo_y[vrows], hi_y[vrows], v)[:, :, None] & (v[None, None, :] < nx[vrows, None, None])
+        p.winding[rows[vrows]] += band.to(torch.int16) * sign[:, None, None]
+    if hrows.numel():
+        p.visited[rows[hrows], ny[hrows], :] |= between(lo_x, hi_x + 1, v)[hrows]

@@ -1,0 +1,101 @@
+"""A room programme: how many rooms of each type a plan must have (at least, at most, exactly),
+written `bathroom=2,second>=2,balcony<=1`. A domain concept of its own: the constrained decoder
+enforces one (`ergoshort.decoding.rules.programme`), best of N and the CLI select and report by it.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from .plan import RoomType
+
+
+class ProgrammeError(ValueError):
+    """A programme string that does not parse; the message names the bad part."""
+
+
+@dataclass(frozen=True)
+class Programme:
+    """How many rooms of each type a plan must have: per type a minimum and a maximum (None for
+    no limit). Written as `bathroom=2,second>=2,balcony<=1` with the names of `RoomType` in lower
+    case (living, master, kitchen, bathroom, dining, child, study, second, guest, balcony,
+    entrance, storage, wall_in).
+
+    >>> p = Programme.parse("bathroom=2, second>=2,balcony<=1")
+    >>> p.minimum[RoomType.BATHROOM], p.maximum[RoomType.BATHROOM], p.minimum[RoomType.SECOND], p.maximum[RoomType.BALCONY]
+    (2, 2, 2, 1)
+    >>> str(p)
+    'bathroom=2,second>=2,balcony<=1'
+    >>> Programme.parse("bathroom=two")
+    Traceback (most recent call last):
+    ...
+    ergoshort.programme.ProgrammeError: programme part 'bathroom=two': the count must be a whole number 0 or more
+    """
+    minimum: tuple[int, ...] = (0,) * len(RoomType)
+    maximum: tuple[int | None, ...] = (None,) * len(RoomType)
+
+    NAMES = {t.name.lower(): t for t in RoomType}
+
+    @classmethod
+    def parse(cls, text: str | None) -> "Programme":
+        lo, hi = [0] * len(RoomType), [None] * len(RoomType)
+        for part in (p.strip() for p in (text or "").split(",")):
+            if not part:
+                continue
+            m = re.fullmatch(r"([a-z_ ]+?)\s*(>=|<=|=)\s*(\S+)", part.lower())
+            if not m:
+                raise ProgrammeError(f"programme part {part!r}: write type=N, type>=N or type<=N")
+            name, op, count = m.group(1).strip().replace(" ", "_"), m.group(2), m.group(3)
+            if name not in cls.NAMES:
+                raise ProgrammeError(f"programme part {part!r}: unknown room type {name!r}; "
+                                     f"types: {', '.join(cls.NAMES)}")
+            if not count.isdigit():
+                raise ProgrammeError(f"programme part {part!r}: the count must be a whole number 0 or more")
+            t, n = cls.NAMES[name], int(count)
+            if op in ("=", ">="):
+                lo[t] = n
+            if op in ("=", "<="):
+                hi[t] = n
+            if hi[t] is not None and lo[t] > hi[t]:
+                raise ProgrammeError(f"programme part {part!r}: at least {lo[t]} and at most {hi[t]} {name} "
+                                     "cannot both hold")
+        return cls(tuple(lo), tuple(hi))
+
+    def __str__(self) -> str:
+        out = []
+        for t in RoomType:
+            lo, hi = self.minimum[t], self.maximum[t]
+            name = t.name.lower()
+            if hi is not None and lo == hi:
+                out.append(f"{name}={lo}")
+            else:
+                if lo:
+                    out.append(f"{name}>={lo}")
+                if hi is not None:
+                    out.append(f"{name}<={hi}")
+        return ",".join(out)
+
+    def __bool__(self) -> bool:
+        return any(self.minimum) or any(h is not None for h in self.maximum)
+
+    def satisfied_by(self, types) -> bool:
+        """Does a plan with rooms of these types meet the programme?"""
+        return not self.shortfall(types)
+
+    def shortfall(self, types) -> str:
+        """What a plan with rooms of these types lacks (or has too many of), "" when it meets the
+        programme.
+
+        >>> Programme.parse("bathroom=2,second>=1").shortfall([RoomType.BATHROOM, RoomType.LIVING])
+        'bathroom 1 of 2, second 0 of at least 1'
+        """
+        counts = np.bincount([int(t) for t in types], minlength=len(RoomType))
+        out = []
+        for t in RoomType:
+            c, lo, hi = int(counts[t]), self.minimum[t], self.maximum[t]
+            if c < lo or (hi is not None and c > hi):
+                want = f"{lo}" if hi == lo else f"at least {lo}" if c < lo else f"at most {hi}"
+                out.append(f"{t.name.lower()} {c} of {want}")
+        return ", ".join(out)

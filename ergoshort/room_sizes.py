@@ -1,0 +1,76 @@
+"""The smallest plausible room of each type, learned from the training split: the decoder lets a
+room close only when it is at least this large and this wide (`python -m ergoshort room-sizes`).
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .decoding.grid import largest_square
+from .plan import RoomType
+
+
+@dataclass
+class RoomSizes:
+    """Per room type: the smallest plausible area (cells = grid units^2) and width (the side of
+    the largest square of cells the room holds, grid units): by default the 1st percentile of
+    the training split (`python -m ergoshort room-sizes`)."""
+    min_area: list[int]
+    min_width: list[int]
+    source: str = "default"
+
+    @property
+    def smallest_width(self) -> int:
+        return min(self.min_width)
+
+    def to_dict(self) -> dict:
+        return {"source": self.source,
+                "min_area": {t.name.lower(): a for t, a in zip(RoomType, self.min_area)},
+                "min_width": {t.name.lower(): w for t, w in zip(RoomType, self.min_width)}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RoomSizes":
+        names = [t.name.lower() for t in RoomType]
+        return cls([int(d["min_area"][n]) for n in names], [int(d["min_width"][n]) for n in names],
+                   str(d.get("source", "")))
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> "RoomSizes":
+        from . import paths
+        path = Path(path) if path is not None else paths.PRETRAINED / "room_sizes.json"
+        if not path.exists():
+            return cls([16] * len(RoomType), [3] * len(RoomType), "default (no room_sizes.json)")
+        return cls.from_dict(json.loads(path.read_text()))
+
+
+def room_cells(polygon: Sequence[tuple[int, int]]) -> np.ndarray:
+    """Cells of one room, cropped to its bounding box (y, x)."""
+    from matplotlib.path import Path as MplPath
+    pts = np.asarray(polygon, float)
+    x0, y0 = pts.min(0).astype(int)
+    x1, y1 = pts.max(0).astype(int)
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    inside = MplPath(pts).contains_points(np.stack([xx.ravel() + 0.5, yy.ravel() + 0.5], 1))
+    return inside.reshape(y1 - y0, x1 - x0)
+
+
+def learn_room_sizes(plans, percentile: float = 1.0, progress: bool = True) -> RoomSizes:
+    """Per room type, the `percentile` of room area (cells) and of width (`largest_square`)."""
+    from tqdm.auto import tqdm
+    areas: dict[int, list[int]] = {int(t): [] for t in RoomType}
+    widths: dict[int, list[int]] = {int(t): [] for t in RoomType}
+    for p in tqdm(plans, desc="room sizes", disable=not progress):
+        for r in p.rooms:
+            cells = room_cells(r.polygon)
+            areas[int(r.type)].append(int(cells.sum()))
+            widths[int(r.type)].append(largest_square(cells))
+    pick = lambda v, default: int(np.floor(np.percentile(v, percentile))) if v else default
+    all_a = [a for v in areas.values() for a in v]
+    all_w = [w for v in widths.values() for w in v]
+    return RoomSizes([pick(areas[int(t)], pick(all_a, 16)) for t in RoomType],
+                     [max(1, pick(widths[int(t)], pick(all_w, 3))) for t in RoomType],
+                     f"percentile {percentile:g} of {len(plans)} training plans (seeded sample)")

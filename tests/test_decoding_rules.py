@@ -1,0 +1,147 @@
+"""Each rule module of the decoder package on hand-built states (one small case per rule), the
+masks writing no state, and the transformers adapter writing the loop's plans."""
+import dataclasses
+
+import pytest
+import torch
+
+from ergoshort import tokens as tk
+from ergoshort.decoding import DecoderConfig, PlanState
+from ergoshort.decoding.masks import step_masks
+from ergoshort.decoding.rules import capacity, closing, path, preferences, programme, rectangle
+from ergoshort.decoding.rules.capacity import Memo
+from ergoshort.plan import RoomType
+from ergoshort.programme import Programme
+from ergoshort.room_sizes import RoomSizes
+from synthetic import rect
+
+LOOSE = RoomSizes([4] * 13, [2] * 13, "test")
+LEFT = torch.tensor([300])
+ROW = torch.tensor([0])
+
+
+def written(tokens, sizes=LOOSE, boundary=rect(0, 0, 100, 100), **settings):
+    """A hand-stepped state after `tokens` (each asserted allowed)."""
+    s = PlanState([boundary], "cpu", sizes, **settings)
+    for t in tokens:
+        ok, _ = s.allowed(LEFT)
+        assert ok[0, t], f"{tk.token_name(t)} was not allowed"
+        s.update(torch.tensor([t]))
+    return s
+
+
+def room(t, *xy):
+    return [tk.room_token(t)] + [tk.coord_token(v) for v in xy]
+
+
+def test_a_horizontal_edge_stops_at_an_earlier_room_and_never_left_of_the_start():
+    s = written(room(2, 50, 0, 100, 0, 100, 40, 50, 40) + room(0, 10, 0))   # a kitchen at x 50..100
+    ends = path.horizontal_targets(s.state, ROW)[0].nonzero().flatten().tolist()
+    assert max(ends) == 50 and min(ends) > 10       # up to the kitchen's wall, right of the start
+
+
+def test_a_vertical_edge_runs_along_free_cells_only_and_is_the_same_rule_on_the_other_axis():
+    s = written(room(2, 0, 60, 40, 60, 40, 100, 0, 100) + room(0, 0, 0, 40, 0))   # a kitchen on top
+    ends = path.vertical_targets(s.state, ROW)[0].nonzero().flatten().tolist()
+    assert max(ends) == 60 and 0 not in ends         # up to the kitchen's floor; not back down
+    fwd, bwd = path.edge_ends(s.state, ROW, path.VERTICAL)
+    assert not bwd.any() and fwd[0, 60] and not fwd[0, 61]
+
+
+def test_a_room_closes_only_around_free_cells_and_takes_its_interior():
+    s = written(room(3, 10, 10, 30, 10, 30, 40, 10, 40))
+    ok, interiors = closing.close_check(s.state, Memo(), ROW)
+    assert ok.tolist() == [True] and int(interiors[0].sum()) == 20 * 30
+    s.state.free[0, 20, 20] = False                              # an earlier room inside
+    assert closing.close_check(s.state, Memo(), ROW)[0].tolist() == [False]
+
+
+def test_a_type_fits_where_its_area_and_its_square_do():
+    tables = PlanState([rect(0, 0, 100, 100)], "cpu", RoomSizes([100] * 13, [10] * 12 + [20])).state.tables
+    free = torch.zeros(1, 256, 256, dtype=torch.bool)
+    free[0, :15, :15] = True                                     # 225 cells, a 15-square
+    fit = capacity.types_that_fit(free, tables)[0]
+    assert fit[:12].all() and not fit[12]                        # wall-in needs a 20-square
+    free[0, :15, :15] = False
+    free[0, :2, :200] = True                                     # 400 cells but a sliver: nothing fits
+    assert not capacity.types_that_fit(free, tables).any()
+
+
+def test_a_used_up_type_is_masked_and_a_missing_one_comes_first():
+    tables = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE,
+                       programme=Programme.parse("bathroom<=1,kitchen>=1")).state.tables
+    counts = torch.zeros(1, 13, dtype=torch.long)
+    counts[0, RoomType.BATHROOM] = 1
+    allowed = programme.programme_types(tables, counts, torch.ones(1, 13, dtype=torch.bool))[0]
+    assert allowed.nonzero().flatten().tolist() == [int(RoomType.KITCHEN)]
+
+
+def test_preferences_narrow_a_mask_but_never_empty_it():
+    ok = torch.tensor([[True, True, False]])
+    assert preferences.prefer(ok, torch.tensor([[False, True, True]])).tolist() == [[False, True, False]]
+    assert preferences.prefer(ok, torch.tensor([[False, False, True]])).tolist() == ok.tolist()
+
+
+def test_rectangle_mode_offers_only_widths_and_heights_of_a_room_that_fits():
+    sizes = RoomSizes([600] * 13, [20] * 13)
+    s = written(room(2, 0, 0), sizes=sizes)
+    widths = rectangle.rectangle_width(s.state, 0).nonzero().flatten().tolist()
+    assert min(widths) == 20 and max(widths) == 100
+    s = written(room(2, 0, 0, 20, 0), sizes=sizes)
+    heights = rectangle.rectangle_height(s.state, 0).nonzero().flatten().tolist()
+    assert min(heights) == 30 and max(heights) == 100            # 600 cells at width 20: 30 high
+
+
+def _snapshot(state):
+    out = {}
+    for part in (state, state.path, state.retry):
+        for f in dataclasses.fields(part):
+            v = getattr(part, f.name)
+            if isinstance(v, torch.Tensor):
+                out[f"{type(part).__name__}.{f.name}"] = v.clone()
+    return out
+
+
+def test_working_out_the_masks_changes_no_state():
+    s = written(room(3, 10, 10, 30, 10, 30, 40, 10, 40), reserve=True, required_first=True)
+    before = _snapshot(s.state)
+    a = step_masks(s.state, s.memo, LEFT)
+    b = step_masks(s.state, s.memo, LEFT)
+    after = _snapshot(s.state)
+    assert all(torch.equal(before[k], after[k]) for k in before)
+    assert torch.equal(a.ok, b.ok) and a.closable.tolist() == b.closable.tolist() == [True]
+
+
+def test_a_rollback_forbids_the_start_and_prefers_another_type():
+    s = written(room(3, 10, 10, 30, 10))
+    assert s.rollback(ROW).tolist() == [True]
+    assert s.state.retry.forbidden[0, 10, 10] and s.state.retry.banned[0, RoomType.BATHROOM]
+    assert not s.state.path.in_room[0] and int(s.state.retry.retries_left[0]) == DecoderConfig().max_retries - 1
+
+
+def test_the_config_rejects_unknown_settings():
+    with pytest.raises(ValueError, match="unknown decoder setting 'reserved'"):
+        DecoderConfig().replace(reserved=True)
+
+
+def test_the_transformers_adapter_writes_the_loops_plans_where_nothing_is_rolled_back():
+    from transformers import LogitsProcessorList
+
+    from ergoshort.decoding.processor import ConstrainedProcessor
+    from ergoshort.demo import demo_prompts
+    from ergoshort.generate import generate_ids
+    from ergoshort.model import load_model
+    model = load_model("ce")
+    compared = 0
+    for p in demo_prompts():
+        ids = tk.encode_ids(p, rooms=False, eos=False)
+        stats: dict = {}
+        ours = generate_ids(model, [ids], "constrained", boundaries=[list(p.boundary)], stats=stats)[0]
+        if stats["rolled_back"][0] or stats["given_back"][0]:
+            continue
+        proc = ConstrainedProcessor([list(p.boundary)], prompt_length=len(ids))
+        theirs = model.generate(torch.tensor([ids]), logits_processor=LogitsProcessorList([proc]), do_sample=False,
+                                max_length=tk.CONTEXT_LENGTH, eos_token_id=tk.EOS, pad_token_id=tk.PAD)[0].tolist()
+        assert theirs == ours
+        compared += 1
+    assert compared >= 3
