@@ -2,8 +2,9 @@
 python benchmarks/constrained_profile.py [--model ce] [--n 64] [--threads 2]
 Runs greedy, then constrained under cProfile, on the first N real test prompts (one batch), and
 prints JSON: both wall times, their ratio, the model's forward steps, and the seconds spent in
-the model's forward passes, in writing the KV cache (RowCache.update: constrained decoding's
-preallocated cache), in attention, and in the decoder's masks (PlanState.allowed)."""
+the model's forward passes, in writing the KV cache (`decoding.cache.RowCache.update`), in
+attention, in the decoder's masks (`decoding.masks.step_masks`) and in advancing its state.
+--samples K profiles best of K instead of constrained decoding."""
 import argparse
 import cProfile
 import json
@@ -20,6 +21,8 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--model", default="ce")
 ap.add_argument("--n", type=int, default=64)
 ap.add_argument("--threads", type=int, default=2)
+ap.add_argument("--samples", type=int, default=1)
+ap.add_argument("--top", type=int, default=0, help="also print the N functions with the most own time")
 a = ap.parse_args()
 torch.set_num_threads(a.threads)
 prompts = read_split("test", limit=a.n)
@@ -31,7 +34,7 @@ greedy_s = time.perf_counter() - t
 prof = cProfile.Profile()
 t = time.perf_counter()
 prof.enable()
-generate(model, prompts, decoding="constrained", batch_size=a.n, progress=False)
+generate(model, prompts, decoding="constrained", batch_size=a.n, progress=False, samples=a.samples)
 prof.disable()
 constrained_s = time.perf_counter() - t
 stats = pstats.Stats(prof).stats     # {(file, line, name): (cc, nc, tt, ct, callers)}
@@ -49,9 +52,17 @@ print(json.dumps({
     "model": a.model, "prompts": len(prompts), "threads": a.threads,
     "greedy_s": round(greedy_s, 2), "constrained_s": round(constrained_s, 2),
     "constrained_over_greedy_speed": round(greedy_s / constrained_s, 3),
-    "constrained_model_steps": calls("ergoshort/generate.py", "_step"),
+    "samples": a.samples,
+    "constrained_model_steps": calls("ergoshort/decoding/cache.py", "step"),
     "model_forward_s": round(cumulative("ergoshort/model.py", "forward"), 2),
-    "kv_cache_write_s": round(cumulative("ergoshort/generate.py", "update"), 2),
+    "kv_cache_write_s": round(cumulative("ergoshort/decoding/cache.py", "update"), 2),
     "attention_s": round(cumulative("sdpa_attention.py", "sdpa_attention_forward"), 2),
-    "masks_s": round(cumulative("ergoshort/constraints.py", "allowed"), 2),
+    "masks_s": round(cumulative("ergoshort/decoding/masks.py", "step_masks"), 2),
+    "advance_s": round(cumulative("ergoshort/decoding/state.py", "advance"), 2),
+    "rollback_s": round(cumulative("ergoshort/decoding/backtrack.py", "rollback"), 2),
+    "give_back_s": round(cumulative("ergoshort/decoding/backtrack.py", "give_back"), 2),
 }))
+if a.top:
+    own = sorted(stats.items(), key=lambda kv: -kv[1][2])[:a.top]
+    for (f, line, name), v in own:
+        print(f"{v[2]:7.2f} s own {v[3]:7.2f} s cum {v[1]:8d} calls  {f.split('site-packages/')[-1]}:{line} {name}")

@@ -80,16 +80,16 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
 
 
 def _plain_ids(model, prompts, sampled: bool, max_len: int, cfg: DecoderConfig, seed: int) -> list[list[int]]:
-    """Greedy or sample decoding: the model alone, one batch."""
+    """Greedy or sample decoding: the model alone, one batch, on the row cache (each row writes
+    one column a step; a finished row writes over its last, which no one reads)."""
     dev = next(model.parameters()).device
-    B = len(prompts)
     ids, mask, xy, vx, pos, run = left_padded(prompts, dev)
     gen = torch.Generator(device=dev).manual_seed(seed)
     out = model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos, use_cache=True)
-    cache, logits = out.cache, out.logits[:, -1]
-    last_pos = pos[:, -1]
+    logits = out.logits[:, -1]
     seqs = [list(p) for p in prompts]
     lengths = torch.tensor([len(p) for p in prompts], device=dev)
+    cache = RowCache(out.cache, ids.shape[1] - lengths, ids.shape[1] + max_len - int(lengths.min()))
     finished = lengths >= max_len
     for _ in range(max_len - int(lengths.min())):
         logits = logits.float()
@@ -99,10 +99,7 @@ def _plain_ids(model, prompts, sampled: bool, max_len: int, cfg: DecoderConfig, 
         if bool(finished.all()):
             break
         run = torch.where(tk.is_coord(tok), run + 1, 0)
-        mask = torch.cat([mask, torch.ones(B, 1, dtype=mask.dtype, device=dev)], 1)
-        last_pos = last_pos + 1
-        # (a finished sequence keeps being fed PAD; its outputs are ignored)
-        cache, logits = step(model, tok, run, mask, last_pos, cache)
+        _, logits = step(model, tok, run, cache.point(lengths), lengths - 1, cache)
     return seqs
 
 

@@ -56,7 +56,7 @@ def tiled_plans(n: int, seed: int = 0) -> list[FloorPlan]:
     ([True, True, True], 'made-0')
     """
     from .augment import mirror, rotate
-    from .demo import demo_prompts
+    from .outlines import demo_prompts
     rng = random.Random(seed)
     outlines = demo_prompts()
     out = []

@@ -15,7 +15,7 @@
 # the share of plans whose cost is exactly zero. Denominators cascade: validity over parsed
 # plans, the rest over valid ones. The RPLAN row scores the ground truth itself. Beyond the
 # paper, the same models under the valid-by-construction decoder: `constrained` (greedy under
-# the masks of `ergoshort.constraints`: rooms inside the boundary, never over an earlier room,
+# the rules of `ergoshort.decoding`: rooms inside the boundary, never over an earlier room,
 # simple, of a plausible size) and best of N (N constrained samples per prompt, the valid plan
 # covering most of the boundary kept, ties to the lower ergonomic cost). Two usability checks
 # sit below the paper's six rows: no narrow spaces and the required rooms.

@@ -42,6 +42,28 @@ def largest_square(mask: np.ndarray | torch.Tensor) -> int:
     return lo
 
 
+def bounds(masks: torch.Tensor) -> tuple[slice, slice]:
+    """(rows, columns): the smallest window (y, x) holding every True cell of every mask (n, y, x);
+    a question about free cells has the same answer on that window, at a fraction of the cost.
+
+    >>> m = torch.zeros(2, 8, 8, dtype=torch.bool); m[0, 2, 3] = m[1, 5, 1] = True
+    >>> bounds(m)
+    (slice(2, 6, None), slice(1, 4, None))
+    >>> bounds(torch.zeros(1, 4, 4, dtype=torch.bool))
+    (slice(0, 1, None), slice(0, 1, None))
+    """
+    rows, cols = masks.any(2).any(0).nonzero().squeeze(1), masks.any(1).any(0).nonzero().squeeze(1)
+    if rows.numel() == 0:
+        return slice(0, 1), slice(0, 1)
+    return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
+
+
+def windowed(masks: torch.Tensor) -> torch.Tensor:
+    """The masks cut to `bounds`."""
+    ys, xs = bounds(masks)
+    return masks[:, ys, xs]
+
+
 def per_width(fn, masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
     """fn(masks[i], widths[i]) for every i, one call per distinct width."""
     out = None
@@ -59,7 +81,13 @@ def holds_squares(masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
 
 
 def shifted(e: torch.Tensor, dx: int, dy: int) -> torch.Tensor:
-    """e moved so that (y, x) reads (y + dy, x + dx); False beyond the grid."""
+    """e moved so that (y, x) reads (y + dy, x + dx); False beyond the grid.
+
+    >>> shifted(torch.tensor([[[True, False], [False, True]]]), 1, 1).tolist(), shifted(torch.ones(1, 2, 2, dtype=torch.bool), 3, 0).any().item()
+    ([[[True, False], [False, False]]], False)
+    """
+    if dy >= e.shape[1] or dx >= e.shape[2]:
+        return torch.zeros_like(e)
     return F.pad(e[:, dy:, dx:], (0, dx, 0, dy))
 
 
@@ -72,17 +100,20 @@ def square_corners(free: torch.Tensor, w: int) -> torch.Tensor:
     >>> square_corners(f, 5)[0].nonzero().tolist(), bool(square_corners(f, 6).any())
     ([[1, 2]], False)
     """
-    e, size = free.clone(), 1
+    ys, xs = bounds(free)
+    e, size = free[:, ys, xs].clone(), 1
     while size < w:
         t = min(size, w - size)
         e = e & shifted(e, t, 0) & shifted(e, 0, t) & shifted(e, t, t)
         size += t
-    return e
+    out = torch.zeros_like(free)
+    out[:, ys, xs] = e
+    return out
 
 
 def holds_square(free: torch.Tensor, w: int) -> torch.Tensor:
     """(n,) bool: some w x w square of cells is all free."""
-    return square_corners(free, w).flatten(1).any(1)
+    return square_corners(windowed(free), w).flatten(1).any(1)
 
 
 def free_above(free: torch.Tensor) -> torch.Tensor:
@@ -125,8 +156,11 @@ def holds_rectangles(free: torch.Tensor, widths: Sequence[int], areas: Sequence[
     size fits where, for some width w, the tallest free rectangle w wide is tall enough)."""
     spans = [(w, max(w, -(-a // w))) for w, a in zip(widths, areas)]
     out = torch.zeros(free.shape[0], len(spans), dtype=torch.bool, device=free.device)
-    for w, reach in reach_by_width(free_above(free), max(hi for _, hi in spans)):
+    up = free_above(windowed(free)).to(torch.int16)     # heights <= 256: int16 is exact and 4x lighter
+    for w, reach in reach_by_width(up, min(max(hi for _, hi in spans), up.shape[2])):
         tallest = reach.flatten(1).amax(1)
+        if not bool(tallest.any()):
+            break                                           # no rectangle this wide, so none wider
         for j, ((width, hi), area) in enumerate(zip(spans, areas)):
             if width <= w <= hi:
                 out[:, j] |= tallest >= max(width, -(-area // w))

@@ -264,8 +264,8 @@ def _trace_edges(p: RoomPath, rows: torch.Tensor, val: torch.Tensor, v: torch.Te
     vrows, hrows = vertical.nonzero().squeeze(1), (~vertical).nonzero().squeeze(1)
     if vrows.numel():
         p.visited[rows[vrows], :, nx[vrows]] |= between(lo_y, hi_y + 1, v)[vrows]
-        sign = torch.where(ny[vrows] > oy[vrows], 1, -1).to(torch.int16)
-        band = between(lo_y[vrows], hi_y[vrows], v)[:, :, None] & (v[None, None, :] < nx[vrows, None, None])
-        p.winding[rows[vrows]] += band.to(torch.int16) * sign[:, None, None]
+        for r, x, lo, hi, up in zip(rows[vrows].tolist(), nx[vrows].tolist(), lo_y[vrows].tolist(),
+                                    hi_y[vrows].tolist(), (ny[vrows] > oy[vrows]).tolist()):
+            p.winding[r, lo:hi, :x] += 1 if up else -1      # the cells left of the edge
     if hrows.numel():
         p.visited[rows[hrows], ny[hrows], :] |= between(lo_x, hi_x + 1, v)[hrows]

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import torch
 
-from ..grid import holds_rectangles, holds_square, shifted
+from ..grid import holds_rectangles, holds_square, shifted, windowed
 from ..state import DecodeState, Tables
 
 
@@ -22,6 +22,7 @@ def types_that_fit(free: torch.Tensor, tables: Tables) -> torch.Tensor:
     in all, and a free square of its minimum width. The end rule is that none fits."""
     area = free.flatten(1).sum(1)
     out = area[:, None] >= tables.min_area[None]
+    free = windowed(free)
     min_width = tables.min_width
     widths = sorted(min_width.unique().tolist())
     # a row that holds the widest square holds every smaller one; the others grow their squares
