@@ -145,3 +145,17 @@ def test_the_transformers_adapter_writes_the_loops_plans_where_nothing_is_rolled
         assert theirs == ours
         compared += 1
     assert compared >= 3
+
+
+def test_the_decoder_package_stays_in_small_pieces():
+    import ast
+    from pathlib import Path
+
+    import ergoshort.decoding as pkg
+    long = []
+    for f in Path(pkg.__file__).parent.rglob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            size = getattr(node, "end_lineno", 0) - getattr(node, "lineno", 0) + 1
+            if (isinstance(node, ast.FunctionDef) and size > 60) or (isinstance(node, ast.ClassDef) and size > 250):
+                long.append(f"{f.name}:{node.name} ({size} lines)")
+    assert not long, f"split these: {long}"

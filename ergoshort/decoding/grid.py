@@ -155,16 +155,17 @@ def holds_rectangles(free: torch.Tensor, widths: Sequence[int], areas: Sequence[
     at least areas[j] cells (the rectangle test of `rectangle_corners`, for k sizes at once: a
     size fits where, for some width w, the tallest free rectangle w wide is tall enough)."""
     spans = [(w, max(w, -(-a // w))) for w, a in zip(widths, areas)]
-    out = torch.zeros(free.shape[0], len(spans), dtype=torch.bool, device=free.device)
     up = free_above(windowed(free)).to(torch.int16)     # heights <= 256: int16 is exact and 4x lighter
-    for w, reach in reach_by_width(up, min(max(hi for _, hi in spans), up.shape[2])):
-        tallest = reach.flatten(1).amax(1)
-        if not bool(tallest.any()):
-            break                                           # no rectangle this wide, so none wider
-        for j, ((width, hi), area) in enumerate(zip(spans, areas)):
-            if width <= w <= hi:
-                out[:, j] |= tallest >= max(width, -(-area // w))
-    return out
+    tallest = []                                        # per width w = 1, 2, ...: (n,) the tallest rectangle
+    for _, reach in reach_by_width(up, min(max(hi for _, hi in spans), up.shape[2])):
+        tallest.append(reach.flatten(1).amax(1))
+        if not bool(tallest[-1].any()):
+            break                                       # no rectangle this wide, so none wider
+    tallest = torch.stack(tallest, 1)                   # (n, widths)
+    w = torch.arange(1, tallest.shape[1] + 1, device=free.device)
+    need = torch.stack([torch.where((w >= width) & (w <= hi), torch.clamp(-(-area // w), min=width), N * N + 1)
+                        for (width, hi), area in zip(spans, areas)])          # (k, widths)
+    return (tallest[:, None, :] >= need[None]).any(2)
 
 
 def rectangle_corners(up: torch.Tensor, width: int, area: int) -> torch.Tensor:

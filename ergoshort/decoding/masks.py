@@ -91,8 +91,8 @@ class _Phase:
     def of(cls, state: DecodeState) -> "_Phase":
         p = state.path
         live, n_v = ~state.done, p.n_vertices
-        pick_x = live & p.in_room & (p.n_coord % 2 == 0)
-        pick_y = live & p.in_room & (p.n_coord % 2 == 1)
+        pick_x = live & p.in_room & p.next_is_x()
+        pick_y = live & p.in_room & ~p.next_is_x()
         odd, even = (n_v > 0) & (n_v % 2 == 1), (n_v > 0) & (n_v % 2 == 0)
         return cls(live, n_v, pick_x & (n_v == 0), pick_y & (n_v == 0), pick_x & odd, pick_x & even,
                    pick_y & odd, pick_y & even)

@@ -110,6 +110,10 @@ class RoomPath:
     def n_vertices(self) -> torch.Tensor:
         return self.n_coord // 2
 
+    def next_is_x(self) -> torch.Tensor:
+        """(B,) the next coordinate is an x (the codec's index rule, `tokens.next_indices`)."""
+        return tk.next_indices(self.n_coord + 1)[0] == 1
+
     def leave(self, rows: torch.Tensor) -> None:
         """`rows` drop the room they are writing and stand between rooms."""
         self.visited[rows] = False
@@ -221,8 +225,8 @@ def advance(state: DecodeState, tok: torch.Tensor, close_interior: dict) -> list
         state.close_room(r, close_interior[r])
     state.n_rooms += ends_seg.long()
     val = (tok - tk.COORD_BASE).clamp(0, N - 1)
-    x_step = is_coord & (p.n_coord % 2 == 0)
-    y_step = is_coord & (p.n_coord % 2 == 1)
+    x_step = is_coord & p.next_is_x()
+    y_step = is_coord & ~p.next_is_x()
     p.pending_x = torch.where(x_step, val, p.pending_x)
     n_v = p.n_vertices
     first = y_step & (n_v == 0)
