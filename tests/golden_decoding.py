@@ -38,6 +38,13 @@ CASES = {
 BATCH = 8          # small batches, so that refilling a finished row's place is exercised too
 
 
+def machine() -> dict:
+    """What the floating-point order of the model's arithmetic depends on: the record holds for
+    the same torch build on the same CPU kernels."""
+    import torch
+    return {"torch": torch.__version__, "cpu": torch.backends.cpu.get_cpu_capability()}
+
+
 def digest(ids) -> str:
     return hashlib.sha256(json.dumps(list(map(int, ids))).encode()).hexdigest()[:16]
 
@@ -99,9 +106,10 @@ if __name__ == "__main__":
     got = record(_real_plans())
     if "--write" in sys.argv:
         FIXTURE.parent.mkdir(exist_ok=True)
-        FIXTURE.write_text(json.dumps(got, indent=1) + "\n")
+        FIXTURE.write_text(json.dumps({"machine": machine(), **got}, indent=1) + "\n")
         print(f"wrote {FIXTURE}: {len(got)} cases, {sum(map(len, got.values()))} sequences")
     else:
         want = json.loads(FIXTURE.read_text())
+        want.pop("machine")
         moved = {k: sum(a != b for a, b in zip(v, want.get(k, []))) for k, v in got.items()}
         print(json.dumps({k: v for k, v in moved.items() if v} or "identical"))

@@ -4,9 +4,13 @@ import json
 
 import pytest
 
-from golden_decoding import CASES, FIXTURE, MODELS, run_case
+from golden_decoding import CASES, FIXTURE, MODELS, machine, run_case
 
 RECORD = json.loads(FIXTURE.read_text())
+MADE_ON = RECORD.pop("machine")
+WHY_SKIP = (f"the golden record was made with {MADE_ON}, this is {machine()}: other kernels add in another "
+            "order (python tests/golden_decoding.py --write on the code before a change, then compare after it)")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(machine() != MADE_ON, reason=WHY_SKIP)]
 
 
 @pytest.fixture(scope="module", params=MODELS)

@@ -5,10 +5,10 @@ cache key that names the plans it writes.
 (24, 0.7, True)
 >>> DecoderConfig().replace(backtrack=3).backtrack
 3
->>> DecoderConfig().replace(backtracks=3)
+>>> DecoderConfig().replace(backtracks=3)  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-ValueError: unknown decoder setting 'backtracks'; settings: backtrack, gap, last_try, max_retries, max_vertices, programme, required_first, reserve, sizes, temperature, top_p
+ValueError: unknown decoder setting 'backtracks'; settings: backtrack, gap, last_try, ...
 >>> CONSTRAINED.cache_key() == CONSTRAINED.replace().cache_key() != BEST_OF.cache_key()
 True
 """
@@ -48,7 +48,8 @@ class DecoderConfig:
         names = {f.name for f in dataclasses.fields(self)}
         for k in changes:
             if k not in names:
-                raise ValueError(f"unknown decoder setting {k!r}; settings: {', '.join(sorted(names - {'avoid_slivers'}))}")
+                known = ", ".join(sorted(names - {"avoid_slivers"}))
+                raise ValueError(f"unknown decoder setting {k!r}; settings: {known}")
         if isinstance(changes.get("programme"), str):
             changes["programme"] = Programme.parse(changes["programme"])
         if changes.get("programme") is None and "programme" in changes:

@@ -52,7 +52,8 @@ def bounds(masks: torch.Tensor) -> tuple[slice, slice]:
     >>> bounds(torch.zeros(1, 4, 4, dtype=torch.bool))
     (slice(0, 1, None), slice(0, 1, None))
     """
-    rows, cols = masks.any(2).any(0).nonzero().squeeze(1), masks.any(1).any(0).nonzero().squeeze(1)
+    union = masks.any(0)                                # one pass over the masks, then (y, x) only
+    rows, cols = union.any(1).nonzero().squeeze(1), union.any(0).nonzero().squeeze(1)
     if rows.numel() == 0:
         return slice(0, 1), slice(0, 1)
     return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
@@ -83,8 +84,10 @@ def holds_squares(masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
 def shifted(e: torch.Tensor, dx: int, dy: int) -> torch.Tensor:
     """e moved so that (y, x) reads (y + dy, x + dx); False beyond the grid.
 
-    >>> shifted(torch.tensor([[[True, False], [False, True]]]), 1, 1).tolist(), shifted(torch.ones(1, 2, 2, dtype=torch.bool), 3, 0).any().item()
-    ([[[True, False], [False, False]]], False)
+    >>> shifted(torch.tensor([[[True, False], [False, True]]]), 1, 1).tolist()
+    [[[True, False], [False, False]]]
+    >>> shifted(torch.ones(1, 2, 2, dtype=torch.bool), 3, 0).any().item()       # moved off the grid
+    False
     """
     if dy >= e.shape[1] or dx >= e.shape[2]:
         return torch.zeros_like(e)
@@ -100,15 +103,12 @@ def square_corners(free: torch.Tensor, w: int) -> torch.Tensor:
     >>> square_corners(f, 5)[0].nonzero().tolist(), bool(square_corners(f, 6).any())
     ([[1, 2]], False)
     """
-    ys, xs = bounds(free)
-    e, size = free[:, ys, xs].clone(), 1
+    e, size = free.clone(), 1
     while size < w:
         t = min(size, w - size)
         e = e & shifted(e, t, 0) & shifted(e, 0, t) & shifted(e, t, t)
         size += t
-    out = torch.zeros_like(free)
-    out[:, ys, xs] = e
-    return out
+    return e
 
 
 def holds_square(free: torch.Tensor, w: int) -> torch.Tensor:

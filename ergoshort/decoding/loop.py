@@ -60,7 +60,7 @@ class Decoder:
         self.results: list = [None] * self.n_all
         self.rolled = [0] * self.n_all
         self.given = [0] * self.n_all
-        self.slots0 = list(range(min(width or self.n_all, self.n_all)))
+        self.first_rows = list(range(min(width or self.n_all, self.n_all)))
 
     def begin(self, idx: list[int]):
         """The prompts `idx` through the model, and their fresh decoding state."""
@@ -73,10 +73,10 @@ class Decoder:
         return state, out, ids.shape[1] - lens, run, lens
 
     def run(self) -> list[list[int]]:
-        W = len(self.slots0)
-        self.state, out, start, run, lengths = self.begin(self.slots0)
+        W = len(self.first_rows)
+        self.state, out, start, run, lengths = self.begin(self.first_rows)
         z = lambda: torch.zeros(W, dtype=torch.bool, device=self.dev)
-        self.rows = Rows(list(self.slots0), [list(self.prompts[i]) for i in self.slots0], lengths, run,
+        self.rows = Rows(list(self.first_rows), [list(self.prompts[i]) for i in self.first_rows], lengths, run,
                          [[] for _ in range(W)], [None] * W, torch.zeros(W, dtype=torch.long, device=self.dev),
                          z(), z())
         self.memo, self.nxt = Memo(), W

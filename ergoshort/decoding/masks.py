@@ -59,7 +59,8 @@ def type_preferences(state: DecodeState, rows: torch.Tensor, counts: torch.Tenso
     if required_first or bool(forced.any()):
         # a row that gave rooms back retries a lacking type that got stuck (elsewhere: its start
         # is forbidden) rather than fill the place it made with another
-        first = capacity.lacking_types(counts, state.tables) & fits & (~banned | forced[:, None]) & ~retry.given_type[rows]
+        lacking = capacity.lacking_types(counts, state.tables)
+        first = lacking & fits & (~banned | forced[:, None]) & ~retry.given_type[rows]
         hub = first.any(1, keepdim=True) & state.tables.hub[None] & ~banned & ~forced[:, None]
         fits = torch.where((forced | required_first)[:, None], preferences.prefer(fits, first | hub), fits)
     return preferences.prefer(fits, ~banned)

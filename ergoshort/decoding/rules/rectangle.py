@@ -21,7 +21,8 @@ def rectangle_rows(state: DecodeState) -> torch.Tensor:
     """(B,) rows writing a lacking room as a rectangle."""
     if not bool(state.retry.rectangle.any()):
         return torch.zeros_like(state.done)
-    return state.retry.rectangle & state.path.in_room & writing_lacking(state, torch.arange(state.B, device=state.free.device))
+    every = torch.arange(state.B, device=state.free.device)
+    return state.retry.rectangle & state.path.in_room & writing_lacking(state, every)
 
 
 def _size(state: DecodeState, r: int) -> tuple[int, int]:
