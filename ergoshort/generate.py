@@ -150,32 +150,17 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
     `constrained-sample` and the best draw that meets it is kept; a prompt whose draws all fall
     short gets the record `programme_unmet: <what is missing>`, never a plan that breaks the
     programme."""
-    if decoding not in DECODINGS:
-        raise ValueError(f"decoding must be one of {', '.join(DECODINGS)}, got {decoding!r}")
-    if batch_size < 1 or samples < 1:
-        raise ValueError(f"batch size and samples must be at least 1, got {batch_size} and {samples}")
-    if samples > 1:
-        if prompts is None:
-            raise ValueError("best of N needs prompts (boundary + door)")
-        if select not in SELECTIONS:
-            raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {select!r}")
-        decoding = "constrained-sample"
-    if decoding.startswith("constrained") and prompts is None:
-        raise ValueError("constrained decoding needs prompts (boundary + door)")
+    decoding = _checked_decoding(prompts, decoding, batch_size, samples, select)
     programme = kw.get("programme")
     if isinstance(programme, str):
         programme = kw["programme"] = Programme.parse(programme)
-    if prompts is not None:
-        work = [(p.id, p) for p in prompts]
-    else:
-        work = [(f"scratch-{i}", None) for i in range(n)]
+    work = [(p.id, p) for p in prompts] if prompts is not None else [(f"scratch-{i}", None) for i in range(n)]
     per_batch = max(1, batch_size // samples)      # whole prompts in a batch
     # constrained decodings keep batch_size rows in flight over REFILL_BATCHES batches' prompts
     per_chunk = per_batch * (REFILL_BATCHES if decoding.startswith("constrained") else 1)
     for k, v in decoder_settings(decoding, samples).items():
         kw.setdefault(k, v)
-    rolled: list[int] = []
-    given: list[int] = []
+    counts: dict = {"rolled_back": [], "given_back": []}
     desc = f"generating ({decoding}{f', best of {samples}' if samples > 1 else ''})"
     bar = tqdm(total=len(work), desc=desc, disable=not progress, unit="plan")
     bar.update(sum(pid in skip for pid, _ in work))
@@ -184,16 +169,7 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
             chunk = [(pid, p) for pid, p in work[b:b + per_chunk] if pid not in skip]
             if not chunk:
                 continue
-            records: dict[int, Generated] = {}
-            items = []                              # (chunk index, prompt ids, boundary, kept rooms) per sample
-            for j, (pid, p) in enumerate(chunk):
-                problem = prompt_problem(p, keep_rooms) if p is not None else None
-                if problem is not None:
-                    records[j] = Generated(pid, None, problem)
-                    continue
-                ids = tk.encode_ids(p, rooms=keep_rooms, eos=False) if p is not None else [tk.BOS]
-                kept = [(r.type, r.polygon) for r in p.rooms] if keep_rooms and p is not None else None
-                items += [(j, ids, list(p.boundary) if p is not None else None, kept)] * samples
+            records, items = _chunk_items(chunk, keep_rooms, samples)
             if items:
                 batch_stats: dict = {}
                 extra = {"kept": [it[3] for it in items]} if keep_rooms else {}
@@ -201,8 +177,8 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
                                     boundaries=[it[2] for it in items] if prompts is not None else None,
                                     seed=seed + b * samples, stats=batch_stats, width=per_batch * samples,
                                     **extra, **kw)
-                rolled += batch_stats.get("rolled_back", [])
-                given += batch_stats.get("given_back", [])
+                for key, got in counts.items():
+                    got += batch_stats.get(key, [])
                 drawn = [tk.try_decode(s, chunk[it[0]][0]) for it, s in zip(items, seqs)]
                 for k in range(0, len(drawn), samples):
                     j = items[k][0]
@@ -215,8 +191,40 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
     finally:
         bar.close()
         if stats is not None:
-            stats["rolled_back"] = rolled
-            stats["given_back"] = given
+            stats.update(counts)
+
+
+def _checked_decoding(prompts, decoding: str, batch_size: int, samples: int, select: str) -> str:
+    """The decoding `iter_generate` runs (best of N: `constrained-sample`), or a ValueError."""
+    if decoding not in DECODINGS:
+        raise ValueError(f"decoding must be one of {', '.join(DECODINGS)}, got {decoding!r}")
+    if batch_size < 1 or samples < 1:
+        raise ValueError(f"batch size and samples must be at least 1, got {batch_size} and {samples}")
+    if samples > 1:
+        if prompts is None:
+            raise ValueError("best of N needs prompts (boundary + door)")
+        if select not in SELECTIONS:
+            raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {select!r}")
+        decoding = "constrained-sample"
+    if decoding.startswith("constrained") and prompts is None:
+        raise ValueError("constrained decoding needs prompts (boundary + door)")
+    return decoding
+
+
+def _chunk_items(chunk, keep_rooms: bool, samples: int):
+    """(error records of the prompts that cannot be decoded, by chunk index; per draw of the
+    others: (chunk index, prompt ids, boundary, kept rooms))."""
+    records: dict[int, Generated] = {}
+    items = []
+    for j, (pid, p) in enumerate(chunk):
+        problem = prompt_problem(p, keep_rooms) if p is not None else None
+        if problem is not None:
+            records[j] = Generated(pid, None, problem)
+            continue
+        ids = tk.encode_ids(p, rooms=keep_rooms, eos=False) if p is not None else [tk.BOS]
+        kept = [(r.type, r.polygon) for r in p.rooms] if keep_rooms and p is not None else None
+        items += [(j, ids, list(p.boundary) if p is not None else None, kept)] * samples
+    return records, items
 
 
 def _short(rec: Generated, programme: Programme) -> bool:

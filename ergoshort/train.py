@@ -227,12 +227,8 @@ def _load_checkpoint(run: Path, model, optimizer) -> int:
     return int(state["step"])
 
 
-def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: bool = True) -> Path:
-    from accelerate import Accelerator
-    from accelerate.utils import set_seed
-    check_config(cfg)
-    if cfg.threads:
-        torch.set_num_threads(cfg.threads)
+def _run_folder(cfg: TrainConfig) -> Path:
+    """The run folder, made or checked: a folder with saved steps resumes only the same run."""
     run = Path(cfg.out)
     if run.exists() and not run.is_dir():
         raise UsageError(f"{run}: exists and is not a folder (--out is a run folder)")
@@ -253,111 +249,180 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
         raise UsageError(f"{run}: folder holds files but no training run; use another --out")
     run.mkdir(parents=True, exist_ok=True)
     atomic_write_text(cfg_path, [json.dumps(asdict(cfg), indent=2) + "\n"])
-    if cfg.device == "cuda" and not torch.cuda.is_available():
-        raise UsageError("setting device='cuda': no CUDA GPU here")
-    acc = Accelerator(mixed_precision=cfg.mixed_precision, cpu=cfg.device == "cpu" or not torch.cuda.is_available())
-    set_seed(cfg.seed)
-    from .paths import read_split
-    train_plans = read_split("train", cfg.data, limit=cfg.limit_train or None)
-    val_plans = read_split("valid", cfg.data, limit=cfg.eval_plans)
-    val_batches = [collate([np.asarray(tk.encode_ids(p), np.int64) for p in val_plans[i:i + cfg.batch_size]])
-                   for i in range(0, len(val_plans), cfg.batch_size)]   # encoded once, reused every eval
-    batches = PlanBatches(train_plans, cfg.batch_size, cfg.seed, cfg.augmentation, bucket=cfg.bucket)
-    model = build_model(cfg.model)
+    return run
+
+
+def _optimizer(model, cfg: TrainConfig) -> torch.optim.AdamW:
+    """AdamW with weight decay on the matrices only."""
     decay = [p for n, p in model.named_parameters() if p.ndim >= 2]
     no_decay = [p for n, p in model.named_parameters() if p.ndim < 2]
-    opt = torch.optim.AdamW([{"params": decay, "weight_decay": cfg.weight_decay},
-                             {"params": no_decay, "weight_decay": 0.0}], lr=cfg.lr, betas=(0.9, 0.95))
-    start = _load_checkpoint(run, model, opt)
-    model, opt = acc.prepare(model, opt)
-    world, rank = acc.num_processes, acc.process_index
-    if cfg.batch_size % world:
-        raise UsageError(f"setting batch_size={cfg.batch_size}: must be a multiple of the {world} processes")
-    objective = make_objective(cfg.objective, cfg.beta, cfg.sigma, cfg.gamma)
-    # one writer: the main process logs and saves; a run that never saved a step starts its log
-    # afresh, a resumed one appends
-    log = open(run / "metrics.jsonl", "a" if start else "w", encoding="utf-8") if acc.is_main_process \
-        else open(os.devnull, "w")
-    if start == 0:
-        log.write(json.dumps({"event": "start", "params": n_parameters(model), "train_plans": len(train_plans),
-                              "device": str(acc.device)}) + "\n")
+    return torch.optim.AdamW([{"params": decay, "weight_decay": cfg.weight_decay},
+                              {"params": no_decay, "weight_decay": 0.0}], lr=cfg.lr, betas=(0.9, 0.95))
+
+
+def _emit(log, rec: dict, callbacks) -> None:
+    """One record to the run's log, pushed to disk, and to the callbacks."""
+    log.write(json.dumps(rec) + "\n")
+    log.flush()
+    for c in callbacks or []:
+        c.on_log(rec)
+
+
+def _stop_on_sigterm():
+    """({"now": False}, set True by SIGTERM; the handler it replaced, None where none was set)."""
     stop = {"now": False}
     old_handler = signal.getsignal(signal.SIGTERM)
     try:
         signal.signal(signal.SIGTERM, lambda *_: stop.__setitem__("now", True))
     except ValueError:       # not in the main thread (e.g. a notebook worker)
         old_handler = None
-    t0 = time.time()
-    # a budgeted run counts its budget's seconds (its step count is not known ahead), others steps
+    return stop, old_handler
+
+
+def _budget_used(cfg: TrainConfig, t0: float, acc) -> float | None:
+    """The share of the time budget spent (None: no budget); every process follows the slowest
+    one's clock."""
+    if not cfg.budget_minutes:
+        return None
+    used = torch.tensor([(time.time() - t0) / (60 * cfg.budget_minutes)], device=acc.device)
+    return float(acc.reduce(used, "max")) if acc.num_processes > 1 else float(used)
+
+
+def _optimizer_step(acc, model, opt, objective, b: dict, grad_clip: float):
+    """One step on batch `b`; the objective's output (its loss and logs)."""
+    with acc.autocast():
+        logits = model(**b).logits
+    out = objective(logits.float(), b["input_ids"])
+    opt.zero_grad(set_to_none=True)
+    acc.backward(out.loss)
+    if grad_clip:
+        acc.clip_grad_norm_(model.parameters(), grad_clip)
+    opt.step()
+    return out
+
+
+def _write_weight_digest(acc, model, step: int) -> None:
+    """Multi-process checks: each rank's weights, hashed, where ERGOSHORT_WEIGHT_DIGEST asks."""
+    digest = os.environ.get("ERGOSHORT_WEIGHT_DIGEST")
+    if digest:
+        import hashlib
+        h = hashlib.sha256(b"".join(p.detach().cpu().numpy().tobytes() for p in acc.unwrap_model(model).parameters()))
+        Path(f"{digest}.{acc.process_index}").write_text(f"{step} {h.hexdigest()}\n")
+
+
+def _accelerator(cfg: TrainConfig):
+    from accelerate import Accelerator
+    if cfg.device == "cuda" and not torch.cuda.is_available():
+        raise UsageError("setting device='cuda': no CUDA GPU here")
+    return Accelerator(mixed_precision=cfg.mixed_precision, cpu=cfg.device == "cpu" or not torch.cuda.is_available())
+
+
+def _data(cfg: TrainConfig):
+    """(training plans, their batches, the validation batches: encoded once, reused every eval)."""
+    from .paths import read_split
+    train_plans = read_split("train", cfg.data, limit=cfg.limit_train or None)
+    val_plans = read_split("valid", cfg.data, limit=cfg.eval_plans)
+    val_batches = [collate([np.asarray(tk.encode_ids(p), np.int64) for p in val_plans[i:i + cfg.batch_size]])
+                   for i in range(0, len(val_plans), cfg.batch_size)]
+    return train_plans, PlanBatches(train_plans, cfg.batch_size, cfg.seed, cfg.augmentation, bucket=cfg.bucket), \
+        val_batches
+
+
+def _open_log(acc, run: Path, start: int, model, n_train: int):
+    """The run's metrics log. One writer: the main process; a run that never saved a step starts
+    its log afresh, a resumed one appends."""
+    log = open(run / "metrics.jsonl", "a" if start else "w", encoding="utf-8") if acc.is_main_process \
+        else open(os.devnull, "w")
+    if start == 0:
+        log.write(json.dumps({"event": "start", "params": n_parameters(model), "train_plans": n_train,
+                              "device": str(acc.device)}) + "\n")
+    return log
+
+
+def _over_time_limit(cfg: TrainConfig, t0: float, acc) -> bool:
+    """Past `max_minutes`, on any process: every process stops at the same step."""
+    if not cfg.max_minutes:
+        return False
+    over = torch.tensor([float((time.time() - t0) / 60 > cfg.max_minutes)], device=acc.device)
+    return float(acc.reduce(over, "max")) > 0
+
+
+def _progress_bar(cfg: TrainConfig, start: int, show: bool):
+    """A budgeted run counts its budget's seconds (its step count is not known ahead), others steps."""
     timed = bool(cfg.budget_minutes)
-    bar = tqdm(total=round(60 * cfg.budget_minutes) if timed else cfg.max_steps, initial=0 if timed else start,
-               unit="s" if timed else "it", desc=f"train {cfg.objective}" + (" (budget)" if timed else ""),
-               disable=not (progress and acc.is_main_process))
+    return tqdm(total=round(60 * cfg.budget_minutes) if timed else cfg.max_steps, initial=0 if timed else start,
+                unit="s" if timed else "it", desc=f"train {cfg.objective}" + (" (budget)" if timed else ""),
+                disable=not show)
+
+
+def _close_log(log, step: int, t0: float, old_handler) -> None:
+    """The stop record; the SIGTERM handler the run replaced comes back."""
+    log.write(json.dumps({"event": "stop", "step": step, "elapsed_s": round(time.time() - t0, 1)}) + "\n")
+    log.close()
+    if old_handler is not None:
+        signal.signal(signal.SIGTERM, old_handler)
+
+
+def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: bool = True) -> Path:
+    from accelerate.utils import set_seed
+    check_config(cfg)
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
+    run = _run_folder(cfg)
+    acc = _accelerator(cfg)
+    set_seed(cfg.seed)
+    train_plans, batches, val_batches = _data(cfg)
+    model = build_model(cfg.model)
+    opt = _optimizer(model, cfg)
+    start = _load_checkpoint(run, model, opt)
+    model, opt = acc.prepare(model, opt)
+    world, rank = acc.num_processes, acc.process_index
+    if cfg.batch_size % world:
+        raise UsageError(f"setting batch_size={cfg.batch_size}: must be a multiple of the {world} processes")
+    objective = make_objective(cfg.objective, cfg.beta, cfg.sigma, cfg.gamma)
+    log = _open_log(acc, run, start, model, len(train_plans))
+    stop, old_handler = _stop_on_sigterm()
+    t0 = time.time()
+    timed = bool(cfg.budget_minutes)
+    bar = _progress_bar(cfg, start, progress and acc.is_main_process)
     step = start
     model.train()
     try:
         while step < cfg.max_steps and not stop["now"]:
-            progress = None
-            if cfg.budget_minutes:      # every process follows the slowest one's clock
-                used = torch.tensor([(time.time() - t0) / (60 * cfg.budget_minutes)], device=acc.device)
-                progress = float(acc.reduce(used, "max")) if world > 1 else float(used)
-                if progress >= 1.0:
-                    log.write(json.dumps({"event": "budget_spent", "step": step}) + "\n")
-                    break
+            progress = _budget_used(cfg, t0, acc)
+            if progress is not None and progress >= 1.0:
+                log.write(json.dumps({"event": "budget_spent", "step": step}) + "\n")
+                break
             lr = lr_at(cfg, step, progress)
             for g in opt.param_groups:
-                g["lr"] = lr
+                g["lr"] = lr      # the schedule's rate for this step
             # the global batch is the same as one process's; each process takes its share of it
             b = {k: v[rank::world].to(acc.device) for k, v in batches.batch(step).items()}
-            with acc.autocast():
-                logits = model(**b).logits
-            out = objective(logits.float(), b["input_ids"])
-            opt.zero_grad(set_to_none=True)
-            acc.backward(out.loss)
-            if cfg.grad_clip:
-                acc.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-            opt.step()
+            out = _optimizer_step(acc, model, opt, objective, b, cfg.grad_clip)
             step += 1
             bar.update(min(int(time.time() - t0), bar.total) - bar.n if timed else 1)
             if step % cfg.log_every == 0 or step == cfg.max_steps:
                 rec = {"step": step, "lr": lr, "elapsed_s": round(time.time() - t0, 1), **out.logs()}
-                log.write(json.dumps(rec) + "\n")
-                log.flush()
                 bar.set_postfix(step=step, ce=f"{rec['ce']:.3f}", le=f"{rec['le']:.2f}")
-                for c in callbacks or []:
-                    c.on_log(rec)
+                _emit(log, rec, callbacks)
             if step % cfg.eval_every == 0 or step == cfg.max_steps:
-                rec = {"step": step, **validate(acc.unwrap_model(model), objective, val_batches, acc.device)}
-                log.write(json.dumps(rec) + "\n")
-                log.flush()
-                for c in callbacks or []:
-                    c.on_log(rec)
+                _emit(log, {"step": step, **validate(acc.unwrap_model(model), objective, val_batches, acc.device)},
+                      callbacks)
             if step % cfg.ckpt_every == 0:
                 _save_on_main(acc, run, model, opt, step, cfg)
-            if cfg.max_minutes:
-                over = torch.tensor([float((time.time() - t0) / 60 > cfg.max_minutes)], device=acc.device)
-                if float(acc.reduce(over, "max")) > 0:      # every process stops at the same step
-                    log.write(json.dumps({"event": "time_limit", "step": step}) + "\n")
-                    break
+            if _over_time_limit(cfg, t0, acc):
+                log.write(json.dumps({"event": "time_limit", "step": step}) + "\n")
+                break
         if step % cfg.eval_every and step > start and step < cfg.max_steps:
             # stopped by the budget, a time limit or SIGTERM between evaluations: the saved model's
             # own validation, so that runs of different lengths compare on their last weights
-            rec = {"step": step, **validate(acc.unwrap_model(model), objective, val_batches, acc.device)}
-            log.write(json.dumps(rec) + "\n")
-            for c in callbacks or []:
-                c.on_log(rec)
+            _emit(log, {"step": step, **validate(acc.unwrap_model(model), objective, val_batches, acc.device)},
+                  callbacks)
     finally:
         bar.close()
         _save_on_main(acc, run, model, opt, step, cfg)
-        digest = os.environ.get("ERGOSHORT_WEIGHT_DIGEST")   # multi-process checks: each rank's weights
-        if digest:
-            import hashlib
-            h = hashlib.sha256(b"".join(p.detach().cpu().numpy().tobytes() for p in acc.unwrap_model(model).parameters()))
-            Path(f"{digest}.{rank}").write_text(f"{step} {h.hexdigest()}\n")
-        log.write(json.dumps({"event": "stop", "step": step, "elapsed_s": round(time.time() - t0, 1)}) + "\n")
-        log.close()
-        if old_handler is not None:
-            signal.signal(signal.SIGTERM, old_handler)
+        _write_weight_digest(acc, model, step)
+        _close_log(log, step, t0, old_handler)
     return run
 
 

@@ -22,7 +22,7 @@ from ergoshort import paths  # noqa: E402
 def rplan_zip() -> Path:
     p = paths.rplan_source()
     if p is None or not p.exists():
-        pytest.skip("RPLAN not available: set ERGOSHORT_RPLAN to the Tell2Design colour zip (README, Data)")
+        pytest.skip("RPLAN not available: set ERGOSHORT_RPLAN to the Tell2Design colour zip (README, Two commands)")
     return p
 
 

@@ -22,7 +22,7 @@ from .grid import N
 from .masks import StepMasks
 from .rules.capacity import Memo, fits, lacking_groups, lacking_types, types_that_fit
 from .rules.rectangle import writing_lacking
-from .state import DecodeState
+from .state import DecodeState, advance
 
 # a row that gives rooms back has at least this many rollbacks left for the lacking rooms
 RETRIES_ON_GIVE_BACK = 1
@@ -36,6 +36,15 @@ def rooms_closed(state: DecodeState, rows: list[int]) -> None:
         state.retry.banned[r] = False
         state.retry.given_type[r] = False
         state.retry.rectangle[r] = False
+
+
+def advance_rows(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Tensor) -> None:
+    """Every row takes its chosen token; a room that closes ends what the memo and the policy
+    kept for the free cells and the room before it."""
+    closed = advance(state, tok, step.close_interior)
+    for r in closed:
+        memo.room_closed(r)
+    rooms_closed(state, closed)
 
 
 def leave_room(state: DecodeState, memo: Memo, step: StepMasks, rows: torch.Tensor) -> None:

@@ -15,10 +15,10 @@ from .. import tokens as tk
 from . import backtrack
 from .cache import RowCache, left_padded, step
 from .config import DecoderConfig
-from .masks import StepMasks, between_rooms, step_masks
+from .masks import between_rooms, step_masks
 from .rules.capacity import Memo
 from .sampling import choose
-from .state import DecodeState, Tables, advance
+from .state import DecodeState, Tables
 
 
 @dataclass
@@ -154,10 +154,7 @@ class Decoder:
         collected (the kept plan where it scores better than the plan as it ended)."""
         rows, state = self.rows, self.state
         new_room = tk.is_room_type(tok)
-        closed = advance(state, tok, self.step.close_interior)
-        for r in closed:
-            self.memo.room_closed(r)
-        backtrack.rooms_closed(state, closed)
+        backtrack.advance_rows(state, self.memo, self.step, tok)
         for i, t in enumerate(tok.tolist()):
             if not rows.finished[i]:
                 rows.seqs[i].append(t)

@@ -18,7 +18,8 @@ from .. import tokens as tk
 from .config import DecoderConfig
 from .masks import step_masks
 from .rules.capacity import Memo
-from .state import DecodeState, advance
+from .backtrack import advance_rows
+from .state import DecodeState
 
 
 class ConstrainedProcessor(LogitsProcessor):
@@ -34,9 +35,7 @@ class ConstrainedProcessor(LogitsProcessor):
 
     def __call__(self, input_ids: torch.LongTensor, scores: torch.FloatTensor) -> torch.FloatTensor:
         if input_ids.shape[1] > self.prompt_length:          # the token chosen last step
-            closed = advance(self.state, input_ids[:, -1], self.step.close_interior)
-            for r in closed:
-                self.memo.room_closed(r)
+            advance_rows(self.state, self.memo, self.step, input_ids[:, -1])
         top = scores.argmax(-1)
         remaining = torch.full_like(top, self.max_len - input_ids.shape[1])
         self.step = step_masks(self.state, self.memo, remaining, (top == tk.EOS) | tk.is_room_type(top))

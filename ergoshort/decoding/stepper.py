@@ -8,7 +8,7 @@ from . import backtrack
 from .config import DecoderConfig
 from .masks import StepMasks, between_rooms, step_masks
 from .rules.capacity import Memo
-from .state import DecodeState, advance
+from .state import DecodeState
 
 
 class PlanState:
@@ -18,8 +18,7 @@ class PlanState:
 
     def __init__(self, boundaries: list, device, sizes=None, config: DecoderConfig | None = None,
                  kept: list | None = None, **settings):
-        self.config = (config or DecoderConfig()).replace(sizes=sizes, **settings) if sizes or settings \
-            else (config or DecoderConfig())
+        self.config = (config or DecoderConfig()).replace(**settings, **({"sizes": sizes} if sizes else {}))
         self.state = DecodeState.start(boundaries, self.config, device, kept)
         self.memo = Memo()
         self.step: StepMasks | None = None
@@ -37,10 +36,7 @@ class PlanState:
         return self.step.ok, self.step.stuck
 
     def update(self, tok: torch.Tensor) -> None:
-        closed = advance(self.state, tok, self._step().close_interior)
-        for r in closed:
-            self.memo.room_closed(r)
-        backtrack.rooms_closed(self.state, closed)
+        backtrack.advance_rows(self.state, self.memo, self._step(), tok)
 
     def rollback(self, rows: torch.Tensor) -> torch.Tensor:
         return backtrack.rollback(self.state, self.memo, self._step(), rows)
