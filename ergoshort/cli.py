@@ -325,6 +325,43 @@ def _room_sizes(a) -> int:
 register("room-sizes", "learn the decoder's minimum room sizes from a training split", _room_sizes_args, _room_sizes)
 
 
+def _plausible_args(p):
+    p.add_argument("--data", default="data/rplan", help="prepared folder with train.jsonl")
+    p.add_argument("--limit", type=positive_int, default=20000, help="training plans sampled (seeded)")
+    p.add_argument("--percentile", type=_percentile, default=99.0, help="of the room count per type and band")
+    p.add_argument("--bands", type=positive_int, default=5, help="bands of boundary area (quantiles)")
+    p.add_argument("--out", default=None, help="default: the shipped ergoshort/pretrained/plausible.json")
+    p.add_argument("--force", action="store_true", help="replace an existing file (the shipped one included)")
+
+
+def _plausible(a) -> int:
+    """The plausible programme (rooms always there, counts per size, rooms on the outline, rare
+    types), learned from the training split."""
+    import json
+    import random
+    from pathlib import Path
+
+    from . import paths
+    from .plan import atomic_write_text, read_jsonl
+    from .plausible import learn_plausible
+    if a.bands > 20:
+        raise UsageError(f"--bands {a.bands}: at most 20 bands of area")
+    train = paths.split_file("train", a.data)
+    out = check_output(Path(a.out) if a.out else paths.PRETRAINED / "plausible.json", a.force, inputs=[train])
+    plans = read_jsonl(train)
+    if not plans:
+        raise UsageError(f"{train}: holds no plans")
+    random.Random(0).shuffle(plans)
+    learned = learn_plausible(plans[: a.limit], a.bands, a.percentile)
+    atomic_write_text(out, [json.dumps(learned.to_dict(), indent=2) + "\n"])
+    print(f"wrote {out}")
+    return 0
+
+
+register("plausible", "learn the plausible programme (counts per size, rooms on the outline) from a training split",
+         _plausible_args, _plausible)
+
+
 def _model_name(text: str) -> str:
     import re
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}", text) or text in (".", ".."):

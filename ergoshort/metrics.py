@@ -133,6 +133,15 @@ class Table:
     valid: int
     no_narrow_pct: float = math.nan        # of valid plans: no room has a narrow space
     required_rooms_pct: float = math.nan   # of valid plans: kitchen, bathroom and a sleeping room
+    plausible_pct: float = math.nan        # of valid plans: no `plausible.problems`
+    plausible_always_pct: float = math.nan     # ... each check on its own: the rooms always there
+    plausible_outside_pct: float = math.nan    # rooms that lie on the outline do
+    plausible_counts_pct: float = math.nan     # no type above its count at the plan's size
+    living_room_pct: float = math.nan          # of valid plans: a living room
+    balcony_outside_pct: float = math.nan      # of valid plans with a balcony: every balcony on the outline
+    three_bathrooms_pct: float = math.nan      # of valid plans: 3 or more bathrooms
+    master_per_plan: float = math.nan
+    small_rooms_pct: float = math.nan      # of the rooms of valid plans: under `plausible.SMALL_ROOM_M2`
     protocol: str = DEFAULT_PROTOCOL
 
     def as_dict(self) -> dict:
@@ -167,8 +176,28 @@ def evaluate(plans: Sequence[FloorPlan | None], protocol: str = DEFAULT_PROTOCOL
         parsed=len(parsed), valid=len(valid),
         no_narrow_pct=_pct(sum(not any(narrow_spaces(r.polygon) for r in p.rooms) for p in valid), len(valid)),
         required_rooms_pct=_pct(sum(has_required_rooms(p) for p in valid), len(valid)),
+        **plausibility(valid),
         protocol=protocol,
     )
+
+
+def plausibility(valid: Sequence[FloorPlan]) -> dict:
+    """The plausible-programme fields of `Table` over valid plans."""
+    from .plausible import CHECKS, SMALL_ROOM_M2, PlausibleProgramme, area_m2, problems, shared_wall
+    programme = PlausibleProgramme.load()
+    found = [problems(p, programme) for p in valid]
+    count = lambda p, t: sum(r.type == t for r in p.rooms)
+    with_balcony = [p for p in valid if count(p, RoomType.BALCONY)]
+    areas = [area_m2(r.polygon) for p in valid for r in p.rooms]
+    out = {f"plausible_{c}_pct": _pct(sum(not f[c] for f in found), len(valid)) for c in CHECKS}
+    return out | dict(
+        plausible_pct=_pct(sum(not any(f.values()) for f in found), len(valid)),
+        living_room_pct=_pct(sum(count(p, RoomType.LIVING) > 0 for p in valid), len(valid)),
+        balcony_outside_pct=_pct(sum(all(shared_wall(r.polygon, p.boundary) > 0 for r in p.rooms_of(RoomType.BALCONY))
+                                     for p in with_balcony), len(with_balcony)),
+        three_bathrooms_pct=_pct(sum(count(p, RoomType.BATHROOM) >= 3 for p in valid), len(valid)),
+        master_per_plan=float(np.mean([count(p, RoomType.MASTER) for p in valid])) if valid else math.nan,
+        small_rooms_pct=_pct(sum(a < SMALL_ROOM_M2 for a in areas), len(areas)))
 
 
 def as_plans(records: Sequence[Generated], protocol: str = DEFAULT_PROTOCOL) -> list[FloorPlan | None]:
@@ -201,7 +230,8 @@ ROWS = [("parsability", "Parsability [%]"), ("validity", "Validity [%]"), ("full
         ("perfect_ergonomic_pct", "Perfect ergonomic cost [%]")]
 
 
-EXTRA_ROWS = [("no_narrow_pct", "No narrow spaces [%]"), ("required_rooms_pct", "Required rooms [%]")]
+EXTRA_ROWS = [("no_narrow_pct", "No narrow spaces [%]"), ("required_rooms_pct", "Required rooms [%]"),
+              ("plausible_pct", "Plausible programme [%]"), ("small_rooms_pct", "Rooms under 1 m² [%]")]
 
 
 def format_table(tables: dict[str, Table], fmt: str = "text") -> str:
@@ -214,7 +244,7 @@ def format_table(tables: dict[str, Table], fmt: str = "text") -> str:
         for n in names:
             v = getattr(tables[n], key)
             vals.append("-" if isinstance(v, float) and math.isnan(v) else
-                        (f"{v:.3f}" if key == "ergonomic_cost_m" else f"{v:.1f}" if isinstance(v, float) else str(v)))
+                        (f"{v:.3f}" if key in ("ergonomic_cost_m", "master_per_plan") else f"{v:.2f}" if key == "small_rooms_pct" else f"{v:.1f}" if isinstance(v, float) else str(v)))
         body.append([label] + vals)
     if fmt == "markdown":
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]

@@ -48,9 +48,11 @@ def door_on_edge(boundary, edge: int, width: int = DOOR_WIDTH) -> FrontDoor:
 
 
 def checks(plan: FloorPlan | None) -> dict:
-    """Table 1's per-plan checks and the two usability checks, for one plan (None: unparsable)."""
+    """Table 1's per-plan checks, the two usability checks and the plausible programme
+    ('yes', or 'no (no living room; ...)'), for one plan (None: unparsable)."""
     from .ergonomics import ergonomic_cost
     from .metrics import has_required_rooms, narrow_spaces, plan_geometry
+    from .plausible import PlausibleProgramme, describe, problems
     if plan is None:
         return {"parsed": False}
     g = plan_geometry([plan])[0]
@@ -58,7 +60,8 @@ def checks(plan: FloorPlan | None) -> dict:
     return {"parsed": True, "valid": g.valid, "fully covered": g.fully_covered, "no overlap": g.no_overlap,
             "covered share": g.coverage, "ergonomic cost m": cost, "perfect": cost == 0,
             "no narrow spaces": not any(narrow_spaces(r.polygon) for r in plan.rooms),
-            "required rooms": has_required_rooms(plan)}
+            "required rooms": has_required_rooms(plan),
+            "plausible": describe(problems(plan, PlausibleProgramme.load()))}
 
 
 @dataclass

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from ergoshort import tokens as tk
-from ergoshort.decoding import PlanState
+from ergoshort.decoding import PlanState as _PlanState
 from ergoshort.decoding.grid import boundary_cells, largest_square
 from ergoshort.programme import Programme
 from ergoshort.room_sizes import RoomSizes
@@ -18,6 +18,15 @@ from ergoshort.plan import FloorPlan, FrontDoor, Generated, Room, RoomType
 from synthetic import guillotine_plan, l_shaped_plan, rect
 
 LOOSE = RoomSizes([4] * 13, [2] * 13, "test")
+
+
+RULE_SET_8 = {"plausible": False, "last_region": False}
+
+
+def PlanState(*args, **settings):
+    """These cases pin the rules of rule set 8; the plausible programme and the last region have
+    their own (`test_plausible.py`)."""
+    return _PlanState(*args, **{**RULE_SET_8, **settings})
 LEFT = torch.tensor([300])
 
 
@@ -258,7 +267,7 @@ def test_best_of_n_draws_with_its_own_settings_unless_told():
     m = build_model(MODEL_PRESETS["smoke"]).eval()
     rng = random.Random(3)
     prompts = [guillotine_plan(rng, 4, f"t{i}") for i in range(4)]
-    draw = lambda **kw: [r.to_dict() for r in generate(m, prompts, samples=2, progress=False, **kw)]  # noqa: E731
+    draw = lambda **kw: [r.to_dict() for r in generate(m, prompts, samples=2, progress=False, **RULE_SET_8, **kw)]  # noqa: E731
     default = draw()
     assert default == draw(**BEST_OF.settings(), backtrack=0)
     assert default != draw(temperature=1.0)
@@ -370,7 +379,7 @@ def test_a_plan_that_would_end_lacking_a_required_room_gives_rooms_back():
     s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, backtrack=3)
     ok, _ = feed(s, full)                          # living, bathroom, a bedroom closing: full, no kitchen
     assert ok[0, tk.EOS] and not starts(ok)
-    assert s.score(0) == (2, 100 * 100)
+    assert s.score(0) == (2, 0, 100 * 100)
     depth, best = s.give_back(torch.tensor([0]))
     assert depth.tolist() == [1] and best.tolist() == [True]          # the bedroom goes: a kitchen fits
     assert s.free[0, 50:100, 50:100].all() and not s.in_room[0] and s.n_rooms[0] == 2
@@ -526,8 +535,10 @@ def test_giving_rooms_back_never_leaves_a_plan_worse(monkeypatch):
         types = {r.type for r in plan.rooms}
         return sum(bool(types & set(g)) for g in REQUIRED), sum(int(room_cells(r.polygon).sum()) for r in plan.rooms)
     stats: dict = {}
-    plain = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=0, last_try=False)
-    back = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=6, stats=stats)
+    plain = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=0, last_try=False,
+                     **RULE_SET_8)
+    back = generate(m, prompts, decoding="constrained", progress=False, sizes=sizes, backtrack=6, stats=stats,
+                    **RULE_SET_8)
     assert sum(stats["given_back"]) > 0                     # the case arises
     pairs = [(a.plan, b.plan) for a, b in zip(plain, back) if a.plan is not None]
     assert pairs and all(b is not None and score(b) >= score(a) for a, b in pairs)
@@ -666,7 +677,7 @@ def test_a_model_that_writes_a_valid_plan_is_left_alone():
     greedy = [tk.decode(s) for s in generate_ids(model, [tk.encode_ids(p, rooms=False, eos=False) for p in targets])]
     assert [g.rooms for g in greedy] == [p.rooms for p in targets]          # the push alone writes the targets
     # (backtrack=0: some targets lack a required room, which giving rooms back would change)
-    got = generate(model, targets, decoding="constrained", progress=False, sizes=LOOSE, backtrack=0)
+    got = generate(model, targets, decoding="constrained", progress=False, sizes=LOOSE, backtrack=0, **RULE_SET_8)
     assert [g.plan.rooms for g in got] == [p.rooms for p in targets]        # and the masks allow every token of them
 
 
@@ -678,7 +689,7 @@ def test_a_model_that_writes_overlapping_rooms_is_kept_valid():
     (greedy,) = generate(model, [good], decoding="greedy", progress=False)
     assert greedy.plan is not None and not plan_geometry([greedy.plan])[0].no_overlap   # unconstrained: it overlaps
     stats = {}
-    (got,) = generate(model, [good], decoding="constrained", progress=False, sizes=LOOSE, stats=stats)
+    (got,) = generate(model, [good], decoding="constrained", progress=False, sizes=LOOSE, stats=stats, **RULE_SET_8)
     assert got.plan is not None and got.plan.rooms[0] == first
     g = plan_geometry([got.plan])[0]
     assert g.valid and g.no_overlap

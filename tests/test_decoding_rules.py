@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from ergoshort import tokens as tk
-from ergoshort.decoding import DecoderConfig, PlanState
+from ergoshort.decoding import DecoderConfig, PlanState as _PlanState
 from ergoshort.decoding.masks import step_masks
 from ergoshort.decoding.rules import capacity, closing, path, preferences, programme, rectangle
 from ergoshort.decoding.rules.capacity import Memo
@@ -16,6 +16,12 @@ from ergoshort.room_sizes import RoomSizes
 from synthetic import rect
 
 LOOSE = RoomSizes([4] * 13, [2] * 13, "test")
+
+
+def PlanState(*args, **settings):
+    """These cases pin the rules of rule set 8; the plausible programme and the last region have
+    their own (`test_plausible.py`)."""
+    return _PlanState(*args, **{"plausible": False, "last_region": False, **settings})
 LEFT = torch.tensor([300])
 ROW = torch.tensor([0])
 

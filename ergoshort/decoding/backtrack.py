@@ -3,7 +3,8 @@ plan that would end lacking a required room. The only writer of `RetryMemory`.
 
 - Rollback: a stuck room is dropped (back to the end of the previous room); its start point and
   its near neighbours are forbidden, and its type is not preferred next (another type may come
-  first). A row has `max_retries` rollbacks; after that its plan ends where it stands.
+  first), unless the plan lacks its type (`plausible.keeps_type`): then it is retried as that
+  type, elsewhere, up to `KEEP_TRIES` times. A row has `max_retries` rollbacks; after that its plan ends where it stands.
 - Rectangle retry: a lacking required room that got stuck after rooms were given back for it is
   retried as a rectangle (`rules/rectangle.py`).
 - Last try (`last_try`): a row out of retries that can give no rooms back (best of N's draws)
@@ -18,9 +19,12 @@ from __future__ import annotations
 
 import torch
 
+from .. import tokens as tk
 from .grid import N
 from .masks import StepMasks
 from .rules.capacity import Memo, fits, lacking_groups, lacking_types, types_that_fit
+from .rules.last_room import last_room_tokens
+from .rules.plausible import keeps_type
 from .rules.rectangle import writing_lacking
 from .state import DecodeState, advance
 
@@ -28,6 +32,8 @@ from .state import DecodeState, advance
 RETRIES_ON_GIVE_BACK = 1
 # a retry one unit off a stuck start fails alike: the start and these offsets are forbidden
 FORBIDDEN_OFFSETS = range(-2, 3)
+# a stuck room of a type the plan lacks is retried with its type this many times, elsewhere
+KEEP_TRIES = 2
 
 
 def rooms_closed(state: DecodeState, rows: list[int]) -> None:
@@ -35,20 +41,68 @@ def rooms_closed(state: DecodeState, rows: list[int]) -> None:
     for r in rows:
         state.retry.banned[r] = False
         state.retry.given_type[r] = False
+        state.retry.kept_tries[r] = 0
         state.retry.rectangle[r] = False
 
 
 def advance_rows(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Tensor) -> None:
     """Every row takes its chosen token; a room that closes ends what the memo and the policy
     kept for the free cells and the room before it."""
+    for r, forced in enumerate(state.retry.forced):
+        if forced and forced[0] == int(tok[r]):
+            forced.pop(0)
     closed = advance(state, tok, step.close_interior)
     for r in closed:
         memo.room_closed(r)
     rooms_closed(state, closed)
 
 
+def force_last_rooms(state: DecodeState, step: StepMasks) -> None:
+    """Rows writing their last region (`last_room`): the next of its tokens is the one allowed.
+    One whose room cannot close where its outline ends is stuck, like any room."""
+    for r, forced in enumerate(state.retry.forced):
+        if not forced:
+            continue
+        if forced[0] == tk.EOS and not bool(step.closable[r]):
+            forced.clear()
+            step.stuck[r] = True
+            continue
+        step.ok[r] = False
+        step.ok[r, forced[0]] = True
+        step.stuck[r] = False
+
+
+def last_rooms(state: DecodeState, step: StepMasks, tok: torch.Tensor, logits: torch.Tensor,
+               remaining: torch.Tensor) -> torch.Tensor:
+    """Rows about to end (EOS) whose free cells, the room they close now taken, are one region a
+    plausible room takes write it as their last room: their token becomes its type, the rest is
+    forced in the steps that follow (`force_last_rooms`)."""
+    if not state.tables.config.last_region:
+        return tok
+    ending = ((tok == tk.EOS) & ~state.done).nonzero().squeeze(1).tolist()
+    for r in ending:
+        if state.retry.forced[r]:
+            continue
+        free, counts = state.free[r], state.counts[r].clone()
+        if state.path.in_room[r]:
+            if r not in step.close_interior:
+                continue
+            free = free & ~step.close_interior[r]
+            counts[state.path.room_type[r]] += 1
+        if not bool(free.any()):
+            continue
+        tokens = last_room_tokens(state, r, free, logits[r], counts, int(remaining[r]))
+        if tokens:
+            tok = tok.clone()
+            tok[r] = tokens[0]
+            state.retry.forced[r] = tokens
+    return tok
+
+
 def leave_room(state: DecodeState, memo: Memo, step: StepMasks, rows: torch.Tensor) -> None:
     state.path.leave(rows)
+    for r in rows.tolist():
+        state.retry.forced[r] = []
     step.leave(rows)
     for r in rows.tolist():
         memo.starts.pop(r, None)
@@ -65,11 +119,15 @@ def rollback(state: DecodeState, memo: Memo, step: StepMasks, rows: torch.Tensor
         retry.forbidden[started, (p.first_y[started] + d).clamp(0, N - 1), p.first_x[started]] = True
         retry.forbidden[started, p.first_y[started], (p.first_x[started] + d).clamp(0, N - 1)] = True
     lacking_room = writing_lacking(state, rows)
+    t = p.room_type[rows]
+    keep = keeps_type(state, rows) & (retry.kept_tries[rows, t] < KEEP_TRIES)
+    retry.kept_tries[rows[keep], t[keep]] += 1
+    ban = rows[~keep]
     was_rectangle = retry.rectangle[rows] & lacking_room
     leave_room(state, memo, step, rows)
     retry.rolled_back[rows] += 1
     retry.rectangle[rows] |= retry.lacking_first[rows] & lacking_room
-    retry.banned[rows, p.room_type[rows]] = True
+    retry.banned[ban, p.room_type[ban]] = True
     retry.retries_left[rows] -= 1
     left = retry.retries_left[rows] >= 0
     last = ~left & ~was_rectangle & (retry.backtrack_left[rows] == 0) & state.tables.config.last_try
@@ -82,14 +140,15 @@ def rollback(state: DecodeState, memo: Memo, step: StepMasks, rows: torch.Tensor
     return left
 
 
-def score(state: DecodeState, step: StepMasks, r: int) -> tuple[int, int]:
+def score(state: DecodeState, step: StepMasks, r: int) -> tuple[int, int, int]:
     """Row r's plan as it would end now (the room being written closing, where it can):
-    (required groups met, cells covered)."""
+    (required groups met, always-there types met, cells covered)."""
     counts, free = state.counts[r].clone(), state.free[r]
     if state.path.in_room[r] and r in step.close_interior:
         counts[state.path.room_type[r]] += 1
         free = free & ~step.close_interior[r]
-    return int((~lacking_groups(counts[None], state.tables)[0]).sum()), int(state.area[r] - free.sum())
+    always = int((state.tables.always & (counts > 0)).sum())
+    return int((~lacking_groups(counts[None], state.tables)[0]).sum()), always, int(state.area[r] - free.sum())
 
 
 def give_back_depth(state: DecodeState, r: int) -> int:

@@ -8,7 +8,7 @@ cache key that names the plans it writes.
 >>> DecoderConfig().replace(backtracks=3)  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-ValueError: unknown decoder setting 'backtracks'; settings: backtrack, gap, last_try, ...
+ValueError: unknown decoder setting 'backtracks'; settings: backtrack, gap, last_region, ...
 >>> CONSTRAINED.cache_key() == CONSTRAINED.replace().cache_key() != BEST_OF.cache_key()
 True
 """
@@ -19,12 +19,13 @@ import hashlib
 import json
 from dataclasses import dataclass, field
 
+from ..plausible import PlausibleProgramme
 from ..programme import Programme
 from ..room_sizes import RoomSizes
 
 # The rule set's version: raised whenever a rule changes which plans a configuration writes, so
 # that cached generations (`experiment.generated`) made by other rules are not reused.
-RULESET_VERSION = 8
+RULESET_VERSION = 9
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,9 @@ class DecoderConfig:
     temperature: float = 1.0        # sampling only
     top_p: float = 0.9              # sampling only
     sizes: RoomSizes | None = None  # None: the shipped `room_sizes.json`
+    plausible: bool = True          # the plausible programme's rules (`rules/plausible.py`)
+    last_region: bool = True        # a plan about to end writes its one free region as its last room
+    plausible_programme: PlausibleProgramme | None = None   # None: the shipped `plausible.json`
 
     def replace(self, **changes) -> "DecoderConfig":
         names = {f.name for f in dataclasses.fields(self)}
@@ -69,12 +73,16 @@ class DecoderConfig:
     def room_sizes(self) -> RoomSizes:
         return self.sizes or RoomSizes.load()
 
+    def plausible_limits(self) -> PlausibleProgramme:
+        return self.plausible_programme or PlausibleProgramme.load()
+
     def cache_key(self) -> str:
         """A short name of what this configuration writes: every field that changes plans, and
         the rule set's version."""
         fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         fields["programme"] = str(fields["programme"])
         fields["sizes"] = self.room_sizes().to_dict()
+        fields["plausible_programme"] = self.plausible_limits().to_dict() if self.plausible else None
         text = json.dumps({"rules": RULESET_VERSION, **fields}, sort_keys=True, default=str)
         return f"r{RULESET_VERSION}-" + hashlib.blake2b(text.encode(), digest_size=5).hexdigest()
 

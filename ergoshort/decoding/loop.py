@@ -100,15 +100,16 @@ class Decoder:
     def choose(self, logits: torch.Tensor) -> torch.Tensor:
         """The next token of every row: masks, the stuck rows' rollback, the sampler, and the
         give-back of plans about to end lacking a required room."""
-        top = logits.argmax(-1)
-        wants_end = (top == tk.EOS) | tk.is_room_type(top)
-        self.step = step_masks(self.state, self.memo, self.left(), wants_end)
+        self.step = step_masks(self.state, self.memo, self.left(), logits.argmax(-1))
+        backtrack.force_last_rooms(self.state, self.step)
         if bool(self.step.stuck.any()):
             self.roll_back_stuck(logits)
         masked = logits.masked_fill(~self.step.ok, float("-inf"))
         tok = choose(masked, self.sampled, self.config.temperature, self.config.top_p, self.gen)
         tok = torch.where(self.rows.finished, torch.full_like(tok, tk.PAD), tok)
-        return self.give_back(tok, logits) if self.config.backtrack else tok
+        if self.config.backtrack:
+            tok = self.give_back(tok, logits)
+        return backtrack.last_rooms(self.state, self.step, tok, logits, self.left())
 
     def roll_back_stuck(self, logits: torch.Tensor) -> None:
         """Stuck rows in a room drop it and stand between rooms; a row out of retries, or stuck
@@ -123,7 +124,7 @@ class Decoder:
             for r, k in zip(in_room.tolist(), keep.tolist()):
                 self.rows.rewind(r, 1, logits)          # its cache columns get written over
                 go_on[(rows == r).nonzero().squeeze(1)] = k
-            ok[in_room] = between_rooms(self.state, self.memo, in_room, self.left())
+            ok[in_room] = between_rooms(self.state, self.memo, in_room, self.left(), logits[in_room].argmax(-1))
             stuck_again[in_room] = ~ok[in_room].any(1)
         give_up = rows[~go_on | stuck_again[rows]]
         ok[give_up] = False
@@ -133,6 +134,7 @@ class Decoder:
         """Rows whose plan would end (EOS) lacking a required room give rooms back and choose
         again; a plan as it would have ended is kept where it is the row's best so far."""
         ending = (tok == tk.EOS).nonzero().squeeze(1)
+        ending = ending[[not self.state.retry.forced[r] for r in ending.tolist()]]   # a last region ends as written
         if ending.numel() == 0:
             return tok
         depth, best = backtrack.give_back(self.state, self.memo, self.step, ending)
@@ -143,7 +145,7 @@ class Decoder:
             return tok
         for r, d in zip(back.tolist(), depth[depth > 0].tolist()):
             self.rows.rewind(r, d, logits)
-        ok = between_rooms(self.state, self.memo, back, self.left())
+        ok = between_rooms(self.state, self.memo, back, self.left(), logits[back].argmax(-1))
         masked = logits[back].masked_fill(~ok, float("-inf"))
         tok = tok.clone()
         tok[back] = choose(masked, self.sampled, self.config.temperature, self.config.top_p, self.gen)

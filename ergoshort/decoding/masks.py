@@ -17,7 +17,7 @@ import torch
 
 from .. import tokens as tk
 from .grid import N
-from .rules import capacity, closing, path, preferences, programme, rectangle
+from .rules import capacity, closing, path, plausible, preferences, programme, rectangle
 from .state import DecodeState
 
 
@@ -36,16 +36,18 @@ class StepMasks:
 
 
 def room_types(state: DecodeState, memo: capacity.Memo, rows: torch.Tensor, remaining: torch.Tensor,
-               close_interior: dict) -> torch.Tensor:
+               close_interior: dict, top: torch.Tensor | None = None) -> torch.Tensor:
     """(n, room types): the types a new room in `rows` may have, the room they are closing now
     counted: those that fit in what stays free, while the context holds a room (type token, 4
-    vertices, EOS), within the programme, with the type preferences."""
+    vertices, EOS), within the programme and the plausible one, with the type preferences.
+    `top` (n,): the model's top token of each row (None: no model)."""
     counts = state.counts[rows].clone()
     for i, r in enumerate(rows.tolist()):
         if r in close_interior:
             counts[i, state.path.room_type[r]] += 1
     fits = capacity.fits(state, memo, rows, close_interior) & (remaining[rows] >= 10)[:, None]
     fits = programme.programme_types(state.tables, counts, fits)
+    fits = plausible.plausible_types(state, rows, counts, fits, top)
     return type_preferences(state, rows, counts, fits)
 
 
@@ -66,11 +68,12 @@ def type_preferences(state: DecodeState, rows: torch.Tensor, counts: torch.Tenso
     return preferences.prefer(fits, ~banned)
 
 
-def between_rooms(state: DecodeState, memo: capacity.Memo, rows: torch.Tensor, remaining: torch.Tensor) -> torch.Tensor:
+def between_rooms(state: DecodeState, memo: capacity.Memo, rows: torch.Tensor, remaining: torch.Tensor,
+                  top: torch.Tensor | None = None) -> torch.Tensor:
     """(n, V) mask of `rows`, which stand between rooms (their room was rolled back or given
-    back): a room type that fits, else EOS."""
+    back): a room type that fits, else EOS. `top` (n,): the model's top token there."""
     ok = torch.zeros(len(rows), tk.VOCAB_SIZE, dtype=torch.bool, device=state.free.device)
-    fits = room_types(state, memo, rows, remaining, {})
+    fits = room_types(state, memo, rows, remaining, {}, top)
     ok[:, tk.ROOM_BASE:tk.COORD_BASE] = fits
     ok[:, tk.EOS] = ~fits.any(1) & (state.n_rooms[rows] > 0)
     return ok
@@ -100,10 +103,12 @@ class _Phase:
 
 
 def step_masks(state: DecodeState, memo: capacity.Memo, remaining: torch.Tensor,
-               wants_end: torch.Tensor | None = None) -> StepMasks:
+               top: torch.Tensor | None = None) -> StepMasks:
     """Every row's mask for the next token. `remaining`: tokens left before the context ends.
-    `wants_end`: rows whose model's top token ends the room (they are steered to the close)."""
+    `top`: each row's top token by the model (None: no model); rows whose top token ends the
+    room are steered to the close."""
     B, dev = state.B, state.free.device
+    wants_end = None if top is None else (top == tk.EOS) | tk.is_room_type(top)
     ph = _Phase.of(state)
     rect = rectangle.rectangle_rows(state)
     memo.fit_closing = {}
@@ -111,7 +116,7 @@ def step_masks(state: DecodeState, memo: capacity.Memo, remaining: torch.Tensor,
     cand = (ph.vert_x & (ph.n_v >= 4) & (state.path.prev_x == state.path.first_x)).nonzero().squeeze(1)
     closable[cand], interiors = closing.close_check(state, memo, cand)
     ok = torch.zeros(B, tk.VOCAB_SIZE, dtype=torch.bool, device=dev)
-    _segment_end(state, memo, ok, ph.live & ~state.path.in_room, closable, remaining, interiors)
+    _segment_end(state, memo, ok, ph.live & ~state.path.in_room, closable, remaining, interiors, top)
     budget = remaining >= 4                                  # a vertex and the close still fit
     vt = _vertical_ends(state, ph, rect)
     prev_starts, memo.starts = memo.starts, {}
@@ -129,14 +134,14 @@ def step_masks(state: DecodeState, memo: capacity.Memo, remaining: torch.Tensor,
     return StepMasks(ok, stuck, closable, interiors)
 
 
-def _segment_end(state, memo, ok, between, closable, remaining, interiors) -> None:
+def _segment_end(state, memo, ok, between, closable, remaining, interiors, top) -> None:
     """Rows between rooms or at a closable room: a room type that fits in what stays free, EOS
     where none does (the end rule) or the context holds no further room."""
     seg_end = between | closable
     eos = torch.zeros_like(seg_end)
     rows = seg_end.nonzero().squeeze(1)
     if rows.numel():
-        fits = room_types(state, memo, rows, remaining, interiors)
+        fits = room_types(state, memo, rows, remaining, interiors, None if top is None else top[rows])
         ok[rows, tk.ROOM_BASE:tk.COORD_BASE] = fits
         eos[rows] = ~fits.any(1)
     ok[:, tk.EOS] = eos & seg_end & ((state.n_rooms > 0) | closable)

@@ -38,7 +38,7 @@ class ConstrainedProcessor(LogitsProcessor):
             advance_rows(self.state, self.memo, self.step, input_ids[:, -1])
         top = scores.argmax(-1)
         remaining = torch.full_like(top, self.max_len - input_ids.shape[1])
-        self.step = step_masks(self.state, self.memo, remaining, (top == tk.EOS) | tk.is_room_type(top))
+        self.step = step_masks(self.state, self.memo, remaining, top)
         ok = self.step.ok.clone()
         ok[self.step.stuck] = False                           # no rollback here: a stuck row ends
         ok[self.step.stuck, tk.EOS] = True

@@ -10,6 +10,7 @@ closes). What the retry policy remembers between rooms is apart, in `RetryMemory
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +18,8 @@ import torch
 
 from .. import tokens as tk
 from ..metrics import REQUIRED
-from ..plan import RoomType
+from ..plan import METRES_PER_UNIT, RoomType
+from ..plausible import SMALL_ROOM_M2
 from .config import DecoderConfig
 from .grid import N, between, boundary_cells
 
@@ -41,13 +43,22 @@ class Tables:
     hub: torch.Tensor               # (T,) the living room: may come first among the required rooms
     gap: int
     v: torch.Tensor                 # (N,) 0 .. N - 1
+    band_edges_m2: torch.Tensor     # (K - 1,) the plausible programme's bands of boundary area ...
+    band_max: torch.Tensor          # (K, T) ... and the most rooms of each type in each
+    always: torch.Tensor            # (T,) types every plan has (the living room)
+    outside: torch.Tensor           # (T,) types that lie on the outline
+    rare: torch.Tensor              # (T,) types that are never the decoder's fallback
 
     @classmethod
     def build(cls, config: DecoderConfig, device) -> "Tables":
         sizes, prog = config.room_sizes(), config.programme
+        plausible = _plausible_tables(config, device)
         required = torch.zeros(len(REQUIRED), T, dtype=torch.long, device=device)
         for i, g in enumerate(REQUIRED):
             required[i, [int(t) for t in g]] = 1
+        min_area = torch.tensor(sizes.min_area, device=device)
+        if config.plausible:
+            min_area = min_area.clamp(min=math.ceil(SMALL_ROOM_M2 / METRES_PER_UNIT ** 2))
         minimums = [(t, n) for t, n in enumerate(prog.minimum) if n]
         groups = torch.zeros(len(minimums), T, dtype=torch.long, device=device)
         for i, (t, _) in enumerate(minimums):
@@ -55,18 +66,36 @@ class Tables:
         groups = torch.cat([groups, required]) if config.reserve else groups
         hub = torch.zeros(T, dtype=torch.bool, device=device)
         hub[int(RoomType.LIVING)] = True
-        return cls(config, torch.tensor(sizes.min_area, device=device), torch.tensor(sizes.min_width, device=device),
+        return cls(config, min_area, torch.tensor(sizes.min_width, device=device),
                    torch.tensor(prog.minimum, device=device),
                    torch.tensor([N * N if h is None else h for h in prog.maximum], device=device),
                    required, groups,
                    torch.tensor([n for _, n in minimums] + [1] * (len(groups) - len(minimums)), dtype=torch.long,
                                 device=device),
                    torch.arange(len(groups), device=device) < len(minimums), hub,
-                   sizes.smallest_width if config.gap is None else config.gap, torch.arange(N, device=device))
+                   sizes.smallest_width if config.gap is None else config.gap, torch.arange(N, device=device),
+                   **plausible)
 
     @property
     def has_minimum(self) -> bool:
         return bool(self.prog_min.any())
+
+
+def _plausible_tables(config: DecoderConfig, device) -> dict:
+    """The plausible programme as tensors; the types a user's programme names are left to it
+    (no count limit, not always there), and with `plausible` off nothing binds."""
+    named = [lo > 0 or hi is not None for lo, hi in zip(config.programme.minimum, config.programme.maximum)]
+    if not config.plausible:
+        off = torch.zeros(T, dtype=torch.bool, device=device)
+        return {"always": off, "band_edges_m2": torch.zeros(0, dtype=torch.float64, device=device),
+                "band_max": torch.full((1, T), N * N, device=device), "outside": off, "rare": off}
+    p = config.plausible_limits()
+    band_max = torch.tensor(p.maximum, device=device)
+    band_max[:, torch.tensor(named, device=device)] = N * N
+    return {"always": torch.tensor([a and not n for a, n in zip(p.always, named)], device=device),
+            "band_edges_m2": torch.tensor(p.band_edges_m2, dtype=torch.float64, device=device),
+            "band_max": band_max, "outside": torch.tensor(p.outside, device=device),
+            "rare": torch.tensor(p.rare, device=device)}
 
 
 def _rows_of(obj, rows: torch.Tensor, fresh) -> None:
@@ -128,12 +157,14 @@ class RetryMemory:
     forbidden: torch.Tensor         # (B, y, x) start points rolled back
     banned: torch.Tensor            # (B, T) types rolled back since the last closed room
     given_type: torch.Tensor        # (B, T) the type given back last: not next
+    kept_tries: torch.Tensor        # (B, T) retries that kept their type since the last closed room
     rectangle: torch.Tensor         # (B,) the next lacking room is written as a rectangle
     lacking_first: torch.Tensor     # (B,) gave rooms back: writes its lacking rooms first
     retries_left: torch.Tensor      # (B,) rollbacks left
     backtrack_left: torch.Tensor    # (B,) rooms it may still give back
     given_back: torch.Tensor        # (B,) rooms given back so far
     rolled_back: torch.Tensor       # (B,) rooms rolled back so far
+    forced: list                    # per row, the tokens of its last room still to write (`rules/last_room.py`)
     tried: list                     # per row, the points (room serials) gone back to before
     best_kept: list                 # per row, the score of the best plan it had before giving back
 
@@ -141,14 +172,15 @@ class RetryMemory:
     def fresh(cls, B: int, config: DecoderConfig, device) -> "RetryMemory":
         full = lambda v: torch.full((B,), v, dtype=torch.long, device=device)
         flags = lambda *s: torch.zeros(B, *s, dtype=torch.bool, device=device)
-        return cls(flags(N, N), flags(T), flags(T), flags(), flags(), full(config.max_retries),
-                   full(config.backtrack), full(0), full(0), [set() for _ in range(B)], [(-1, -1)] * B)
+        return cls(flags(N, N), flags(T), flags(T), torch.zeros(B, T, dtype=torch.long, device=device), flags(), flags(), full(config.max_retries),
+                   full(config.backtrack), full(0), full(0), [[] for _ in range(B)], [set() for _ in range(B)], [(-1, -1, -1)] * B)
 
 
 @dataclass
 class DecodeState:
     tables: Tables
     free: torch.Tensor              # (B, y, x)
+    outside: torch.Tensor           # (B, y, x) cells outside the boundary
     area: torch.Tensor              # (B,) the boundary's cells
     counts: torch.Tensor            # (B, T) closed rooms per type (kept rooms included)
     n_rooms: torch.Tensor           # (B,) rooms in the sequence
@@ -165,6 +197,7 @@ class DecodeState:
         B = len(boundaries)
         tables = tables or Tables.build(config, device)
         free = torch.from_numpy(np.stack([boundary_cells(b) for b in boundaries])).to(device)
+        outside = ~free
         area = free.flatten(1).sum(1)
         counts = torch.zeros(B, T, dtype=torch.long, device=device)
         n_rooms = torch.zeros(B, dtype=torch.long, device=device)
@@ -173,7 +206,7 @@ class DecodeState:
                 free[r] &= ~torch.from_numpy(boundary_cells(polygon)).to(device)
                 counts[r, int(t)] += 1
             n_rooms[r] = len(rooms or ())
-        return cls(tables, free, area, counts, n_rooms, torch.zeros(B, dtype=torch.bool, device=device),
+        return cls(tables, free, outside, area, counts, n_rooms, torch.zeros(B, dtype=torch.bool, device=device),
                    [[] for _ in range(B)], RoomPath.empty(B, device), RetryMemory.fresh(B, config, device))
 
     @property
@@ -183,7 +216,7 @@ class DecodeState:
     def replace_rows(self, rows: torch.Tensor, fresh: "DecodeState") -> None:
         """Start `rows` over as the rows of `fresh` (new prompts under the same configuration): a
         decoder that keeps its batch full hands a finished row's place to the next prompt."""
-        for name in ("free", "area", "counts", "n_rooms", "done"):
+        for name in ("free", "outside", "area", "counts", "n_rooms", "done"):
             getattr(self, name)[rows] = getattr(fresh, name)
         for i, r in enumerate(rows.tolist()):
             self.history[r] = fresh.history[i]

@@ -31,8 +31,8 @@ class PlanState:
                                   torch.zeros(B, dtype=torch.bool, device=dev), {})
         return self.step
 
-    def allowed(self, remaining: torch.Tensor, wants_end: torch.Tensor | None = None):
-        self.step = step_masks(self.state, self.memo, remaining, wants_end)
+    def allowed(self, remaining: torch.Tensor, top: torch.Tensor | None = None):
+        self.step = step_masks(self.state, self.memo, remaining, top)
         return self.step.ok, self.step.stuck
 
     def update(self, tok: torch.Tensor) -> None:
@@ -47,8 +47,8 @@ class PlanState:
     def score(self, r: int) -> tuple[int, int]:
         return backtrack.score(self.state, self._step(), r)
 
-    def between_rooms(self, rows: torch.Tensor, remaining: torch.Tensor) -> torch.Tensor:
-        return between_rooms(self.state, self.memo, rows, remaining)
+    def between_rooms(self, rows: torch.Tensor, remaining: torch.Tensor, top: torch.Tensor | None = None) -> torch.Tensor:
+        return between_rooms(self.state, self.memo, rows, remaining, top)
 
     @property
     def closable(self) -> torch.Tensor:

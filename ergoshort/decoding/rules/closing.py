@@ -3,8 +3,9 @@
 A room may close at an even vertex count of at least 4 standing at the first vertex's x, when
 the closing edge (down to the first vertex) crosses no visited point and no taken cell, its
 interior (winding number != 0) is all free (so it contains no earlier room), it is at least its
-type's minimum area and holds a square of its minimum width, and it leaves a place for every
-room the programme (and, with `reserve`, the required rooms) still needs.
+type's minimum area and holds a square of its minimum width, a room of a type that lies on the
+outline shares a wall with it (`plausible.on_outline`), and it leaves a place for every room the
+programme (and, with `reserve`, the required rooms) still needs.
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import torch
 from ..grid import between, holds_squares
 from ..state import DecodeState
 from .capacity import Memo, leaves_room_for_missing
+from .plausible import on_outline
 
 
 def closing_interior(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
@@ -45,6 +47,9 @@ def close_check(state: DecodeState, memo: Memo, rows: torch.Tensor) -> tuple[tor
     if ok.any():
         sel = ok.nonzero().squeeze(1)
         ok[sel] = holds_squares(interior[sel], state.tables.min_width[t[sel]])
+    if ok.any():
+        sel = ok.nonzero().squeeze(1)
+        ok[sel] = on_outline(state, rows[sel], interior[sel])
     if len(state.tables.group_min) and ok.any():
         sel = ok.nonzero().squeeze(1)
         ok[sel] = leaves_room_for_missing(state, memo, rows[sel], interior[sel])

@@ -1,0 +1,77 @@
+"""Plausible-programme rules (`ergoshort.plausible`, learned from the training split).
+
+- Counts: a type at the count that real plans of the row's boundary area reach is used up.
+- On the outline: a room of a type that lies on the outline (the balcony) closes only where it
+  shares a wall with it.
+- Not the fallback: a rare type (storage, entrance, ...) comes next only where the model chose it
+  or nothing else fits.
+- A stuck room keeps its type where the plan lacks it (`backtrack.rollback` asks): a stuck living
+  room is retried as a living room, elsewhere, not turned into what fits.
+(That every plan has its always-there rooms is the capacity rules' required groups, which
+`state.Tables` extends with them.)
+A user's programme wins over all of these for the types it names.
+"""
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+from ... import tokens as tk
+from ...plan import METRES_PER_UNIT
+from ..state import DecodeState
+from .capacity import lacking_types
+from .preferences import prefer
+
+
+def count_limits(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
+    """(n, types): per row the most rooms of each type a plan of its boundary's area has."""
+    t = state.tables
+    band = torch.bucketize(state.area[rows].double() * METRES_PER_UNIT ** 2, t.band_edges_m2, right=True)
+    return t.band_max[band]
+
+
+def plausible_types(state: DecodeState, rows: torch.Tensor, counts: torch.Tensor, fits: torch.Tensor,
+                    top: torch.Tensor | None) -> torch.Tensor:
+    """Of the types that may come next in `rows` (n, types), with the plan's room counts `counts`:
+    those below their count limit; rare ones only where the model's top token `top` (n,) chose
+    them or no other fits."""
+    fits = fits & (counts < count_limits(state, rows))
+    chosen = torch.zeros_like(fits)
+    if top is not None:
+        is_type = tk.is_room_type(top)
+        chosen[is_type.nonzero().squeeze(1), (top[is_type] - tk.ROOM_BASE)] = True
+    return prefer(fits, ~state.tables.rare[None] | chosen)
+
+
+def on_outline(state: DecodeState, rows: torch.Tensor, interior: torch.Tensor) -> torch.Tensor:
+    """(n,) rows about to close a room of `interior` (n, y, x): true unless its type lies on the
+    outline and no cell of it borders a cell outside the boundary."""
+    needs = state.tables.outside[state.path.room_type[rows]]
+    ok = torch.ones(len(rows), dtype=torch.bool, device=interior.device)
+    if needs.any():
+        sel = needs.nonzero().squeeze(1)
+        ok[sel] = borders(interior[sel], state.outside[rows[sel]])
+    return ok
+
+
+def borders(cells: torch.Tensor, outside: torch.Tensor) -> torch.Tensor:
+    """(n,) some cell of `cells` (n, y, x) has a side on a cell of `outside` or on the grid's edge.
+
+    >>> c = torch.zeros(1, 4, 4, dtype=torch.bool); c[0, 1, 1] = True
+    >>> o = torch.zeros(1, 4, 4, dtype=torch.bool)
+    >>> borders(c, o).item(), borders(c, o | (torch.arange(4) == 2)[None, None]).item()
+    (False, True)
+    """
+    o = F.pad(outside.to(torch.uint8), (1, 1, 1, 1), value=1).bool()
+    near = o[:, 1:-1, :-2] | o[:, 1:-1, 2:] | o[:, :-2, 1:-1] | o[:, 2:, 1:-1]
+    return (cells & near).flatten(1).any(1)
+
+
+def keeps_type(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
+    """(n,) the room being written in `rows` is of a type the plan lacks (an always-there or a
+    required room): a retry keeps its type. False everywhere with `plausible` off."""
+    if not state.tables.config.plausible:
+        return torch.zeros(len(rows), dtype=torch.bool, device=state.free.device)
+    t = state.tables
+    lacking = lacking_types(state.counts[rows], t) | (t.always[None] & (state.counts[rows] == 0))
+    return lacking[torch.arange(len(rows), device=lacking.device), state.path.room_type[rows]]

@@ -1,0 +1,164 @@
+"""The plausible programme: learned from plans, checked on plans (Table 1's rows), and kept by the
+constrained decoder as rules of their own (counts, the outline, the retry's type, rare types, the
+last region) on hand-built states."""
+import numpy as np
+import torch
+
+from ergoshort import tokens as tk
+from ergoshort.decoding import PlanState, backtrack
+from ergoshort.decoding.rules import closing, last_room, plausible as rules
+from ergoshort.decoding.rules.capacity import Memo
+from ergoshort.metrics import evaluate, format_table
+from ergoshort.plan import FloorPlan, FrontDoor, Room, RoomType
+from ergoshort.plausible import PlausibleProgramme, describe, learn_plausible, problems
+from ergoshort.room_sizes import RoomSizes
+from synthetic import rect
+
+T = len(RoomType)
+LOOSE = RoomSizes([4] * T, [2] * T, "test")
+LEFT = torch.tensor([300])
+ROW = torch.tensor([0])
+BOX = rect(0, 0, 100, 100)
+
+
+def limits(maximum=None, always=(RoomType.LIVING,), outside=(RoomType.BALCONY,), rare=(RoomType.STORAGE,)):
+    flags = lambda ts: tuple(t in ts for t in RoomType)
+    cap = [9] * T
+    for t, n in (maximum or {}).items():
+        cap[t] = n
+    return PlausibleProgramme((), (tuple(cap),), flags(always), flags(outside), flags(rare), "test")
+
+
+def written(tokens, learned=None, **settings):
+    s = PlanState([BOX], "cpu", LOOSE, plausible_programme=learned or limits(), **settings)
+    for t in tokens:
+        ok, _ = s.allowed(LEFT)
+        assert ok[0, t], f"{tk.token_name(t)} was not allowed"
+        s.update(torch.tensor([t]))
+    return s
+
+
+def room(t, *xy):
+    return [tk.room_token(t)] + [tk.coord_token(v) for v in xy]
+
+
+def plan_of(*rooms, boundary=BOX):
+    return FloorPlan(tuple(boundary), FrontDoor((0, 0), (10, 0)), tuple(Room(RoomType(t), tuple(p)) for t, p in rooms))
+
+
+def test_a_plan_is_implausible_for_each_check_it_breaks_and_says_which():
+    inside_balcony = (RoomType.BALCONY, rect(40, 40, 60, 60))
+    baths = [(RoomType.BATHROOM, rect(0, 10 * i, 10, 10 * i + 10)) for i in range(3)]
+    found = problems(plan_of(inside_balcony, *baths), limits({RoomType.BATHROOM: 2}))
+    assert found == {"always": ["no living room"], "outside": ["balcony 0 has no outside wall"],
+                     "counts": ["bathroom x3 (at most 2 at this size)"]}
+    ok = problems(plan_of((RoomType.LIVING, rect(0, 0, 50, 100)), (RoomType.BALCONY, rect(50, 0, 100, 10))), limits())
+    assert describe(ok) == "yes" and describe(found).startswith("no (no living room; balcony 0")
+
+
+def test_the_programme_is_learned_from_plans_by_size():
+    small = [plan_of((RoomType.LIVING, rect(0, 0, 50, 100)), (RoomType.BATHROOM, rect(50, 0, 100, 50)),
+                     (RoomType.BALCONY, rect(50, 50, 100, 100)), boundary=BOX)] * 50
+    big_box = rect(0, 0, 200, 100)
+    big = [plan_of((RoomType.LIVING, rect(0, 0, 100, 100)), (RoomType.BATHROOM, rect(100, 0, 150, 50)),
+                   (RoomType.BATHROOM, rect(150, 0, 200, 50)), (RoomType.STORAGE, rect(100, 50, 120, 70)),
+                   boundary=big_box)] * 2 + \
+          [plan_of((RoomType.LIVING, rect(0, 0, 100, 100)), (RoomType.BATHROOM, rect(100, 0, 150, 50)),
+                   (RoomType.BATHROOM, rect(150, 0, 200, 50)), boundary=big_box)] * 48
+    learned = learn_plausible(small + big, bands=2, percentile=99, progress=False)
+    assert learned.maximum_for(50.0)[RoomType.BATHROOM] == 1 and learned.maximum_for(150.0)[RoomType.BATHROOM] == 2
+    assert learned.always[RoomType.LIVING] and learned.always[RoomType.BATHROOM] and not learned.always[RoomType.BALCONY]
+    assert learned.rare[RoomType.STORAGE] and not learned.rare[RoomType.LIVING]
+    assert learned.outside[RoomType.BALCONY] and not learned.outside[RoomType.STORAGE]   # storage lies inside
+    assert PlausibleProgramme.from_dict(learned.to_dict()) == learned
+
+
+def test_table_1_counts_plausible_plans_and_small_rooms():
+    good = plan_of((RoomType.LIVING, rect(0, 0, 50, 100)), (RoomType.KITCHEN, rect(50, 0, 100, 50)),
+                   (RoomType.BATHROOM, rect(50, 50, 100, 90)), (RoomType.SECOND, rect(50, 90, 100, 100)))
+    bad = plan_of((RoomType.KITCHEN, rect(0, 0, 100, 99)), (RoomType.STORAGE, rect(0, 99, 10, 100)))
+    t = evaluate([good, bad])
+    assert t.plausible_pct == 50.0 and t.living_room_pct == 50.0 and t.plausible_always_pct == 50.0
+    assert t.small_rooms_pct == 100 / 6                       # the 10 x 1 storage: 0.05 m2
+    assert "Plausible programme [%]" in format_table({"x": t}) and "Rooms under 1 m²" in format_table({"x": t})
+
+
+def test_a_balcony_closes_only_where_it_shares_a_wall_with_the_outline():
+    inside = written(room(RoomType.BALCONY, 40, 40, 60, 40, 60, 60, 40, 60))
+    assert closing.close_check(inside.state, Memo(), ROW)[0].tolist() == [False]
+    at_wall = written(room(RoomType.BALCONY, 40, 0, 60, 0, 60, 20, 40, 20))
+    assert closing.close_check(at_wall.state, Memo(), ROW)[0].tolist() == [True]
+    off = written(room(RoomType.BALCONY, 40, 40, 60, 40, 60, 60, 40, 60), plausible=False)
+    assert closing.close_check(off.state, Memo(), ROW)[0].tolist() == [True]
+
+
+def test_a_stuck_living_room_is_retried_as_a_living_room_not_turned_into_a_bathroom():
+    s = written(room(RoomType.LIVING, 10, 10, 30, 10))
+    s.rollback(ROW)
+    assert not s.state.retry.banned[0, RoomType.LIVING] and s.state.retry.forbidden[0, 10, 10]
+    ok = s.between_rooms(ROW, LEFT, torch.tensor([tk.room_token(RoomType.LIVING)]))
+    assert ok[0, tk.room_token(RoomType.LIVING)]
+    for _ in range(backtrack.KEEP_TRIES):                      # kept a few times, then another type
+        s.update(torch.tensor([tk.room_token(RoomType.LIVING)]))
+        s.update(torch.tensor([tk.coord_token(70)]))
+        s.update(torch.tensor([tk.coord_token(70)]))
+        s.rollback(ROW)
+    assert s.state.retry.banned[0, RoomType.LIVING]
+    second = written(room(RoomType.SECOND, 0, 0, 50, 0, 50, 50, 0, 50) + room(RoomType.SECOND, 60, 60, 80, 60))
+    second.rollback(ROW)
+    assert second.state.retry.banned[0, RoomType.SECOND]      # the plan has one: another type may come
+
+
+def test_a_type_at_its_count_limit_is_used_up_unless_the_users_programme_says_otherwise():
+    baths = room(RoomType.BATHROOM, 0, 0, 20, 0, 20, 20, 0, 20) + room(RoomType.BATHROOM, 20, 0, 40, 0, 40, 20, 20, 20)
+    capped = written(baths, limits({RoomType.BATHROOM: 2}))
+    ok, _ = capped.allowed(LEFT)
+    assert not ok[0, tk.room_token(RoomType.BATHROOM)] and ok[0, tk.room_token(RoomType.KITCHEN)]
+    mine = written(baths, limits({RoomType.BATHROOM: 2}), programme="bathroom>=3")
+    assert mine.allowed(LEFT)[0][0, tk.room_token(RoomType.BATHROOM)]
+
+
+def test_a_rare_type_comes_only_where_the_model_chose_it():
+    s = written(room(RoomType.LIVING, 0, 0, 50, 0, 50, 100, 0, 100))
+    storage = tk.room_token(RoomType.STORAGE)
+    assert not s.allowed(LEFT, torch.tensor([tk.room_token(RoomType.KITCHEN)]))[0][0, storage]
+    assert s.allowed(LEFT, torch.tensor([storage]))[0][0, storage]
+
+
+def test_the_last_region_becomes_the_last_room():
+    rooms = room(RoomType.KITCHEN, 0, 0, 100, 0, 100, 40, 0, 40) + room(RoomType.BATHROOM, 50, 40, 100, 40, 100, 100, 50, 100)
+    s = written(rooms)
+    ok, _ = s.allowed(LEFT)
+    eos = torch.tensor([tk.EOS])
+    logits = torch.zeros(1, tk.VOCAB_SIZE)
+    tok = backtrack.last_rooms(s.state, s.step, eos, logits, LEFT)
+    assert int(tok[0]) == tk.room_token(RoomType.LIVING)      # the lacking always-there type
+    while int(tok[0]) != tk.EOS:
+        s.update(tok)
+        ok, stuck = s.allowed(LEFT)
+        backtrack.force_last_rooms(s.state, s.step)
+        assert s.step.ok[0].sum() == 1 and not s.step.stuck[0]
+        tok = s.step.ok[0].nonzero()[0]
+    assert s.closable[0]
+    s.update(tok)
+    assert not s.state.free.any() and int(s.state.counts[0, RoomType.LIVING]) == 1
+
+
+def test_a_last_region_no_room_can_take_is_left_and_the_plan_ends():
+    only_a_kitchen = limits({t: int(t == RoomType.KITCHEN) for t in RoomType}, always=())
+    s = written(room(RoomType.KITCHEN, 0, 0, 100, 0, 100, 60, 0, 60), only_a_kitchen)
+    s.allowed(LEFT)
+    tok = backtrack.last_rooms(s.state, s.step, torch.tensor([tk.EOS]), torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    assert int(tok[0]) == tk.EOS and not s.state.retry.forced[0]
+
+
+def test_region_outlines_are_written_as_the_grammar_writes_rooms():
+    f = np.zeros((8, 8), bool)
+    f[2:6, 1:7] = True
+    assert last_room.region_outline(f) == [(1, 2), (7, 2), (7, 6), (1, 6)]
+    f[3:5, 3:5] = False                                         # a hole: no outline
+    assert last_room.region_outline(f) is None
+    middle = torch.from_numpy(np.pad(np.ones((2, 2), bool), 1))[None]
+    nothing_outside = torch.zeros(1, 4, 4, dtype=torch.bool)
+    assert not rules.borders(middle, nothing_outside).item() and rules.borders(middle, ~middle).item()
+    assert rules.borders(torch.ones(1, 2, 2, dtype=torch.bool), torch.zeros(1, 2, 2, dtype=torch.bool)).item()
