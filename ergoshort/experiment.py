@@ -23,9 +23,10 @@ def prompts_key(prompts: Sequence[FloorPlan]) -> str:
 
 def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "greedy",
               cache: Path | None = None, batch_size: int = 64, progress: bool = True,
-              samples: int = 1) -> list[Generated]:
+              samples: int = 1, **settings) -> list[Generated]:
     """Generated records for the prompts, from `build/generated` when the same model file and
-    prompts were already decoded. `samples` > 1: best of N constrained samples."""
+    prompts were already decoded. `samples` > 1: best of N constrained samples. `settings`:
+    decoder settings (`DecoderConfig` fields) over the decoding's own."""
     from .generate import generate, write_generated
     from .model import load_model, resolve
     folder = resolve(model_name)
@@ -34,7 +35,7 @@ def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "gr
     how = f"best{samples}" if samples > 1 else decoding
     if samples > 1 or decoding.startswith("constrained"):
         # the decoder's settings and rule set: a changed decoder does not reuse older files
-        how += "-" + decoder_config(decoding, samples).cache_key()
+        how += "-" + decoder_config(decoding, samples, **settings).cache_key()
     tag = f"{Path(str(model_name)).name}_{how}_{len(prompts)}_{prompts_key(prompts)}_{int(weights.st_mtime)}"
     cache = cache or paths.BUILD / "generated"
     path = cache / f"{tag}.jsonl"
@@ -45,13 +46,13 @@ def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "gr
         stale = [i for i, r in enumerate(recs) if r.code == "missing_eos" and not r.ids]
         if stale and samples == 1 and decoding in ("greedy", "constrained"):
             again = generate(load_model(model_name), [prompts[i] for i in stale], decoding=decoding,
-                             batch_size=batch_size, progress=progress)
+                             batch_size=batch_size, progress=progress, **settings)
             for i, r in zip(stale, again):
                 recs[i] = r
             write_generated(path, recs)
         return recs
     recs = generate(load_model(model_name), prompts, decoding=decoding, batch_size=batch_size, progress=progress,
-                    samples=samples)
+                    samples=samples, **settings)
     write_generated(path, recs)
     return recs
 

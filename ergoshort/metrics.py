@@ -235,11 +235,15 @@ EXTRA_ROWS = [("no_narrow_pct", "No narrow spaces [%]"), ("required_rooms_pct", 
 
 
 def format_table(tables: dict[str, Table], fmt: str = "text") -> str:
-    """Metric rows x one column per named table (text or Markdown)."""
+    """Metric rows x one column per named table (text or Markdown); a row beside the paper's
+    that no table has (read from a results file older than the row) is left out."""
     names = list(tables)
     head = ["Metric"] + names
     body = []
-    for key, label in ROWS + EXTRA_ROWS + [("plans", "Plans"), ("no_cost_plans", "Plans with no cost")]:
+    missing = lambda key: all(isinstance(getattr(t, key), float) and math.isnan(getattr(t, key))  # noqa: E731
+                              for t in tables.values())
+    extra = [(k, label) for k, label in EXTRA_ROWS if not missing(k)]   # a row no column measured
+    for key, label in ROWS + extra + [("plans", "Plans"), ("no_cost_plans", "Plans with no cost")]:
         vals = []
         for n in names:
             v = getattr(tables[n], key)

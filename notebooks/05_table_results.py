@@ -18,7 +18,8 @@
 # the rules of `ergoshort.decoding`: rooms inside the boundary, never over an earlier room,
 # simple, of a plausible size) and best of N (N constrained samples per prompt, the valid plan
 # covering most of the boundary kept, ties to the lower ergonomic cost). Two usability checks
-# sit below the paper's six rows: no narrow spaces and the required rooms.
+# sit below the paper's six rows: no narrow spaces and the required rooms; and whether plans are
+# apartments: the plausible programme learned from the training split, and rooms under 1 m2.
 #
 # `protocol = "paper"` computes every column as the paper's evaluation code does (sequences cut
 # off at the context length parsed as far as they go, its kitchen and bathroom assignment), with
@@ -34,6 +35,7 @@ constrained_prompts: int = 0  # prompts for the constrained columns, 0 for the s
 best_of: int = 8  # N of best of N, 0 to leave it out
 best_of_prompts: int = 1000  # prompts for the best-of-N columns, 0 for the same as constrained; N draws each
 protocol: str = "paper"  # paper: computed as the paper's evaluation code does; strict: as its text states
+before_after_prompts: int = 300  # prompts of the figure of plans before and after the plausible programme
 
 # %%
 import json
@@ -85,3 +87,38 @@ note = (f"\n\n{len(test)} RPLAN test prompts (ground-truth boundary + front door
 atomic_write_text(FIG / "table_results.md", [md + note])
 write_table_json(FIG / "table_results.json", tables)
 atomic_write_text(FIG / "table_results_paired.json", [json.dumps(paired_all, indent=2) + "\n"])
+
+# %% [markdown]
+# Valid is not yet plausible. The decoder's rules before the plausible programme (rule set 8,
+# `plausible=False, last_region=False`) and now, on the same prompts: the plans of rule set 8
+# that break the learned programme (`ergoshort.plausible`: no living room, a balcony inside the
+# flat, too many rooms of a type for the plan's size), each beside the plan the decoder writes
+# now. The titles are each plan's plausibility check.
+
+# %%
+import textwrap
+
+import matplotlib.pyplot as plt
+
+from ergoshort.draw import add_legend, draw_plan, save_figure
+from ergoshort.plausible import PlausibleProgramme, describe, problems
+
+learned = PlausibleProgramme.load()
+head = test[:before_after_prompts] if before_after_prompts else test
+before = as_plans(generated("ce", head, "constrained", progress=not smoke, plausible=False, last_region=False), protocol)
+after = as_plans(generated("ce", head, "constrained", progress=not smoke), protocol)
+said = lambda p: describe(problems(p, learned)) if p is not None else "unparsable"  # noqa: E731
+changed = [i for i, (b, a) in enumerate(zip(before, after)) if b is not None and said(b) != "yes"][:4]
+print(f"rule set 8: {sum(b is not None and said(b) != 'yes' for b in before)} of {len(head)} plans implausible; "
+      f"now: {sum(a is not None and said(a) != 'yes' for a in after)}")
+fig, axes = plt.subplots(2, max(len(changed), 1), figsize=(3.2 * max(len(changed), 1), 7.4), squeeze=False)
+for ax in axes.flat:
+    ax.axis("off")
+for c, i in enumerate(changed):
+    for r, (plans, label) in enumerate(((before, "rule set 8"), (after, "now"))):
+        title = textwrap.fill(f"{head[i].id}, {label}: plausible {said(plans[i])}", 44)
+        draw_plan(plans[i], axes[r, c], title=title)
+        axes[r, c].title.set_fontsize(7)
+add_legend(fig, [p for i in changed for p in (before[i], after[i]) if p is not None], bottom=0.06)
+save_figure(fig, FIG / "figure_plausible_before_after.png")
+plt.show()

@@ -68,7 +68,8 @@ def last_room_tokens(state: DecodeState, r: int, free: torch.Tensor, logits: tor
                      counts: torch.Tensor, remaining: int) -> list[int] | None:
     """Row r's last room over its `free` cells (y, x), as tokens (its type, its vertices, EOS),
     with the room counts `counts` (T,) it has and `logits` (V,) the model's scores now; None where
-    no type takes the region, it has a narrow space, or the context cannot hold it."""
+    no type takes the region, the context cannot hold it, or it has a narrow space and the room
+    would be none the plan lacks."""
     t = state.tables
     cells = largest_region(free.cpu().numpy())
     free = torch.from_numpy(cells).to(free.device)
@@ -83,11 +84,12 @@ def last_room_tokens(state: DecodeState, r: int, free: torch.Tensor, logits: tor
     if not ok.any():
         return None
     outline = region_outline(cells)
-    if outline is None or len(outline) > t.config.max_vertices or 2 * len(outline) + 2 > remaining \
-            or narrow_spaces(outline):
+    if outline is None or len(outline) > t.config.max_vertices or 2 * len(outline) + 2 > remaining:
         return None
-    lacking = lacking_types(counts[None], t)[0]
+    needed = (t.always & (counts == 0)) | lacking_types(counts[None], t)[0]
     score = logits[tk.ROOM_BASE:tk.COORD_BASE].float().clone()
-    score += 1e4 * (t.always & (counts == 0)) + 1e3 * lacking
+    score += 1e4 * (t.always & (counts == 0)) + 1e3 * needed
     kind = int(score.masked_fill(~ok, float("-inf")).argmax())
+    if narrow_spaces(outline) and not bool(needed[kind]):
+        return None                 # a narrow space is taken only for a room the plan needs
     return [tk.ROOM_BASE + kind] + [tk.COORD_BASE + c for v in outline for c in v] + [tk.EOS]
