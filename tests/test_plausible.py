@@ -162,3 +162,13 @@ def test_region_outlines_are_written_as_the_grammar_writes_rooms():
     nothing_outside = torch.zeros(1, 4, 4, dtype=torch.bool)
     assert not rules.borders(middle, nothing_outside).item() and rules.borders(middle, ~middle).item()
     assert rules.borders(torch.ones(1, 2, 2, dtype=torch.bool), torch.zeros(1, 2, 2, dtype=torch.bool)).item()
+
+
+def test_best_of_n_keeps_a_plausible_draw_over_an_implausible_one_that_covers_more():
+    from ergoshort.decoding.best_of import select_best
+    from ergoshort.plan import Generated
+    covers_all = plan_of((RoomType.KITCHEN, rect(0, 0, 100, 50)), (RoomType.BATHROOM, rect(0, 50, 100, 100)))
+    with_living = plan_of((RoomType.LIVING, rect(0, 0, 100, 50)), (RoomType.BATHROOM, rect(0, 50, 100, 90)))
+    draws = [Generated("p", covers_all), Generated("p", with_living)]
+    assert select_best(draws).plan == with_living           # the shipped programme: a living room always
+    assert select_best(draws[:1]).plan == covers_all

@@ -17,14 +17,16 @@ def meets(plan: FloorPlan, programme: Programme) -> bool:
 def select_best(records: Sequence[Generated], rule: str = "coverage-then-ergonomic",
                 programme: Programme | None = None) -> Generated:
     """One plan from several drawn for the same prompt: among the valid ones (with a programme,
-    the valid ones that meet it, if any do), the largest covered share of the boundary, ties
-    (within 1e-9) broken by the lower ergonomic cost (a plan with no cost counts as costlier than
-    any with one), then by draw order. With no valid plan, the first parsed one, else the first
+    the valid ones that meet it, if any do; then the plausible ones, `ergoshort.plausible`, if
+    any are), the largest covered share of the boundary, ties (within 1e-9) broken by the lower
+    ergonomic cost (a plan with no cost counts as costlier than any with one), then by draw
+    order. With no valid plan, the first parsed one, else the first
     record."""
     if rule not in SELECTIONS:
         raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {rule!r}")
     from ..ergonomics import ergonomic_costs
     from ..metrics import plan_geometry
+    from ..plausible import PlausibleProgramme, problems
     parsed = [(i, r.plan) for i, r in enumerate(records) if r.plan is not None]
     if not parsed:
         return records[0]
@@ -34,6 +36,8 @@ def select_best(records: Sequence[Generated], rule: str = "coverage-then-ergonom
         return records[parsed[0][0]]
     if programme:
         valid = [v for v in valid if meets(v[1], programme)] or valid
+    learned = PlausibleProgramme.load()
+    valid = [v for v in valid if not any(problems(v[1], learned).values())] or valid
     costs = ergonomic_costs([p for _, p, _ in valid])
     key = lambda k: (-round(valid[k][2].coverage, 9), math.inf if math.isnan(costs[k].total) else costs[k].total, k)
     best = min(range(len(valid)), key=key)
