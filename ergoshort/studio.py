@@ -6,6 +6,7 @@ and regenerate the rest, export. `Studio` holds the logic (usable without widget
 from __future__ import annotations
 
 import math
+import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -117,7 +118,9 @@ class Studio:
         else:
             e = explain(self.plan)
             draw_explanation(self.plan, ax, title=self.prompt.id, explanation=e)
-            rows = [f"{k:>17}: {_fmt(v)}" for k, v in self.checks().items() if k != "parsed"]
+            # a long check (`plausible: no (...)`) wraps under itself rather than off the panel
+            rows = [textwrap.fill(f"{k:>17}: {_fmt(v)}", 60, subsequent_indent=" " * 19)
+                    for k, v in self.checks().items() if k != "parsed"]
             rows += ["", "explanation"] + e.lines()[1:]
             side.text(0, 1, "\n".join(rows), va="top", fontsize=7, family="monospace")
         add_legend(fig, [self.plan or self.prompt], bottom=0.08)
