@@ -5,7 +5,7 @@ import numpy as np
 import torch
 
 from ergoshort import tokens as tk
-from ergoshort.decoding import PlanState, backtrack
+from ergoshort.decoding import backtrack
 from ergoshort.decoding.rules import closing, last_room, plausible as rules
 from ergoshort.decoding.rules.capacity import Memo
 from ergoshort.metrics import evaluate, format_table
@@ -13,6 +13,7 @@ from ergoshort.plan import FloorPlan, FrontDoor, Room, RoomType
 from ergoshort.plausible import PlausibleProgramme, describe, learn_plausible, problems
 from ergoshort.room_sizes import RoomSizes
 from synthetic import rect
+from test_decoding_rules import room, written as rule_set_8_written
 
 T = len(RoomType)
 LOOSE = RoomSizes([4] * T, [2] * T, "test")
@@ -30,16 +31,9 @@ def limits(maximum=None, always=(RoomType.LIVING,), outside=(RoomType.BALCONY,),
 
 
 def written(tokens, learned=None, **settings):
-    s = PlanState([BOX], "cpu", LOOSE, plausible_programme=learned or limits(), **settings)
-    for t in tokens:
-        ok, _ = s.allowed(LEFT)
-        assert ok[0, t], f"{tk.token_name(t)} was not allowed"
-        s.update(torch.tensor([t]))
-    return s
-
-
-def room(t, *xy):
-    return [tk.room_token(t)] + [tk.coord_token(v) for v in xy]
+    """`test_decoding_rules.written` with the plausible rules on, under `learned` limits."""
+    return rule_set_8_written(tokens, LOOSE, BOX, **{"plausible": True, "last_region": True,
+                                                     "plausible_programme": learned or limits(), **settings})
 
 
 def plan_of(*rooms, boundary=BOX):
