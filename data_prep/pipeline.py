@@ -11,7 +11,7 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from ergoshort.plan import atomic_write_text
+from ergoshort.plan import atomic_write
 from .readers import Source, SourceError, open_source
 from .vectorize import Rejected, vectorise
 
@@ -110,8 +110,8 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
         splits[split_of(digest, seed)].append(json.dumps(plan, separators=(",", ":")) + "\n")
     out = Path(out)
     for name, lines in splits.items():
-        atomic_write_text(out / f"{name}.jsonl", lines)
-    atomic_write_text(out / "dropped.jsonl", drop_lines)
+        atomic_write(out / f"{name}.jsonl", lines)
+    atomic_write(out / "dropped.jsonl", drop_lines)
     kept = sum(len(v) for v in splits.values())
     kept_digests = Counter(d for _, d, p, _ in results if p is not None)
     manifest = {
@@ -124,7 +124,7 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
         "splits": {name: len(v) for name, v in splits.items()},
         "seconds": round(time.time() - t0, 1), "workers": workers,
     }
-    atomic_write_text(out / "manifest.json", [json.dumps(manifest, indent=2) + "\n"])
+    atomic_write(out / "manifest.json", [json.dumps(manifest, indent=2) + "\n"])
     return manifest
 
 

@@ -4,15 +4,21 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .guard import (UsageError, check_output, device, input_file, non_negative_int, positive_float, positive_int,
-                    probability, run_command, same_path, Parser)
+from .guard import (UsageError, bounded, check_output, device, input_file, non_negative_int, positive_float,
+                    positive_int, probability, run_command, same_path, seed, Parser)
+
+MAX_SAMPLES = 64          # best of N: beyond this, draws add cost and no plan worth the wait
+MAX_BATCH = 4096
+MAX_BACKTRACK = 256       # rooms given back; no plan holds a tenth of that
+MAX_PLANS_DRAWN = 1000    # plans in one figure
 
 
 def _draw_args(p):
     p.add_argument("plans", type=input_file, help="plans .jsonl")
     p.add_argument("--out", default="figures/plans.png", help="PNG/SVG path (no suffix: both)")
-    p.add_argument("--limit", type=positive_int, default=16)
-    p.add_argument("--cols", type=positive_int, default=4)
+    p.add_argument("--limit", type=bounded(int, 1, MAX_PLANS_DRAWN), default=16,
+                   help=f"plans drawn (1 to {MAX_PLANS_DRAWN})")
+    p.add_argument("--cols", type=bounded(int, 1, 50), default=4, help="columns (1 to 50)")
     p.add_argument("--labels", action="store_true")
     p.add_argument("--force", action="store_true", help="replace an existing figure")
 
@@ -20,10 +26,13 @@ def _draw_args(p):
 def _draw(a) -> int:
     from pathlib import Path
 
-    from .draw import draw_grid, save_figure, use_headless_backend
+    from .draw import draw_grid, figure_targets, save_figure, use_headless_backend
     from .plan import read_jsonl
-    out = Path(a.out)
-    for t in ([out] if out.suffix else [out.with_suffix(".png"), out.with_suffix(".svg")]):
+    try:
+        targets = figure_targets(a.out)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    for t in targets:
         check_output(t, a.force, inputs=[a.plans])
     use_headless_backend()
     errors: list[str] = []
@@ -38,7 +47,7 @@ def _draw(a) -> int:
 
 def _evaluate_args(p):
     p.add_argument("plans", nargs="+", type=input_file, help="one or more plans .jsonl (generated or ground truth)")
-    p.add_argument("--json", default=None, help="write the metrics as JSON here")
+    p.add_argument("--json", default=None, help="write the metrics as JSON here ('-': standard output)")
     p.add_argument("--force", action="store_true", help="replace an existing --json file")
     p.add_argument("--protocol", choices=("paper", "strict"), default="paper",
                    help="paper (default): Table 1 as the paper's evaluation code computes it, its two bugs fixed; "
@@ -49,23 +58,29 @@ def _evaluate(a) -> int:
     import json
 
     from .metrics import evaluate, format_table, load_for_evaluation
-    from .plan import atomic_write_text
-    if a.json:
+    from .plan import atomic_write
+    if a.json and a.json != "-":
         check_output(a.json, a.force, inputs=a.plans)
     tables = {}
     for path, label in zip(a.plans, _labels(a.plans)):
         problems: list[str] = []
         plans = load_for_evaluation(path, problems, a.protocol)
+        if not plans:
+            raise UsageError(f"{path}: holds no plans to evaluate")
         for p in problems[:10]:
             print(f"warning: {p} (counted as unparsable)", file=sys.stderr)
         if len(problems) > 10:
             print(f"warning: {len(problems) - 10} more malformed lines", file=sys.stderr)
         tables[label] = evaluate(plans, a.protocol)
+    data = next(iter(tables.values())).as_dict() if len(tables) == 1 else {k: t.as_dict() for k, t in tables.items()}
+    if a.json == "-":          # the JSON alone on standard output, the table on standard error
+        print(format_table(tables), f"(protocol: {a.protocol})", sep="\n", file=sys.stderr)
+        print(json.dumps(data, indent=2))
+        return 0
     print(format_table(tables))
     print(f"(protocol: {a.protocol})")
     if a.json:
-        data = next(iter(tables.values())).as_dict() if len(tables) == 1 else {k: t.as_dict() for k, t in tables.items()}
-        atomic_write_text(a.json, [json.dumps(data, indent=2) + "\n"])
+        atomic_write(a.json, [json.dumps(data, indent=2) + "\n"])
     return 0
 
 
@@ -89,7 +104,8 @@ def _labels(paths: list[str]) -> list[str]:
 
 def _demo_args(p):
     p.add_argument("--out", default=None, help="figure path (default build/demo/demo.png)")
-    p.add_argument("--n", type=positive_int, default=4, help="plans generated from nothing per model")
+    p.add_argument("--force", action="store_true", help="replace an existing --out figure")
+    p.add_argument("--n", type=bounded(int, 1, 64), default=4, help="plans generated from nothing per model (1 to 64)")
     p.add_argument("--eval-limit", type=positive_int, default=256,
                    help="real test prompts evaluated when RPLAN is available")
 
@@ -158,7 +174,8 @@ def _generate_args(p):
     p.add_argument("run", help="a shipped model name (ergo, ce), a run folder or a model folder")
     p.add_argument("--prompts", type=input_file, default=None,
                    help="plans .jsonl whose boundary + door start each sequence (omit for whole plans from nothing)")
-    p.add_argument("--n", type=positive_int, default=16, help="plans from nothing when there are no prompts")
+    p.add_argument("--n", type=bounded(int, 1, 100_000), default=16,
+                   help="plans from nothing when there are no prompts (1 to 100000)")
     p.add_argument("--out", required=True, help="generated plans .jsonl, written batch by batch")
     _decoding_args(p, "greedy", "greedy (the paper's protocol), sample, constrained (greedy under the validity masks) "
                                 "or constrained-sample", "generate")
@@ -171,17 +188,18 @@ DECODING_CHOICES = ["greedy", "sample", "constrained", "constrained-sample"]
 def _decoding_args(p, default: str, decoding_help: str, verb: str):
     """The decoding, sampling and output-safety arguments `generate` and `complete` share."""
     p.add_argument("--decoding", default=default, choices=DECODING_CHOICES, help=decoding_help)
-    p.add_argument("--samples", type=positive_int, default=1,
-                   help="best of N: draw N constrained samples per prompt and keep one (see --select)")
+    p.add_argument("--samples", type=bounded(int, 1, MAX_SAMPLES), default=1,
+                   help=f"best of N: draw N constrained samples per prompt and keep one (see --select; 1 to {MAX_SAMPLES})")
     p.add_argument("--select", default="coverage-then-ergonomic", choices=["coverage-then-ergonomic"],
                    help="best-of-N rule: the valid plan with the largest covered share, ties to the lower ergonomic cost")
     p.add_argument("--programme", type=_programme, default=None, metavar="TYPE=N,TYPE>=N,TYPE<=N",
                    help="room counts the constrained decoder enforces for the whole plan, e.g. "
                         "'bathroom=2,second>=2,balcony<=1' (types: living master kitchen bathroom dining child study "
                         "second guest balcony entrance storage wall_in)")
-    p.add_argument("--programme-draws", type=non_negative_int, default=8,
+    p.add_argument("--programme-draws", type=bounded(int, 0, MAX_SAMPLES), default=8,
                    help="samples drawn again for a prompt whose plan ended short of the programme; a prompt whose "
-                        "draws all fall short gets a programme_unmet record, never a plan that breaks it")
+                        "draws all fall short gets a programme_unmet record, never a plan that breaks it "
+                        f"(0 to {MAX_SAMPLES})")
     p.add_argument("--reserve", action=argparse.BooleanOptionalAction, default=None,
                    help="constrained decodings: a room may not take the last place where a kitchen, a bathroom or a "
                         "sleeping room the plan lacks would fit (default: on for best of N, off otherwise; "
@@ -190,15 +208,16 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
                    help="constrained decodings: while the plan lacks a kitchen, a bathroom or a sleeping room and "
                         "one fits, the next room is one of them or the living room (default: on for best of N, "
                         "off otherwise; docs/decoding.md)")
-    p.add_argument("--backtrack", type=non_negative_int, default=None, metavar="N",
+    p.add_argument("--backtrack", type=bounded(int, 0, MAX_BACKTRACK), default=None, metavar="N",
                    help="constrained decodings: a plan that would end lacking a kitchen, a bathroom or a sleeping "
                         "room gives up to N of its last rooms back and writes the lacking ones first (default: 24; "
-                        "best of N: 0; docs/decoding.md)")
-    p.add_argument("--batch-size", type=positive_int, default=64)
-    p.add_argument("--temperature", type=positive_float, default=None,
-                   help="sampling temperature (default 1.0; best of N: 0.7, which covers more, docs/decoding.md)")
+                        f"best of N: 0; at most {MAX_BACKTRACK}; docs/decoding.md)")
+    p.add_argument("--batch-size", type=bounded(int, 1, MAX_BATCH), default=64, help=f"prompts a batch (1 to {MAX_BATCH})")
+    p.add_argument("--temperature", type=bounded(float, 0, 100, low_open=True), default=None,
+                   help="sampling temperature, above 0 and at most 100 (default 1.0; best of N: 0.7, which covers "
+                        "more, docs/decoding.md)")
     p.add_argument("--top-p", type=probability, default=0.9)
-    p.add_argument("--seed", type=non_negative_int, default=0)
+    p.add_argument("--seed", type=seed, default=0, help="0 to 2^32 - 1")
     p.add_argument("--device", type=device, default=None, help="cpu, cuda, cuda:N (default: cuda if present)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--resume", action="store_true", help=f"keep the plans already in --out and {verb} the rest")
@@ -246,31 +265,22 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
     """Generate batch by batch into a.out (appending on --resume), with the CLI's progress and summary."""
     import torch
 
-    from .generate import append_records, iter_generate, written_ids
-    from .model import load_model
+    from . import outfile
+    from .generate import written_ids
+    from .model import load_model, resolve
     model = load_model(a.run, device=a.device or ("cuda" if torch.cuda.is_available() else "cpu"))
-    done = written_ids(a.out) if a.resume else set()
-    if done:
-        print(f"resuming {a.out}: {len(done)} plans already written", file=sys.stderr)
-    stats: dict = {}
-    n = ok = 0
-    with open(a.out, "a" if a.resume else "w", encoding="utf-8") as f:
-        try:
-            for batch in iter_generate(model, prompts, n=getattr(a, "n", 0), decoding=a.decoding,
-                                       batch_size=a.batch_size, top_p=a.top_p,
-                                       seed=a.seed, samples=a.samples, select=a.select, stats=stats, skip=done,
-                                       programme=a.programme, programme_draws=a.programme_draws,
-                                       keep_rooms=keep_rooms,
-                                       **{k: v for k, v in (("temperature", a.temperature), ("reserve", a.reserve),
-                                                            ("required_first", a.required_first),
-                                                            ("backtrack", a.backtrack)) if v is not None}):
-                append_records(f, batch)
-                n += len(batch)
-                ok += sum(r.plan is not None for r in batch)
-        except KeyboardInterrupt:
-            print(f"\n{a.out} holds {n + len(done)} finished plans; rerun with --resume to complete it",
-                  file=sys.stderr)
-            raise
+    settings = outfile.settings(a, "complete" if keep_rooms else "generate", resolve(a.run))
+    ids = [p.id for p in prompts] if prompts is not None else [f"scratch-{i}" for i in range(a.n)]
+    with open(a.out, "a", encoding="utf-8") as f:
+        outfile.lock(f, a.out)
+        done = written_ids(a.out) if a.resume else set()
+        outfile.check_resume(a.out, settings, done, ids)
+        if done:
+            print(f"resuming {a.out}: {len(done)} plans already written", file=sys.stderr)
+        else:
+            f.truncate(0)
+            f.write(outfile.header(settings))
+        n, ok, stats = _write_batches(a, f, model, prompts, done, keep_rooms)
     rolled = stats.get("rolled_back")
     extra = f", {sum(rolled) / len(rolled):.2f} rooms rolled back per drawn plan" if rolled else ""
     given = stats.get("given_back")
@@ -279,6 +289,30 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
     print(f"wrote {a.out}: {n} plans, {ok} parsed ({100 * ok / max(n, 1):.1f}%){extra}"
           + (f"; {len(done)} kept from before" if done else ""))
     return 0
+
+
+def _write_batches(a, f, model, prompts, done, keep_rooms):
+    """(plans written, plans parsed, decoder stats); Ctrl-C leaves whole lines and says how to resume."""
+    from .generate import append_records, iter_generate
+    stats: dict = {}
+    n = ok = 0
+    try:
+        for batch in iter_generate(model, prompts, n=getattr(a, "n", 0), decoding=a.decoding,
+                                   batch_size=a.batch_size, top_p=a.top_p,
+                                   seed=a.seed, samples=a.samples, select=a.select, stats=stats, skip=done,
+                                   programme=a.programme, programme_draws=a.programme_draws,
+                                   keep_rooms=keep_rooms,
+                                   **{k: v for k, v in (("temperature", a.temperature), ("reserve", a.reserve),
+                                                        ("required_first", a.required_first),
+                                                        ("backtrack", a.backtrack)) if v is not None}):
+            append_records(f, batch)
+            n += len(batch)
+            ok += sum(r.plan is not None for r in batch)
+    except KeyboardInterrupt:
+        print(f"\n{a.out} holds {n + len(done)} finished plans; rerun with --resume to complete it",
+              file=sys.stderr)
+        raise
+    return n, ok, stats
 
 
 register("generate", "generate plans from a trained model (greedy, sample, constrained or best of N)",
@@ -308,7 +342,7 @@ def _room_sizes(a) -> int:
 
     from . import paths
     from .room_sizes import learn_room_sizes
-    from .plan import atomic_write_text, read_jsonl
+    from .plan import atomic_write, read_jsonl
     from .paths import split_file
     train = split_file("train", a.data)
     out = check_output(Path(a.out) if a.out else paths.PRETRAINED / "room_sizes.json", a.force, inputs=[train])
@@ -317,7 +351,7 @@ def _room_sizes(a) -> int:
         raise UsageError(f"{train}: holds no plans")
     random.Random(0).shuffle(plans)
     sizes = learn_room_sizes(plans[: a.limit], a.percentile)
-    atomic_write_text(out, [json.dumps(sizes.to_dict(), indent=2) + "\n"])
+    atomic_write(out, [json.dumps(sizes.to_dict(), indent=2) + "\n"])
     print(f"wrote {out}")
     return 0
 
@@ -329,7 +363,7 @@ def _plausible_args(p):
     p.add_argument("--data", default="data/rplan", help="prepared folder with train.jsonl")
     p.add_argument("--limit", type=positive_int, default=20000, help="training plans sampled (seeded)")
     p.add_argument("--percentile", type=_percentile, default=99.0, help="of the room count per type and band")
-    p.add_argument("--bands", type=positive_int, default=5, help="bands of boundary area (quantiles)")
+    p.add_argument("--bands", type=bounded(int, 1, 20), default=5, help="bands of boundary area (quantiles, 1 to 20)")
     p.add_argument("--out", default=None, help="default: the shipped ergoshort/pretrained/plausible.json")
     p.add_argument("--force", action="store_true", help="replace an existing file (the shipped one included)")
 
@@ -342,10 +376,8 @@ def _plausible(a) -> int:
     from pathlib import Path
 
     from . import paths
-    from .plan import atomic_write_text, read_jsonl
+    from .plan import atomic_write, read_jsonl
     from .plausible import learn_plausible
-    if a.bands > 20:
-        raise UsageError(f"--bands {a.bands}: at most 20 bands of area")
     train = paths.split_file("train", a.data)
     out = check_output(Path(a.out) if a.out else paths.PRETRAINED / "plausible.json", a.force, inputs=[train])
     plans = read_jsonl(train)
@@ -353,7 +385,7 @@ def _plausible(a) -> int:
         raise UsageError(f"{train}: holds no plans")
     random.Random(0).shuffle(plans)
     learned = learn_plausible(plans[: a.limit], a.bands, a.percentile)
-    atomic_write_text(out, [json.dumps(learned.to_dict(), indent=2) + "\n"])
+    atomic_write(out, [json.dumps(learned.to_dict(), indent=2) + "\n"])
     print(f"wrote {out}")
     return 0
 
@@ -505,12 +537,14 @@ register("complete", "keep some rooms of each plan and let the model write the r
 
 def _reproduce_args(p):
     p.add_argument("--preset", default="paper", help="smoke | cpu | paper")
-    p.add_argument("--budget-minutes", type=positive_float, required=True, help="wall time for everything")
+    p.add_argument("--budget-minutes", type=bounded(float, 1, 7 * 24 * 60), required=True,
+                   help="wall time for everything, in minutes (1 to 10080); SIGTERM or Ctrl-C stops every stage "
+                        "and keeps what was saved")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     p.add_argument("--data", default="data/rplan", help="prepared folder with train/valid/test.jsonl")
     p.add_argument("--out", default="build/reproduce", help="results folder")
     p.add_argument("--eval-limit", type=positive_int, default=None, help="test prompts evaluated (default: all)")
-    p.add_argument("--batch-size", type=positive_int, default=256, help="generation batch")
+    p.add_argument("--batch-size", type=bounded(int, 1, MAX_BATCH), default=256, help=f"generation batch (1 to {MAX_BATCH})")
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="training overrides, as for train")
     p.add_argument("--force", action="store_true", help="replace an existing results folder")
 
@@ -530,8 +564,13 @@ def _reproduce(a) -> int:
         if not (out / "results.json").exists() and any(out.iterdir()):
             raise UsageError(f"{out}: not a results folder of this command; not replacing it")
         shutil.rmtree(out)
-    folder = reproduce(a.preset, a.budget_minutes, out, a.data, a.device, a.eval_limit, a.batch_size,
-                       overrides=_parse_sets(a.set))
+    from .reproduce import Stopped
+    try:
+        folder = reproduce(a.preset, a.budget_minutes, out, a.data, a.device, a.eval_limit, a.batch_size,
+                           overrides=_parse_sets(a.set))
+    except Stopped as e:
+        print(f"stopped by {e}: what was saved is in {out} (results.json says how far it got)", file=sys.stderr)
+        return 143
     print((folder / "table1.md").read_text())
     print(f"results in {folder}")
     return 0

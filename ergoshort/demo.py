@@ -11,7 +11,14 @@ from . import paths
 from .outlines import demo_prompts  # noqa: F401  (the demo's prompts; importable from here too)
 
 def run_demo(a) -> int:
-    from .draw import use_headless_backend
+    from .draw import figure_targets, use_headless_backend
+    from .guard import UsageError, check_output
+    if a.out:                 # the default, build/demo/, is the demo's own to refresh
+        try:
+            for t in figure_targets(a.out):
+                check_output(t, a.force)
+        except ValueError as e:
+            raise UsageError(str(e)) from None
     use_headless_backend()
 
     from .draw import save_figure

@@ -80,13 +80,32 @@ def draw_grid(plans: Sequence[FloorPlan | None], ncols: int = 4, titles: Sequenc
     return fig
 
 
-def save_figure(fig, path: str | Path, dpi: int = 150) -> list[Path]:
-    """Save to `path`; with no suffix, both PNG and SVG. Returns the written paths."""
+FIGURE_FORMATS = ("png", "svg", "pdf")
+
+
+def figure_targets(path: str | Path) -> list[Path]:
+    """The files `save_figure` writes for `path` (no suffix: PNG and SVG); a suffix matplotlib
+    should not guess at is a ValueError naming it."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    targets = [path] if path.suffix else [path.with_suffix(".png"), path.with_suffix(".svg")]
+    if not path.suffix:
+        return [path.with_suffix(".png"), path.with_suffix(".svg")]
+    if path.suffix.lower().lstrip(".") not in FIGURE_FORMATS:
+        raise ValueError(f"{path}: a figure is .png, .svg or .pdf (or no suffix for PNG and SVG), "
+                         f"not {path.suffix!r}")
+    return [path]
+
+
+def save_figure(fig, path: str | Path, dpi: int = 150) -> list[Path]:
+    """Save to `path` (written whole, then renamed: `plan.atomic_write`); with no suffix, both
+    PNG and SVG. Returns the written paths."""
+    import io
+
+    from .plan import atomic_write
+    targets = figure_targets(path)
     for t in targets:
-        fig.savefig(t, dpi=dpi, bbox_inches="tight")
+        buf = io.BytesIO()
+        fig.savefig(buf, format=t.suffix.lower().lstrip("."), dpi=dpi, bbox_inches="tight")
+        atomic_write(t, [buf.getvalue()])
     return targets
 
 

@@ -135,9 +135,9 @@ def write_explanations(plans, out, force: bool = False) -> tuple[list, Path]:
     """A PNG per plan and explanations.json (every plan's table) in `out`."""
     import matplotlib.pyplot as plt
 
-    from .draw import use_headless_backend
+    from .draw import save_figure, use_headless_backend
     from .export import file_stems, refuse_existing
-    from .plan import atomic_write_text
+    from .plan import atomic_write
     use_headless_backend()
     out = Path(out)
     names = [out / f"{stem}.png" for stem in file_stems(plans)]
@@ -148,10 +148,10 @@ def write_explanations(plans, out, force: bool = False) -> tuple[list, Path]:
     for p, png in zip(plans, names):
         e = explain(p)
         fig = explanation_figure(p, e)
-        fig.savefig(png, dpi=130, bbox_inches="tight")
+        save_figure(fig, png, dpi=130)
         plt.close(fig)
         exps.append(e)
-    atomic_write_text(table, [json.dumps([e.to_dict() for e in exps], indent=1) + "\n"])
+    atomic_write(table, [json.dumps([e.to_dict() for e in exps], indent=1) + "\n"])
     return names, table
 
 

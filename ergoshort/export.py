@@ -21,7 +21,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Callable, Iterable
 
-from .plan import GRID, METRES_PER_UNIT, FloorPlan, RoomType, atomic_write_text, read_generated
+from .plan import GRID, METRES_PER_UNIT, FloorPlan, RoomType, atomic_write, read_generated
 
 FORMATS = ("svg", "geojson", "dxf", "ifc")
 SUFFIX = {"svg": ".svg", "geojson": ".geojson", "dxf": ".dxf", "ifc": ".ifc"}
@@ -36,6 +36,9 @@ LOCAL_CRS = {"type": "name", "properties": {"name": "ergoshort:local-metres (x e
 
 class ExportError(RuntimeError):
     """An export that cannot be done (a missing library, an existing file); the message says which."""
+
+
+MIN_SCALE_M, MAX_SCALE_M = 1e-4, 10.0     # a plan from 2.6 cm to 2.6 km across: any real drawing
 
 
 def parse_scale(text: str | float) -> float:
@@ -54,6 +57,9 @@ def parse_scale(text: str | float) -> float:
         value = 0.0
     if not value > 0:
         raise ValueError(f"--scale-m must be a positive number or fraction like 18/256, got {text!r}")
+    if not MIN_SCALE_M <= value <= MAX_SCALE_M:
+        raise ValueError(f"--scale-m must be from {MIN_SCALE_M:g} to {MAX_SCALE_M:g} metres per grid unit "
+                         f"(RPLAN: 18/256), got {text!r}")
     return value
 
 
@@ -284,8 +290,8 @@ def safe_name(plan_id: str, fallback: str) -> str:
 
 
 WRITERS: dict[str, Callable] = {
-    "svg": lambda plan, path, scale: atomic_write_text(path, [to_svg(plan, scale)]),
-    "geojson": lambda plan, path, scale: atomic_write_text(path, [json.dumps(to_geojson(plan, scale), indent=1) + "\n"]),
+    "svg": lambda plan, path, scale: atomic_write(path, [to_svg(plan, scale)]),
+    "geojson": lambda plan, path, scale: atomic_write(path, [json.dumps(to_geojson(plan, scale), indent=1, allow_nan=False) + "\n"]),
     "dxf": lambda plan, path, scale: to_dxf(plan, path, scale),
     "ifc": lambda plan, path, scale: to_ifc(plan, path, scale),
 }

@@ -121,6 +121,9 @@ def prompt_problem(plan: FloorPlan, keep_rooms: bool = False) -> str | None:
     if not boundary.exterior.buffer(1e-6).covers(door):
         return f"door_not_on_boundary: the front door {list(plan.door.points)} does not lie on the boundary"
     if keep_rooms:
+        for i, r in enumerate(plan.rooms):
+            if len(set(r.polygon)) < 4:
+                return f"kept_room_invalid: kept room {i} has {len(set(r.polygon))} distinct vertices (a room has 4 or more)"
         polys = plan.room_polygons()
         for i, p in enumerate(polys):
             if not p.is_valid or p.area == 0:
@@ -296,7 +299,7 @@ def kept_rooms(plan: FloorPlan, spec: str) -> FloorPlan:
 def written_ids(path: str | Path) -> set[str]:
     """Ids already in a generated file (for --resume). A last line cut short by a kill is
     removed from the file first, so that appending continues valid JSON Lines."""
-    import json
+    from .plan import PlanError, iter_records, record_id
     path = Path(path)
     if not path.exists():
         return set()
@@ -306,12 +309,13 @@ def written_ids(path: str | Path) -> set[str]:
         with open(path, "r+b") as f:
             f.truncate(len(keep))
     ids = set()
-    for n, line in enumerate(keep.decode("utf-8").splitlines(), 1):
-        if line.strip():
-            try:
-                ids.add(str(json.loads(line)["id"]))
-            except (ValueError, KeyError, TypeError):
-                raise ValueError(f"{path}:{n}: not a generated record; cannot resume into this file") from None
+    for n, obj, err in iter_records(path):
+        if err is not None or not isinstance(obj, dict):
+            raise PlanError(f"{path}:{n}: not a generated record; cannot resume into this file")
+        try:
+            ids.add(record_id(obj, f"{path}:{n}"))
+        except PlanError as e:
+            raise PlanError(f"{e}; cannot resume into this file") from None
     return ids
 
 

@@ -4,14 +4,17 @@
   a known error prints `error: <what> (<where>)` on one line and exits 2, never a traceback;
   Ctrl-C prints `interrupted` and exits 130.
 - argparse types that check counts, temperatures, probabilities and devices at parse time.
-- `check_output`: no command replaces what it did not create without `--force`, and no output
-  may be one of the inputs.
+- `check_output`: no command replaces what it did not create without `--force`, no output may be
+  one of the inputs, and a device, a FIFO or a socket is never taken for an empty file.
+- `number`: the one check of a numeric value's finiteness and range, for options and `--set`.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import stat
 import sys
 import zipfile
 from pathlib import Path
@@ -67,40 +70,57 @@ class Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _number(kind, text, name):
+def number(text, kind=float, lo=None, hi=None, name: str = "value"):
+    """`text` as `kind`, finite and within [lo, hi]; UsageError naming `name` otherwise.
+
+    >>> number("3", int, 1, 64, "--samples")
+    3
+    >>> number("inf", float, 0, None, "lr")
+    Traceback (most recent call last):
+    ...
+    ergoshort.guard.UsageError: lr: must be a finite number, got 'inf'
+    """
+    what = "a whole number" if kind is int else "a number"
     try:
-        return kind(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected {name}, got {text!r}") from None
-
-
-def positive_int(text: str) -> int:
-    v = _number(int, text, "a whole number")
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
+        v = kind(text)
+    except (ValueError, TypeError, OverflowError):
+        raise UsageError(f"{name}: expected {what}, got {text!r}") from None
+    if kind is float and not math.isfinite(v):
+        raise UsageError(f"{name}: must be a finite number, got {text!r}")
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        g = lambda x: str(x) if isinstance(x, int) else f"{x:g}"  # noqa: E731
+        span = (f"from {g(lo)} to {g(hi)}" if lo is not None and hi is not None
+                else f"at least {g(lo)}" if lo is not None else f"at most {g(hi)}")
+        raise UsageError(f"{name}: must be {span}, got {text!r}")
     return v
 
 
-def non_negative_int(text: str) -> int:
-    v = _number(int, text, "a whole number")
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be 0 or more, got {v}")
-    return v
+def bounded(kind, lo=None, hi=None, low_open: bool = False):
+    """An argparse type: `kind` within [lo, hi] (with `low_open`, above lo). The option's --help
+    states the bounds."""
+    def parse(text: str):
+        v = number(text, kind, lo, hi, name="value")
+        if low_open and v <= lo:
+            raise UsageError(f"value: must be above {lo}, got {text!r}")
+        return v
+
+    def checked(text: str):
+        try:
+            return parse(text)
+        except UsageError as e:
+            raise argparse.ArgumentTypeError(str(e).removeprefix("value: ")) from None
+    checked.__name__ = kind.__name__      # argparse names the type in its own messages
+    return checked
 
 
-def positive_float(text: str) -> float:
-    v = _number(float, text, "a number")
-    if not v > 0 or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return v
-
-
-def probability(text: str) -> float:
-    """In (0, 1], as top-p is."""
-    v = _number(float, text, "a number")
-    if not 0 < v <= 1:
-        raise argparse.ArgumentTypeError(f"must be in (0, 1], got {text!r}")
-    return v
+# the bounds of the shared options: large enough for any real run, small enough that a typo is caught
+MAX_COUNT = 10 ** 7          # plans, prompts, limits
+MAX_SEED = 2 ** 32 - 1       # what numpy and torch seeds take
+positive_int = bounded(int, 1, MAX_COUNT)
+non_negative_int = bounded(int, 0, MAX_COUNT)
+seed = bounded(int, 0, MAX_SEED)
+positive_float = bounded(float, 0, None, low_open=True)
+probability = bounded(float, 0, 1, low_open=True)     # in (0, 1], as top-p is
 
 
 def device(text: str) -> str:
@@ -129,6 +149,9 @@ def input_file(text: str) -> str:
         raise argparse.ArgumentTypeError(f"{text}: no such file")
     if p.is_dir():
         raise argparse.ArgumentTypeError(f"{text}: is a folder, expected a file")
+    kind = special_kind(p)
+    if kind:
+        raise argparse.ArgumentTypeError(f"{text}: is a {kind}, expected a regular file")
     return text
 
 
@@ -141,16 +164,37 @@ def same_path(a, b) -> bool:
         return False
 
 
+def special_kind(p) -> str | None:
+    """"character device", "block device", "FIFO" or "socket" where `p` is one (through links), else None."""
+    try:
+        mode = os.stat(p).st_mode
+    except OSError:
+        return None
+    for test, name in ((stat.S_ISCHR, "character device"), (stat.S_ISBLK, "block device"),
+                       (stat.S_ISFIFO, "FIFO"), (stat.S_ISSOCK, "socket")):
+        if test(mode):
+            return name
+    return None
+
+
 def has_content(p: Path) -> bool:
     if p.is_dir():
         return any(p.iterdir())
     return p.exists() and p.stat().st_size > 0
 
 
-def check_output(path, force: bool = False, inputs=(), what: str = "output") -> Path:
+def check_output(path, force: bool = False, inputs=(), what: str = "output", folder: bool = False) -> Path:
     """Refuse an output that is one of the inputs, or that exists with content, unless `force`
-    (an input is refused even with `force`: reading and writing one file loses it)."""
+    (an input is refused even with `force`: reading and writing one file loses it). A device, a
+    FIFO or a socket is refused as a file unless `force` (then it is written into, never replaced:
+    `plan.atomic_write`), and always as a `folder`."""
     p = Path(path)
+    kind = special_kind(p)
+    if kind and (folder or not force):
+        hint = "" if folder else "; --force writes into it"
+        raise UsageError(f"{p}: is a {kind}, not a {'folder' if folder else 'regular file'}{hint}")
+    if folder and p.exists() and not p.is_dir():
+        raise UsageError(f"{p}: exists and is not a folder (the {what} is a folder)")
     for i in inputs:
         if i is not None and same_path(i, p):
             raise UsageError(f"{p}: the {what} is also an input; choose another path")

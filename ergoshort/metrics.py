@@ -259,5 +259,5 @@ def format_table(tables: dict[str, Table], fmt: str = "text") -> str:
 
 
 def write_table_json(path: str | Path, tables: dict[str, Table]) -> None:
-    from .plan import atomic_write_text
-    atomic_write_text(path, [json.dumps({k: t.as_dict() for k, t in tables.items()}, indent=2) + "\n"])
+    from .plan import atomic_write
+    atomic_write(path, [json.dumps({k: t.as_dict() for k, t in tables.items()}, indent=2) + "\n"])

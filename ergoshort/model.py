@@ -166,6 +166,10 @@ def load_model(name_or_path: str | Path, device: str = "cpu", dtype=torch.float3
         if keys:
             raise CheckpointError(f"{p}: config.json and model.safetensors disagree: {len(keys)} weights {what} "
                                   f"({', '.join(keys[:3])}{', ...' if len(keys) > 3 else ''})")
+    bad = [name for name, w in model.state_dict().items() if w.is_floating_point() and not torch.isfinite(w).all()]
+    if bad:
+        raise CheckpointError(f"{p}: {len(bad)} weights hold NaN or infinite values ({', '.join(bad[:3])}"
+                              f"{', ...' if len(bad) > 3 else ''}); the run that wrote them diverged")
     return model.to(device).eval()
 
 

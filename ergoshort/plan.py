@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -141,6 +142,7 @@ class FloorPlan:
         try:
             if not isinstance(d, dict):
                 raise PlanError(f"a plan is a JSON object, got {type(d).__name__}")
+            record_id(d)
             for key in ("boundary", "door"):
                 if key not in d:
                     raise PlanError(f"missing key {key!r}")
@@ -303,9 +305,25 @@ class Generated:
             ids = obj.get("ids") or ()
             if not (isinstance(ids, list | tuple) and all(isinstance(t, int) for t in ids)):
                 raise PlanError(f"{where}: 'ids' must be a list of token ids")
-            return cls(str(obj.get("id", "")), None, str(obj["error"]), tuple(ids))
+            return cls(record_id(obj, where), None, str(obj["error"]), tuple(ids))
         plan = FloorPlan.from_dict(obj, where=where)
         return cls(plan.id, plan)
+
+
+def record_id(d: dict, where: str = "") -> str:
+    """A record's id as the input gives it: a string, or a whole number written as one. A
+    missing or null id is a PlanError: ids name generated plans and pair them with prompts.
+
+    >>> record_id({"id": 7}), record_id({"id": "a7"})
+    ('7', 'a7')
+    """
+    v = d.get("id")
+    if isinstance(v, str) and v.strip() and len(v) <= 200:
+        return v
+    if isinstance(v, int) and not isinstance(v, bool):
+        return str(v)
+    what = "is missing" if "id" not in d else f"{json.dumps(v)[:60]} is not a non-empty string of at most 200 characters"
+    raise PlanError(f"{where + ': ' if where else ''}the id {what}")
 
 
 def iter_generated(path: str | os.PathLike) -> Iterator[tuple[int, Generated, str | None]]:
@@ -332,10 +350,30 @@ def read_generated(path: str | os.PathLike, problems: list[str] | None = None) -
     return out
 
 
-def iter_records(path: str | os.PathLike) -> Iterator[tuple[int, dict | None, str | None]]:
-    """(line number, parsed object or None, error or None) for every non-empty line."""
+MAX_LINE_BYTES = 1 << 20      # a plan is a few kB; a longer line is not one (e.g. /dev/zero)
+SETTINGS_KEY = "ergoshort_settings"    # the first line of a generated file: what made it
+
+
+def read_settings(path: str | os.PathLike) -> dict | None:
+    """The settings record a generated file starts with (`outfile.settings`), or None."""
+    for n, obj, _ in iter_records(path, settings=True):
+        return obj[SETTINGS_KEY] if isinstance(obj, dict) and SETTINGS_KEY in obj else None
+    return None
+
+
+def iter_records(path: str | os.PathLike, settings: bool = False) -> Iterator[tuple[int, dict | None, str | None]]:
+    """(line number, parsed object or None, error or None) for every non-empty line but a
+    settings record (unless `settings`). A device or a FIFO, and a line longer than
+    MAX_LINE_BYTES, are PlanErrors: neither is a plans file, and reading one could take all
+    memory or never end."""
+    from .guard import special_kind
+    kind = special_kind(path)
+    if kind:
+        raise PlanError(f"{path}: is a {kind}, not a plans file")
     with open(path, "rb") as f:
-        for n, raw in enumerate(f, 1):
+        for n, raw in enumerate(iter(lambda: f.readline(MAX_LINE_BYTES + 1), b""), 1):
+            if len(raw) > MAX_LINE_BYTES:
+                raise PlanError(f"{path}:{n}: line longer than {MAX_LINE_BYTES} bytes; not a plans file")
             try:
                 line = raw.decode("utf-8")
             except UnicodeDecodeError as e:
@@ -344,7 +382,9 @@ def iter_records(path: str | os.PathLike) -> Iterator[tuple[int, dict | None, st
             if not line.strip():
                 continue
             try:
-                yield n, json.loads(line), None
+                obj = json.loads(line)
+                if settings or not (isinstance(obj, dict) and SETTINGS_KEY in obj):
+                    yield n, obj, None
             except json.JSONDecodeError as e:
                 yield n, None, f"{path}:{n}: malformed JSON ({e.msg} at column {e.colno})"
             except RecursionError:
@@ -382,15 +422,25 @@ def read_jsonl(path: str | os.PathLike, skip_errors: bool = False, errors: list 
     return plans
 
 
-def atomic_write_text(path: str | os.PathLike, lines: Iterable[str]) -> Path:
-    """Write lines to a temp file beside `path`, then rename: readers never see half a file."""
+def atomic_write(path: str | os.PathLike, chunks: Iterable[str | bytes]) -> Path:
+    """Write chunks (text or bytes) to a temp file beside `path`, then rename: readers never see
+    half a file. The file gets the mode a plain `open` would give it (the umask's, or the mode
+    of the file it replaces). A device, a FIFO or a socket is written into, never replaced
+    (commands refuse one unless --force: `guard.check_output`)."""
+    from .guard import special_kind
     path = Path(path)
+    if special_kind(path):
+        with open(path, "wb") as f:
+            for c in chunks:
+                f.write(c.encode("utf-8") if isinstance(c, str) else c)
+        return path
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            for line in lines:
-                f.write(line)
+        with os.fdopen(fd, "wb") as f:
+            for c in chunks:
+                f.write(c.encode("utf-8") if isinstance(c, str) else c)
+        os.chmod(tmp, _mode_for(path))
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -399,6 +449,15 @@ def atomic_write_text(path: str | os.PathLike, lines: Iterable[str]) -> Path:
     return path
 
 
+def _mode_for(path: Path) -> int:
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
 def write_jsonl(path: str | os.PathLike, plans: Iterable[FloorPlan | Generated | dict]) -> Path:
-    return atomic_write_text(path, (json.dumps(p if isinstance(p, dict) else p.to_dict(),
+    return atomic_write(path, (json.dumps(p if isinstance(p, dict) else p.to_dict(),
                                                separators=(",", ":")) + "\n" for p in plans))

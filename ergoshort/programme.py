@@ -12,6 +12,9 @@ import numpy as np
 from .plan import RoomType
 
 
+MAX_COUNT = 20       # rooms of one type: more than any apartment of the data holds in all
+
+
 class ProgrammeError(ValueError):
     """A programme string that does not parse; the message names the bad part."""
 
@@ -41,6 +44,7 @@ class Programme:
     @classmethod
     def parse(cls, text: str | None) -> "Programme":
         lo, hi = [0] * len(RoomType), [None] * len(RoomType)
+        given: dict[tuple[str, str], str] = {}
         for part in (p.strip() for p in (text or "").split(",")):
             if not part:
                 continue
@@ -53,6 +57,13 @@ class Programme:
                                      f"types: {', '.join(cls.NAMES)}")
             if not count.isdigit():
                 raise ProgrammeError(f"programme part {part!r}: the count must be a whole number 0 or more")
+            if len(count) > 3 or int(count) > MAX_COUNT:
+                raise ProgrammeError(f"programme part {part!r}: at most {MAX_COUNT} rooms of a type")
+            for bound in {"=": ("<=", ">="), ">=": (">=",), "<=": ("<=",)}[op]:
+                if (name, bound) in given:
+                    raise ProgrammeError(f"programme part {part!r}: {name} is already given by "
+                                         f"{given[(name, bound)]!r}; give each type once")
+                given[(name, bound)] = part
             t, n = cls.NAMES[name], int(count)
             if op in ("=", ">="):
                 lo[t] = n

@@ -10,13 +10,20 @@ proportion to their step times (so both train about the same number of steps); t
 evaluation. Each model trains for its share of wall time with the learning-rate schedule (the
 paper's cyclic one for `paper`) spread over that time, not over a step count, so a short
 budget gives complete cycles whatever the machine's speed (at the price of runs that are not
-bit-for-bit repeatable).
+bit-for-bit repeatable). The budget is wall-clock seconds; each model trains for at least
+MIN_TRAIN_S, so a budget spent by the calibration still ends (a zero share would mean untimed).
+
+SIGTERM and Ctrl-C stop every stage, not just the current one: the stage running saves what it
+has (a training run its checkpoint), results.json records how far the run got, and nothing more
+starts.
 """
 from __future__ import annotations
 
 import json
 import math
+import signal
 import time
+from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 
@@ -24,6 +31,28 @@ from .paths import read_split, split_file
 
 OBJECTIVES = ("ce", "ergo")
 TRAIN_SHARE = 0.7
+MIN_TRAIN_S = 5.0
+
+
+class Stopped(Exception):
+    """SIGTERM arrived: every stage stops (its str is the signal's name)."""
+
+
+@contextmanager
+def _stop_on_sigterm():
+    """SIGTERM raises Stopped in the main thread. A training run that has its own handler calls
+    this one once it has saved (train.train), so the stop reaches every stage."""
+    def handler(signum, frame):
+        raise Stopped(signal.Signals(signum).name)
+    try:
+        old = signal.signal(signal.SIGTERM, handler)
+    except ValueError:        # not the main thread: no handler, as before
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def _timed_steps(cfg, steps: int) -> float:
@@ -45,15 +74,33 @@ def _timed_steps(cfg, steps: int) -> float:
 def reproduce(preset: str, budget_minutes: float, out: str | Path, data: str | Path = "data/rplan",
               device: str = "auto", eval_limit: int | None = None, batch_size: int = 256,
               calibration_steps: int = 10, overrides: dict | None = None, progress: bool = True) -> Path:
+    from .plan import atomic_write
+    out = Path(out)
+    report = {"preset": preset, "budget_minutes": budget_minutes, "device": device, "data": str(data),
+              "models": {}, "stopped": None}
+    with _stop_on_sigterm():
+        try:
+            _run(report, preset, budget_minutes * 60, out, data, device, eval_limit, batch_size,
+                 calibration_steps, overrides, progress)
+        except (Stopped, KeyboardInterrupt) as e:
+            report["stopped"] = str(e) if isinstance(e, Stopped) else "SIGINT"
+            out.mkdir(parents=True, exist_ok=True)
+            atomic_write(out / "results.json", [json.dumps(report, indent=2, default=str) + "\n"])
+            raise
+    atomic_write(out / "results.json", [json.dumps(report, indent=2, default=str) + "\n"])
+    return out
+
+
+def _run(report: dict, preset, budget: float, out: Path, data, device, eval_limit, batch_size,
+         calibration_steps, overrides, progress) -> None:
+    """The stages, filling `report` as each ends (so that a stop keeps what was done)."""
     from .generate import generate
     from .metrics import evaluate, format_table, write_table_json
     from .experiment import as_plans
     from .model import load_model
-    from .plan import atomic_write_text
+    from .plan import atomic_write
     from .train import check_config, make_config, train
-    t_start = time.perf_counter()
-    budget = budget_minutes * 60
-    out = Path(out)
+    t_start = time.monotonic()
     runs = out / "runs"
     cfgs = {}
     for objective in OBJECTIVES:
@@ -62,20 +109,21 @@ def reproduce(preset: str, budget_minutes: float, out: str | Path, data: str | P
         check_config(cfg)
         cfgs[objective] = cfg
     # calibration: steps/s of each objective, in scratch folders
+    report["stage"] = "calibration"
     per_step = {o: _timed_steps(_scratch(c, out / "calibration" / o), calibration_steps) for o, c in cfgs.items()}
-    left = budget - (time.perf_counter() - t_start)
+    left = budget - (time.monotonic() - t_start)
     train_seconds = max(left * TRAIN_SHARE, 0.0)
     steps = max(int(train_seconds / sum(per_step.values())), 1)      # the expected steps per model
     n_train = sum(1 for _ in open(split_file("train", data), encoding="utf-8"))
-    report = {"preset": preset, "budget_minutes": budget_minutes, "device": device, "data": str(data),
-              "calibration_s_per_step": per_step, "expected_steps": steps, "models": {}}
+    report.update(calibration_s_per_step=per_step, expected_steps=steps)
     for objective, cfg in cfgs.items():
-        cfg.budget_minutes = train_seconds * per_step[objective] / sum(per_step.values()) / 60
+        cfg.budget_minutes = max(train_seconds * per_step[objective] / sum(per_step.values()), MIN_TRAIN_S) / 60
         cfg.max_steps = 10 ** 9                                    # the budget ends the run
         cfg.warmup = min(cfg.warmup, steps // 10)
         cfg.eval_every = max(steps // 4, 1)
         cfg.ckpt_every = max(steps // 2, 1)
         t = time.perf_counter()
+        report["stage"] = f"training {objective}"
         train(cfg, progress=progress)
         seconds = time.perf_counter() - t
         log = [json.loads(line) for line in (runs / objective / "metrics.jsonl").read_text().splitlines()]
@@ -88,6 +136,7 @@ def reproduce(preset: str, budget_minutes: float, out: str | Path, data: str | P
             "last_validation": {k: round(v, 4) for k, v in val[-1].items()} if val else None,
             "config": asdict(cfg)}
     # evaluation on the test split, greedy (the paper's protocol) and constrained
+    report["stage"] = "evaluation"
     test = read_split("test", data, limit=eval_limit)
     tables, t = {}, time.perf_counter()
     for objective in OBJECTIVES:
@@ -97,14 +146,13 @@ def reproduce(preset: str, budget_minutes: float, out: str | Path, data: str | P
             tables[f"{'Baseline' if objective == 'ce' else 'Ours'}, {decoding}"] = evaluate(as_plans(recs))
     tables["RPLAN"] = evaluate(test)
     report["evaluation"] = {"prompts": len(test), "seconds": round(time.perf_counter() - t, 1), "batch_size": batch_size}
-    report["total_minutes"] = round((time.perf_counter() - t_start) / 60, 2)
+    report["total_minutes"] = round((time.monotonic() - t_start) / 60, 2)
+    report["stage"] = "done"
     write_table_json(out / "table1.json", tables)
     reached = ", ".join(f"{o} {m['steps']} steps ({m['epochs']:g} epochs)" for o, m in report["models"].items())
-    atomic_write_text(out / "table1.md", [format_table(tables, "markdown") +
-                                          f"\n\n{len(test)} test prompts; preset {preset}, {reached}, in a "
-                                          f"{budget_minutes:g}-minute budget on {device}.\n"])
-    atomic_write_text(out / "results.json", [json.dumps(report, indent=2, default=str) + "\n"])
-    return out
+    atomic_write(out / "table1.md", [format_table(tables, "markdown") +
+                                     f"\n\n{len(test)} test prompts; preset {preset}, {reached}, in a "
+                                     f"{budget / 60:g}-minute budget on {device}.\n"])
 
 
 def _scratch(cfg, folder: Path):

@@ -71,14 +71,14 @@ def check(readme: str | Path, figures: str | Path) -> str | None:
 
 def write(readme: str | Path, figures: str | Path) -> bool:
     """Rewrite the block; True when something changed."""
-    from .plan import atomic_write_text
+    from .plan import atomic_write
     readme = Path(readme)
     text = readme.read_text()
     head, body, tail = _split(text, readme)
     new = head + BEGIN + "\n" + render(figures) + END + tail
     if new == text:
         return False
-    atomic_write_text(readme, [new])
+    atomic_write(readme, [new])
     return True
 
 

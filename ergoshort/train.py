@@ -19,10 +19,10 @@ import torch
 from tqdm.auto import tqdm
 
 from .data import PlanBatches, collate
-from .guard import UsageError
+from .guard import UsageError, number
 from .loss import make_objective
 from .model import MODEL_PRESETS, ModelConfig, PlanGPT, build_model, n_parameters, save_model
-from .plan import atomic_write_text
+from .plan import atomic_write
 from . import tokens as tk
 
 
@@ -81,7 +81,11 @@ def _coerce(value: str, like):
         if value.lower() in ("0", "false", "no"):
             return False
         raise ValueError(f"expected a boolean, got {value!r}")
-    return type(like)(value)
+    return number(value, type(like), name="value")
+
+
+class Diverged(UsageError):
+    """The loss turned NaN or infinite: the message names the step (weights stay as they were)."""
 
 
 def make_config(preset: str, overrides: dict[str, str] | None = None, **fixed) -> TrainConfig:
@@ -97,10 +101,14 @@ def make_config(preset: str, overrides: dict[str, str] | None = None, **fixed) -
         names = {f.name for f in dataclasses.fields(target)} - {"model"}
         if name not in names:
             raise UsageError(f"unknown setting {key!r}; known: {sorted(names)} and model.{{{', '.join(sorted(f.name for f in dataclasses.fields(ModelConfig)))}}}")
+        like = getattr(target, name)
+        if isinstance(like, str):
+            setattr(target, name, value)
+            continue
         try:
-            setattr(target, name, _coerce(value, getattr(target, name)))
-        except ValueError:
-            raise UsageError(f"setting {key}={value!r}: expected {type(getattr(target, name)).__name__}") from None
+            setattr(target, name, _coerce(value, like))
+        except ValueError as e:
+            raise UsageError(f"setting {key}={value!r}: {str(e).removeprefix('value: ')}") from None
     return cfg
 
 
@@ -112,6 +120,14 @@ POSITIVE = ("batch_size", "max_steps", "eval_every", "eval_plans", "ckpt_every",
 def check_config(cfg: TrainConfig) -> None:
     """Every setting checked before a run folder is written (ValueError naming the setting;
     `paths.MissingData` for a split --data lacks)."""
+    for obj, prefix in ((cfg, ""), (cfg.model, "model.")):
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            if isinstance(v, float) and not np.isfinite(v):
+                raise UsageError(f"setting {prefix}{f.name}={v!r}: must be a finite number")
+    from .guard import MAX_SEED
+    if not 0 <= cfg.seed <= MAX_SEED:
+        raise UsageError(f"setting seed={cfg.seed}: must be from 0 to {MAX_SEED}")
     for key, allowed in CHOICES.items():
         if getattr(cfg, key) not in allowed:
             raise UsageError(f"setting {key}={getattr(cfg, key)!r}: use one of {', '.join(allowed)}")
@@ -248,7 +264,7 @@ def _run_folder(cfg: TrainConfig) -> Path:
     elif run.is_dir() and any(p.name not in ("config.json", "metrics.jsonl") for p in run.iterdir()):
         raise UsageError(f"{run}: folder holds files but no training run; use another --out")
     run.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(cfg_path, [json.dumps(asdict(cfg), indent=2) + "\n"])
+    atomic_write(cfg_path, [json.dumps(asdict(cfg), indent=2) + "\n"])
     return run
 
 
@@ -288,11 +304,15 @@ def _budget_used(cfg: TrainConfig, t0: float, acc) -> float | None:
     return float(acc.reduce(used, "max")) if acc.num_processes > 1 else float(used)
 
 
-def _optimizer_step(acc, model, opt, objective, b: dict, grad_clip: float):
-    """One step on batch `b`; the objective's output (its loss and logs)."""
+def _optimizer_step(acc, model, opt, objective, b: dict, grad_clip: float, step: int):
+    """One step on batch `b`; the objective's output (its loss and logs). A loss that is not
+    finite stops the run before it reaches the weights."""
     with acc.autocast():
         logits = model(**b).logits
     out = objective(logits.float(), b["input_ids"])
+    if not torch.isfinite(out.loss.detach()).all():
+        raise Diverged(f"the training loss is {float(out.loss.detach()):g} at step {step + 1}; the last finite weights "
+                       "are saved (lower lr, or check the data)")
     opt.zero_grad(set_to_none=True)
     acc.backward(out.loss)
     if grad_clip:
@@ -398,7 +418,7 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
                 g["lr"] = lr      # the schedule's rate for this step
             # the global batch is the same as one process's; each process takes its share of it
             b = {k: v[rank::world].to(acc.device) for k, v in batches.batch(step).items()}
-            out = _optimizer_step(acc, model, opt, objective, b, cfg.grad_clip)
+            out = _optimizer_step(acc, model, opt, objective, b, cfg.grad_clip, step)
             step += 1
             bar.update(min(int(time.time() - t0), bar.total) - bar.n if timed else 1)
             if step % cfg.log_every == 0 or step == cfg.max_steps:
@@ -423,6 +443,8 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
         _save_on_main(acc, run, model, opt, step, cfg)
         _write_weight_digest(acc, model, step)
         _close_log(log, step, t0, old_handler)
+    if stop["now"] and callable(old_handler):
+        old_handler(signal.SIGTERM, None)   # saved: now the caller's own stop (reproduce: every stage)
     return run
 
 

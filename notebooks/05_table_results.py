@@ -45,7 +45,7 @@ from IPython.display import Markdown, display
 from ergoshort import paths
 from ergoshort.experiment import as_plans, generated, paired_summary
 from ergoshort.metrics import evaluate, format_table, write_table_json
-from ergoshort.plan import atomic_write_text
+from ergoshort.plan import atomic_write
 from ergoshort.results import paired_line
 from ergoshort.samples import notebook_plans
 
@@ -84,9 +84,9 @@ display(Markdown(md))
 note = (f"\n\n{len(test)} RPLAN test prompts (ground-truth boundary + front door), greedy decoding unless "
         f"marked (the Plans row: how many prompts a column used); shipped `cpu`-preset models; protocol {protocol}. "
         "Regenerate: `make figures` (notebook 05).\n\n" + "\n".join(paired_line(d, pr) for d, pr in paired_all.items()) + "\n")
-atomic_write_text(FIG / "table_results.md", [md + note])
+atomic_write(FIG / "table_results.md", [md + note])
 write_table_json(FIG / "table_results.json", tables)
-atomic_write_text(FIG / "table_results_paired.json", [json.dumps(paired_all, indent=2) + "\n"])
+atomic_write(FIG / "table_results_paired.json", [json.dumps(paired_all, indent=2) + "\n"])
 
 # %% [markdown]
 # Valid is not yet plausible. The decoder's rules before the plausible programme (rule set 8,

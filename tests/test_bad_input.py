@@ -286,7 +286,8 @@ def test_sigint_leaves_valid_jsonl_and_resume_completes_it(tmp_path):
     proc.send_signal(signal.SIGINT)
     err = proc.communicate(timeout=60)[1]
     assert proc.returncode == 130 and "Traceback" not in err and "--resume" in err
-    lines = out.read_text().splitlines()
+    header, *lines = out.read_text().splitlines()
+    assert "ergoshort_settings" in json.loads(header)
     assert 8 <= len(lines) < 24 and len(lines) % 4 == 0                 # whole batches only
     assert all(json.loads(line)["id"].startswith("q") for line in lines)  # every line valid JSON
     with open(out, "a") as f:
@@ -338,3 +339,290 @@ def test_fuzzed_prompts_through_the_cli(tmp_path, capsys):
         assert rc in (0, 2)
         if rc == 2:
             assert err.count("error: ") == 1 and str(f) in err
+
+
+# --- the third round: outputs that are not regular files ---------------------------------
+
+def _node(path: Path, kind: str) -> Path:
+    """A FIFO, or a character device like /dev/null (needs root, as these machines run)."""
+    import os
+    import stat
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        if os.geteuid() != 0:
+            pytest.skip("making a device node needs root")
+        os.mknod(path, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+    return path
+
+
+def _still(path: Path, kind: str) -> bool:
+    import os
+    import stat
+    mode = os.stat(path).st_mode
+    return stat.S_ISFIFO(mode) if kind == "fifo" else stat.S_ISCHR(mode)
+
+
+@pytest.fixture()
+def splits(tmp_path):
+    rng = random.Random(4)
+    d = tmp_path / "data"
+    d.mkdir()
+    for split, n in (("train", 12), ("valid", 4), ("test", 4)):
+        write_jsonl(d / f"{split}.jsonl", [guillotine_plan(rng, 4, f"{split}{i}") for i in range(n)])
+    return d
+
+
+# every command's output option: (command line with {out}, the node's name)
+OUTPUTS = [
+    (["evaluate", "{p}", "--json", "{out}"], "m.json"),
+    (["draw", "{p}", "--out", "{out}"], "f.png"),
+    (["demo", "--out", "{out}"], "d.png"),
+    (["generate", "ce", "--prompts", "{p}", "--out", "{out}"], "g.jsonl"),
+    (["complete", "{p}", "--keep", "0", "--out", "{out}"], "c.jsonl"),
+    (["room-sizes", "--data", "{d}", "--out", "{out}"], "s.json"),
+    (["plausible", "--data", "{d}", "--out", "{out}"], "q.json"),
+    (["export-plan", "{p}", "--format", "svg", "--out", "{out}"], "svg"),
+    (["explain", "{p}", "--out", "{out}"], "ex"),
+    (["train", "--preset", "smoke", "--data", "{d}", "--out", "{out}"], "run"),
+    (["reproduce", "--preset", "smoke", "--budget-minutes", "1", "--data", "{d}", "--out", "{out}"], "res"),
+]
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device"])
+@pytest.mark.parametrize("args,name", OUTPUTS, ids=[a[0] for a, _ in OUTPUTS])
+def test_no_output_option_replaces_a_device_or_a_fifo(args, name, kind, prompts, splits, tmp_path, capsys):
+    node = _node(tmp_path / name, kind)
+    fill = {"p": str(prompts), "d": str(splits), "out": str(node)}
+    fails(ergoshort_main, [a.format(**fill) for a in args], capsys, node)
+    assert _still(node, kind)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device"])
+def test_data_prep_refuses_a_device_or_a_fifo_as_its_folder(kind, tmp_path, capsys):
+    node = _node(tmp_path / "out", kind)
+    fails(data_prep_main, ["rplan", "--source", str(tmp_path), "--out", str(node)], capsys, node)
+    assert _still(node, kind)
+
+
+def test_force_writes_into_a_device_without_replacing_it(prompts, tmp_path, capsys):
+    node = _node(tmp_path / "null", "device")
+    rc, _ = run(ergoshort_main, ["evaluate", str(prompts), "--json", str(node), "--force"], capsys)
+    assert rc == 0 and _still(node, "device")
+
+
+def test_evaluate_json_to_standard_output(prompts, capsys):
+    assert ergoshort_main(["evaluate", str(prompts), "--json", "-"]) == 0
+    assert json.loads(capsys.readouterr().out)["plans"] == 6
+
+
+@pytest.mark.parametrize("umask,mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_outputs_keep_the_umask_mode(umask, mode, prompts, tmp_path, capsys):
+    import os
+    old = os.umask(umask)
+    try:
+        assert ergoshort_main(["evaluate", str(prompts), "--json", str(tmp_path / "m.json")]) == 0
+        assert ergoshort_main(["draw", str(prompts), "--out", str(tmp_path / "f.png")]) == 0
+    finally:
+        os.umask(old)
+    for f in ("m.json", "f.png"):
+        assert (tmp_path / f).stat().st_mode & 0o777 == mode, f
+
+
+# --- inputs that never end ---------------------------------------------------------------
+
+def test_special_files_and_endless_lines_are_refused_as_input(tmp_path, capsys, monkeypatch):
+    import os
+    import stat
+
+    from ergoshort import plan as plan_module
+    fifo = _node(tmp_path / "p.jsonl", "fifo")
+    fails(ergoshort_main, ["generate", "ce", "--prompts", str(fifo), "--out", str(tmp_path / "g.jsonl")], capsys,
+          fifo, "FIFO")
+    if os.geteuid() == 0:
+        zero = tmp_path / "zero"
+        os.mknod(zero, 0o666 | stat.S_IFCHR, os.makedev(1, 5))       # like /dev/zero
+        fails(ergoshort_main, ["evaluate", str(zero)], capsys, zero, "device")
+    monkeypatch.setattr(plan_module, "MAX_LINE_BYTES", 1000)
+    long = tmp_path / "long.jsonl"
+    long.write_text('{"id": "a", "boundary": [' + "[0, 0]," * 500)     # no newline, as /dev/zero gives none
+    fails(ergoshort_main, ["generate", "ce", "--prompts", str(long), "--out", str(tmp_path / "g.jsonl")], capsys,
+          f"{long}:1", "longer than 1000 bytes")
+    assert not (tmp_path / "g.jsonl").exists()
+
+
+# --- numbers with bounds ---------------------------------------------------------------------
+
+HUGE = "9" * 40
+
+
+@pytest.mark.parametrize("args,names", [
+    (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--samples", "10000"], ["--samples", "64"]),
+    (["generate", "ce", "--out", "{o}", "--seed", HUGE], ["--seed"]),
+    (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--decoding", "constrained", "--backtrack", HUGE],
+     ["--backtrack"]),
+    (["generate", "ce", "--out", "{o}", "--batch-size", HUGE], ["--batch-size"]),
+    (["generate", "ce", "--out", "{o}", "--n", HUGE], ["--n"]),
+    (["generate", "ce", "--out", "{o}", "--temperature", "inf"], ["--temperature"]),
+    (["generate", "ce", "--out", "{o}", "--top-p", "nan"], ["--top-p"]),
+    (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--decoding", "constrained", "--programme",
+      f"bathroom={HUGE}"], ["--programme", "at most 20"]),
+    (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--decoding", "constrained", "--programme",
+      "bathroom=1,bathroom=2"], ["bathroom", "already given"]),
+    (["complete", "{p}", "--keep", "0", "--out", "{o}", "--seed", "-1"], ["--seed"]),
+    (["reproduce", "--budget-minutes", "1e-9", "--out", "{t}/r"], ["--budget-minutes", "1e-9"]),
+    (["reproduce", "--budget-minutes", "inf", "--out", "{t}/r"], ["--budget-minutes"]),
+    (["draw", "{p}", "--out", "{t}/fig.txt"], ["fig.txt", ".png"]),
+    (["export-plan", "{p}", "--format", "all", "--out", "{t}/x", "--scale-m", "1e300"], ["--scale-m", "1e300"]),
+    (["plausible", "--bands", "21"], ["--bands"]),
+])
+def test_numbers_and_formats_are_checked_where_parsed(args, names, prompts, tmp_path, capsys):
+    fill = {"o": str(tmp_path / "out.jsonl"), "t": str(tmp_path), "p": str(prompts)}
+    before = sorted(p.name for p in tmp_path.iterdir())
+    fails(ergoshort_main, [a.format(**fill) for a in args], capsys, *names)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before        # nothing written
+
+
+def test_settings_must_be_finite(smoke_data, tmp_path, capsys):
+    base = ["train", "--preset", "smoke", "--data", str(smoke_data), "--out", str(tmp_path / "run")]
+    fails(ergoshort_main, base + ["--set", "lr=inf"], capsys, "lr", "finite")
+    fails(ergoshort_main, base + ["--set", "beta=nan"], capsys, "beta", "finite")
+    fails(ergoshort_main, base + ["--set", f"seed={HUGE}"], capsys, "seed")
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_diverging_run_stops_naming_the_step_and_keeps_finite_weights(smoke_data, tmp_path, monkeypatch):
+    import torch
+
+    from ergoshort import train as train_module
+    real = train_module.make_objective
+    calls = {"n": 0}
+
+    def nan_at_step_3(*a, **k):
+        objective = real(*a, **k)
+
+        def f(logits, ids):
+            out = objective(logits, ids)
+            calls["n"] += 1
+            if calls["n"] == 3:
+                out.loss = out.loss * float("nan")
+            return out
+        return f
+    monkeypatch.setattr(train_module, "make_objective", nan_at_step_3)
+    cfg = train_module.make_config("smoke", {"max_steps": "6"}, data=str(smoke_data), out=str(tmp_path / "run"))
+    with pytest.raises(train_module.Diverged, match="step 3"):
+        train_module.train(cfg, progress=False)
+    model = load_model(tmp_path / "run")           # what the run saved when it stopped
+    assert all(torch.isfinite(w).all() for w in model.state_dict().values())
+
+
+def test_a_model_with_nan_weights_refuses_to_load(tmp_path, capsys):
+    import torch
+    model = load_model("ce")
+    with torch.no_grad():
+        next(iter(model.parameters()))[0, 0] = float("nan")
+    d = save_model(model, tmp_path / "m")
+    with pytest.raises(CheckpointError, match="NaN"):
+        load_model(d)
+    fails(ergoshort_main, ["generate", str(d), "--out", str(tmp_path / "g.jsonl")], capsys, d, "NaN")
+
+
+# --- records -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("change", [{"id": None}, {"id": ""}, {"id": ["a"]}, {"id": True}, "drop"])
+def test_ids_are_strings_the_input_gives(change, tmp_path, capsys):
+    d = l_shaped_plan("x").to_dict()
+    if change == "drop":
+        del d["id"]
+    else:
+        d.update(change)
+    f = tmp_path / "p.jsonl"
+    f.write_text(json.dumps(d) + "\n")
+    fails(ergoshort_main, ["generate", "ce", "--prompts", str(f), "--out", str(tmp_path / "g.jsonl")], capsys,
+          f"{f}:1", "id")
+    with pytest.raises(PlanError, match="id"):
+        FloorPlan.from_dict(d)
+    assert FloorPlan.from_dict({**d, "id": 7}).id == "7"
+
+
+def test_evaluate_of_an_empty_file_is_an_error(tmp_path, capsys):
+    (tmp_path / "e.jsonl").write_text("\n")
+    fails(ergoshort_main, ["evaluate", str(tmp_path / "e.jsonl"), "--json", str(tmp_path / "m.json")], capsys,
+          "e.jsonl", "no plans")
+    assert not (tmp_path / "m.json").exists()
+
+
+def test_a_kept_room_of_one_repeated_point_is_an_error_record(tmp_path, capsys):
+    d = l_shaped_plan("x").to_dict()
+    d["rooms"][0]["polygon"] = [d["rooms"][0]["polygon"][0]] * 4
+    f = tmp_path / "p.jsonl"
+    f.write_text(json.dumps(d) + "\n")
+    rc, err = run(ergoshort_main, ["complete", str(f), "--keep", "0", "--out", str(tmp_path / "c.jsonl")], capsys)
+    assert rc == 0
+    recs = [json.loads(line) for line in (tmp_path / "c.jsonl").read_text().splitlines()[1:]]
+    assert recs[0]["error"].startswith("kept_room_invalid")
+
+
+# --- resume that cannot mix ----------------------------------------------------------------
+
+def _gen(prompts, out, *extra):
+    return ["generate", "ce", "--prompts", str(prompts), "--out", str(out), "--batch-size", "2", *extra]
+
+
+def test_resume_continues_only_with_the_settings_and_prompts_that_made_the_file(prompts, tmp_path, capsys):
+    out = tmp_path / "g.jsonl"
+    assert ergoshort_main(_gen(prompts, out, "--decoding", "sample", "--seed", "3", "--limit", "4")) == 0
+    before = out.read_bytes()
+    fails(ergoshort_main, _gen(prompts, out, "--decoding", "sample", "--seed", "4", "--resume"), capsys,
+          out, "seed=3")
+    fails(ergoshort_main, _gen(prompts, out, "--decoding", "constrained", "--seed", "3", "--resume"), capsys,
+          out, "decoding='sample'")
+    fails(ergoshort_main, ["generate", "ergo", "--prompts", str(prompts), "--out", str(out), "--batch-size", "2",
+                           "--decoding", "sample", "--seed", "3", "--resume"], capsys, out, "weights_sha256")
+    other = write_jsonl(tmp_path / "other.jsonl", [l_shaped_plan("z")])
+    fails(ergoshort_main, _gen(other, out, "--decoding", "sample", "--seed", "3", "--resume"), capsys,
+          out, "not among the prompts")
+    assert out.read_bytes() == before
+    assert ergoshort_main(_gen(prompts, out, "--decoding", "sample", "--seed", "3", "--resume")) == 0
+    assert sorted(written_ids(out)) == [f"p{i}" for i in range(6)]
+    old = tmp_path / "old.jsonl"             # a file that records no settings
+    old.write_text("".join(line + "\n" for line in out.read_text().splitlines()[1:3]))
+    fails(ergoshort_main, _gen(prompts, old, "--decoding", "sample", "--seed", "3", "--resume"), capsys,
+          old, "records no settings")
+
+
+def test_a_second_writer_on_one_file_is_refused(prompts, tmp_path, capsys):
+    import fcntl
+    out = tmp_path / "g.jsonl"
+    assert ergoshort_main(_gen(prompts, out, "--limit", "2")) == 0
+    before = out.read_bytes()
+    with open(out, "a") as held:                  # what a running generate holds
+        fcntl.flock(held.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fails(ergoshort_main, _gen(prompts, out, "--resume"), capsys, out, "another run is writing")
+        fails(ergoshort_main, _gen(prompts, out, "--force"), capsys, out, "another run is writing")
+    assert out.read_bytes() == before
+    assert ergoshort_main(_gen(prompts, out, "--resume")) == 0
+    ids = [json.loads(line)["id"] for line in out.read_text().splitlines()[1:]]
+    assert sorted(ids) == [f"p{i}" for i in range(6)]             # each id once
+
+
+# --- runaway work ----------------------------------------------------------------------------
+
+def test_sigterm_stops_every_stage_of_reproduce(splits, tmp_path):
+    out = tmp_path / "res"
+    cmd = [sys.executable, "-m", "ergoshort", "reproduce", "--preset", "smoke", "--budget-minutes", "10",
+           "--device", "cpu", "--data", str(splits), "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 240
+    while time.time() < deadline and not (out / "runs" / "ce" / "metrics.jsonl").exists():
+        time.sleep(0.2)
+    time.sleep(2)                                  # well into the first model's training
+    t = time.time()
+    proc.send_signal(signal.SIGTERM)
+    err = proc.communicate(timeout=60)[1]
+    assert time.time() - t < 20 and proc.returncode == 143, err[-2000:]
+    assert "Traceback" not in err
+    report = json.loads((out / "results.json").read_text())
+    assert report["stopped"] == "SIGTERM" and report["stage"] == "training ce"
+    assert not (out / "runs" / "ergo").exists()    # the next stage never started
+    assert (out / "runs" / "ce" / "checkpoint" / "COMPLETE").exists()

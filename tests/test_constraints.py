@@ -598,10 +598,10 @@ def test_a_plan_short_of_its_programme_is_drawn_again_or_refused():
             assert (r.plan is not None and want.satisfied_by([x.type for x in r.plan.rooms])) or \
                 r.code in ("programme_unmet", "no_rooms"), r.error
     assert sum(r.plan is not None for r in again) >= sum(r.plan is not None for r in plain)
-    # forty living rooms fit nowhere: every prompt is refused, naming what is missing
-    (r,) = generate(m, prompts[:1], decoding="constrained", progress=False, sizes=LOOSE, programme="living=40",
+    # twenty living rooms fit nowhere: every prompt is refused, naming what is missing
+    (r,) = generate(m, prompts[:1], decoding="constrained", progress=False, sizes=LOOSE, programme="living=20",
                     programme_draws=2)
-    assert r.code == "programme_unmet" and "living" in r.error and "of 40" in r.error
+    assert r.code == "programme_unmet" and "living" in r.error and "of 20" in r.error
 
 
 # --- lock and complete -----------------------------------------------------------------------

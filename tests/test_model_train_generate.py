@@ -127,7 +127,7 @@ def test_unknown_settings_are_errors():
         make_config("smoke", {"bogus": "1"})
     with pytest.raises(UsageError, match="model.n_experts"):
         make_config("smoke", {"model.n_experts": "4"})
-    with pytest.raises(UsageError, match="setting lr='abc': expected float"):
+    with pytest.raises(UsageError, match="setting lr='abc': expected a number"):
         make_config("smoke", {"lr": "abc"})
     assert make_config("smoke", {"model.n_layer": "3"}).model.n_layer == 3
 

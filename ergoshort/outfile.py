@@ -1,0 +1,75 @@
+"""A generated-plans file while `generate` or `complete` writes it: the settings it records,
+the lock that keeps a second writer out, and the checks `--resume` makes so that one file never
+mixes decodings.
+
+The first line of the file is `{"ergoshort_settings": {...}}` (docs/formats.md): the command,
+the model's weights' digest, the decoding and its options, the seed, the batch size (seeds
+follow batch positions) and the decoder's rule set. Readers of plans skip it (`plan.iter_records`).
+"""
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+from pathlib import Path
+
+from .guard import UsageError
+from .plan import SETTINGS_KEY, read_settings
+
+# settings that must agree for a resumed file to hold one decoding; the model's name or path
+# may differ where its weights do not
+COMPARED = ("command", "weights_sha256", "decoding", "samples", "select", "programme", "programme_draws",
+            "reserve", "required_first", "backtrack", "temperature", "top_p", "seed", "batch_size", "keep",
+            "n", "rules")
+
+
+def weights_digest(model_dir: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(Path(model_dir) / "model.safetensors", "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()[:16]
+
+
+def settings(a, command: str, model_dir: Path) -> dict:
+    """What made a file, from the parsed arguments of `generate` or `complete`."""
+    from .decoding.config import RULESET_VERSION
+    s = {"command": command, "model": str(a.run), "weights_sha256": weights_digest(model_dir),
+         "decoding": a.decoding, "samples": a.samples, "select": a.select,
+         "programme": str(a.programme) if a.programme else None, "programme_draws": a.programme_draws,
+         "reserve": a.reserve, "required_first": a.required_first, "backtrack": a.backtrack,
+         "temperature": a.temperature, "top_p": a.top_p, "seed": a.seed, "batch_size": a.batch_size,
+         "keep": getattr(a, "keep", None), "n": None if getattr(a, "prompts", True) else a.n,
+         "rules": RULESET_VERSION}
+    return json.loads(json.dumps(s))      # as it reads back
+
+
+def header(s: dict) -> str:
+    return json.dumps({SETTINGS_KEY: s}, separators=(",", ":")) + "\n"
+
+
+def lock(f, path) -> None:
+    """An exclusive lock on the open output file for as long as it is open; a second writer is
+    refused at once rather than writing every plan again."""
+    try:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        raise UsageError(f"{path}: another run is writing this file; wait for it, or choose another --out") from None
+
+
+def check_resume(path, s: dict, done: set[str], ids: list[str]) -> None:
+    """`--resume` continues a file only with the settings that made it, and only with its prompts."""
+    if not done:
+        return
+    old = read_settings(path)
+    if old is None:
+        raise UsageError(f"{path}: records no settings (an older file, or not one of generate's); "
+                         "--force starts it again")
+    for key in COMPARED:
+        if old.get(key) != s.get(key):
+            raise UsageError(f"{path}: was written with {key}={old.get(key)!r}, not {s.get(key)!r}; "
+                             "--resume continues with the same settings only (or --force starts again)")
+    stray = sorted(done - set(ids))
+    if stray:
+        raise UsageError(f"{path}: holds {len(stray)} plans whose ids are not among the prompts "
+                         f"(first: {stray[0]!r}); --resume needs the same prompts")
