@@ -52,6 +52,17 @@ def _evaluate_args(p):
     p.add_argument("--protocol", choices=("paper", "strict"), default="paper",
                    help="paper (default): Table 1 as the paper's evaluation code computes it, its two bugs fixed; "
                         "strict: the rules as the paper's text states them (docs/evaluation.md)")
+    g = p.add_argument_group("realism (docs/evaluation.md)")
+    g.add_argument("--realism", action="store_true",
+                   help="also the room-graph edit distance, room-type recall, counts and IoU, and the area and "
+                        "aspect-ratio Wasserstein distances, against the real plans of --prompts")
+    g.add_argument("--prompts", type=input_file, default=None, help="the real plans the files were generated from")
+    g.add_argument("--ged-timeout", type=bounded(float, 0.001, 60), default=None,
+                   help="seconds per graph edit distance before the best found is kept (default 0.05)")
+    g.add_argument("--fid-weights", type=input_file, default=None,
+                   help="a TorchScript feature network (N, 3, S, S) -> (N, D), e.g. Inception-v3 pool features "
+                        "exported by you: adds fid (docs/evaluation.md)")
+    g.add_argument("--fid-size", type=bounded(int, 8, 1024), default=299, help="image side for --fid-weights")
 
 
 def _evaluate(a) -> int:
@@ -61,7 +72,8 @@ def _evaluate(a) -> int:
     from .plan import atomic_write
     if a.json and a.json != "-":
         check_output(a.json, a.force, inputs=a.plans)
-    tables = {}
+    truth = _realism_truth(a)
+    tables, extra = {}, {}
     for path, label in zip(a.plans, _labels(a.plans)):
         problems: list[str] = []
         plans = load_for_evaluation(path, problems, a.protocol)
@@ -72,16 +84,52 @@ def _evaluate(a) -> int:
         if len(problems) > 10:
             print(f"warning: {len(problems) - 10} more malformed lines", file=sys.stderr)
         tables[label] = evaluate(plans, a.protocol)
-    data = next(iter(tables.values())).as_dict() if len(tables) == 1 else {k: t.as_dict() for k, t in tables.items()}
+        if truth is not None:
+            extra[label] = _realism_of(a, plans, truth)
+    both = {k: {**t.as_dict(), **extra.get(k, {})} for k, t in tables.items()}
+    data = next(iter(both.values())) if len(both) == 1 else both
+    text = format_table(tables) + (f"\n\n{_format_realism(extra)}" if extra else "") + f"\n(protocol: {a.protocol})"
     if a.json == "-":          # the JSON alone on standard output, the table on standard error
-        print(format_table(tables), f"(protocol: {a.protocol})", sep="\n", file=sys.stderr)
+        print(text, file=sys.stderr)
         print(json.dumps(data, indent=2))
         return 0
-    print(format_table(tables))
-    print(f"(protocol: {a.protocol})")
+    print(text)
     if a.json:
         atomic_write(a.json, [json.dumps(data, indent=2) + "\n"])
     return 0
+
+
+def _realism_truth(a):
+    """The real plans --realism compares with (None without --realism)."""
+    from .plan import read_jsonl
+    if not a.realism:
+        if a.prompts or a.fid_weights:
+            raise UsageError("--prompts and --fid-weights belong to --realism: add it")
+        return None
+    if not a.prompts:
+        raise UsageError("--realism compares with the real plans of the prompts: add --prompts FILE")
+    truth = read_jsonl(a.prompts)
+    if not truth:
+        raise UsageError(f"{a.prompts}: holds no plans")
+    return truth
+
+
+def _realism_of(a, plans, truth) -> dict:
+    from .realism import GED_TIMEOUT_S, realism
+    out = realism(plans, truth, a.ged_timeout or GED_TIMEOUT_S, progress=True)
+    if out["realism_unmatched"]:
+        print(f"warning: {out['realism_unmatched']} plans have ids that no prompt in {a.prompts} has (left out)",
+              file=sys.stderr)
+    if a.fid_weights:
+        from .fid import fid
+        out["fid"] = fid(plans, truth, a.fid_weights, a.fid_size)
+        out["fid_weights"] = str(a.fid_weights)
+    return out
+
+
+def _format_realism(extra: dict) -> str:
+    from .realism import format_realism
+    return format_realism(extra)
 
 
 def _labels(paths: list[str]) -> list[str]:
@@ -577,3 +625,49 @@ def _reproduce(a) -> int:
 
 
 register("reproduce", "train ce and ergo within a wall budget, evaluate both, write Table 1", _reproduce_args, _reproduce)
+
+
+def _diversity_args(p):
+    p.add_argument("run", help="a shipped model name (ergo, ce), a run folder or a model folder")
+    p.add_argument("--prompts", type=input_file, required=True, help="plans .jsonl whose boundary + door are drawn for")
+    p.add_argument("--limit", type=positive_int, default=200, help="the first N prompts (default 200)")
+    p.add_argument("--samples", type=bounded(int, 2, MAX_SAMPLES), default=8,
+                   help=f"constrained samples per prompt (2 to {MAX_SAMPLES})")
+    p.add_argument("--temperature", type=bounded(float, 0, 100, low_open=True), default=1.0,
+                   help="sampling temperature: compare models at the same one (default 1.0)")
+    p.add_argument("--seed", type=seed, default=0, help="0 to 2^32 - 1")
+    p.add_argument("--batch-size", type=bounded(int, 1, MAX_BATCH), default=64)
+    p.add_argument("--json", default=None, help="write the measures as JSON here ('-': standard output)")
+    p.add_argument("--force", action="store_true", help="replace an existing --json file")
+
+
+def _diversity(a) -> int:
+    """Per boundary, how different a model's constrained samples are (docs/evaluation.md)."""
+    import json
+
+    from .diversity import diversity
+    from .model import load_model
+    from .plan import atomic_write
+    if a.json and a.json != "-":
+        check_output(a.json, a.force, inputs=[a.prompts])
+    prompts = _read_prompts(a.prompts, a.limit)
+    d = diversity(load_model(a.run), prompts, a.samples, a.seed, a.temperature, a.batch_size)
+    d["model"] = str(a.run)
+    text = (f"{a.run}: {d['prompts_measured']} of {d['prompts']} prompts, {a.samples} samples each at temperature "
+            f"{a.temperature:g} ({d['parsed_pct']:.1f}% parsed): pairwise dissimilarity "
+            f"{_fmt(d['pairwise_dissimilarity'])}, distinct room-type sequences {_fmt(d['distinct_sequences_pct'])}%")
+    if a.json == "-":
+        print(text, file=sys.stderr)
+        print(json.dumps(d, indent=2))
+        return 0
+    print(text)
+    if a.json:
+        atomic_write(a.json, [json.dumps(d, indent=2) + "\n"])
+    return 0
+
+
+def _fmt(v) -> str:
+    return "-" if v is None else f"{v:.3f}"
+
+
+register("diversity", "per boundary, how different a model's constrained samples are", _diversity_args, _diversity)

@@ -44,7 +44,23 @@ def render(figures: str | Path) -> str:
              f"Evaluation protocol: {', '.join(protocols)} (docs/evaluation.md). Columns: greedy decoding (the paper's), "
              "constrained and best of N (docs/decoding.md); the Plans row says how many test prompts each used.", ""]
     lines += [paired_line(dec, pr) for dec, pr in paired.items()]
+    if (figures / "table_realism.json").exists():
+        lines += ["", *realism_lines(json.loads((figures / "table_realism.json").read_text()))]
     return "\n".join(lines).rstrip() + "\n"
+
+
+def realism_lines(r: dict) -> list[str]:
+    """Notebook 09's realism table and diversity line (`figures/table_realism.json`)."""
+    from .realism import format_realism
+    diversity = "; ".join(f"{name} {d['pairwise_dissimilarity']:.3f} pairwise dissimilarity, "
+                          f"{d['distinct_sequences_pct']:.1f}% distinct room-type sequences"
+                          for name, d in r["diversity"].items())
+    first = next(iter(r["diversity"].values()))
+    return [f"Realism against the real plan of each prompt (notebook 09, docs/evaluation.md; best of N on its "
+            f"first prompts, the Plans row of Table 1 says how many):", "",
+            format_realism(r["realism"], "markdown"), "",
+            f"Diversity per boundary, {r['diversity_prompts']} prompts x {first['samples']} constrained samples at "
+            f"temperature {first['temperature']:g}: {diversity}."]
 
 
 def _split(text: str, readme: Path) -> tuple[str, str, str]:
