@@ -1,7 +1,9 @@
-"""The README's main job (`make demo`): the shipped baseline and ergonomic models side by side.
+"""The README's main job (`make demo`): the shipped baseline and ergonomic models side by side,
+each under the paper's greedy decoding and under the constrained decoder this project stands
+behind, every plan titled with its checks (valid, covered share, ergonomic cost).
 
-Prompts are the project's own outlines (`outlines.py`), plus plans from nothing; with RPLAN
-available (ERGOSHORT_RPLAN) the metric table is computed on real test prompts instead.
+Prompts are the project's own outlines (`outlines.py`); plans from nothing join the metric table.
+With RPLAN available (ERGOSHORT_RPLAN) the table is computed on real test prompts instead.
 """
 from __future__ import annotations
 
@@ -34,26 +36,36 @@ def run_demo(a) -> int:
         return 2
     prompts = demo_prompts()
     gen = {name: generate(m, prompts, decoding="greedy", progress=True) for name, m in models.items()}
+    best = {name: generate(m, prompts, decoding="constrained", progress=True) for name, m in models.items()}
     scratch = {name: generate(m, None, n=a.n, decoding="sample", seed=1, progress=True) for name, m in models.items()}
-    columns = [(p.id, {n: g[i] for n, g in gen.items()}) for i, p in enumerate(prompts)]
-    columns += [(f"from nothing {i + 1}", {n: g[i] for n, g in scratch.items()}) for i in range(min(a.n, 4))]
-    fig = _demo_figure(columns, list(models))
+    rows = {}
+    for name in models:
+        rows[f"{name}\ngreedy (the paper's)"] = gen[name]
+        rows[f"{name}\nconstrained"] = best[name]
+    columns = [(p.id, {r: recs[i] for r, recs in rows.items()}) for i, p in enumerate(prompts)]
+    fig = _demo_figure(columns, list(rows), per_row=len(prompts))
     out = a.out or paths.BUILD / "demo" / "demo.png"     # `make figures` refreshes figures/demo.png
     for p in save_figure(fig, out):
         print(f"wrote {p}")
-    export_demo_plans(gen, paths.BUILD / "demo")
+    export_demo_plans(best, paths.BUILD / "demo")
 
     from .samples import real_split
     real = real_split("test", a.eval_limit)
     if real is not None:
         test, where = real
-        print(f"\nmetrics with {len(test)} real test prompts, greedy, ground truth beside ({where}):")
-        tables = {name: table_for(generate(m, test, decoding="greedy", progress=True)) for name, m in models.items()}
+        print(f"\nmetrics with {len(test)} real test prompts, ground truth beside ({where}):")
+        tables = {}
+        for name, m in models.items():
+            for dec in ("greedy", "constrained"):
+                tables[f"{name}, {dec}"] = table_for(generate(m, test, decoding=dec, progress=True))
         tables["RPLAN"] = evaluate(test)
     else:
         print("\nmetrics on the demo's own boundaries and the plans from nothing "
               "(set ERGOSHORT_RPLAN for the real test split):")
-        tables = {name: table_for(gen[name] + scratch[name]) for name in models}
+        tables = {}
+        for name in models:
+            tables[f"{name}, greedy"] = table_for(gen[name] + scratch[name])
+            tables[f"{name}, constrained"] = table_for(best[name])
     print(format_table(tables))
     print("(Table 1 as the paper's evaluation code computes it: docs/evaluation.md)")
     return 0
@@ -76,13 +88,24 @@ def export_demo_plans(gen: dict, out) -> None:
         print(f"wrote {len(plans)} plans of {name} as {', '.join(done)} to {folder}")
 
 
+def checks(plan) -> str:
+    """A plan's checks in a few words: valid or not, the share of the boundary covered, the cost."""
+    from .ergonomics import ergonomic_cost
+    from .metrics import plan_geometry
+    g = plan_geometry([plan])[0]
+    if not g.valid:
+        state = "invalid geometry"
+    else:
+        state = f"{'valid' if g.no_overlap else 'overlapping'}, {100 * g.coverage:.0f}% covered"
+    return f"{state}\ncost {ergonomic_cost(plan).total:.2f} m"
+
+
 def _demo_figure(columns: list, model_names: list, per_row: int = 5):
     """Plans in bands of `per_row` prompts: one row per model in each band, the model named on
     the left, the prompt above; a room-type legend below. About as tall as wide."""
     import matplotlib.pyplot as plt
 
     from .draw import add_legend, draw_plan
-    from .ergonomics import ergonomic_cost
     bands = [columns[k:k + per_row] for k in range(0, len(columns), per_row)]
     rows = len(bands) * len(model_names)
     fig, axes = plt.subplots(rows, per_row, figsize=(2.2 * per_row, 2.3 * rows + 0.5), squeeze=False)
@@ -102,6 +125,7 @@ def _demo_figure(columns: list, model_names: list, per_row: int = 5):
                     continue
                 plan = rec.plan
                 drawn.append(plan)
-                draw_plan(plan, ax, title=f"{head}cost {ergonomic_cost(plan).total:.2f} m")
+                draw_plan(plan, ax, title=head + checks(plan))
+                ax.title.set_fontsize(7)
     add_legend(fig, drawn, bottom=0.05)
     return fig

@@ -22,6 +22,7 @@ def test_demo_runs_and_draws(tmp_path):
     out = tmp_path / "demo.png"
     r = run("demo", "--out", out, "--n", "1", "--eval-limit", "8")
     assert out.stat().st_size > 10_000 and "Parsability [%]" in r.stdout and "wrote" in r.stdout
+    assert "ergonomic (ergo), constrained" in r.stdout      # the decoder the project stands behind, beside greedy
 
 
 @pytest.mark.slow
