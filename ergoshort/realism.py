@@ -201,19 +201,39 @@ def pairs(plans: Sequence[FloorPlan | None], truth: Sequence[FloorPlan]) -> tupl
     return got, sum(p is not None and p.id not in by_id for p in plans)
 
 
+def _distance(pair_and_timeout):
+    (a, b), timeout_s = pair_and_timeout
+    return graph_distance(a, b, timeout_s)
+
+
+def distances(graph_pairs: list, timeout_s: float = GED_TIMEOUT_S, workers: int | None = None,
+              progress: bool = False) -> list[tuple[float, bool]]:
+    """`graph_distance` of every pair, over `workers` processes (default: the CPU count, at most 8;
+    a pair's time limit is its own wall time, so each worker needs a core)."""
+    import os
+
+    from tqdm.auto import tqdm
+    workers = workers or min(os.cpu_count() or 1, 8)
+    jobs = [(p, timeout_s) for p in graph_pairs]
+    bar = dict(total=len(jobs), desc="graph edit distances", unit="pair", disable=not progress)
+    if workers < 2 or len(jobs) < 200:
+        return [_distance(j) for j in tqdm(jobs, **bar)]
+    import multiprocessing
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        return list(tqdm(pool.imap(_distance, jobs, chunksize=32), **bar))
+
+
 def realism(plans: Sequence[FloorPlan | None], truth: Sequence[FloorPlan], timeout_s: float = GED_TIMEOUT_S,
-            progress: bool = False) -> dict:
+            progress: bool = False, workers: int | None = None) -> dict:
     """The realism measures of generated plans against the real plans of the same prompts
     (docs/evaluation.md defines each key)."""
-    from tqdm.auto import tqdm
     matched, unmatched = pairs(plans, truth)
-    geds, timeouts, hit, want, count_err = [], 0, 0, 0, []
+    found = distances([(room_graph(g), room_graph(r)) for g, r in matched], timeout_s, workers, progress)
+    geds, timeouts = [d for d, _ in found], sum(slow for _, slow in found)
+    hit, want, count_err = 0, 0, []
     iou_by_type: dict[str, list] = {n: [] for n in TYPE_NAMES}
     iou_all = []
-    for gen, real in tqdm(matched, desc="realism", unit="plan", disable=not progress):
-        d, slow = graph_distance(room_graph(gen), room_graph(real), timeout_s)
-        geds.append(d)
-        timeouts += slow
+    for gen, real in matched:
         tg, tr = {r.type for r in gen.rooms}, {r.type for r in real.rooms}
         hit, want = hit + len(tg & tr), want + len(tr)
         cg, cr = np.bincount([r.type for r in gen.rooms], minlength=len(RoomType)), \

@@ -155,3 +155,9 @@ def test_real_plans_against_themselves(real_plans):
     r = realism(real_plans, real_plans)
     assert r["ged_mean"] == 0 and r["ged_timeouts"] == 0 and r["type_recall_pct"] == 100
     assert r["area_wasserstein_m2"] == 0 and r["aspect_wasserstein"] == 0 and r["iou_pct"] == 100
+
+
+def test_distances_over_worker_processes_equal_one_process():
+    from ergoshort.realism import distances
+    pairs = [(room_graph(A), room_graph(C)), (room_graph(A), room_graph(B_))] * 120
+    assert distances(pairs, workers=2) == distances(pairs, workers=1) == [(3.0, False), (1.0, False)] * 120
