@@ -271,7 +271,7 @@ def room_samples(plans: Sequence[FloorPlan | None]) -> dict:
     return {"area_m2": r.area, "aspect": r.aspect}
 
 
-REALISM_ROWS = [("ged_mean", "Room-graph edit distance"), ("ged_timeouts", "GED pairs at the time limit"),
+REALISM_ROWS = [("realism_plans", "Plans measured"), ("ged_mean", "Room-graph edit distance"), ("ged_timeouts", "GED pairs at the time limit"),
                 ("type_recall_pct", "Room-type recall [%]"), ("iou_pct", "Room-type IoU [%]"),
                 ("count_abs_error_mean", "Room-count error per plan"),
                 ("area_wasserstein_m2", "Room-area Wasserstein [m²]"), ("aspect_wasserstein", "Aspect-ratio Wasserstein")]

@@ -57,7 +57,7 @@ def realism_lines(r: dict) -> list[str]:
                           for name, d in r["diversity"].items())
     first = next(iter(r["diversity"].values()))
     return [f"Realism against the real plan of each prompt (notebook 09, docs/evaluation.md; best of N on its "
-            f"first prompts, the Plans row of Table 1 says how many):", "",
+            f"first prompts, as the Plans measured row says):", "",
             format_realism(r["realism"], "markdown"), "",
             f"Diversity per boundary, {r['diversity_prompts']} prompts x {first['samples']} constrained samples at "
             f"temperature {first['temperature']:g}: {diversity}."]
