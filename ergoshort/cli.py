@@ -66,10 +66,8 @@ def _evaluate_args(p):
 
 
 def _evaluate(a) -> int:
-    import json
-
     from .metrics import evaluate, format_table, load_for_evaluation
-    from .plan import atomic_write
+    from .realism import format_realism
     if a.json and a.json != "-":
         check_output(a.json, a.force, inputs=a.plans)
     truth = _realism_truth(a)
@@ -88,14 +86,23 @@ def _evaluate(a) -> int:
             extra[label] = _realism_of(a, plans, truth)
     both = {k: {**t.as_dict(), **extra.get(k, {})} for k, t in tables.items()}
     data = next(iter(both.values())) if len(both) == 1 else both
-    text = format_table(tables) + (f"\n\n{_format_realism(extra)}" if extra else "") + f"\n(protocol: {a.protocol})"
-    if a.json == "-":          # the JSON alone on standard output, the table on standard error
+    text = format_table(tables) + (f"\n\n{format_realism(extra)}" if extra else "") + f"\n(protocol: {a.protocol})"
+    return _report(text, data, a.json)
+
+
+def _report(text: str, data: dict, json_path: str | None) -> int:
+    """The text for people on standard output and the JSON to `json_path`; with '-', the JSON
+    alone on standard output and the text on standard error."""
+    import json
+
+    from .plan import atomic_write
+    if json_path == "-":
         print(text, file=sys.stderr)
         print(json.dumps(data, indent=2))
         return 0
     print(text)
-    if a.json:
-        atomic_write(a.json, [json.dumps(data, indent=2) + "\n"])
+    if json_path:
+        atomic_write(json_path, [json.dumps(data, indent=2) + "\n"])
     return 0
 
 
@@ -125,11 +132,6 @@ def _realism_of(a, plans, truth) -> dict:
         out["fid"] = fid(plans, truth, a.fid_weights, a.fid_size)
         out["fid_weights"] = str(a.fid_weights)
     return out
-
-
-def _format_realism(extra: dict) -> str:
-    from .realism import format_realism
-    return format_realism(extra)
 
 
 def _labels(paths: list[str]) -> list[str]:
@@ -643,11 +645,8 @@ def _diversity_args(p):
 
 def _diversity(a) -> int:
     """Per boundary, how different a model's constrained samples are (docs/evaluation.md)."""
-    import json
-
     from .diversity import diversity
     from .model import load_model
-    from .plan import atomic_write
     if a.json and a.json != "-":
         check_output(a.json, a.force, inputs=[a.prompts])
     prompts = _read_prompts(a.prompts, a.limit)
@@ -656,14 +655,7 @@ def _diversity(a) -> int:
     text = (f"{a.run}: {d['prompts_measured']} of {d['prompts']} prompts, {a.samples} samples each at temperature "
             f"{a.temperature:g} ({d['parsed_pct']:.1f}% parsed): pairwise dissimilarity "
             f"{_fmt(d['pairwise_dissimilarity'])}, distinct room-type sequences {_fmt(d['distinct_sequences_pct'])}%")
-    if a.json == "-":
-        print(text, file=sys.stderr)
-        print(json.dumps(d, indent=2))
-        return 0
-    print(text)
-    if a.json:
-        atomic_write(a.json, [json.dumps(d, indent=2) + "\n"])
-    return 0
+    return _report(text, d, a.json)
 
 
 def _fmt(v) -> str:
