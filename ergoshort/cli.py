@@ -222,8 +222,13 @@ register("train", "train a model (objective ce or ergo) on prepared data", _trai
 
 def _generate_args(p):
     p.add_argument("run", help="a shipped model name (ergo, ce), a run folder or a model folder")
-    p.add_argument("--prompts", type=input_file, default=None,
-                   help="plans .jsonl whose boundary + door start each sequence (omit for whole plans from nothing)")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--prompts", type=input_file, default=None,
+                     help="plans .jsonl whose boundary + door start each sequence (omit for whole plans from nothing)")
+    src.add_argument("--boundary", type=input_file, default=None,
+                     help="an outline drawn in DXF, GeoJSON, SVG or IFC, fitted to the grid as `design` does "
+                          "(docs/import.md)")
+    _outline_args(p)
     p.add_argument("--n", type=bounded(int, 1, 100_000), default=16,
                    help="plans from nothing when there are no prompts (1 to 100000)")
     p.add_argument("--out", required=True, help="generated plans .jsonl, written batch by batch")
@@ -303,12 +308,41 @@ def _read_prompts(path, limit):
 
 
 def _generate(a) -> int:
-    check_output(a.out, a.force or a.resume, inputs=[a.prompts])
-    if (a.decoding.startswith("constrained") or a.samples > 1) and a.prompts is None:
-        raise UsageError("constrained decoding and --samples need --prompts (boundary + door)")
+    check_output(a.out, a.force or a.resume, inputs=[a.prompts or a.boundary])
+    if (a.decoding.startswith("constrained") or a.samples > 1) and a.prompts is None and a.boundary is None:
+        raise UsageError("constrained decoding and --samples need --prompts or --boundary (boundary + door)")
     _check_programme(a)
-    prompts = _read_prompts(a.prompts, a.limit) if a.prompts else None
+    if a.boundary:
+        fitted = _fit_outline(a, a.boundary)
+        prompts = [fitted.prompt]
+    else:
+        prompts = _read_prompts(a.prompts, a.limit) if a.prompts else None
     return _decode_to_file(a, prompts)
+
+
+def _outline_args(p):
+    from .fitting import DEFAULT_TOLERANCE_M
+    g = p.add_argument_group("an outline from a drawing (docs/import.md)")
+    g.add_argument("--layer", default=None,
+                   help="where the boundary is: a DXF layer, a GeoJSON feature id or name, an SVG element id, an "
+                        "IFC storey name (default: the one named like BOUNDARY, else the only one)")
+    g.add_argument("--door", default=None, metavar="EDGE:OFFSET[:WIDTH]",
+                   help="the front door on the outline's edge EDGE (as the file lists its vertices, from 0), "
+                        "starting OFFSET metres from the edge's first vertex, WIDTH metres wide (default 0.9); "
+                        "default: the door drawn in the file")
+    g.add_argument("--scale", type=bounded(float, 1e-6, 1e3, low_open=True), default=None,
+                   help="metres per SVG user unit (an SVG not written by this project has no unit of its own)")
+    g.add_argument("--tolerance", type=bounded(float, 0, 1), default=DEFAULT_TOLERANCE_M,
+                   help=f"metres an edge may stray off the axes and still be snapped onto them (0 to 1, "
+                        f"default {DEFAULT_TOLERANCE_M:g})")
+
+
+def _fit_outline(a, path):
+    """The outline of `path` on the grid; the fitting report goes to stderr."""
+    from .design import fit_file
+    fitted = fit_file(path, a.layer, a.door, a.scale, a.tolerance)
+    print(fitted.report(), file=sys.stderr)
+    return fitted
 
 
 def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
@@ -530,6 +564,50 @@ def _export_plan(a) -> int:
 
 
 register("export-plan", "write plans as SVG, GeoJSON, DXF or IFC files in metres", _export_plan_args, _export_plan)
+
+
+def _design_args(p):
+    p.add_argument("outline", type=input_file, help="the apartment's outline: a .dxf, .geojson, .svg or .ifc file")
+    p.add_argument("--model", default="ergo", help="a shipped model name (ergo, ce), a run folder or a model folder")
+    p.add_argument("--out", required=True, help="folder for the plans: every export format in the outline's own "
+                                                "frame, a PNG, the .jsonl and the fitting report")
+    p.add_argument("--plans", type=bounded(int, 1, 16), default=3, help="alternative plans, best first (1 to 16)")
+    p.add_argument("--samples", type=bounded(int, 1, MAX_SAMPLES), default=8,
+                   help=f"each plan is the best of this many constrained draws (1: one constrained greedy plan; "
+                        f"1 to {MAX_SAMPLES})")
+    p.add_argument("--seed", type=seed, default=0, help="0 to 2^32 - 1")
+    p.add_argument("--device", type=device, default=None, help="cpu, cuda, cuda:N (default: cuda if present)")
+    p.add_argument("--force", action="store_true", help="replace files in --out that already exist")
+    _outline_args(p)
+
+
+def _design(a) -> int:
+    """Outline file -> fitted prompt -> best plans -> the same formats, in the file's frame."""
+    from pathlib import Path
+
+    import torch
+
+    from .design import design, outputs, write
+    from .export import refuse_existing
+    from .model import load_model
+    if a.samples == 1 and a.plans > 1:
+        raise UsageError(f"--plans {a.plans} needs --samples 2 or more: constrained greedy decoding writes one "
+                         "plan per outline")
+    out = Path(a.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{out}: exists and is not a folder")
+    fitted = _fit_outline(a, a.outline)
+    stand_in = [fitted.prompt.replace(id=f"{fitted.prompt.id}-{i + 1}") for i in range(a.plans)]
+    refuse_existing([p for ps in outputs(fitted.prompt.id, out, stand_in).values() for p in ps], a.force)
+    model = load_model(a.model, device=a.device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    records = design(model, fitted, a.plans, a.samples, a.seed)
+    for p in write(fitted, records, out, force=a.force):
+        print(f"wrote {p}")
+    return 0
+
+
+register("design", "plans for your own outline (DXF, GeoJSON, SVG, IFC), written back in its frame",
+         _design_args, _design)
 
 
 def _explain_args(p):

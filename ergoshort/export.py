@@ -63,13 +63,28 @@ def parse_scale(text: str | float) -> float:
     return value
 
 
+UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}   # metres per file unit
+
+
 @dataclass(frozen=True)
 class Frame:
-    """Grid -> metres, y up."""
+    """Grid -> file coordinates, y up.
+
+    The project's own frame (no `matrix`) puts the grid in the positive quadrant in metres. A fitted
+    outline (`ergoshort.fitting`) carries the affine map back to its source drawing, so a plan
+    written with that frame overlays the drawing it came from: `matrix` is (a, b, c, d, e, f) with
+    X = a x + b y + c and Y = d x + e y + f, in `unit`s.
+    """
     scale: float = METRES_PER_UNIT
+    matrix: tuple | None = None
+    unit: str = "m"
+    unit_m: float = 1.0         # metres per file unit (an SVG's user unit may be any length)
 
     def point(self, p) -> tuple[float, float]:
-        return (p[0] * self.scale, (GRID - p[1]) * self.scale)
+        if self.matrix is None:
+            return (p[0] * self.scale, (GRID - p[1]) * self.scale)
+        a, b, c, d, e, f = self.matrix
+        return (a * p[0] + b * p[1] + c, d * p[0] + e * p[1] + f)
 
     def ring(self, pts) -> list[tuple[float, float]]:
         """Counter-clockwise in the y-up frame (the flip turns the canonical ring around)."""
@@ -77,6 +92,21 @@ class Frame:
         if _signed_area(ring) < 0:
             ring.reverse()
         return ring
+
+    def length(self, metres: float) -> float:
+        """A length in metres (a text height, a stroke) in file units."""
+        return metres / self.unit_m
+
+
+DXF_UNITS = {"m": 6, "cm": 5, "mm": 4, "in": 1, "ft": 2}        # $INSUNITS codes (AutoCAD DXF reference)
+IFC_PREFIX = {"m": None, "cm": "CENTI", "mm": "MILLI"}
+
+
+def metric(frame: Frame) -> Frame:
+    """The same placement in metres."""
+    k = frame.unit_m
+    m = frame.matrix or (frame.scale, 0.0, 0.0, 0.0, -frame.scale, GRID * frame.scale)
+    return Frame(frame.scale, tuple(v * k for v in m), "m", 1.0)
 
 
 def _signed_area(ring) -> float:
@@ -99,20 +129,24 @@ def _fmt(v: float) -> str:
 
 # --- SVG -------------------------------------------------------------------------------------
 
-def to_svg(plan: FloorPlan, scale: float = METRES_PER_UNIT) -> str:
-    """A standalone SVG at 1:100 (1 m = 10 mm on paper); user units are metres, y down."""
+def to_svg(plan: FloorPlan, frame: Frame = Frame()) -> str:
+    """A standalone SVG at 1:100 (1 m = 10 mm on paper). User units are the frame's file units
+    (metres in the project's own frame) with y down, as SVG has it: an SVG point is (X, -Y)."""
     from xml.sax.saxutils import escape, quoteattr
-    xs = [p[0] for p in plan.boundary]
-    ys = [p[1] for p in plan.boundary]
-    pad = 1.0
-    x0, y0 = min(xs) * scale - pad, min(ys) * scale - pad
-    w, h = (max(xs) - min(xs)) * scale + 2 * pad, (max(ys) - min(ys)) * scale + 2 * pad + 1.0
-    pts = lambda ring: " ".join(f"{_fmt(x * scale)},{_fmt(y * scale)}" for x, y in ring)  # noqa: E731
-    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{_fmt(w * 10)}mm" height="{_fmt(h * 10)}mm" '
-           f'viewBox="{_fmt(x0)} {_fmt(y0)} {_fmt(w)} {_fmt(h)}" data-units="m" data-scale-m="{_fmt(scale)}">',
+    scale, k = frame.scale, frame.length(1.0)            # metres per grid unit, file units per metre
+    at = lambda p: (lambda q: (q[0], -q[1]))(frame.point(p))  # noqa: E731
+    corners = [at(p) for p in plan.boundary]
+    pad = 1.0 * k
+    x0, y0 = min(x for x, _ in corners) - pad, min(y for _, y in corners) - pad
+    w = max(x for x, _ in corners) - x0 + pad
+    h = max(y for _, y in corners) - y0 + pad + 1.0 * k
+    pts = lambda ring: " ".join(f"{_fmt(x)},{_fmt(y)}" for x, y in map(at, ring))  # noqa: E731
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{_fmt(w / k * 10)}mm" height="{_fmt(h / k * 10)}mm" '
+           f'viewBox="{_fmt(x0)} {_fmt(y0)} {_fmt(w)} {_fmt(h)}" data-units="{frame.unit}" '
+           f'data-scale-m="{_fmt(scale)}">',
            f"<title>{escape(plan.id or 'plan')}</title>",
-           '<g id="rooms" stroke="#444444" stroke-width="0.04" font-family="sans-serif" font-size="0.32" '
-           'text-anchor="middle">']
+           f'<g id="rooms" stroke="#444444" stroke-width="{_fmt(0.04 * k)}" font-family="sans-serif" '
+           f'font-size="{_fmt(0.32 * k)}" text-anchor="middle">']
     polys = plan.room_polygons()
     for i, (room, poly) in enumerate(zip(plan.rooms, polys)):
         area = poly.area * scale * scale
@@ -122,32 +156,32 @@ def to_svg(plan: FloorPlan, scale: float = METRES_PER_UNIT) -> str:
                    f'points="{pts(room.polygon)}"/>')
         c = poly.representative_point() if not poly.is_empty else None
         if c is not None and not c.is_empty:
-            cx, cy = c.x * scale, c.y * scale
+            cx, cy = at((c.x, c.y))
             out.append(f'<text x="{_fmt(cx)}" y="{_fmt(cy)}" stroke="none" fill="#222222">{escape(t.label)}'
-                       f'<tspan x="{_fmt(cx)}" dy="0.38">{area:.1f} m²</tspan></text>')
+                       f'<tspan x="{_fmt(cx)}" dy="{_fmt(0.38 * k)}">{area:.1f} m²</tspan></text>')
     out.append("</g>")
-    out.append(f'<polygon id="boundary" fill="none" stroke="#000000" stroke-width="0.12" '
+    out.append(f'<polygon id="boundary" fill="none" stroke="#000000" stroke-width="{_fmt(0.12 * k)}" '
                f'points="{pts(plan.boundary)}"/>')
-    (ax, ay), (bx, by) = plan.door.points
-    out.append(f'<line id="door" x1="{_fmt(ax * scale)}" y1="{_fmt(ay * scale)}" x2="{_fmt(bx * scale)}" '
-               f'y2="{_fmt(by * scale)}" stroke="{DOOR_COLOUR}" stroke-width="0.25"/>')
+    (ax, ay), (bx, by) = map(at, plan.door.points)
+    out.append(f'<line id="door" x1="{_fmt(ax)}" y1="{_fmt(ay)}" x2="{_fmt(bx)}" '
+               f'y2="{_fmt(by)}" stroke="{DOOR_COLOUR}" stroke-width="{_fmt(0.25 * k)}"/>')
     # Scale bar: 1 m ticks, as long as fits (at most 5 m), under the plan.
-    n = max(1, min(5, int(w - 2 * pad)))
-    sx, sy = x0 + pad, y0 + h - 0.6
-    out.append('<g id="scale-bar" font-family="sans-serif" font-size="0.3">')
-    for k in range(n):
-        out.append(f'<rect x="{_fmt(sx + k)}" y="{_fmt(sy)}" width="1" height="0.15" '
-                   f'fill="{"#000000" if k % 2 == 0 else "#FFFFFF"}" stroke="#000000" stroke-width="0.02"/>')
-    out.append(f'<text x="{_fmt(sx + n + 0.2)}" y="{_fmt(sy + 0.15)}">{n} m</text></g>')
+    n = max(1, min(5, int((w - 2 * pad) / k)))
+    sx, sy = x0 + pad, y0 + h - 0.6 * k
+    out.append(f'<g id="scale-bar" font-family="sans-serif" font-size="{_fmt(0.3 * k)}">')
+    for i in range(n):
+        out.append(f'<rect x="{_fmt(sx + i * k)}" y="{_fmt(sy)}" width="{_fmt(k)}" height="{_fmt(0.15 * k)}" '
+                   f'fill="{"#000000" if i % 2 == 0 else "#FFFFFF"}" stroke="#000000" stroke-width="{_fmt(0.02 * k)}"/>')
+    out.append(f'<text x="{_fmt(sx + (n + 0.2) * k)}" y="{_fmt(sy + 0.15 * k)}">{n} m</text></g>')
     out.append("</svg>\n")
     return "\n".join(out)
 
 
 # --- GeoJSON ---------------------------------------------------------------------------------
 
-def to_geojson(plan: FloorPlan, scale: float = METRES_PER_UNIT) -> dict:
+def to_geojson(plan: FloorPlan, frame: Frame = Frame()) -> dict:
     """A FeatureCollection: one Polygon per room, the boundary (Polygon) and the door (LineString)."""
-    f = Frame(scale)
+    f, scale = frame, frame.scale
     closed = lambda ring: [list(p) for p in ring] + [list(ring[0])]  # noqa: E731
     feats = []
     for i, (room, poly) in enumerate(zip(plan.rooms, plan.room_polygons())):
@@ -162,7 +196,8 @@ def to_geojson(plan: FloorPlan, scale: float = METRES_PER_UNIT) -> dict:
     feats.append({"type": "Feature", "id": "door",
                   "geometry": {"type": "LineString", "coordinates": [list(f.point(p)) for p in plan.door.points]},
                   "properties": {"kind": "door", "width_m": plan.door_segment().length * scale}})
-    return {"type": "FeatureCollection", "name": plan.id, "crs": LOCAL_CRS, "units": "m", "features": feats}
+    crs = LOCAL_CRS if frame.matrix is None else {"type": "name", "properties": {"name": "the source drawing's frame"}}
+    return {"type": "FeatureCollection", "name": plan.id, "crs": crs, "units": frame.unit, "features": feats}
 
 
 # --- DXF -------------------------------------------------------------------------------------
@@ -179,16 +214,16 @@ def layer_name(t: RoomType) -> str:
     return f"ROOM-{RoomType(t).name}"
 
 
-def to_dxf(plan: FloorPlan, path: str | Path, scale: float = METRES_PER_UNIT) -> None:
-    """DXF R2010 in metres: a layer per room type (in its colour) with closed LWPOLYLINEs and TEXT
-    labels, the boundary on BOUNDARY and the door on DOOR."""
+def to_dxf(plan: FloorPlan, path: str | Path, frame: Frame = Frame()) -> None:
+    """DXF R2010 in the frame's units (metres in the project's own frame): a layer per room type
+    (in its colour) with closed LWPOLYLINEs and TEXT labels, the boundary on BOUNDARY and the door
+    on DOOR."""
     ezdxf = _need("ezdxf", "DXF")
-    from ezdxf import units
     from ezdxf.enums import TextEntityAlignment
-    f = Frame(scale)
+    f, scale = frame, frame.scale
     doc = ezdxf.new("R2010")
-    doc.units = units.M
-    doc.header["$MEASUREMENT"] = 1  # metric
+    doc.units = DXF_UNITS.get(frame.unit, 0)       # 0: unitless (an SVG's user units)
+    doc.header["$MEASUREMENT"] = 0 if frame.unit in ("in", "ft") else 1   # imperial or metric
     msp = doc.modelspace()
 
     def layer(name, hex_colour):
@@ -203,7 +238,7 @@ def to_dxf(plan: FloorPlan, path: str | Path, scale: float = METRES_PER_UNIT) ->
         msp.add_lwpolyline(f.ring(room.polygon), close=True, dxfattribs={"layer": name})
         c = poly.representative_point()
         if not c.is_empty:
-            msp.add_text(f"{t.label} {poly.area * scale * scale:.1f} m2", height=0.25,
+            msp.add_text(f"{t.label} {poly.area * scale * scale:.1f} m2", height=f.length(0.25),
                          dxfattribs={"layer": name}).set_placement(f.point((c.x, c.y)),
                                                                   align=TextEntityAlignment.MIDDLE_CENTER)
     msp.add_lwpolyline(f.ring(plan.boundary), close=True, dxfattribs={"layer": layer("BOUNDARY", "#000000")})
@@ -213,20 +248,23 @@ def to_dxf(plan: FloorPlan, path: str | Path, scale: float = METRES_PER_UNIT) ->
 
 # --- IFC -------------------------------------------------------------------------------------
 
-def to_ifc(plan: FloorPlan, path: str | Path, scale: float = METRES_PER_UNIT,
+def to_ifc(plan: FloorPlan, path: str | Path, frame: Frame = Frame(),
            storey_height: float = STOREY_HEIGHT_M) -> None:
-    """IFC4 in metres: project / site / building / storey; an IfcSpace per room (Name 'room i',
-    LongName its type) extruded to `storey_height`, with its net floor area; an IfcDoor at the
-    front door; the boundary as the storey's FootPrint curve."""
+    """IFC4 in metres (or the frame's millimetres or centimetres): project / site / building /
+    storey; an IfcSpace per room (Name 'room i', LongName its type) extruded to `storey_height`,
+    with its net floor area in m2; an IfcDoor at the front door; the boundary as the storey's
+    FootPrint curve."""
     ifcopenshell = _need("ifcopenshell", "IFC")
     for sub in ("root", "unit", "context", "aggregate", "profile", "geometry", "spatial", "pset"):
         _need(f"ifcopenshell.api.{sub}", "IFC")
     api = ifcopenshell.api
-    f = Frame(scale)
+    if frame.unit not in IFC_PREFIX:      # IFC's SI units: a foot or inch frame is written in metres
+        frame = metric(frame)
+    f, scale = frame, frame.scale
     m = ifcopenshell.file(schema="IFC4")
     project = api.root.create_entity(m, ifc_class="IfcProject", name=plan.id or "ergoshort plan")
-    api.unit.assign_unit(m, units=[api.unit.add_si_unit(m, unit_type=u)
-                                   for u in ("LENGTHUNIT", "AREAUNIT", "VOLUMEUNIT")])
+    api.unit.assign_unit(m, units=[api.unit.add_si_unit(m, unit_type="LENGTHUNIT", prefix=IFC_PREFIX[frame.unit]),
+                                   *(api.unit.add_si_unit(m, unit_type=u) for u in ("AREAUNIT", "VOLUMEUNIT"))])
     model = api.context.add_context(m, context_type="Model")
     body = api.context.add_context(m, context_type="Model", context_identifier="Body",
                                    target_view="MODEL_VIEW", parent=model)
@@ -255,22 +293,22 @@ def to_ifc(plan: FloorPlan, path: str | Path, scale: float = METRES_PER_UNIT,
         r = f.ring(room.polygon)
         profile = api.profile.add_arbitrary_profile(m, profile=r + r[:1], name=f"room {i}")
         api.geometry.assign_representation(m, product=space, representation=api.geometry.add_profile_representation(
-            m, context=body, profile=profile, depth=storey_height))
+            m, context=body, profile=profile, depth=f.length(storey_height)))
         qto = api.pset.add_qto(m, product=space, name="Qto_SpaceBaseQuantities")
         area = poly.area * scale * scale
         api.pset.edit_qto(m, qto=qto, properties={"NetFloorArea": area, "GrossFloorArea": area,
-                                                  "Height": storey_height})
+                                                  "Height": f.length(storey_height)})
         spaces.append(space)
     if spaces:
         api.aggregate.assign_object(m, products=spaces, relating_object=storey)
     door = api.root.create_entity(m, ifc_class="IfcDoor", name="front door")
     (ax, ay), (bx, by) = [f.point(p) for p in plan.door.points]
-    door.OverallWidth = plan.door_segment().length * scale
-    door.OverallHeight = DOOR_HEIGHT_M
+    door.OverallWidth = f.length(plan.door_segment().length * scale)
+    door.OverallHeight = f.length(DOOR_HEIGHT_M)
     import numpy as np
     matrix = np.eye(4)
     matrix[:3, 3] = [(ax + bx) / 2, (ay + by) / 2, 0.0]
-    api.geometry.edit_object_placement(m, product=door, matrix=matrix)
+    api.geometry.edit_object_placement(m, product=door, matrix=matrix, is_si=False)   # file units
     api.spatial.assign_container(m, products=[door], relating_structure=storey)
     m.write(str(path))
 
@@ -290,10 +328,11 @@ def safe_name(plan_id: str, fallback: str) -> str:
 
 
 WRITERS: dict[str, Callable] = {
-    "svg": lambda plan, path, scale: atomic_write(path, [to_svg(plan, scale)]),
-    "geojson": lambda plan, path, scale: atomic_write(path, [json.dumps(to_geojson(plan, scale), indent=1, allow_nan=False) + "\n"]),
-    "dxf": lambda plan, path, scale: to_dxf(plan, path, scale),
-    "ifc": lambda plan, path, scale: to_ifc(plan, path, scale),
+    "svg": lambda plan, path, frame: atomic_write(path, [to_svg(plan, frame)]),
+    "geojson": lambda plan, path, frame: atomic_write(
+        path, [json.dumps(to_geojson(plan, frame), indent=1, allow_nan=False) + "\n"]),
+    "dxf": to_dxf,
+    "ifc": to_ifc,
 }
 
 
@@ -326,10 +365,11 @@ def refuse_existing(paths: list[Path], force: bool) -> None:
 
 
 def export_plans(plans: Iterable[FloorPlan], out: str | Path, fmt: str, scale: float = METRES_PER_UNIT,
-                 force: bool = False) -> list[Path]:
-    """Write one file per plan into `out`. Existing files are refused (ExportError, nothing
-    written) unless `force`."""
+                 force: bool = False, frame: Frame | None = None) -> list[Path]:
+    """Write one file per plan into `out`, in `frame` (default: the project's own frame at `scale`).
+    Existing files are refused (ExportError, nothing written) unless `force`."""
     plans = list(plans)
+    frame = frame or Frame(scale)
     paths = targets(plans, out, fmt)
     if fmt in ("dxf", "ifc"):
         _need("ezdxf" if fmt == "dxf" else "ifcopenshell", fmt.upper())
@@ -338,10 +378,10 @@ def export_plans(plans: Iterable[FloorPlan], out: str | Path, fmt: str, scale: f
     for plan, target in zip(plans, paths):
         if fmt in ("dxf", "ifc"):   # the libraries write the file themselves: write beside, then rename
             tmp = target.with_name(f".{target.name}.tmp")
-            WRITERS[fmt](plan, tmp, scale)
+            WRITERS[fmt](plan, tmp, frame)
             tmp.replace(target)
         else:
-            WRITERS[fmt](plan, target, scale)
+            WRITERS[fmt](plan, target, frame)
     return paths
 
 

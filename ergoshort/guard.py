@@ -27,10 +27,11 @@ class UsageError(ValueError):
 def known_errors() -> tuple[type[BaseException], ...]:
     from data_prep.readers import SourceError
     from .export import ExportError
+    from .fitting import OutlineError
     from .model import CheckpointError
     from .plan import PlanError
     from .tokens import ParseError
-    return (UsageError, PlanError, ParseError, CheckpointError, ExportError, SourceError, OSError,
+    return (UsageError, PlanError, ParseError, CheckpointError, ExportError, OutlineError, SourceError, OSError,
             json.JSONDecodeError, zipfile.BadZipFile, UnicodeDecodeError, RecursionError)
 
 
