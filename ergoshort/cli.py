@@ -585,11 +585,8 @@ def _design(a) -> int:
     """Outline file -> fitted prompt -> best plans -> the same formats, in the file's frame."""
     from pathlib import Path
 
-    import torch
-
     from .design import design, outputs, write
     from .export import refuse_existing
-    from .model import load_model
     if a.samples == 1 and a.plans > 1:
         raise UsageError(f"--plans {a.plans} needs --samples 2 or more: constrained greedy decoding writes one "
                          "plan per outline")
@@ -599,6 +596,9 @@ def _design(a) -> int:
     fitted = _fit_outline(a, a.outline)
     stand_in = [fitted.prompt.replace(id=f"{fitted.prompt.id}-{i + 1}") for i in range(a.plans)]
     refuse_existing([p for ps in outputs(fitted.prompt.id, out, stand_in).values() for p in ps], a.force)
+    import torch
+
+    from .model import load_model
     model = load_model(a.model, device=a.device or ("cuda" if torch.cuda.is_available() else "cpu"))
     records = design(model, fitted, a.plans, a.samples, a.seed)
     for p in write(fitted, records, out, force=a.force):

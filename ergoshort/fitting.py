@@ -19,16 +19,14 @@ source drawing (docs/import.md):
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from .export import Frame
 from .plan import GRID, METRES_PER_UNIT, FloorPlan, FrontDoor, canonical_polygon
 
 DEFAULT_TOLERANCE_M = 0.10      # how far an edge may stray off the axes and still be snapped onto them
-MIN_DOOR_M = 0.6                # narrower is not a front door
+MIN_DOOR_M = 0.6                # narrower is not a front door (99.3% of RPLAN's doors are wider)
 MAX_UNITS = GRID - 1            # coordinates are 0..255
 PLACE_EPS = 1e-6                # "already on a grid point", in grid units
 
@@ -261,35 +259,40 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
     front, door_step = place_door(boundary, [to_grid(p) for p in door_pts], s, tolerance_m)
     steps.append(door_step)
     prompt = FloorPlan(boundary, front, (), name)
-    return Fit(prompt, frame, tuple(steps), tuple(size_warnings(prompt)), move, angle,
+    warnings = size_warnings(prompt)
+    width = prompt.door_segment().length * s
+    if width < MIN_DOOR_M:
+        if not kept:
+            raise OutlineError(f"the door is {width:.2f} m wide on the grid (a front door is at least {MIN_DOOR_M:g} m)")
+        warnings.append(f"the door is {width:.2f} m wide, narrower than a front door ({MIN_DOOR_M:g} m); kept, as "
+                        "this outline is on the project's grid already (RPLAN has a few such doors)")
+    return Fit(prompt, frame, tuple(steps), tuple(warnings), move, angle,
                tuple((x * k, y * k) for x, y in ring_file))
 
 
 def place_door(boundary, pts, scale: float, tolerance_m: float) -> tuple[FrontDoor, str]:
-    """The door's points (grid, float: a line's two ends, or a block's outline) projected onto the
-    boundary edge nearest their centre, and rounded to grid points."""
-    mx, my = sum(p[0] for p in pts) / len(pts), sum(p[1] for p in pts) / len(pts)
+    """The door (grid, float: a line's two ends, or a door block's box) on the boundary edge
+    nearest to it, the longest overlap breaking ties, as its extent along that edge, rounded to
+    grid points."""
+    from shapely.geometry import LineString, Polygon
+    door = LineString(pts) if len(pts) == 2 else Polygon(pts)
     best = None
     for (x0, y0), (x1, y1) in zip(boundary, boundary[1:] + boundary[:1]):
-        if y0 == y1:
-            lo, hi = sorted((x0, x1))
-            d = math.hypot(mx - min(max(mx, lo), hi), my - y0)
-            cand = (d, "h", y0, lo, hi)
-        else:
-            lo, hi = sorted((y0, y1))
-            d = math.hypot(my - min(max(my, lo), hi), mx - x0)
-            cand = (d, "v", x0, lo, hi)
-        best = cand if best is None or cand[0] < best[0] else best
-    d, kind, at, lo, hi = best
+        kind = "h" if y0 == y1 else "v"
+        lo, hi = sorted((x0, x1) if kind == "h" else (y0, y1))
+        along = [p[0] if kind == "h" else p[1] for p in pts]
+        overlap = min(hi, max(along)) - max(lo, min(along))
+        d = LineString([(x0, y0), (x1, y1)]).distance(door)
+        cand = (round(d, 6), -overlap, kind, y0 if kind == "h" else x0, lo, hi, along)
+        best = cand if best is None or cand[:2] < best[:2] else best
+    d, _, kind, at, lo, hi, along = best
     limit = tolerance_m + scale          # the outline's own snapping moves edges up to half a step
     if d * scale > limit:
         raise OutlineError(f"the door is {d * scale:.2f} m from the outline (at most {limit:.2f} m): "
                            "a front door lies on the boundary")
-    along = sorted(p[0] if kind == "h" else p[1] for p in pts)
-    a, b = (min(max(round(v), lo), hi) for v in along)
-    if (b - a) * scale < MIN_DOOR_M:
-        raise OutlineError(f"the door is {(b - a) * scale:.2f} m wide on the grid (a front door is at least "
-                           f"{MIN_DOOR_M:g} m)")
+    a, b = (min(max(round(v), lo), hi) for v in (min(along), max(along)))
+    if b == a:
+        raise OutlineError("the door has no width along the boundary")
     ends = ((a, at), (b, at)) if kind == "h" else ((at, a), (at, b))
     return (FrontDoor(*ends).canonical(),
             f"door: {(b - a) * scale:.2f} m on the boundary, moved {d * scale * 100:.1f} cm onto it")
@@ -310,12 +313,8 @@ def size_warnings(prompt: FloorPlan) -> list[str]:
 
 
 def area_range_m2() -> tuple:
-    path = Path(__file__).with_name("pretrained") / "plausible.json"
-    try:
-        r = json.loads(path.read_text()).get("area_range_m2")
-    except (OSError, ValueError):
-        return (None, None)
-    return tuple(r) if r else (None, None)
+    from .plausible import PlausibleProgramme
+    return PlausibleProgramme.load().area_range_m2 or (None, None)
 
 
 # --- helpers -------------------------------------------------------------------------------

@@ -208,16 +208,20 @@ def _names(feat):
 
 def _geojson_ring(geom):
     coords = geom.get("coordinates")
-    try:
-        if geom["type"] == "MultiPolygon":
-            if len(coords) != 1:
-                raise OutlineError(f"the MultiPolygon has {len(coords)} polygons: an apartment is one")
-            coords = coords[0]
+    if not isinstance(coords, list):
+        raise OutlineError("the polygon has no coordinates list")
+    if geom["type"] == "MultiPolygon":
         if len(coords) != 1:
-            raise OutlineError(f"the polygon has {len(coords) - 1} hole(s): an outline without holes is needed")
+            raise OutlineError(f"the MultiPolygon has {len(coords)} polygons: an apartment is one")
+        coords = coords[0]
+    if not isinstance(coords, list) or not coords:
+        raise OutlineError("the polygon has no rings")
+    if len(coords) != 1:
+        raise OutlineError(f"the polygon has {len(coords) - 1} hole(s): an outline without holes is needed")
+    try:
         return [(float(p[0]), float(p[1])) for p in coords[0]]
-    except (TypeError, IndexError, ValueError, KeyError):
-        raise OutlineError("the polygon's coordinates are not a list of [x, y] rings") from None
+    except (TypeError, IndexError, ValueError):
+        raise OutlineError("the polygon's coordinates are not a list of [x, y] points") from None
 
 
 def _looks_like_degrees(ring):
@@ -341,9 +345,11 @@ def _transform_of(el, parents):
     """The element's transform composed with its ancestors' (matrix, translate, scale, rotate)."""
     m = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
     node = el
-    while node is not None:
+    while node is not None:              # a list applies right to left; a parent's applies after
+        local = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
         for name, args in re.findall(r"(\w+)\s*\(([^)]*)\)", node.get("transform", "")):
-            m = _compose(_svg_matrix(name, [float(v) for v in re.split(r"[\s,]+", args.strip()) if v]), m)
+            local = _compose(local, _svg_matrix(name, [float(v) for v in re.split(r"[\s,]+", args.strip()) if v]))
+        m = _compose(local, m)
         node = parents.get(node)
     return m
 

@@ -52,6 +52,7 @@ class PlausibleProgramme:
     outside: tuple[bool, ...]
     rare: tuple[bool, ...]
     source: str = "default"
+    area_range_m2: tuple[float, ...] = ()      # 1st and 99th percentile of boundary area
 
     def band(self, area: float) -> int:
         """The band of a boundary of `area` m2.
@@ -76,7 +77,8 @@ class PlausibleProgramme:
         pick = lambda flags: [n for n, f in zip(names, flags) if f]
         return {"source": self.source, "band_edges_m2": list(self.band_edges_m2),
                 "maximum": [dict(zip(names, m)) for m in self.maximum],
-                "always": pick(self.always), "outside": pick(self.outside), "rare": pick(self.rare)}
+                "always": pick(self.always), "outside": pick(self.outside), "rare": pick(self.rare),
+                "area_range_m2": list(self.area_range_m2)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "PlausibleProgramme":
@@ -84,7 +86,8 @@ class PlausibleProgramme:
         flags = lambda key: tuple(n in d[key] for n in names)
         return cls(tuple(float(e) for e in d["band_edges_m2"]),
                    tuple(tuple(int(m[n]) for n in names) for m in d["maximum"]),
-                   flags("always"), flags("outside"), flags("rare"), str(d.get("source", "")))
+                   flags("always"), flags("outside"), flags("rare"), str(d.get("source", "")),
+                   tuple(float(v) for v in d.get("area_range_m2", ())))
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> "PlausibleProgramme":
@@ -116,7 +119,8 @@ def learn_plausible(plans, bands: int = 5, percentile: float = 99.0, progress: b
     return PlausibleProgramme(tuple(round(float(e), 2) for e in edges), maximum,
                               tuple(bool(s >= ALWAYS_SHARE) for s in share), tuple(bool(o) for o in outside),
                               tuple(bool(s < RARE_SHARE) for s in share),
-                              f"{len(plans)} training plans: {bands} bands of area, percentile {percentile:g}")
+                              f"{len(plans)} training plans: {bands} bands of area, percentile {percentile:g}",
+                              tuple(round(float(v), 2) for v in np.percentile(areas, [1, 99])))
 
 
 CHECKS = ("always", "outside", "counts")

@@ -1,0 +1,315 @@
+"""Outlines in (DXF, GeoJSON, SVG, IFC): the project's own exports read back as their prompts
+exactly; drawings made by other libraries' own code, rotated and far from the origin, read back
+to the outline they were built from within the snapping distance; what the model cannot write
+is refused in one line, exit code 2, with nothing written; `design` writes plans that overlay
+the source drawing."""
+import json
+import math
+import random
+import subprocess
+import sys
+
+import pytest
+from shapely.geometry import Polygon, shape
+
+from ergoshort.cli import main
+from ergoshort.export import FORMATS, export_plans
+from ergoshort.fitting import DoorSpec, Outline, OutlineError, fit, rotate
+from ergoshort.importer import read_outline
+from ergoshort.outlines import demo_prompts
+from ergoshort.plan import METRES_PER_UNIT
+from synthetic import guillotine_plan
+
+ezdxf = pytest.importorskip("ezdxf", reason="the export extra (ezdxf) is not installed")
+ifcopenshell = pytest.importorskip("ifcopenshell", reason="the export extra (ifcopenshell) is not installed")
+
+SNAP_M = 0.05          # half a grid step on each axis, diagonally (7.03 cm / 2 * sqrt 2)
+L_SHAPE = [(0, 0), (11, 0), (11, 4), (6, 4), (6, 9), (0, 9)]     # an 11 x 9 m L, metres
+OFFSET = (1000.0, 2000.0)                                         # a kilometre or two from the origin
+
+
+def placed(points, deg=30.0, offset=OFFSET, k=1.0):
+    """Points in metres rotated by `deg` about the origin, moved by `offset`, in units of `k` m."""
+    return [((x + offset[0]) / k, (y + offset[1]) / k) for x, y in rotate(points, deg, (0, 0))]
+
+
+def source_polygon(k=1.0):
+    return Polygon(placed(L_SHAPE, k=k))
+
+
+def back_in_file(fitted):
+    """The fitted outline mapped back into the file's coordinates."""
+    return Polygon([fitted.frame.point(p) for p in fitted.prompt.boundary])
+
+
+# --- round trips of the project's own exports ------------------------------------------------
+
+def own_plans():
+    return [*demo_prompts(), *(guillotine_plan(random.Random(s), n_rooms=5, pid=f"g{s}") for s in range(3))]
+
+
+def assert_round_trip(plans, tmp_path):
+    for fmt in FORMATS:
+        files = export_plans(plans, tmp_path / fmt, fmt)
+        for plan, f in zip(plans, files):
+            fitted = fit(read_outline(f))
+            assert fitted.prompt.boundary == plan.canonical().boundary, (fmt, plan.id)
+            assert fitted.prompt.door == plan.canonical().door, (fmt, plan.id)
+            assert fitted.max_move_cm == 0 and "not moved" in fitted.report()
+
+
+def test_own_exports_read_back_as_their_prompts(tmp_path):
+    assert_round_trip(own_plans(), tmp_path)
+
+
+@pytest.mark.rplan
+def test_real_plans_exports_read_back_as_their_prompts(real_plans, tmp_path):
+    assert_round_trip(real_plans[-40:], tmp_path)
+
+
+def test_own_export_in_a_fitted_frame_reads_back_in_that_frame(tmp_path):
+    """A plan written in a drawing's frame (rotated, far away, millimetres) fits back to the same grid."""
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.MM
+    msp = doc.modelspace()
+    msp.add_lwpolyline(placed(L_SHAPE, k=0.001), close=True, dxfattribs={"layer": "Boundary"})
+    msp.add_line(*placed([(3, 0), (4, 0)], k=0.001), dxfattribs={"layer": "DOOR"})
+    doc.saveas(tmp_path / "mm.dxf")
+    fitted = fit(read_outline(tmp_path / "mm.dxf"))
+    assert fitted.frame.unit == "mm"
+    plan = fitted.prompt
+    for fmt in FORMATS:
+        f = export_plans([plan], tmp_path / fmt, fmt, frame=fitted.frame)[0]
+        again = fit(read_outline(f))
+        assert again.prompt.boundary == plan.boundary and again.prompt.door == plan.door, fmt
+        assert back_in_file(again).hausdorff_distance(source_polygon(0.001)) < SNAP_M / 0.001, fmt
+
+
+# --- drawings made by other libraries ----------------------------------------------------------
+
+def test_dxf_made_with_ezdxf(tmp_path):
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.M
+    msp = doc.modelspace()
+    msp.add_lwpolyline(placed(L_SHAPE), close=True, dxfattribs={"layer": "WALLS-OUTLINE"})
+    msp.add_lwpolyline([(0, 0), (1, 0), (1, 1)], close=True, dxfattribs={"layer": "FURNITURE"})
+    msp.add_line(*placed([(3, 0), (4, 0)]), dxfattribs={"layer": "DOOR"})
+    doc.saveas(tmp_path / "flat.dxf")
+    fitted = fit(read_outline(tmp_path / "flat.dxf"))
+    assert math.isclose(fitted.angle_deg, 30.0, abs_tol=1e-6)
+    assert back_in_file(fitted).hausdorff_distance(source_polygon()) < SNAP_M
+    assert fitted.max_move_cm < SNAP_M * 100 and "rotated by -30.00 degrees" in fitted.report()
+    assert "centred on the grid" in fitted.report()
+    (dx0, dy0), (dx1, dy1) = (fitted.frame.point(p) for p in fitted.prompt.door.points)
+    assert math.hypot(dx1 - dx0, dy1 - dy0) == pytest.approx(1.0, abs=0.08)
+
+
+def test_dxf_door_as_a_block_insert(tmp_path):
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.CM
+    block = doc.blocks.new("FRONT_DOOR")
+    block.add_line((0, 0), (90, 0))
+    block.add_arc((0, 0), 90, 0, 90)
+    msp = doc.modelspace()
+    msp.add_lwpolyline([(x * 100, y * 100) for x, y in L_SHAPE], close=True)
+    msp.add_blockref("FRONT_DOOR", (800, 0), dxfattribs={"layer": "0"})
+    doc.saveas(tmp_path / "block.dxf")
+    fitted = fit(read_outline(tmp_path / "block.dxf"))
+    a, b = fitted.prompt.door.points
+    assert a[1] == b[1] and abs(b[0] - a[0]) * METRES_PER_UNIT == pytest.approx(0.9, abs=0.08)
+
+
+def test_geojson_written_with_json_and_a_door_given_by_hand(tmp_path):
+    ring = placed(L_SHAPE)
+    (tmp_path / "plain.geojson").write_text(json.dumps(
+        {"type": "Polygon", "coordinates": [[list(p) for p in ring + ring[:1]]]}))
+    with pytest.raises(OutlineError, match="no front door"):
+        fit(read_outline(tmp_path / "plain.geojson"))
+    fitted = fit(read_outline(tmp_path / "plain.geojson"), door=DoorSpec.parse("0:3:1"))
+    assert back_in_file(fitted).hausdorff_distance(source_polygon()) < SNAP_M
+    door = [fitted.frame.point(p) for p in fitted.prompt.door.points]
+    edge0 = Polygon(ring).exterior      # the door lies on the source's edge 0, 3 to 4 m along it
+    assert all(edge0.distance(shape({"type": "Point", "coordinates": p})) < SNAP_M for p in door)
+
+
+def test_svg_with_a_scale_and_a_transform(tmp_path):
+    pts = " ".join(f"{x * 100},{-y * 100}" for x, y in L_SHAPE)     # centimetres, y down
+    (tmp_path / "p.svg").write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg"><g transform="translate(500, 300) rotate(-30)">'
+        f'<polygon id="outline" points="{pts}"/><line class="door" x1="300" y1="0" x2="400" y2="0"/></g></svg>')
+    with pytest.raises(OutlineError, match="--scale"):
+        read_outline(tmp_path / "p.svg")
+    fitted = fit(read_outline(tmp_path / "p.svg", scale=0.01))
+    assert math.isclose(fitted.angle_deg, 30.0, abs_tol=1e-6)
+    src = Polygon([(5 + x, -3 + y) for x, y in rotate(L_SHAPE, 30, (0, 0))])     # metres, y up
+    assert Polygon([tuple(v * 0.01 for v in fitted.frame.point(p)) for p in fitted.prompt.boundary]
+                   ).hausdorff_distance(src) < SNAP_M
+
+
+def ifc_with_spaces(path, unit_prefix="MILLI", k=0.001):
+    """An IFC4 storey of IfcSpaces (no footprint) that tile the L, rotated and far away, in mm."""
+    import importlib
+
+    import numpy as np
+    api = pytest.importorskip("ifcopenshell.api")
+    for sub in ("root", "unit", "context", "aggregate", "profile", "geometry", "spatial"):
+        importlib.import_module(f"ifcopenshell.api.{sub}")
+    m = ifcopenshell.file(schema="IFC4")
+    project = api.root.create_entity(m, ifc_class="IfcProject", name="test")
+    api.unit.assign_unit(m, units=[api.unit.add_si_unit(m, unit_type="LENGTHUNIT", prefix=unit_prefix)])
+    body = api.context.add_context(m, context_type="Model")
+    body = api.context.add_context(m, context_type="Model", context_identifier="Body", target_view="MODEL_VIEW",
+                                   parent=body)
+    storey = api.root.create_entity(m, ifc_class="IfcBuildingStorey", name="level 3")
+    api.aggregate.assign_object(m, products=[storey], relating_object=project)
+    api.geometry.edit_object_placement(m, product=storey)
+    parts = [[(0, 0), (6, 0), (6, 9), (0, 9)], [(6, 0), (11, 0), (11, 4), (6, 4)]]
+    for i, part in enumerate(parts):
+        space = api.root.create_entity(m, ifc_class="IfcSpace", name=f"space {i}")
+        api.geometry.edit_object_placement(m, product=space)
+        ring = placed(part, k=k)
+        profile = api.profile.add_arbitrary_profile(m, profile=ring + ring[:1])
+        api.geometry.assign_representation(m, product=space, representation=api.geometry.add_profile_representation(
+            m, context=body, profile=profile, depth=2.6 / k))
+        api.aggregate.assign_object(m, products=[space], relating_object=storey)
+    door = api.root.create_entity(m, ifc_class="IfcDoor", name="front door")
+    door.OverallWidth = 1.0 / k
+    matrix = np.eye(4)
+    matrix[:2, 3] = placed([(3.5, 0)], k=k)[0]
+    api.geometry.edit_object_placement(m, product=door, matrix=matrix, is_si=False)
+    api.spatial.assign_container(m, products=[door], relating_structure=storey)
+    m.write(str(path))
+
+
+def test_ifc_made_with_ifcopenshell_from_its_spaces(tmp_path):
+    ifc_with_spaces(tmp_path / "b.ifc")
+    outline = read_outline(tmp_path / "b.ifc")
+    assert outline.unit == "mm" and "IfcSpaces" in outline.source
+    fitted = fit(outline)
+    assert back_in_file(fitted).hausdorff_distance(source_polygon(0.001)) < SNAP_M / 0.001
+
+
+def test_size_outside_rplans_range_is_a_warning():
+    big = [(0, 0), (17, 0), (17, 17), (0, 17)]
+    fitted = fit(Outline(tuple(big), ((8, 0), (9, 0))))
+    assert any("larger than RPLAN" in w for w in fitted.warnings)
+    assert not fit(Outline(tuple((x, y) for x, y in L_SHAPE), ((3, 0), (4, 0)))).warnings
+
+
+def test_snapping_keeps_the_ring_rectilinear_and_reports_the_largest_move():
+    wobbly = [(0.01, -0.03), (11.04, 0.02), (10.98, 4.0), (6.03, 4.05), (6.0, 9.02), (-0.02, 8.97)]
+    fitted = fit(Outline(tuple(wobbly), ((3, 0), (4, 0))))
+    b = fitted.prompt.boundary
+    assert all(p[0] == q[0] or p[1] == q[1] for p, q in zip(b, b[1:] + b[:1]))
+    worst = max(back_in_file(fitted).exterior.distance(shape({"type": "Point", "coordinates": p})) for p in wobbly)
+    assert fitted.max_move_cm == pytest.approx(worst * 100, abs=1e-6) and fitted.max_move_cm < 10
+
+
+# --- refusals ------------------------------------------------------------------------------
+
+def dxf(path, ring, door=((3, 0), (4, 0)), extra=()):
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.M
+    msp = doc.modelspace()
+    for r in (ring, *extra):
+        msp.add_lwpolyline(r, close=True)
+    if door:
+        msp.add_line(*door, dxfattribs={"layer": "DOOR"})
+    doc.saveas(path)
+    return path
+
+
+def geojson_with_hole(path):
+    outer = [[0, 0], [10, 0], [10, 8], [0, 8], [0, 0]]
+    hole = [[4, 3], [6, 3], [6, 5], [4, 5], [4, 3]]
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {}, "geometry": {"type": "Polygon", "coordinates": [outer, hole]}},
+        {"type": "Feature", "properties": {}, "geometry": {"type": "LineString", "coordinates": [[2, 0], [3, 0]]}}]}))
+    return path
+
+
+REFUSALS = {
+    "diagonal edge": (lambda t: dxf(t / "a.dxf", [(0, 0), (10, 0), (10, 8), (3, 8), (0, 5)]), "not axis-aligned"),
+    "hole": (lambda t: geojson_with_hole(t / "h.geojson"), "hole"),
+    "two polygons": (lambda t: dxf(t / "two.dxf", [(0, 0), (5, 0), (5, 5), (0, 5)],
+                                   extra=[[(8, 0), (12, 0), (12, 4), (8, 4)]]), "2 closed polylines"),
+    "25 m outline": (lambda t: dxf(t / "big.dxf", [(0, 0), (25, 0), (25, 8), (0, 8)]), "25.00 x 8.00 m"),
+    "door off the boundary": (lambda t: dxf(t / "d.dxf", [(0, 0), (10, 0), (10, 8), (0, 8)], door=((4, 3), (5, 3))),
+                              "from the outline"),
+    "narrow door": (lambda t: dxf(t / "n.dxf", [(0, 0), (10, 0), (10, 8), (0, 8)], door=((4, 0), (4.3, 0))),
+                    "0.28 m wide"),
+    "self-intersecting": (lambda t: dxf(t / "s.dxf", [(0, 0), (10, 0), (10, 8), (5, 8), (5, -2), (0, -2)]),
+                          "not a simple polygon"),
+    "three vertices": (lambda t: dxf(t / "3.dxf", [(0, 0), (10, 0), (10, 8)]), "3 vertices"),
+    "no door": (lambda t: dxf(t / "nd.dxf", [(0, 0), (10, 0), (10, 8), (0, 8)], door=None), "no front door"),
+    "curved path": (lambda t: (t / "c.svg").write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg" data-units="m"><path d="M0 0 L10 0 C10 5 5 8 0 8 Z"/></svg>')
+        and t / "c.svg", "curve"),
+    "degrees": (lambda t: (t / "deg.geojson").write_text(json.dumps({"type": "Polygon", "coordinates": [[
+        [11.5, 48.1], [11.5001, 48.1], [11.5001, 48.1001], [11.5, 48.1001], [11.5, 48.1]]]})) and t / "deg.geojson",
+        "longitude and latitude"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(REFUSALS))
+def test_refusals_are_one_line_exit_2_and_write_nothing(case, tmp_path, capsys):
+    make, words = REFUSALS[case]
+    src = make(tmp_path)
+    out = tmp_path / "out"
+    code = main(["design", str(src), "--out", str(out), "--samples", "2", "--plans", "1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err[-1].startswith("error: ") and words in err[-1], err
+    assert "Traceback" not in "\n".join(err) and not out.exists()
+
+
+def test_cli_refusal_in_a_real_process(tmp_path):
+    src = dxf(tmp_path / "a.dxf", [(0, 0), (10, 0), (10, 8), (3, 8), (0, 5)])
+    r = subprocess.run([sys.executable, "-m", "ergoshort", "generate", "ce", "--boundary", str(src), "--out",
+                        str(tmp_path / "g.jsonl"), "--decoding", "constrained"], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip().splitlines()[-1].startswith("error: ")
+    assert "edge 3 is not axis-aligned" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "g.jsonl").exists()
+
+
+# --- from a drawing to drawings ----------------------------------------------------------------
+
+@pytest.mark.slow
+def test_design_writes_every_format_over_the_source_drawing(tmp_path, capsys):
+    src = dxf(tmp_path / "flat.dxf", placed(L_SHAPE), door=placed([(3, 0), (4, 0)]))
+    out = tmp_path / "out"
+    assert main(["design", str(src), "--model", "ce", "--out", str(out), "--samples", "2", "--plans", "2"]) == 0
+    assert "rotated by -30.00 degrees" in capsys.readouterr().err
+    want = source_polygon()
+    for stem in ("flat-1", "flat-2"):
+        doc = ezdxf.readfile(out / f"{stem}.dxf")
+        polys = {e.dxf.layer: [] for e in doc.modelspace().query("LWPOLYLINE")}
+        for e in doc.modelspace().query("LWPOLYLINE"):
+            polys[e.dxf.layer].append(Polygon([p[:2] for p in e.get_points()]))
+        boundaries = {"dxf": polys.pop("BOUNDARY")[0]}
+        rooms = [p for ps in polys.values() for p in ps]
+        fc = json.loads((out / f"{stem}.geojson").read_text())
+        boundaries["geojson"] = next(shape(f["geometry"]) for f in fc["features"]
+                                     if f["properties"]["kind"] == "boundary")
+        m = ifcopenshell.open(str(out / f"{stem}.ifc"))
+        storey = m.by_type("IfcBuildingStorey")[0]
+        boundaries["ifc"] = Polygon([p.Coordinates for p in storey.Representation.Representations[0].Items[0].Points])
+        boundaries["svg"] = Polygon(read_outline(out / f"{stem}.svg").ring)
+        for fmt, b in boundaries.items():
+            assert b.hausdorff_distance(want) < SNAP_M, fmt
+        inside = boundaries["dxf"].buffer(1e-6)
+        assert rooms and all(inside.contains(r) for r in rooms)
+        assert all(a.intersection(b).area < 1e-9 for i, a in enumerate(rooms) for b in rooms[i + 1:])
+    for name in ("flat.jsonl", "flat.png", "flat-fit.json"):
+        assert (out / name).stat().st_size > 0
+    assert main(["design", str(src), "--model", "ce", "--out", str(out), "--samples", "2", "--plans", "2"]) == 2
+    assert "--force" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_generate_from_a_boundary_file(tmp_path):
+    src = dxf(tmp_path / "flat.dxf", placed(L_SHAPE), door=placed([(3, 0), (4, 0)]))
+    assert main(["generate", "ce", "--boundary", str(src), "--decoding", "constrained",
+                 "--out", str(tmp_path / "g.jsonl")]) == 0
+    from ergoshort.plan import read_generated
+    (rec,) = read_generated(tmp_path / "g.jsonl")
+    assert rec.id == "flat" and rec.plan is not None and rec.plan.boundary == fit(read_outline(src)).prompt.boundary
