@@ -125,6 +125,8 @@ def draw_fit(fitted: Fit, ax):
     ax.set_ylim(min(ys) - pad, max(ys) + pad)
     ax.set_aspect("equal")
     ax.tick_params(labelsize=6)
+    ax.set_xlabel("x [m], the drawing's frame", fontsize=7)
+    ax.set_ylabel("y [m]", fontsize=7)
     ax.set_title(f"outline: rotated {-fitted.angle_deg:+.1f} deg,\nsnapped (max {fitted.max_move_cm:.1f} cm)",
                  fontsize=8)
     return ax

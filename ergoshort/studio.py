@@ -72,6 +72,34 @@ class Studio:
     error: str | None = None
     history: list = field(default_factory=list)
     _models: dict = field(default_factory=dict)
+    fit: object = None           # a fitting.Fit when the outline came from a drawing
+
+    @classmethod
+    def from_file(cls, path, **fit_kw) -> "Studio":
+        """A studio on the outline of a DXF, GeoJSON, SVG or IFC file (`design.fit_file`'s
+        arguments: layer, door, scale, tolerance_m); exports go back in the file's frame."""
+        studio = cls(FloorPlan(((0, 0), (1, 0), (1, 1), (0, 1)), FrontDoor((0, 0), (1, 0))))
+        studio.use_file(path, **fit_kw)
+        return studio
+
+    def use_file(self, path, **fit_kw):
+        """Fit the outline of `path` and make it the prompt (the plan is cleared)."""
+        from .design import fit_file
+        self.fit = fit_file(path, **fit_kw)
+        self.prompt, self.plan, self.error = self.fit.prompt, None, None
+        return self.fit
+
+    def use_upload(self, name: str, content: bytes, folder: str | Path | None = None, **fit_kw):
+        """The same for a file's bytes (an ipywidgets FileUpload), kept in `folder` (default
+        build/uploads/) under its own name made safe."""
+        from . import paths
+        from .export import safe_name
+        from .plan import atomic_write
+        stem, dot, suffix = Path(name).name.rpartition(".")
+        path = Path(folder or paths.BUILD / "uploads") / f"{safe_name(stem, 'outline')}{dot}{suffix}"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(path, [bytes(content)])
+        return self.use_file(path, **fit_kw)
 
     @classmethod
     def from_outline(cls, boundary, door_edge: int = 0, name: str = "studio") -> "Studio":
@@ -110,27 +138,38 @@ class Studio:
 
         from .draw import add_legend, draw_plan
         from .explain import draw_explanation, explain
-        fig, (ax, side) = plt.subplots(1, 2, figsize=(9, 4.4), gridspec_kw={"width_ratios": [1.5, 1]})
+        if self.fit is None:
+            fig, (ax, side) = plt.subplots(1, 2, figsize=(9, 4.4), gridspec_kw={"width_ratios": [1.5, 1]})
+        else:
+            from .design import draw_fit
+            fig, (src, ax, side) = plt.subplots(1, 3, figsize=(12.5, 4.4), gridspec_kw={"width_ratios": [1, 1.5, 1]})
+            draw_fit(self.fit, src)
         side.axis("off")
+        report = ([textwrap.fill(line, 60, subsequent_indent="  ") for line in self.fit.report().splitlines()] + [""]
+                  if self.fit is not None else [])
         if self.plan is None:
             draw_plan(self.prompt, ax, title="prompt: boundary and front door" if not self.error
                       else f"unparsable: {self.error.split(':')[0]}")
+            side.text(0, 1, "\n".join(report), va="top", fontsize=7, family="monospace")
         else:
             e = explain(self.plan)
             draw_explanation(self.plan, ax, title=self.prompt.id, explanation=e)
             # a long check (`plausible: no (...)`) wraps under itself rather than off the panel
             rows = [textwrap.fill(f"{k:>17}: {_fmt(v)}", 60, subsequent_indent=" " * 19)
                     for k, v in self.checks().items() if k != "parsed"]
-            rows += ["", "explanation"] + e.lines()[1:]
+            rows = report + rows + ["", "explanation"] + e.lines()[1:]
             side.text(0, 1, "\n".join(rows), va="top", fontsize=7, family="monospace")
         add_legend(fig, [self.plan or self.prompt], bottom=0.08)
         return fig
 
     def export(self, out: str | Path, formats=("svg", "geojson", "dxf", "ifc")) -> list[Path]:
+        """The plan in each format under out/<format>/; an outline from a drawing is written in
+        the drawing's frame, so the plan overlays it."""
         from .export import export_plans
         if self.plan is None:
             raise ValueError("nothing to export: generate a plan first")
-        return [p for fmt in formats for p in export_plans([self.plan], Path(out) / fmt, fmt, force=True)]
+        frame = self.fit.frame if self.fit is not None else None
+        return [p for fmt in formats for p in export_plans([self.plan], Path(out) / fmt, fmt, force=True, frame=frame)]
 
 
 def rooms_html(plan: FloorPlan, kept=None) -> str:
@@ -152,9 +191,10 @@ def _fmt(v) -> str:
 
 def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model: str = "ergo",
                   decoding: str = "constrained", samples: int = 1, programme: str = "", seed: int = 0):
-    """ipywidgets over a Studio: boundary (outline, RPLAN test plan or typed vertices), door
-    edge, model, decoding, best of N, programme, seed; Generate; lock rooms and regenerate the
-    rest; export. The figure is one display that every action updates."""
+    """ipywidgets over a Studio: boundary (outline, RPLAN test plan, typed vertices or an
+    uploaded drawing), door edge, model, decoding, best of N, programme, seed; Generate; lock
+    rooms and regenerate the rest; export (an upload's plans in its own frame). The figure is
+    one display that every action updates."""
     import ipywidgets as w
     import matplotlib.pyplot as plt
     from IPython.display import display
@@ -174,6 +214,13 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
                             style=style, layout=w.Layout(width="420px")),
         "seed": w.BoundedIntText(value=seed, min=0, max=10 ** 6, description="seed", style=style),
     }
+    upload = w.FileUpload(accept=".dxf,.geojson,.json,.svg,.ifc", multiple=False, description="your outline",
+                          layout=w.Layout(width="200px"))
+    fit_ui = {"door spec": w.Text(value="", placeholder="EDGE:OFFSET[:WIDTH] m, blank: the file's door",
+                                  description="door (drawing)", style=style, layout=w.Layout(width="420px")),
+              "svg scale": w.Text(value="", placeholder="metres per SVG user unit", description="SVG scale",
+                                  style=style, layout=w.Layout(width="420px"))}
+    uploaded: dict = {}
     lock = w.SelectMultiple(options=[], description="lock rooms", style=style, rows=6)
     status = w.HTML()
     buttons = [w.Button(description=d, button_style=s, layout=w.Layout(width="200px")) for d, s in
@@ -186,6 +233,10 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
 
     def set_prompt():
         src = ui["outline"].value
+        if src in uploaded:
+            fit_upload(src)
+            return
+        studio.fit = None
         b = parse_vertices(ui["vertices"].value) if src == "typed vertices" else outlines[src].boundary
         door = outlines[src].door if src != "typed vertices" and ui["door"].value == 0 else door_on_edge(b, ui["door"].value)
         studio.prompt = FloorPlan(b, door, (), src.replace(" ", "-"))
@@ -214,9 +265,32 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
         except Exception as e:   # a missing export library, no plan yet
             status.value = f"<b>export failed</b>: {e}"
 
+    def fit_upload(src):
+        scale = fit_ui["svg scale"].value.strip()
+        studio.use_upload(uploaded[src][0], uploaded[src][1], door=fit_ui["door spec"].value.strip() or None,
+                          scale=float(scale) if scale else None)
+
+    def on_upload(change):
+        files = change["new"]
+        if not files:
+            return
+        f = files[0]
+        key = f"uploaded: {f['name']}"
+        uploaded[key] = (f["name"], bytes(f["content"]))
+        ui["outline"].options = [o for o in ui["outline"].options if o not in uploaded] + list(uploaded)
+        try:
+            ui["outline"].value = key
+            fit_upload(key)
+            status.value = "<pre style='font-size: 10px'>" + studio.fit.report() + "</pre>"
+        except ValueError as e:      # OutlineError and a bad --scale: one line, the reason
+            status.value = f"<b>outline refused</b>: {e}"
+        handle.update(render())
+
+    upload.observe(on_upload, names="value")
     buttons[0].on_click(lambda _: run())
     buttons[1].on_click(lambda _: run(list(lock.value)))
     buttons[2].on_click(export)
     refresh_lock()
-    display(w.VBox([w.HBox([w.VBox(list(ui.values())), w.VBox([lock, *buttons])]), status]))
+    display(w.VBox([w.HBox([w.VBox(list(ui.values())), w.VBox([lock, *buttons])]),
+                    w.HBox([upload, w.VBox(list(fit_ui.values()))]), status]))
     handle = display(render(), display_id=True)

@@ -34,3 +34,27 @@ def test_export_needs_a_plan(tmp_path):
     studio.generate("ergo", "constrained")
     files = studio.export(tmp_path)
     assert sorted(f.suffix for f in files) == [".dxf", ".geojson", ".ifc", ".svg"]
+
+
+def test_an_outline_from_a_drawing_is_fitted_and_exported_in_its_frame(tmp_path):
+    """A DXF in millimetres far from the origin: the studio's prompt is the fitted outline, the
+    figure has the fit panel, and the exported DXF overlays the drawing."""
+    ezdxf = pytest.importorskip("ezdxf", reason="the export extra (ezdxf) is not installed")
+    from shapely.geometry import Polygon
+    ring = [(5e6 + x * 1000, 7e6 + y * 1000) for x, y in [(0, 0), (10, 0), (10, 8), (0, 8)]]
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.MM
+    doc.modelspace().add_lwpolyline(ring, close=True)
+    doc.modelspace().add_line((5e6 + 4000, 7e6), (5e6 + 5000, 7e6), dxfattribs={"layer": "door"})
+    doc.saveas(tmp_path / "flat.dxf")
+    studio = Studio.from_file(tmp_path / "flat.dxf")
+    assert studio.prompt.id == "flat" and studio.fit.frame.unit == "mm"
+    assert len(studio.figure().axes) == 3
+    studio.generate("ce", "constrained")
+    (dxf,) = studio.export(tmp_path / "out", formats=("dxf",))
+    got = ezdxf.readfile(dxf).modelspace().query("LWPOLYLINE[layer=='BOUNDARY']")[0]
+    assert Polygon([p[:2] for p in got.get_points()]).hausdorff_distance(Polygon(ring)) < 50    # mm
+    with open(tmp_path / "flat.dxf", "rb") as f:
+        again = studio.use_upload("../evil name.dxf", f.read(), folder=tmp_path / "up")
+    assert again.prompt.boundary == studio.prompt.boundary and studio.plan is None
+    assert (tmp_path / "up" / "evil_name.dxf").is_file()
