@@ -261,7 +261,8 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
     def export(_):
         try:
             files = studio.export(export_dir)
-            status.value = f"exported {len(files)} files to {export_dir}"
+            frame = " in the drawing's frame" if studio.fit is not None else ""
+            status.value = f"exported {len(files)} files to {export_dir}{frame}"
         except Exception as e:   # a missing export library, no plan yet
             status.value = f"<b>export failed</b>: {e}"
 

@@ -3,7 +3,8 @@ Chromium driven by selenium. Opens notebook 03 (a .py file) with a double-click'
 checks it opens as a notebook with no kernel dialog, runs it in smoke mode, moves the explorer's
 "move x" slider and checks that the drawn figure changes. Then notebook 08, the plan studio:
 Generate, lock two rooms, Regenerate the rest, and check that the locked rooms stayed exactly
-where they were. Screenshots go to build/browser/.
+where they were; then upload a DXF through the studio's file input, generate and export, and
+check that the exported plan lies on the drawn outline. Screenshots go to build/browser/.
 
 Needs Debian's chromium and chromium-driver (`apt-get install chromium chromium-driver`) and the
 `notebook` extra. Run: `make test-browser`. Exit 0 on success; a one-line reason otherwise.
@@ -79,6 +80,29 @@ def click(find, driver, what: str, tries: int = 6):
         except WebDriverException:
             time.sleep(0.5)
     fail(f"could not click {what}", driver)
+
+
+def rotated_dxf(path):
+    """An 11 x 9 m L in metres, rotated by 30 degrees and a kilometre from the origin, as a DXF."""
+    import math
+
+    import ezdxf
+    c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
+    ring = [(1000 + c * x - s * y, 2000 + s * x + c * y) for x, y in [(0, 0), (11, 0), (11, 4), (6, 4), (6, 9), (0, 9)]]
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.M
+    doc.modelspace().add_lwpolyline(ring, close=True, dxfattribs={"layer": "BOUNDARY"})
+    doc.modelspace().add_line((1000 + 3 * c, 2000 + 3 * s), (1000 + 4 * c, 2000 + 4 * s), dxfattribs={"layer": "DOOR"})
+    doc.saveas(path)
+    return path, ring
+
+
+def boundary_distance(path, ring) -> float:
+    """How far (m) the BOUNDARY polyline of an exported DXF lies from `ring` (Hausdorff)."""
+    import ezdxf
+    from shapely.geometry import Polygon
+    got = ezdxf.readfile(path).modelspace().query("LWPOLYLINE[layer=='BOUNDARY']")[0]
+    return Polygon([p[:2] for p in got.get_points()]).hausdorff_distance(Polygon(ring))
 
 
 def main() -> int:
@@ -220,6 +244,39 @@ def main() -> int:
             fail(f"locked rooms changed: {locked} -> {got}", driver)
         print(f"notebook 08: generated {len(first)} rooms, locked {len(chosen)}, regenerated {len(second)} rooms; "
               "the locked rooms stayed exactly as they were")
+
+        # notebook 08: a drawing uploaded through the file input, planned and exported in its frame
+        drawing, ring = rotated_dxf(work / "upload_flat.dxf")
+        exported = ROOT / "build" / "studio" / "dxf" / "upload_flat.dxf"
+        exported.unlink(missing_ok=True)          # this check's own file from an earlier run
+        # The upload button clicks a file input that is not in the page, which opens the system's file
+        # dialog; headless, the dialog is replaced: that input is put into the page when clicked, and
+        # the file is typed into it (selenium's way of choosing a file), which fires the widget's change.
+        driver.execute_script("""
+            const click = HTMLInputElement.prototype.click;
+            HTMLInputElement.prototype.click = function () {
+                if (this.type !== 'file') return click.call(this);
+                this.id = 'picked-file'; this.style.display = 'block'; document.body.appendChild(this);
+            };""")
+        upload = wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, "button.widget-upload"), 30,
+                          "the studio's upload button", driver)[0]
+        settled(lambda: driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", upload))
+        click(lambda: driver.find_element(By.CSS_SELECTOR, "button.widget-upload"), driver, "your outline")
+        wait_for(lambda: driver.find_elements(By.ID, "picked-file"), 10, "the file input", driver)[0].send_keys(str(drawing))
+        wait_for(lambda: "rotated by -30.00 degrees" in driver.page_source, 60, "the upload's fitting report", driver)
+        click(lambda: button("Generate"), driver, "Generate")
+        wait_for(lambda: rooms() and not any("(locked)" in r for r in rooms()) and rooms(), 180,
+                 "a plan for the uploaded outline", driver)
+        click(lambda: button("Export"), driver, "Export")
+        wait_for(lambda: "exported 4 files to" in driver.page_source, 120, "the export's status line", driver)
+        wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, ".jp-Notebook-ExecutionIndicator[data-status='idle']"),
+                 60, "the kernel to be idle", driver)
+        driver.save_screenshot(str(SHOTS / "studio-upload.png"))
+        far = boundary_distance(exported, ring)
+        if not far < 0.05:
+            fail(f"the exported plan's boundary lies {far:.3f} m from the uploaded outline", driver)
+        print(f"notebook 08: uploaded a DXF rotated by 30 degrees, generated, exported; the exported boundary lies "
+              f"within {far * 100:.1f} cm of the drawn outline")
         print("browser test passed")
         return 0
     finally:
