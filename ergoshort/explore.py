@@ -41,26 +41,59 @@ def moved(plan: FloorPlan, room: int, dx: int, dy: int) -> FloorPlan:
 TERM_NAMES = ("entrance", "kitchen", "bathroom", "balcony")
 
 
+def overlaps(plan: FloorPlan, room: int) -> list[tuple[int, float]]:
+    """(other room, shared area in m2) for each room that `room` overlaps."""
+    polys = plan.room_polygons()
+    out = []
+    for k, other in enumerate(polys):
+        if k != room and polys[room].is_valid and other.is_valid:
+            area = polys[room].intersection(other).area * METRES_PER_UNIT ** 2
+            if area > 1e-9:
+                out.append((k, area))
+    return out
+
+
+def auto_arrow_scale(plan: FloorPlan, grads, share: float = 0.12) -> float:
+    """Grid units per unit of gradient that draw the strongest pull `share` of the plan's size."""
+    xs, ys = [x for x, _ in plan.boundary], [y for _, y in plan.boundary]
+    size = max(max(xs) - min(xs), max(ys) - min(ys), 1)
+    strongest = max((math.hypot(gx, gy) for g in grads for gx, gy in g), default=0.0)
+    return share * size / strongest if strongest > 0 else 0.0
+
+
 def plot_loss_state(plan: FloorPlan, room: int = 0, dx: int = 0, dy: int = 0, beta: float = 10.0,
-                    sigma: float = 1.0, gamma: float = 30.0, arrow_scale: float = 60.0):
+                    sigma: float = 1.0, gamma: float = 30.0, arrow_scale: float | None = None):
     """Figure: the plan with one room moved and -dL_E/dvertex drawn at every vertex (arrow length
-    `arrow_scale` grid units per unit of gradient, so a weak pull draws a short arrow); each
-    rule's share of L_E (the shares add up to L_E; rules that do not apply are marked); v-bar for
-    a toy two-peaked coordinate distribution under window sigma. Axes stay fixed while the room
-    moves, so successive states can be compared."""
+    `arrow_scale` grid units per unit of gradient; by default the strongest pull is drawn an
+    eighth of the plan's size and the others in proportion); each rule's share of L_E (the
+    shares add up to L_E; rules that do not apply are marked); v-bar for a toy two-peaked
+    coordinate distribution under window sigma. A room moved onto another shows the overlap in
+    red. Axes stay fixed while the room moves, so successive states can be compared."""
+    from matplotlib.patches import Patch
     p = moved(plan, room, dx, dy)
     le, terms, grads = vertex_gradients(p, beta)
     fig, axes = plt.subplots(1, 3, figsize=(12, 4.2), gridspec_kw={"width_ratios": [1.6, 1, 1]})
-    draw_plan(p, axes[0], title=f"room {room} ({p.rooms[room].type.label}) moved by ({dx}, {dy}) grid units")
+    hits = overlaps(p, room)
+    clash = ("\noverlaps " + ", ".join(f"room {k} ({a:.1f} m²)" for k, a in hits)) if hits else ""
+    draw_plan(p, axes[0], title=f"room {room} ({p.rooms[room].type.label}) moved by ({dx}, {dy}) grid units{clash}")
+    if hits:
+        axes[0].title.set_color("#B22222")
+        polys = p.room_polygons()
+        for k, _ in hits:
+            shared = polys[room].intersection(polys[k])
+            for part in getattr(shared, "geoms", [shared]):
+                if part.geom_type == "Polygon":
+                    axes[0].fill(*part.exterior.xy, facecolor="none", edgecolor="#B22222", hatch="xxx", linewidth=1.2)
     xs = [x for x, _ in plan.boundary]
     ys = [y for _, y in plan.boundary]
     axes[0].set_xlim(min(xs) - 45, max(xs) + 45)          # room for a room moved up to 40 units
     axes[0].set_ylim(max(ys) + 45, min(ys) - 45)
+    scale = auto_arrow_scale(p, grads) if arrow_scale is None else arrow_scale
     for r, g in zip(p.rooms, grads):
         for (x, y), (gx, gy) in zip(r.polygon, g):
-            length = math.hypot(gx, gy) * arrow_scale
+            length = math.hypot(gx, gy) * scale
             if length > 0.5:
-                axes[0].arrow(x, y, -gx * arrow_scale, -gy * arrow_scale, head_width=min(3.0, 0.4 * length),
+                axes[0].arrow(x, y, -gx * scale, -gy * scale, head_width=min(4.0, 0.3 * length),
                               color="black", length_includes_head=True, alpha=0.8)
     applies = [not math.isnan(terms[n]) for n in TERM_NAMES]
     n_apply = max(sum(applies), 1)
@@ -88,8 +121,9 @@ def plot_loss_state(plan: FloorPlan, room: int = 0, dx: int = 0, dy: int = 0, be
     axes[2].set_xlabel("coordinate v (grid units)")
     axes[2].set_title(f"v-bar with sigma = {sigma:g} grid units", fontsize=9)
     axes[2].legend(fontsize=7, loc="upper right")
-    fig.legend(handles=legend_handles(sorted({r.type for r in p.rooms})), loc="lower center", ncol=8, fontsize=7,
-               frameon=False)
+    extra = [Patch(facecolor="none", edgecolor="#B22222", hatch="xxx", label="overlap")] if hits else []
+    fig.legend(handles=legend_handles(sorted({r.type for r in p.rooms})) + extra, loc="lower center", ncol=9,
+               fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
     return fig
 
@@ -105,7 +139,8 @@ def loss_explorer(plan: FloorPlan, room: int = 0, beta: float = 10.0, sigma: flo
     layout = w.Layout(width="520px")
     controls = {
         "room": w.Dropdown(options=[(f"{i}: {r.type.label}", i) for i, r in enumerate(plan.rooms)],
-                           value=min(max(room, 0), len(plan.rooms) - 1), description="room to move", style=style),
+                           value=min(max(room, 0), len(plan.rooms) - 1), description="room to move", style=style,
+                           layout=w.Layout(width="420px")),
         "dx": w.IntSlider(0, -40, 40, description="move x (grid units)", style=style, layout=layout),
         "dy": w.IntSlider(0, -40, 40, description="move y (grid units)", style=style, layout=layout),
         "beta": w.FloatLogSlider(beta, base=10, min=-1, max=2, step=0.05,
@@ -124,28 +159,51 @@ def loss_explorer(plan: FloorPlan, room: int = 0, beta: float = 10.0, sigma: flo
     display(w.VBox(list(controls.values())))
     handle = display(render(), display_id=True)
 
+    resetting = []
+
     def redraw(_change):
+        if not resetting:
+            handle.update(render())
+
+    def new_room(_change):
+        """Another room starts where it is: the old room's offset is not carried over."""
+        resetting.append(True)
+        controls["dx"].value = controls["dy"].value = 0
+        resetting.clear()
         handle.update(render())
 
-    for c in controls.values():
-        c.observe(redraw, names="value")
+    for name, c in controls.items():
+        c.observe(new_room if name == "room" else redraw, names="value")
 
 
 def plot_curves(runs: dict[str, list[dict]], ax=None):
     """Training curves (CE, L_E, alpha) from metrics.jsonl records of several runs."""
     fig, axes = plt.subplots(1, 3, figsize=(11, 3)) if ax is None else (None, ax)
+    skipped = {1: [], 2: []}
     for name, recs in runs.items():
         tr = [r for r in recs if "loss" in r and "step" in r]
         va = [r for r in recs if "val_ce" in r]
         steps = [r["step"] for r in tr]
         for k, key in enumerate(("ce", "le", "alpha")):
-            axes[k].plot(steps, _smooth([r[key] for r in tr]), label=f"{name} train")
+            values = [r.get(key, 0.0) for r in tr]
+            if k and not any(values):          # a run that does not compute L_E (the ce objective)
+                skipped[k].append(name)
+                continue
+            line, = axes[k].plot(steps, _smooth(values), label=f"{name} train")
             if va:
-                axes[k].plot([r["step"] for r in va], [r[f"val_{key}"] for r in va], "o--", label=f"{name} valid")
-    for a, t in zip(axes, ("cross-entropy", "L_E (grid units)", "alpha")):
+                axes[k].plot([r["step"] for r in va], [r.get(f"val_{key}", math.nan) for r in va], "o--",
+                             color=line.get_color(), alpha=0.6, label=f"{name} valid")
+    titles = ("cross-entropy", "L_E, the ergonomic loss", "alpha = clamp(L_E / gamma, 0, 1)")
+    ylabels = ("cross-entropy (nats per token)", "L_E (grid units)", "alpha, the weight of L_E")
+    for k, (a, t, y) in enumerate(zip(axes, titles, ylabels)):
         a.set_title(t, fontsize=9)
         a.set_xlabel("step")
-    axes[0].legend(fontsize=7)
+        a.set_ylabel(y, fontsize=8)
+        if skipped.get(k):
+            a.text(0.98, 0.02, f"not computed by {', '.join(skipped[k])}", transform=a.transAxes, ha="right",
+                   va="bottom", fontsize=7, color="#666666")
+        if a.lines:
+            a.legend(fontsize=7)
     if fig:
         fig.tight_layout()
     return fig

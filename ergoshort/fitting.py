@@ -184,13 +184,29 @@ def merge_runs(ring, kinds, index):
 
 def placement(ring_m, scale: float) -> tuple[float, float, bool]:
     """(tx, ty, kept): grid x = X / scale + tx, grid y = ty - Y / scale. An outline whose
-    vertices are already grid points of the square keeps the project's own frame."""
+    vertices are already grid points of the square keeps the project's own frame; any other is
+    centred, to within a step."""
     on_grid = all(abs(v - round(v)) < PLACE_EPS and -PLACE_EPS <= v <= MAX_UNITS + PLACE_EPS
                   for x, y in ring_m for v in (x / scale, GRID - y / scale))
     if on_grid:
         return 0.0, float(GRID), True
-    xs, ys = [x for x, _ in ring_m], [y for _, y in ring_m]
-    return GRID / 2 - (min(xs) + max(xs)) / (2 * scale), GRID / 2 + (min(ys) + max(ys)) / (2 * scale), False
+    # centred to within a step, and shifted by the fraction of a step that brings the corners
+    # nearest to grid points (a drawing on a regular grid of its own then snaps without moving)
+    xs, ys = [x / scale for x, _ in ring_m], [y / scale for _, y in ring_m]
+    px, py = _phase(xs), _phase(ys)
+    return (round(GRID / 2 - (min(xs) + max(xs)) / 2 + px) - px,
+            round(GRID / 2 + (min(ys) + max(ys)) / 2 - py) + py, False)
+
+
+def _phase(values) -> float:
+    """The offset in [-0.5, 0.5) that values lie nearest to, modulo 1 (their circular mean).
+
+    >>> round(_phase([3.25, 7.25, -1.75]), 9)
+    0.25
+    """
+    sx = sum(math.cos(2 * math.pi * v) for v in values)
+    sy = sum(math.sin(2 * math.pi * v) for v in values)
+    return math.atan2(sy, sx) / (2 * math.pi) if (sx, sy) != (0, 0) else 0.0
 
 
 def snap(grid_pts, kinds) -> list[tuple[int, int]]:
@@ -271,25 +287,26 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
 
 
 def place_door(boundary, pts, scale: float, tolerance_m: float) -> tuple[FrontDoor, str]:
-    """The door (grid, float: a line's two ends, or a door block's box) on the boundary edge
-    nearest to it, the longest overlap breaking ties, as its extent along that edge, rounded to
-    grid points."""
+    """The door (grid, float: a line's two ends, or a door block's box) on the boundary edge it
+    runs along furthest, among those within the tolerance of it (the nearest breaking ties), as
+    its extent along that edge, rounded to grid points."""
     from shapely.geometry import LineString, Polygon
     door = LineString(pts) if len(pts) == 2 else Polygon(pts)
-    best = None
+    limit = tolerance_m + scale          # the outline's own snapping moves edges up to half a step
+    near, nearest = [], math.inf
     for (x0, y0), (x1, y1) in zip(boundary, boundary[1:] + boundary[:1]):
         kind = "h" if y0 == y1 else "v"
         lo, hi = sorted((x0, x1) if kind == "h" else (y0, y1))
         along = [p[0] if kind == "h" else p[1] for p in pts]
-        overlap = min(hi, max(along)) - max(lo, min(along))
         d = LineString([(x0, y0), (x1, y1)]).distance(door)
-        cand = (round(d, 6), -overlap, kind, y0 if kind == "h" else x0, lo, hi, along)
-        best = cand if best is None or cand[:2] < best[:2] else best
-    d, _, kind, at, lo, hi, along = best
-    limit = tolerance_m + scale          # the outline's own snapping moves edges up to half a step
-    if d * scale > limit:
-        raise OutlineError(f"the door is {d * scale:.2f} m from the outline (at most {limit:.2f} m): "
+        nearest = min(nearest, d)
+        if d * scale <= limit:
+            overlap = min(hi, max(along)) - max(lo, min(along))
+            near.append((-overlap, d, kind, y0 if kind == "h" else x0, lo, hi, along))
+    if not near:
+        raise OutlineError(f"the door is {nearest * scale:.2f} m from the outline (at most {limit:.2f} m): "
                            "a front door lies on the boundary")
+    _, d, kind, at, lo, hi, along = min(near, key=lambda c: c[:2])
     a, b = (min(max(round(v), lo), hi) for v in (min(along), max(along)))
     if b == a:
         raise OutlineError("the door has no width along the boundary")

@@ -73,6 +73,7 @@ class Studio:
     history: list = field(default_factory=list)
     _models: dict = field(default_factory=dict)
     fit: object = None           # a fitting.Fit when the outline came from a drawing
+    locked: int = 0              # the plan's first rooms, kept from the plan before
 
     @classmethod
     def from_file(cls, path, **fit_kw) -> "Studio":
@@ -86,7 +87,7 @@ class Studio:
         """Fit the outline of `path` and make it the prompt (the plan is cleared)."""
         from .design import fit_file
         self.fit = fit_file(path, **fit_kw)
-        self.prompt, self.plan, self.error = self.fit.prompt, None, None
+        self.prompt, self.plan, self.error, self.locked = self.fit.prompt, None, None, 0
         return self.fit
 
     def use_upload(self, name: str, content: bytes, folder: str | Path | None = None, **fit_kw):
@@ -126,6 +127,7 @@ class Studio:
         rec = generate(self.model(model), [prompt], decoding=decoding, samples=samples, seed=seed,
                        progress=False, keep_rooms=keep_rooms, programme=programme or None)[0]
         self.error, self.plan = rec.error, rec.plan
+        self.locked = len(set(keep)) if keep and self.plan is not None else 0
         self.history.append((model, decoding, samples, programme, seed, keep, self.plan))
         return self.plan
 
@@ -139,10 +141,10 @@ class Studio:
         from .draw import add_legend, draw_plan
         from .explain import draw_explanation, explain
         if self.fit is None:
-            fig, (ax, side) = plt.subplots(1, 2, figsize=(9, 4.4), gridspec_kw={"width_ratios": [1.5, 1]})
+            fig, (ax, side) = plt.subplots(1, 2, figsize=(11.5, 5.6), gridspec_kw={"width_ratios": [1.5, 1]})
         else:
             from .design import draw_fit
-            fig, (src, ax, side) = plt.subplots(1, 3, figsize=(12.5, 4.4), gridspec_kw={"width_ratios": [1, 1.5, 1]})
+            fig, (src, ax, side) = plt.subplots(1, 3, figsize=(14, 5.2), gridspec_kw={"width_ratios": [1, 1.5, 1]})
             draw_fit(self.fit, src)
         side.axis("off")
         report = ([textwrap.fill(line, 60, subsequent_indent="  ") for line in self.fit.report().splitlines()] + [""]
@@ -150,16 +152,21 @@ class Studio:
         if self.plan is None:
             draw_plan(self.prompt, ax, title="prompt: boundary and front door" if not self.error
                       else f"unparsable: {self.error.split(':')[0]}")
-            side.text(0, 1, "\n".join(report), va="top", fontsize=7, family="monospace")
+            number_edges(ax, self.prompt.boundary)
+            side.text(0, 1, "\n".join(report), va="top", fontsize=8, family="monospace")
         else:
             e = explain(self.plan)
             draw_explanation(self.plan, ax, title=self.prompt.id, explanation=e)
+            number_edges(ax, self.plan.boundary)
+            mark_locked(ax, self.plan.rooms[:self.locked])
             # a long check (`plausible: no (...)`) wraps under itself rather than off the panel
             rows = [textwrap.fill(f"{k:>17}: {_fmt(v)}", 60, subsequent_indent=" " * 19)
                     for k, v in self.checks().items() if k != "parsed"]
             rows = report + rows + ["", "explanation"] + e.lines()[1:]
-            side.text(0, 1, "\n".join(rows), va="top", fontsize=7, family="monospace")
+            side.text(0, 1, "\n".join(rows), va="top", fontsize=8, family="monospace")
         add_legend(fig, [self.plan or self.prompt], bottom=0.08)
+        for a in fig.axes[:-1]:
+            a.title.set_fontsize(10)
         return fig
 
     def export(self, out: str | Path, formats=("svg", "geojson", "dxf", "ifc")) -> list[Path]:
@@ -172,11 +179,28 @@ class Studio:
         return [p for fmt in formats for p in export_plans([self.plan], Path(out) / fmt, fmt, force=True, frame=frame)]
 
 
+def number_edges(ax, boundary) -> None:
+    """Each boundary edge's number at its midpoint, as "door on edge" counts them."""
+    for i, ((x0, y0), (x1, y1)) in enumerate(zip(boundary, boundary[1:] + boundary[:1])):
+        ax.text((x0 + x1) / 2, (y0 + y1) / 2, str(i), fontsize=7, ha="center", va="center", color="#444444",
+                bbox={"boxstyle": "circle,pad=0.15", "fc": "white", "ec": "#888888", "lw": 0.5})
+
+
+def mark_locked(ax, rooms) -> None:
+    """Locked rooms hatched, with a 'locked' key."""
+    from matplotlib.patches import Polygon as MplPolygon
+    for r in rooms:
+        ax.add_patch(MplPolygon(r.polygon, closed=True, fill=False, hatch="///", edgecolor="#555555", linewidth=0))
+    if rooms:
+        ax.text(0.0, -0.02, "hatched: locked rooms", transform=ax.transAxes, fontsize=8, va="top", color="#555555")
+
+
 def rooms_html(plan: FloorPlan, kept=None) -> str:
-    """The plan's rooms as text (index, type, vertices), the locked ones marked."""
+    """The plan's rooms as text (index, type, vertices). Locked rooms come first in the new plan,
+    so each says which room it was."""
     from html import escape
-    kept = set(range(len(kept))) if kept else set()
-    lines = [f"{i}: {r.type.label}{' (locked)' if i in kept else ''} {list(map(list, r.polygon))}"
+    was = sorted(set(kept or ()))
+    lines = [f"{i}: {r.type.label}{f' (locked, was {was[i]})' if i < len(was) else ''} {list(map(list, r.polygon))}"
              for i, r in enumerate(plan.rooms)]
     return '<pre class="studio-rooms" style="font-size: 10px">' + escape("\n".join(lines)) + "</pre>"
 
@@ -205,7 +229,9 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
                               value=next((k for k, p in outlines.items() if p.id == studio.prompt.id), names[0])),
         "vertices": w.Text(value="40,40; 200,40; 200,160; 40,160", description="vertices x,y;", style=style,
                            layout=w.Layout(width="420px")),
-        "door": w.BoundedIntText(value=0, min=0, max=64, description="door on edge", style=style),
+        "door": w.BoundedIntText(value=0, min=0, max=64, description="door on edge", style=style,
+                                 tooltip="the boundary edge (numbered in the figure) whose middle gets the front door; "
+                                         "0 keeps a chosen outline's own door"),
         "model": w.ToggleButtons(options=["ergo", "ce"], value=model, description="model", style=style),
         "decoding": w.Dropdown(options=["constrained", "constrained-sample", "greedy", "sample"], value=decoding,
                                description="decoding", style=style),
@@ -245,7 +271,18 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
         rooms = studio.plan.rooms if studio.plan is not None else ()
         lock.options = [(f"{i}: {r.type.label}", i) for i, r in enumerate(rooms)]
 
+    def busy(on: bool, what: str = ""):
+        """While the model writes (seconds to tens of seconds), the buttons wait and say so."""
+        for b in (*buttons, upload):
+            b.disabled = on
+        if on:
+            status.value = f"<i>{what}...</i>"
+
+    def show_vertices(_=None):
+        ui["vertices"].layout.display = None if ui["outline"].value == "typed vertices" else "none"
+
     def run(keep=None):
+        busy(True, "writing the rest around the locked rooms" if keep else "generating")
         try:
             if keep is None:
                 set_prompt()
@@ -255,6 +292,8 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
                             else rooms_html(studio.plan, keep))
         except ValueError as e:
             status.value = f"<b>error</b>: {e}"
+        finally:
+            busy(False)
         refresh_lock()
         handle.update(render())
 
@@ -288,6 +327,8 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
         handle.update(render())
 
     upload.observe(on_upload, names="value")
+    ui["outline"].observe(show_vertices, names="value")
+    show_vertices()
     buttons[0].on_click(lambda _: run())
     buttons[1].on_click(lambda _: run(list(lock.value)))
     buttons[2].on_click(export)

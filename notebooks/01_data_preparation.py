@@ -90,21 +90,28 @@ if full is not None and not smoke:
 print(json.dumps({k: manifest[k] for k in ("total", "kept", "dropped", "imperfect_kept", "duplicates", "splits")}, indent=1))
 
 fig, axes = plt.subplots(1, 4, figsize=(16, 3.4))
-reasons = manifest["dropped"] | {f"kept, {k} (imperfect)": v for k, v in manifest.get("imperfect_kept", {}).items()}
-axes[0].barh(list(reasons), list(reasons.values()), color="#888")
-axes[0].set_title(f"dropped of {manifest['total']:,} (kept {manifest['kept']:,})", fontsize=9)
+dropped = {f"dropped: {k.replace('_', ' ')}": v for k, v in manifest["dropped"].items()}
+imperfect = {f"kept: {k.replace('_', ' ')}": v for k, v in manifest.get("imperfect_kept", {}).items()}
+axes[0].barh(list(dropped) + list(imperfect), list(dropped.values()) + list(imperfect.values()),
+             color=["#888"] * len(dropped) + ["#B8D8BA"] * len(imperfect), edgecolor="#444")
+axes[0].set_title(f"of {manifest['total']:,} plans: dropped, and kept though imperfect", fontsize=9)
+axes[0].set_xlabel("plans")
 axes[0].tick_params(labelsize=7)
 counts = np.bincount([int(r.type) for p in plans for r in p.rooms], minlength=13)
 axes[1].bar([t.label for t in RoomType], counts, color=[t.color for t in RoomType], edgecolor="#444")
 axes[1].set_title("rooms by type", fontsize=9)
+axes[1].set_ylabel("rooms")
 axes[1].tick_params(axis="x", rotation=70, labelsize=7)
 lengths = [len(tk.encode_ids(p)) for p in plans]
 axes[2].hist(lengths, bins=40, color="#A6C8E0", edgecolor="#444")
 axes[2].axvline(tk.CONTEXT_LENGTH, color="red", linestyle="--", label=f"context {tk.CONTEXT_LENGTH}")
 axes[2].set_title(f"sequence length (median {int(np.median(lengths))})", fontsize=9)
+axes[2].set_xlabel("tokens")
+axes[2].set_ylabel("plans")
 axes[2].legend(fontsize=7)
 axes[3].bar(list(manifest["splits"]), list(manifest["splits"].values()), color="#B8D8BA", edgecolor="#444")
 axes[3].set_title("split (copies of one image share a split)", fontsize=9)
+axes[3].set_ylabel("plans")
 fig.tight_layout()
 save_figure(fig, FIG / "data_statistics.png")
 plt.show()

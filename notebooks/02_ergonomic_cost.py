@@ -37,7 +37,9 @@ import numpy as np
 from ergoshort import paths
 from ergoshort.draw import add_legend, save_figure
 from ergoshort.ergonomics import TERMS, ergonomic_costs
-from ergoshort.explain import draw_explanation
+from matplotlib.lines import Line2D
+
+from ergoshort.explain import RULES, TERM_COLOURS, draw_explanation
 from ergoshort.samples import notebook_plans
 
 FIG = paths.figure_dir(smoke, publish)
@@ -47,7 +49,11 @@ costs = ergonomic_costs(plans)
 
 # %% [markdown]
 # ## The four rules, drawn on real plans
-# For each rule, a plan where it applies and is not met (its term is above zero).
+# For each rule, a plan where it applies and is not met (its term is above zero). Each line joins
+# two rooms the rule assigned, at their closest points, labelled with that distance; the line's
+# colour names its rule (key below). A rule's term averages its lines as the rule says (the
+# kitchen and bathroom rules average per kitchen or bathroom first), so the title's figure is that
+# average, not any one label.
 
 # %%
 rng = random.Random(seed)
@@ -57,10 +63,13 @@ for term in TERMS:
     cand = cand or [(p, c) for p, c in zip(plans, costs) if not math.isnan(c.terms[term])]
     if cand:
         picked.append((term, *rng.choice(cand)))
-fig, axes = plt.subplots(1, len(picked), figsize=(3.2 * len(picked), 3.4), squeeze=False)
+fig, axes = plt.subplots(1, len(picked), figsize=(3.4 * len(picked), 3.8), squeeze=False)
 for ax, (term, p, c) in zip(axes[0], picked):
-    draw_explanation(p, ax, title=f"{term}: {c.terms[term]:.2f} m (plan {p.id})")
-add_legend(fig, [p for _, p, _ in picked], bottom=0.12)
+    draw_explanation(p, ax, title=f"plan {p.id}: its {term} term is {c.terms[term]:.2f} m")
+add_legend(fig, [p for _, p, _ in picked], bottom=0.14)
+fig.legend(handles=[Line2D([], [], color=TERM_COLOURS[t], linewidth=2, marker="o", markersize=3,
+                           label=f"{t} rule: {RULES[t].split(';')[0]}") for t in TERMS],
+           loc="lower center", ncol=2, fontsize=7, frameon=False, bbox_to_anchor=(0.5, -0.04))
 save_figure(fig, FIG / "ergonomic_rules.png")
 plt.show()
 
@@ -72,15 +81,18 @@ total = np.array([c.total for c in costs])
 defined = total[~np.isnan(total)]
 print(f"mean cost {defined.mean():.3f} m over {len(defined)} plans; perfect (0 m): {100 * np.mean(defined == 0):.1f}%; "
       f"no cost: {int(np.isnan(total).sum())}")
-fig, axes = plt.subplots(1, 5, figsize=(17, 3))
+fig, axes = plt.subplots(1, 5, figsize=(17, 3.3))
 axes[0].hist(defined, bins=40, color="#888")
 axes[0].set_title(f"plan cost (mean {defined.mean():.2f} m)", fontsize=9)
+axes[0].set_ylabel("plans")
+fig.suptitle(f"{len(defined)} plans with a cost ({source_note.split(':')[0]})", fontsize=9)
 for ax, term in zip(axes[1:], TERMS):
     v = np.array([c.terms[term] for c in costs])
     v = v[~np.isnan(v)]
     if len(v):
         ax.hist(v, bins=40, color="#A6C8E0")
         ax.set_title(f"{term}: {100 * np.mean(v == 0):.0f}% zero, n={len(v)}", fontsize=9)
+        ax.set_ylabel(f"plans where the {term} rule applies", fontsize=7)
     else:
         ax.set_title(f"{term}: applies to no plan here", fontsize=9)
 for ax in axes:

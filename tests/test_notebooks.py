@@ -1,5 +1,6 @@
 """Notebook hygiene: a `parameters` cell with `smoke: bool = False` and a comment per knob, and
-the py:percent source survives a round trip through .ipynb (jupytext pairing leaves no diff)."""
+the py:percent source survives a round trip through .ipynb, and a save from JupyterLab leaves it
+unchanged."""
 import ast
 import re
 from pathlib import Path
@@ -33,7 +34,7 @@ def test_parameters_cell(path):
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_pairing_round_trip(path):
     from jupytext.config import load_jupytext_config
-    cfg = load_jupytext_config(str(path))        # the project's filters (pyproject.toml)
+    cfg = load_jupytext_config(str(path))        # the project's filters (notebooks/jupytext.toml)
     text = path.read_text()
     nb = jupytext.reads(text, fmt="py:percent")
     ipynb = jupytext.writes(nb, fmt="ipynb")
@@ -41,27 +42,30 @@ def test_pairing_round_trip(path):
     assert back == text
 
 
-def test_jupytext_sync_with_the_project_config_leaves_the_py_unchanged(tmp_path):
+def test_saving_in_jupyterlab_leaves_the_notebooks_as_they_are(tmp_path):
+    """JupyterLab (`make lab`) serves notebooks/ through Jupytext's contents manager; a save after
+    opening and running a notebook (a kernel adds language_info) must write the same bytes and no
+    other file, so `git status` stays clean."""
+    import asyncio
     import shutil
-    import subprocess
-    import sys
-    root = Path(__file__).parent.parent
-    shutil.copy(root / "pyproject.toml", tmp_path / "pyproject.toml")
-    (tmp_path / "notebooks").mkdir()
+
+    from jupyter_server.services.contents.largefilemanager import AsyncLargeFileManager
+    from jupytext.async_contentsmanager import build_async_jupytext_contents_manager_class
+    shutil.copytree(NOTEBOOKS[0].parent, tmp_path / "notebooks")
+    before = {p.name for p in (tmp_path / "notebooks").iterdir()}
+    manager = build_async_jupytext_contents_manager_class(AsyncLargeFileManager)(root_dir=str(tmp_path / "notebooks"))
+
+    async def open_run_save(name):
+        model = await manager.get(name)
+        assert model["type"] == "notebook"
+        model["content"].metadata["language_info"] = {"name": "python", "version": "3.11.7"}
+        model["content"].cells[-1].outputs = [{"output_type": "stream", "name": "stdout", "text": "ran\n"}]
+        await manager.save(model, name)
+
     for p in NOTEBOOKS:
-        shutil.copy(p, tmp_path / "notebooks" / p.name)
-    files = [str(tmp_path / "notebooks" / p.name) for p in NOTEBOOKS]
-    jt = [sys.executable, "-m", "jupytext"]
-    subprocess.run(jt + ["--sync"] + files, check=True, capture_output=True)
-    for p in NOTEBOOKS:
-        assert (tmp_path / "notebooks" / (p.stem + ".ipynb")).exists()
-    # touch the notebooks (as saving in Jupyter does) and sync again: the .py must not change
-    for f in files:
-        ipynb = Path(f).with_suffix(".ipynb")
-        ipynb.write_text(ipynb.read_text())
-    subprocess.run(jt + ["--sync"] + [str(Path(f).with_suffix(".ipynb")) for f in files], check=True, capture_output=True)
-    for p in NOTEBOOKS:
+        asyncio.run(open_run_save(p.name))
         assert (tmp_path / "notebooks" / p.name).read_text() == p.read_text(), p.name
+    assert {p.name for p in (tmp_path / "notebooks").iterdir()} == before
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

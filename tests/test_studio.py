@@ -2,7 +2,7 @@
 import pytest
 
 from ergoshort.demo import demo_prompts
-from ergoshort.studio import Studio, checks, door_on_edge, parse_vertices
+from ergoshort.studio import Studio, checks, door_on_edge, parse_vertices, rooms_html
 
 
 def test_vertices_and_doors():
@@ -23,6 +23,9 @@ def test_generate_lock_and_regenerate_keep_the_locked_rooms():
     locked = [0, 2]
     again = studio.generate("ce", "constrained", seed=1, keep=locked)
     assert again.rooms[:2] == tuple(plan.rooms[i] for i in locked)
+    assert studio.locked == 2 and "(locked, was 2)" in rooms_html(again, locked).splitlines()[1]
+    hatched = [p for p in studio.figure().axes[0].patches if p.get_hatch() == "///"]
+    assert len(hatched) == 2
     assert checks(again)["valid"] and checks(again)["no overlap"]
     assert checks(None) == {"parsed": False}
 

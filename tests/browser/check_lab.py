@@ -4,7 +4,8 @@ checks it opens as a notebook with no kernel dialog, runs it in smoke mode, move
 "move x" slider and checks that the drawn figure changes. Then notebook 08, the plan studio:
 Generate, lock two rooms, Regenerate the rest, and check that the locked rooms stayed exactly
 where they were; then upload a DXF through the studio's file input, generate and export, and
-check that the exported plan lies on the drawn outline. Screenshots go to build/browser/.
+check that the exported plan lies on the drawn outline. Last, save both notebooks from the browser
+and check their files are byte for byte as written. Screenshots go to build/browser/.
 
 Needs Debian's chromium and chromium-driver (`apt-get install chromium chromium-driver`) and the
 `notebook` extra. Run: `make test-browser`. Exit 0 on success; a one-line reason otherwise.
@@ -12,6 +13,7 @@ Needs Debian's chromium and chromium-driver (`apt-get install chromium chromium-
 from __future__ import annotations
 
 import os
+import re
 import secrets
 import shutil
 import socket
@@ -117,10 +119,13 @@ def main() -> int:
             fail(f"{exe} not found: apt-get install chromium chromium-driver")
     SHOTS.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix="ergoshort-lab-"))
+    written = {}
     for name in NOTEBOOKS:
         text = (ROOT / "notebooks" / name).read_text()
         assert "smoke: bool = False" in text
-        (work / name).write_text(text.replace("smoke: bool = False", "smoke: bool = True", 1))   # as a reader would
+        written[name] = text.replace("smoke: bool = False", "smoke: bool = True", 1)   # as a reader would
+        (work / name).write_text(written[name])
+    shutil.copy(ROOT / "notebooks" / "jupytext.toml", work / "jupytext.toml")     # the project's save settings
     port, token = free_port(), secrets.token_hex(16)
     jupyter = Path(sys.executable).parent / "jupyter"
     env = {**os.environ, "JUPYTERLAB_WORKSPACES_DIR": str(work / "workspaces")}   # no tabs restored from earlier runs
@@ -239,7 +244,7 @@ def main() -> int:
         second = wait_for(lambda: rooms() != first and "(locked)" in "\n".join(rooms()) and rooms(), 180,
                           "the regenerated plan", driver)
         driver.save_screenshot(str(SHOTS / "studio-after.png"))
-        got = [line.split(": ", 1)[1].replace(" (locked)", "") for line in second[:len(chosen)]]
+        got = [re.sub(r" \(locked, was \d+\)", "", line.split(": ", 1)[1]) for line in second[:len(chosen)]]
         if got != locked:
             fail(f"locked rooms changed: {locked} -> {got}", driver)
         print(f"notebook 08: generated {len(first)} rooms, locked {len(chosen)}, regenerated {len(second)} rooms; "
@@ -277,6 +282,22 @@ def main() -> int:
             fail(f"the exported plan's boundary lies {far:.3f} m from the uploaded outline", driver)
         print(f"notebook 08: uploaded a DXF rotated by 30 degrees, generated, exported; the exported boundary lies "
               f"within {far * 100:.1f} cm of the drawn outline")
+
+        # saved from the browser (Ctrl+S, as autosave does), the notebooks keep their bytes
+        if driver.find_elements(By.CSS_SELECTOR, ".lm-TabBar-tab.jp-mod-dirty"):
+            print("note: a tab shows unsaved changes (widgets ran)")
+        for tab in NOTEBOOKS:
+            click(lambda: [t for t in driver.find_elements(By.CSS_SELECTOR, ".lm-DockPanel .lm-TabBar-tab")
+                           if t.text.strip() == tab][0], driver, f"the {tab} tab")
+            driver.find_element(By.TAG_NAME, "body").send_keys(Keys.CONTROL, "s")
+            wait_for(lambda: not [t for t in driver.find_elements(By.CSS_SELECTOR, ".lm-TabBar-tab.jp-mod-dirty")
+                                  if t.text.strip() == tab], 30, f"{tab} to be saved", driver)
+        time.sleep(1)
+        changed = [n for n in NOTEBOOKS if (work / n).read_text() != written[n]]
+        extra = sorted(p.name for p in work.iterdir() if p.suffix == ".ipynb")
+        if changed or extra:
+            fail(f"saving from JupyterLab changed {changed or 'nothing'} and wrote {extra or 'nothing else'}", driver)
+        print(f"saved {len(NOTEBOOKS)} notebooks from the browser after running them: the files are unchanged")
         print("browser test passed")
         return 0
     finally:
