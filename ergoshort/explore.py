@@ -180,7 +180,8 @@ def plot_curves(runs: dict[str, list[dict]], ax=None):
     """Training curves (CE, L_E, alpha) from metrics.jsonl records of several runs."""
     fig, axes = plt.subplots(1, 3, figsize=(11, 3)) if ax is None else (None, ax)
     skipped = {1: [], 2: []}
-    for name, recs in runs.items():
+    for i, (name, recs) in enumerate(runs.items()):
+        colour = f"C{i}"                       # one colour per run in every panel
         tr = [r for r in recs if "loss" in r and "step" in r]
         va = [r for r in recs if "val_ce" in r]
         steps = [r["step"] for r in tr]
@@ -189,10 +190,10 @@ def plot_curves(runs: dict[str, list[dict]], ax=None):
             if k and not any(values):          # a run that does not compute L_E (the ce objective)
                 skipped[k].append(name)
                 continue
-            line, = axes[k].plot(steps, _smooth(values), label=f"{name} train")
+            axes[k].plot(steps, _smooth(values), color=colour, label=f"{name} train")
             if va:
                 axes[k].plot([r["step"] for r in va], [r.get(f"val_{key}", math.nan) for r in va], "o--",
-                             color=line.get_color(), alpha=0.6, label=f"{name} valid")
+                             color=colour, alpha=0.6, label=f"{name} valid")
     titles = ("cross-entropy", "L_E, the ergonomic loss", "alpha = clamp(L_E / gamma, 0, 1)")
     ylabels = ("cross-entropy (nats per token)", "L_E (grid units)", "alpha, the weight of L_E")
     for k, (a, t, y) in enumerate(zip(axes, titles, ylabels)):

@@ -96,6 +96,8 @@ axes[0].barh(list(dropped) + list(imperfect), list(dropped.values()) + list(impe
              color=["#888"] * len(dropped) + ["#B8D8BA"] * len(imperfect), edgecolor="#444")
 axes[0].set_title(f"of {manifest['total']:,} plans: dropped, and kept though imperfect", fontsize=9)
 axes[0].set_xlabel("plans")
+if not dropped and not imperfect:
+    axes[0].text(0.5, 0.5, "none", transform=axes[0].transAxes, ha="center", va="center", color="#777777")
 axes[0].tick_params(labelsize=7)
 counts = np.bincount([int(r.type) for p in plans for r in p.rooms], minlength=13)
 axes[1].bar([t.label for t in RoomType], counts, color=[t.color for t in RoomType], edgecolor="#444")

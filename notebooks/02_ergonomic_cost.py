@@ -66,10 +66,10 @@ for term in TERMS:
 fig, axes = plt.subplots(1, len(picked), figsize=(3.4 * len(picked), 3.8), squeeze=False)
 for ax, (term, p, c) in zip(axes[0], picked):
     draw_explanation(p, ax, title=f"plan {p.id}: its {term} term is {c.terms[term]:.2f} m")
-add_legend(fig, [p for _, p, _ in picked], bottom=0.14)
+add_legend(fig, [p for _, p, _ in picked], bottom=0.08)
 fig.legend(handles=[Line2D([], [], color=TERM_COLOURS[t], linewidth=2, marker="o", markersize=3,
                            label=f"{t} rule: {RULES[t].split(';')[0]}") for t in TERMS],
-           loc="lower center", ncol=2, fontsize=7, frameon=False, bbox_to_anchor=(0.5, -0.04))
+           loc="lower center", ncol=2, fontsize=7, frameon=False, bbox_to_anchor=(0.5, 1.0))
 save_figure(fig, FIG / "ergonomic_rules.png")
 plt.show()
 
