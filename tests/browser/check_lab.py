@@ -241,7 +241,7 @@ def main() -> int:
                  30, "the two rooms to be selected", driver)
         locked = [first[k].split(": ", 1)[1] for k in chosen]
         click(lambda: button("Regenerate the rest"), driver, "Regenerate the rest")
-        second = wait_for(lambda: rooms() != first and "(locked)" in "\n".join(rooms()) and rooms(), 180,
+        second = wait_for(lambda: rooms() != first and "(locked, was" in "\n".join(rooms()) and rooms(), 180,
                           "the regenerated plan", driver)
         driver.save_screenshot(str(SHOTS / "studio-after.png"))
         got = [re.sub(r" \(locked, was \d+\)", "", line.split(": ", 1)[1]) for line in second[:len(chosen)]]
@@ -270,7 +270,7 @@ def main() -> int:
         wait_for(lambda: driver.find_elements(By.ID, "picked-file"), 10, "the file input", driver)[0].send_keys(str(drawing))
         wait_for(lambda: "rotated by -30.00 degrees" in driver.page_source, 60, "the upload's fitting report", driver)
         click(lambda: button("Generate"), driver, "Generate")
-        wait_for(lambda: rooms() and not any("(locked)" in r for r in rooms()) and rooms(), 180,
+        wait_for(lambda: rooms() and not any("(locked" in r for r in rooms()) and rooms(), 180,
                  "a plan for the uploaded outline", driver)
         click(lambda: button("Export"), driver, "Export")
         wait_for(lambda: "exported 4 files to" in driver.page_source, 120, "the export's status line", driver)
