@@ -51,11 +51,26 @@ def legend_handles(types: Sequence[RoomType] = tuple(RoomType)):
            [Patch(facecolor=DOOR_COLOR, label="front door")]
 
 
+UNCOVERED = Patch(facecolor="white", edgecolor="#444444", label="not covered by a room")
+
+
+def has_uncovered(plan: FloorPlan | None) -> bool:
+    """Whether some of the boundary is in no room (drawn white)."""
+    if plan is None or not plan.rooms:
+        return False
+    from shapely.ops import unary_union
+    try:
+        return plan.boundary_polygon().difference(unary_union(plan.room_polygons())).area > 1e-6
+    except Exception:      # an invalid polygon (greedy plans can have them): nothing to name
+        return False
+
+
 def add_legend(fig, plans: Sequence[FloorPlan | None], bottom: float = 0.06, ncol: int = 7):
-    """A room-type legend (the types these plans use, and the front door) under the figure's axes."""
+    """A room-type legend (the types these plans use, the front door, and white for what no room
+    covers where a plan leaves some) under the figure's axes."""
     types = sorted({r.type for p in plans if p is not None for r in p.rooms})
-    fig.legend(handles=legend_handles(types), loc="lower center", ncol=min(len(types) + 1, ncol), fontsize=7,
-               frameon=False)
+    handles = legend_handles(types) + ([UNCOVERED] if any(map(has_uncovered, plans)) else [])
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), ncol), fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, bottom, 1, 1))
 
 

@@ -28,3 +28,17 @@ def test_cli_help_lists_commands_and_draw_works(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "d.png").stat().st_size > 1000
+
+
+def test_the_legend_names_uncovered_space_only_where_a_plan_leaves_some():
+    import matplotlib.pyplot as plt
+
+    from ergoshort.draw import add_legend
+    full = l_shaped_plan()
+    gap = full.replace(rooms=full.rooms[:-1])          # the balcony's place left empty
+    for plans, named in (([full], False), ([full, gap], True)):
+        fig, _ = plt.subplots()
+        add_legend(fig, plans)
+        labels = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert ("not covered by a room" in labels) == named
+        plt.close(fig)
