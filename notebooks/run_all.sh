@@ -8,7 +8,8 @@ VENV=${VENV:-.venv}
 out=build/notebooks; [ "$mode" = full ] && out=build/notebooks-full
 mkdir -p "$out"
 sel=("$@"); [ ${#sel[@]} -eq 0 ] && sel=($(cd notebooks && ls [0-9][0-9]_*.py | sed 's/\.py$//'))
-# smoke: CI settings, figures to build/figures-smoke; full: publish to figures/ (needs make data)
+# smoke: CI settings, figures to build/figures-smoke; full: publish to figures/ and
+# notebooks/executed/ (needs make data)
 args=(-p publish True); [ "$mode" = smoke ] && args=(-p smoke True)
 executed=()
 for name in "${sel[@]}"; do
@@ -24,6 +25,8 @@ for name in "${sel[@]}"; do
   fi
   echo "notebook $name: $(( $(date +%s) - start )) s"
   executed+=("$out/$name.ipynb")
+  # full: the executed notebook, light enough to commit, for readers of the repository's page
+  if [ "$mode" = full ]; then "$VENV/bin/python" notebooks/publish.py "$out/$name.ipynb" notebooks/executed; fi
 done
 if [ "$mode" = smoke ]; then
   MPLBACKEND=Agg "$VENV/bin/python" -m pytest --nbval-lax -q -o addopts="" -p no:cacheprovider "${executed[@]}"

@@ -74,3 +74,25 @@ def test_notebooks_name_their_kernel_and_never_write_figures_directly(path):
     assert nb.metadata.get("kernelspec", {}).get("name") == "python3", "JupyterLab would ask for a kernel"
     text = path.read_text()
     assert "paths.FIGURES" not in text and "figure_dir(smoke, publish)" in text
+
+
+EXECUTED = NOTEBOOKS[0].parent / "executed"
+
+
+def cells_of(nb):
+    """(kind, source) of each cell; papermill's injected parameters are the run's, not the source's."""
+    return [(c.cell_type, "".join(c.source).strip()) for c in nb.cells
+            if "injected-parameters" not in c.get("metadata", {}).get("tags", [])]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_the_executed_notebook_is_of_its_source(path):
+    """notebooks/executed/ holds each notebook as `make figures` ran it; one whose cells differ
+    from its .py is older than its source: run `make figures` again."""
+    import nbformat
+    executed = EXECUTED / f"{path.stem}.ipynb"
+    assert executed.exists(), f"{executed} is missing: make figures writes it"
+    ran = nbformat.read(executed, as_version=4)
+    assert cells_of(ran) == cells_of(jupytext.read(path)), f"{executed.name} is older than {path.name}: make figures"
+    assert "widgets" not in ran.metadata and executed.stat().st_size < 3_000_000
+    assert ran.metadata.get("papermill", {}).get("parameters", {}).get("publish") is True, "not a full-settings run"
