@@ -12,7 +12,7 @@ export ERGOSHORT_RPLAN
 DATA   ?= data/rplan
 JOBS   ?= 2
 
-.PHONY: setup demo test test-fast test-browser notebooks figures data lab train-cpu reproduce-gpu clean
+.PHONY: setup demo test test-fast test-browser notebooks figures book data lab train-cpu reproduce-gpu clean
 LAB_STAMP := $(VENV)/.lab-installed
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings
 
@@ -35,9 +35,20 @@ $(LAB_STAMP): $(STAMP) .jupyter/lab-overrides.json
 lab: $(LAB_STAMP)
 	$(VENV)/bin/jupyter lab --notebook-dir=notebooks $(if $(filter 0,$(shell id -u)),--allow-root)
 
-# A real browser (headless Chromium) opens notebook 03 in that JupyterLab and moves a control.
-test-browser: $(LAB_STAMP)
+BOOK_STAMP := $(VENV)/.book-installed
+$(BOOK_STAMP): $(STAMP)
+	$(PIP) install --quiet -c constraints.txt -e ".[dev,export,book]"
+	touch $(BOOK_STAMP)
+
+# The companion as a static site (Sphinx + myst-nb): the executed notebooks of `make figures`
+# and docs/, in build/book; it opens from disk, with MathJax from its package.
+book: $(BOOK_STAMP)
+	$(PY) book/build.py
+
+# A real browser (headless Chromium) drives notebooks 03 and 08 in that JupyterLab, then reads the book.
+test-browser: $(LAB_STAMP) book
 	$(PY) tests/browser/check_lab.py
+	$(PY) tests/browser/check_book.py
 
 demo: setup
 	$(PY) -m ergoshort demo
