@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .export import FORMATS, ExportError, export_plans, refuse_existing, targets
-from .fitting import DEFAULT_TOLERANCE_M, DoorSpec, Fit, fit
+from .fitting import DEFAULT_TOLERANCE_M, DoorSpec, Fit, OutlineError, fit
 from .importer import read_outline
 from .plan import FloorPlan, atomic_write
 
@@ -17,7 +17,11 @@ def fit_file(path, layer: str | None = None, door: str | DoorSpec | None = None,
              tolerance_m: float = DEFAULT_TOLERANCE_M) -> Fit:
     """Read and fit one outline; the prompt is named after the file."""
     spec = DoorSpec.parse(door) if isinstance(door, str) else door
-    return fit(read_outline(path, layer, scale), tolerance_m, spec, name=Path(path).stem)
+    outline = read_outline(path, layer, scale)
+    try:
+        return fit(outline, tolerance_m, spec, name=Path(path).stem)
+    except OutlineError as e:
+        raise OutlineError(f"{path}: {e}") from None
 
 
 def rank(records) -> list:

@@ -389,7 +389,7 @@ def read_ifc(path, layer=None) -> Outline:
     import ifcopenshell.util.unit as units
     try:
         model = ifcopenshell.open(str(path))
-    except (OSError, RuntimeError) as e:
+    except (OSError, RuntimeError, ifcopenshell.Error) as e:
         raise OutlineError(f"not a readable IFC file ({e})") from None
     storeys = model.by_type("IfcBuildingStorey")
     if layer is not None:

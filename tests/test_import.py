@@ -313,3 +313,19 @@ def test_generate_from_a_boundary_file(tmp_path):
     from ergoshort.plan import read_generated
     (rec,) = read_generated(tmp_path / "g.jsonl")
     assert rec.id == "flat" and rec.plan is not None and rec.plan.boundary == fit(read_outline(src)).prompt.boundary
+
+
+@pytest.mark.parametrize("suffix", [".dxf", ".geojson", ".svg", ".ifc", ".txt"])
+def test_garbage_in_any_format_is_one_line(suffix, tmp_path, capsys):
+    src = tmp_path / f"junk{suffix}"
+    src.write_bytes(bytes(random.Random(7).randrange(256) for _ in range(3000)))
+    assert main(["generate", "ce", "--boundary", str(src), "--decoding", "constrained",
+                 "--out", str(tmp_path / "g.jsonl")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {src}: ") and not (tmp_path / "g.jsonl").exists()
+
+
+def test_a_non_finite_coordinate_is_refused(tmp_path, capsys):
+    (tmp_path / "inf.geojson").write_text('{"type": "Polygon", "coordinates": [[[1e999, 0], [1, 0], [1, 1], [0, 1]]]}')
+    assert main(["design", str(tmp_path / "inf.geojson"), "--out", str(tmp_path / "o")]) == 2
+    assert "not a finite number" in capsys.readouterr().err
