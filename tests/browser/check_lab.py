@@ -4,8 +4,8 @@ checks it opens as a notebook with no kernel dialog, runs it in smoke mode, move
 "move x" slider and checks that the drawn figure changes. Then notebook 08, the plan studio:
 Generate, lock two rooms, Regenerate the rest, and check that the locked rooms stayed exactly
 where they were; then upload a DXF through the studio's file input, generate and export, and
-check that the exported plan lies on the drawn outline. Last, save both notebooks from the browser
-and check their files are byte for byte as written. Screenshots go to build/browser/.
+check that the exported plan lies on the drawn outline. Last, wait past an autosave of both
+(run, still open) notebooks and check their files are byte for byte as written. Screenshots go to build/browser/.
 
 Needs Debian's chromium and chromium-driver (`apt-get install chromium chromium-driver`) and the
 `notebook` extra. Run: `make test-browser`. Exit 0 on success; a one-line reason otherwise.
@@ -128,7 +128,13 @@ def main() -> int:
     shutil.copy(ROOT / "notebooks" / "jupytext.toml", work / "jupytext.toml")     # the project's save settings
     port, token = free_port(), secrets.token_hex(16)
     jupyter = Path(sys.executable).parent / "jupyter"
-    env = {**os.environ, "JUPYTERLAB_WORKSPACES_DIR": str(work / "workspaces")}   # no tabs restored from earlier runs
+    # no tabs restored from earlier runs; autosave every 5 s (JupyterLab's default is 120 s) so the
+    # check can wait past one
+    settings = work / "settings" / "@jupyterlab" / "docmanager-extension"
+    settings.mkdir(parents=True)
+    (settings / "plugin.jupyterlab-settings").write_text('{"autosaveInterval": 5}')
+    env = {**os.environ, "JUPYTERLAB_WORKSPACES_DIR": str(work / "workspaces"),
+           "JUPYTERLAB_SETTINGS_DIR": str(work / "settings")}
     server = subprocess.Popen([str(jupyter), "lab", "--no-browser", f"--port={port}", "--ServerApp.ip=127.0.0.1",
                                f"--LabApp.workspaces_dir={work / 'workspaces'}",
                                f"--IdentityProvider.token={token}", f"--notebook-dir={work}"]
@@ -144,7 +150,10 @@ def main() -> int:
     try:
         wait_for(lambda: socket.create_connection(("127.0.0.1", port), timeout=1), 60, "JupyterLab to listen")
         driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
+        opened_at = {}
+
         def open_and_run(name):
+            opened_at[name] = time.time()
             driver.get(f"http://127.0.0.1:{port}/lab/tree/{name}?token={token}")
             wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel .jp-Cell"), 90,
                      f"{name} to open as a notebook", driver)
@@ -283,21 +292,15 @@ def main() -> int:
         print(f"notebook 08: uploaded a DXF rotated by 30 degrees, generated, exported; the exported boundary lies "
               f"within {far * 100:.1f} cm of the drawn outline")
 
-        # saved from the browser (Ctrl+S, as autosave does), the notebooks keep their bytes
-        if driver.find_elements(By.CSS_SELECTOR, ".lm-TabBar-tab.jp-mod-dirty"):
-            print("note: a tab shows unsaved changes (widgets ran)")
-        for tab in NOTEBOOKS:
-            click(lambda: [t for t in driver.find_elements(By.CSS_SELECTOR, ".lm-DockPanel .lm-TabBar-tab")
-                           if t.text.strip() == tab][0], driver, f"the {tab} tab")
-            driver.find_element(By.TAG_NAME, "body").send_keys(Keys.CONTROL, "s")
-            wait_for(lambda: not [t for t in driver.find_elements(By.CSS_SELECTOR, ".lm-TabBar-tab.jp-mod-dirty")
-                                  if t.text.strip() == tab], 30, f"{tab} to be saved", driver)
-        time.sleep(1)
+        # both notebooks ran (so their tabs are dirty) and stayed open: autosave writes them, and
+        # their files must keep their bytes, with no paired .ipynb beside them
+        saved = wait_for(lambda: all((work / n).stat().st_mtime > opened_at[n] for n in NOTEBOOKS), 60,
+                         "an autosave of both notebooks", driver)
         changed = [n for n in NOTEBOOKS if (work / n).read_text() != written[n]]
         extra = sorted(p.name for p in work.iterdir() if p.suffix == ".ipynb")
         if changed or extra:
             fail(f"saving from JupyterLab changed {changed or 'nothing'} and wrote {extra or 'nothing else'}", driver)
-        print(f"saved {len(NOTEBOOKS)} notebooks from the browser after running them: the files are unchanged")
+        print(f"autosaved {len(NOTEBOOKS)} notebooks after running them ({saved}): the files are unchanged")
         print("browser test passed")
         return 0
     finally:
