@@ -67,7 +67,7 @@ notebooks: setup
 # Full settings on the prepared data: executed notebooks in build/notebooks-full, figures/ refreshed.
 figures: setup $(DATA)/manifest.json
 	VENV=$(VENV) notebooks/run_all.sh full
-	$(PY) -m ergoshort demo --out figures/demo.png
+	$(PY) -m ergoshort demo --out figures/demo.png --force   # make figures owns figures/
 	$(PY) -m ergoshort.results    # the README's results block, from figures/table_results*.json
 
 data: $(DATA)/manifest.json

@@ -25,10 +25,10 @@ def gather(notebooks: Path, src: Path) -> list[str]:
     shutil.copy(ROOT / "README.md", src / "README.md")
     shutil.copytree(ROOT / "docs", src / "docs")
     shutil.copytree(ROOT / "figures", src / "figures")
-    (src / "notebooks").mkdir()
+    (src / "notebooks" / "executed").mkdir(parents=True)      # where the README links them
     found = sorted(p.name for p in notebooks.glob("[0-9][0-9]_*.ipynb") if not p.name.endswith(".src.ipynb"))
     for name in found:
-        shutil.copy(notebooks / name, src / "notebooks" / name)
+        shutil.copy(notebooks / name, src / "notebooks" / "executed" / name)
     return found
 
 

@@ -62,11 +62,11 @@ def main() -> int:
         driver.get(f"{base}/index.html")
         toc = [a.get_attribute("href") for a in driver.find_elements(By.CSS_SELECTOR, ".toctree-wrapper a")]
         notebooks = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.py"))
-        unlisted = [n for n in notebooks if not any(f"notebooks/{n}.html" in (h or "") for h in toc)]
+        unlisted = [n for n in notebooks if not any(f"notebooks/executed/{n}.html" in (h or "") for h in toc)]
         if unlisted:
             fail(f"the table of contents misses {unlisted}", driver)
         driver.save_screenshot(str(SHOTS / "book-index.png"))
-        for page in ("README.html", "notebooks/03_ergonomic_loss.html", "notebooks/05_table_results.html"):
+        for page in ("README.html", "notebooks/executed/03_ergonomic_loss.html", "notebooks/executed/05_table_results.html"):
             driver.get(f"{base}/{page}")
             wait_for(lambda: driver.execute_script("return document.readyState") == "complete", 30, f"{page} to load",
                      driver)
