@@ -294,13 +294,13 @@ def main() -> int:
 
         # both notebooks ran (so their tabs are dirty) and stayed open: autosave writes them, and
         # their files must keep their bytes, with no paired .ipynb beside them
-        saved = wait_for(lambda: all((work / n).stat().st_mtime > opened_at[n] for n in NOTEBOOKS), 60,
-                         "an autosave of both notebooks", driver)
+        wait_for(lambda: all((work / n).stat().st_mtime > opened_at[n] for n in NOTEBOOKS), 60,
+                 "an autosave of both notebooks", driver)
         changed = [n for n in NOTEBOOKS if (work / n).read_text() != written[n]]
         extra = sorted(p.name for p in work.iterdir() if p.suffix == ".ipynb")
         if changed or extra:
             fail(f"saving from JupyterLab changed {changed or 'nothing'} and wrote {extra or 'nothing else'}", driver)
-        print(f"autosaved {len(NOTEBOOKS)} notebooks after running them ({saved}): the files are unchanged")
+        print(f"autosaved {len(NOTEBOOKS)} notebooks after running them: the files are unchanged")
         print("browser test passed")
         return 0
     finally:
