@@ -345,14 +345,20 @@ def _fit_outline(a, path):
     return fitted
 
 
-def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
-    """Generate batch by batch into a.out (appending on --resume), with the CLI's progress and summary."""
+def _load_model(run, device):
+    """A model on the asked device, else CUDA when there is one, else the CPU."""
     import torch
 
+    from .model import load_model
+    return load_model(run, device=device or ("cuda" if torch.cuda.is_available() else "cpu"))
+
+
+def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
+    """Generate batch by batch into a.out (appending on --resume), with the CLI's progress and summary."""
     from . import outfile
     from .generate import written_ids
-    from .model import load_model, resolve
-    model = load_model(a.run, device=a.device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    from .model import resolve
+    model = _load_model(a.run, a.device)
     settings = outfile.settings(a, "complete" if keep_rooms else "generate", resolve(a.run))
     ids = [p.id for p in prompts] if prompts is not None else [f"scratch-{i}" for i in range(a.n)]
     with open(a.out, "a", encoding="utf-8") as f:
@@ -585,7 +591,7 @@ def _design(a) -> int:
     """Outline file -> fitted prompt -> best plans -> the same formats, in the file's frame."""
     from pathlib import Path
 
-    from .design import design, outputs, write
+    from .design import alternatives, design, outputs, write
     from .export import refuse_existing
     if a.samples == 1 and a.plans > 1:
         raise UsageError(f"--plans {a.plans} needs --samples 2 or more: constrained greedy decoding writes one "
@@ -594,13 +600,9 @@ def _design(a) -> int:
     if out.exists() and not out.is_dir():
         raise UsageError(f"{out}: exists and is not a folder")
     fitted = _fit_outline(a, a.outline)
-    stand_in = [fitted.prompt.replace(id=f"{fitted.prompt.id}-{i + 1}") for i in range(a.plans)]
-    refuse_existing([p for ps in outputs(fitted.prompt.id, out, stand_in).values() for p in ps], a.force)
-    import torch
-
-    from .model import load_model
-    model = load_model(a.model, device=a.device or ("cuda" if torch.cuda.is_available() else "cpu"))
-    records = design(model, fitted, a.plans, a.samples, a.seed)
+    refuse_existing([p for ps in outputs(fitted.prompt.id, out, alternatives(fitted, a.plans)).values() for p in ps],
+                    a.force)        # before the model loads
+    records = design(_load_model(a.model, a.device), fitted, a.plans, a.samples, a.seed)
     for p in write(fitted, records, out, force=a.force):
         print(f"wrote {p}")
     return 0

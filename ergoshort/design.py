@@ -24,28 +24,23 @@ def fit_file(path, layer: str | None = None, door: str | DoorSpec | None = None,
         raise OutlineError(f"{path}: {e}") from None
 
 
-def rank(records) -> list:
-    """Best first: valid, then the largest covered share, then the lower ergonomic cost."""
-    from .ergonomics import ergonomic_cost
-    from .metrics import plan_geometry
-
-    def key(rec):
-        if rec.plan is None:
-            return (2, 0.0, 0.0)
-        g = plan_geometry([rec.plan])[0]
-        return (0 if g.valid else 1, -g.coverage, ergonomic_cost(rec.plan).total if g.valid else 0.0)
-    return sorted(records, key=key)
+def alternatives(fitted: Fit, plans: int) -> list[FloorPlan]:
+    """The prompt once per plan asked for, named NAME-1, NAME-2, ..."""
+    return [fitted.prompt.replace(id=f"{fitted.prompt.id}-{i + 1}") for i in range(plans)]
 
 
 def design(model, fitted: Fit, plans: int = 3, samples: int = 8, seed: int = 0, progress: bool = True) -> list:
     """`plans` plans for the outline, each the best of `samples` constrained draws (one
-    constrained greedy plan with `samples` 1), best first."""
+    constrained greedy plan with `samples` 1), best first by best of N's own rule
+    (`decoding.best_of.ranked`), renamed so that -1 is the best."""
     from .generate import generate
-    prompts = [fitted.prompt.replace(id=f"{fitted.prompt.id}-{i + 1}") for i in range(plans)]
+    prompts = alternatives(fitted, plans)
     decoding = "constrained" if samples == 1 else "constrained-sample"
     recs = generate(model, prompts, decoding=decoding, samples=samples, seed=seed, progress=progress)
     from dataclasses import replace
-    return [replace(r, id=p.id, plan=r.plan and r.plan.replace(id=p.id)) for r, p in zip(rank(recs), prompts)]
+
+    from .decoding.best_of import ranked
+    return [replace(r, id=p.id, plan=r.plan and r.plan.replace(id=p.id)) for r, p in zip(ranked(recs), prompts)]
 
 
 def outputs(stem: str, out: Path, plans: list[FloorPlan]) -> dict:
@@ -65,7 +60,8 @@ def write(fitted: Fit, records: list, out, force: bool = False, formats=FORMATS)
     out = Path(out)
     plans = [r.plan for r in records if r.plan is not None]
     files = outputs(fitted.prompt.id, out, plans)
-    refuse_existing([p for kind, ps in files.items() if kind in formats or kind not in FORMATS for p in ps], force)
+    skipped = set(FORMATS) - set(formats)
+    refuse_existing([p for kind, ps in files.items() if kind not in skipped for p in ps], force)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for fmt in formats:

@@ -80,10 +80,13 @@ class Frame:
     unit: str = "m"
     unit_m: float = 1.0         # metres per file unit (an SVG's user unit may be any length)
 
+    @property
+    def affine(self) -> tuple:
+        """(a, b, c, d, e, f); the project's own frame is X = x s, Y = (256 - y) s."""
+        return self.matrix or (self.scale, 0.0, 0.0, 0.0, -self.scale, GRID * self.scale)
+
     def point(self, p) -> tuple[float, float]:
-        if self.matrix is None:
-            return (p[0] * self.scale, (GRID - p[1]) * self.scale)
-        a, b, c, d, e, f = self.matrix
+        a, b, c, d, e, f = self.affine
         return (a * p[0] + b * p[1] + c, d * p[0] + e * p[1] + f)
 
     def ring(self, pts) -> list[tuple[float, float]]:
@@ -104,9 +107,7 @@ IFC_PREFIX = {"m": None, "cm": "CENTI", "mm": "MILLI"}
 
 def metric(frame: Frame) -> Frame:
     """The same placement in metres."""
-    k = frame.unit_m
-    m = frame.matrix or (frame.scale, 0.0, 0.0, 0.0, -frame.scale, GRID * frame.scale)
-    return Frame(frame.scale, tuple(v * k for v in m), "m", 1.0)
+    return Frame(frame.scale, tuple(v * frame.unit_m for v in frame.affine), "m", 1.0)
 
 
 def _signed_area(ring) -> float:

@@ -160,7 +160,7 @@ def rotate(points, deg: float, about) -> list[tuple[float, float]]:
     return [(ox + c * (x - ox) - s * (y - oy), oy + s * (x - ox) + c * (y - oy)) for x, y in points]
 
 
-def axis_edges(ring, tolerance_m: float, index) -> list[str]:
+def axis_edges(ring, tolerance_m: float) -> list[str]:
     """'h' or 'v' per edge; an edge whose smaller extent exceeds the tolerance is refused."""
     kinds = []
     for i, ((x0, y0), (x1, y1)) in enumerate(zip(ring, ring[1:] + ring[:1])):
@@ -168,18 +168,18 @@ def axis_edges(ring, tolerance_m: float, index) -> list[str]:
         off = min(dx, dy)
         if off > tolerance_m:
             deg = math.degrees(math.atan2(min(dx, dy), max(dx, dy)))
-            raise OutlineError(f"edge {index[i]} is not axis-aligned: {deg:.1f} degrees off ({off:.2f} m across "
+            raise OutlineError(f"edge {i} is not axis-aligned: {deg:.1f} degrees off ({off:.2f} m across "
                                f"{math.hypot(dx, dy):.2f} m; --tolerance is {tolerance_m:g} m)")
         kinds.append("h" if dx >= dy else "v")
     return kinds
 
 
-def merge_runs(ring, kinds, index):
+def merge_runs(ring, kinds):
     """Drop the vertices between two edges of the same direction (a straight run)."""
     keep = [i for i in range(len(ring)) if kinds[i - 1] != kinds[i]]
     if len(keep) < 4:
         raise OutlineError(f"outline: {len(keep)} corners after merging straight runs; at least 4 are needed")
-    return [ring[i] for i in keep], [kinds[i] for i in keep], [index[i] for i in keep]
+    return [ring[i] for i in keep], [kinds[i] for i in keep]
 
 
 def placement(ring_m, scale: float) -> tuple[float, float, bool]:
@@ -247,9 +247,7 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
     else:
         angle = 0.0
         steps.append("axis-aligned already: not rotated")
-    index = list(range(len(ring)))
-    kinds = axis_edges(ring, tolerance_m, index)
-    ring, kinds, index = merge_runs(ring, kinds, index)
+    ring, kinds = merge_runs(ring, axis_edges(ring, tolerance_m))
     w, h = _extent(ring)
     if max(w, h) > MAX_UNITS * s:
         raise OutlineError(f"outline is {w:.2f} x {h:.2f} m; the grid spans 18 m, so at most "
@@ -257,7 +255,8 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
     tx, ty, kept = placement(ring, s)
     steps.append("on the project's grid already: not moved" if kept else
                  f"centred on the grid ({w:.2f} x {h:.2f} m in an 18 x 18 m square)")
-    grid_f = [(x / s + tx, ty - y / s) for x, y in ring]
+    place = lambda p: (p[0] / s + tx, ty - p[1] / s)  # noqa: E731  metres on the axes -> grid
+    grid_f = [place(p) for p in ring]
     boundary = canonical_polygon(snap(grid_f, kinds))
     boundary = _drop_collinear(boundary)
     if len(boundary) < 4:
@@ -267,12 +266,13 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
     steps.append(f"snapped {len(grid_f)} corners to the 7.03 cm grid: the farthest moved {move:.1f} cm"
                  + (f", {len(grid_f) - len(boundary)} dropped" if len(boundary) < len(grid_f) else ""))
     frame = _frame(angle, pivot, tx, ty, s, k, outline.unit, kept)
-    to_grid = lambda p: _to_grid(p, k, angle, pivot, tx, ty, s)  # noqa: E731
     door_pts = door.points(ring_file, k) if door is not None else outline.door
     if door_pts is None:
         raise OutlineError("no front door: draw it as a LINE on a layer named DOOR (a LineString in GeoJSON, "
                            "a <line id=\"door\"> in SVG, an IfcDoor), or give --door EDGE:OFFSET[:WIDTH]")
-    front, door_step = place_door(boundary, [to_grid(p) for p in door_pts], s, tolerance_m)
+    door_m = [(x * k, y * k) for x, y in door_pts]
+    door_m = rotate(door_m, -angle, pivot) if angle else door_m
+    front, door_step = place_door(boundary, [place(p) for p in door_m], s, tolerance_m)
     steps.append(door_step)
     prompt = FloorPlan(boundary, front, (), name)
     warnings = size_warnings(prompt)
@@ -365,13 +365,6 @@ def _max_move_cm(grid_f, boundary, scale) -> float:
     from shapely.geometry import Point, Polygon
     ring = Polygon(boundary).exterior
     return max(ring.distance(Point(p)) for p in grid_f) * scale * 100
-
-
-def _to_grid(p, k, angle, pivot, tx, ty, s):
-    x, y = p[0] * k, p[1] * k
-    if angle:
-        (x, y), = rotate([(x, y)], -angle, pivot)
-    return (x / s + tx, ty - y / s)
 
 
 def _frame(angle, pivot, tx, ty, s, k, unit, kept) -> Frame:

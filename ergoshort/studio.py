@@ -219,16 +219,22 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
     uploaded drawing), door edge, model, decoding, best of N, programme, seed; Generate; lock
     rooms and regenerate the rest; export (an upload's plans in its own frame). The figure is
     one display that every action updates."""
+    StudioPanel(studio, outlines, export_dir, model, decoding, samples, programme, seed).show()
+
+
+TYPED = "typed vertices"
+
+
+def _controls(studio: Studio, outlines: dict, model, decoding, samples, programme, seed) -> dict:
+    """The prompt and decoding controls, by name."""
     import ipywidgets as w
-    import matplotlib.pyplot as plt
-    from IPython.display import display
-    style = {"description_width": "120px"}
+    style, wide = {"description_width": "120px"}, w.Layout(width="420px")
     names = list(outlines)
-    ui = {
-        "outline": w.Dropdown(options=names + ["typed vertices"], description="boundary", style=style,
+    return {
+        "outline": w.Dropdown(options=names + [TYPED], description="boundary", style=style,
                               value=next((k for k, p in outlines.items() if p.id == studio.prompt.id), names[0])),
         "vertices": w.Text(value="40,40; 200,40; 200,160; 40,160", description="vertices x,y;", style=style,
-                           layout=w.Layout(width="420px")),
+                           layout=wide),
         "door": w.BoundedIntText(value=0, min=0, max=64, description="door on edge", style=style,
                                  tooltip="the boundary edge (numbered in the figure) whose middle gets the front door; "
                                          "0 keeps a chosen outline's own door"),
@@ -237,102 +243,128 @@ def studio_widget(studio: Studio, outlines: dict, export_dir: str | Path, model:
                                description="decoding", style=style),
         "samples": w.BoundedIntText(value=samples, min=1, max=32, description="best of N", style=style),
         "programme": w.Text(value=programme, placeholder="bathroom=2,second>=1,balcony<=1", description="programme",
-                            style=style, layout=w.Layout(width="420px")),
+                            style=style, layout=wide),
         "seed": w.BoundedIntText(value=seed, min=0, max=10 ** 6, description="seed", style=style),
     }
+
+
+def _upload_controls() -> tuple:
+    """The file upload and the two fields its fitting reads."""
+    import ipywidgets as w
+    style, wide = {"description_width": "120px"}, w.Layout(width="420px")
     upload = w.FileUpload(accept=".dxf,.geojson,.json,.svg,.ifc", multiple=False, description="your outline",
                           layout=w.Layout(width="200px"))
-    fit_ui = {"door spec": w.Text(value="", placeholder="EDGE:OFFSET[:WIDTH] m, blank: the file's door",
-                                  description="door (drawing)", style=style, layout=w.Layout(width="420px")),
+    fields = {"door spec": w.Text(value="", placeholder="EDGE:OFFSET[:WIDTH] m, blank: the file's door",
+                                  description="door (drawing)", style=style, layout=wide),
               "svg scale": w.Text(value="", placeholder="metres per SVG user unit", description="SVG scale",
-                                  style=style, layout=w.Layout(width="420px"))}
-    uploaded: dict = {}
-    lock = w.SelectMultiple(options=[], description="lock rooms", style=style, rows=6)
-    status = w.HTML()
-    buttons = [w.Button(description=d, button_style=s, layout=w.Layout(width="200px")) for d, s in
-               (("Generate", "primary"), ("Regenerate the rest", "info"), ("Export", ""))]
+                                  style=style, layout=wide)}
+    return upload, fields
 
-    def render():
-        fig = studio.figure()
+
+class StudioPanel:
+    """The studio's widgets and what each action does to the Studio and the one figure."""
+
+    def __init__(self, studio: Studio, outlines: dict, export_dir, model, decoding, samples, programme, seed):
+        import ipywidgets as w
+        self.studio, self.outlines, self.export_dir = studio, outlines, export_dir
+        self.ui = _controls(studio, outlines, model, decoding, samples, programme, seed)
+        self.upload, self.fit_ui = _upload_controls()
+        self.uploaded: dict = {}            # dropdown label -> (file name, bytes)
+        self.lock = w.SelectMultiple(options=[], description="lock rooms", style={"description_width": "120px"},
+                                     rows=6)
+        self.status = w.HTML()
+        self.buttons = [w.Button(description=d, button_style=s, layout=w.Layout(width="200px")) for d, s in
+                        (("Generate", "primary"), ("Regenerate the rest", "info"), ("Export", ""))]
+        self.handle = None
+
+    def show(self):
+        import ipywidgets as w
+        from IPython.display import display
+        self.upload.observe(self.on_upload, names="value")
+        self.ui["outline"].observe(self.show_vertices, names="value")
+        self.buttons[0].on_click(lambda _: self.run())
+        self.buttons[1].on_click(lambda _: self.run(list(self.lock.value)))
+        self.buttons[2].on_click(self.export)
+        self.show_vertices()
+        self.refresh_lock()
+        display(w.VBox([w.HBox([w.VBox(list(self.ui.values())), w.VBox([self.lock, *self.buttons])]),
+                        w.HBox([self.upload, w.VBox(list(self.fit_ui.values()))]), self.status]))
+        self.handle = display(self.render(), display_id=True)
+
+    def render(self):
+        import matplotlib.pyplot as plt
+        fig = self.studio.figure()
         plt.close(fig)
         return fig
 
-    def set_prompt():
-        src = ui["outline"].value
-        if src in uploaded:
-            fit_upload(src)
+    def set_prompt(self):
+        src = self.ui["outline"].value
+        if src in self.uploaded:
+            self.fit_upload(src)
             return
-        studio.fit = None
-        b = parse_vertices(ui["vertices"].value) if src == "typed vertices" else outlines[src].boundary
-        door = outlines[src].door if src != "typed vertices" and ui["door"].value == 0 else door_on_edge(b, ui["door"].value)
-        studio.prompt = FloorPlan(b, door, (), src.replace(" ", "-"))
+        self.studio.fit = None
+        b = parse_vertices(self.ui["vertices"].value) if src == TYPED else self.outlines[src].boundary
+        edge = self.ui["door"].value
+        door = self.outlines[src].door if src != TYPED and edge == 0 else door_on_edge(b, edge)
+        self.studio.prompt = FloorPlan(b, door, (), src.replace(" ", "-"))
 
-    def refresh_lock():
-        rooms = studio.plan.rooms if studio.plan is not None else ()
-        lock.options = [(f"{i}: {r.type.label}", i) for i, r in enumerate(rooms)]
+    def refresh_lock(self):
+        rooms = self.studio.plan.rooms if self.studio.plan is not None else ()
+        self.lock.options = [(f"{i}: {r.type.label}", i) for i, r in enumerate(rooms)]
 
-    def busy(on: bool, what: str = ""):
+    def busy(self, on: bool, what: str = ""):
         """While the model writes (seconds to tens of seconds), the buttons wait and say so."""
-        for b in (*buttons, upload):
+        for b in (*self.buttons, self.upload):
             b.disabled = on
         if on:
-            status.value = f"<i>{what}...</i>"
+            self.status.value = f"<i>{what}...</i>"
 
-    def show_vertices(_=None):
-        ui["vertices"].layout.display = None if ui["outline"].value == "typed vertices" else "none"
+    def show_vertices(self, _=None):
+        self.ui["vertices"].layout.display = None if self.ui["outline"].value == TYPED else "none"
 
-    def run(keep=None):
-        busy(True, "writing the rest around the locked rooms" if keep else "generating")
+    def run(self, keep=None):
+        ui, studio = self.ui, self.studio
+        self.busy(True, "writing the rest around the locked rooms" if keep else "generating")
         try:
             if keep is None:
-                set_prompt()
+                self.set_prompt()
             studio.generate(ui["model"].value, ui["decoding"].value, ui["samples"].value,
                             ui["programme"].value.strip() or None, ui["seed"].value, keep)
-            status.value = (f"<b>unparsable</b>: {studio.error}" if studio.error is not None
-                            else rooms_html(studio.plan, keep))
+            self.status.value = (f"<b>unparsable</b>: {studio.error}" if studio.error is not None
+                                 else rooms_html(studio.plan, keep))
         except ValueError as e:
-            status.value = f"<b>error</b>: {e}"
+            self.status.value = f"<b>error</b>: {e}"
         finally:
-            busy(False)
-        refresh_lock()
-        handle.update(render())
+            self.busy(False)
+        self.refresh_lock()
+        self.handle.update(self.render())
 
-    def export(_):
+    def export(self, _):
         try:
-            files = studio.export(export_dir)
-            frame = " in the drawing's frame" if studio.fit is not None else ""
-            status.value = f"exported {len(files)} files to {export_dir}{frame}"
+            files = self.studio.export(self.export_dir)
+            frame = " in the drawing's frame" if self.studio.fit is not None else ""
+            self.status.value = f"exported {len(files)} files to {self.export_dir}{frame}"
         except Exception as e:   # a missing export library, no plan yet
-            status.value = f"<b>export failed</b>: {e}"
+            self.status.value = f"<b>export failed</b>: {e}"
 
-    def fit_upload(src):
-        scale = fit_ui["svg scale"].value.strip()
-        studio.use_upload(uploaded[src][0], uploaded[src][1], door=fit_ui["door spec"].value.strip() or None,
-                          scale=float(scale) if scale else None)
+    def fit_upload(self, src):
+        scale = self.fit_ui["svg scale"].value.strip()
+        name, content = self.uploaded[src]
+        self.studio.use_upload(name, content, door=self.fit_ui["door spec"].value.strip() or None,
+                               scale=float(scale) if scale else None)
 
-    def on_upload(change):
-        files = change["new"]
-        if not files:
+    def on_upload(self, change):
+        if not change["new"]:
             return
-        f = files[0]
+        f = change["new"][0]
         key = f"uploaded: {f['name']}"
-        uploaded[key] = (f["name"], bytes(f["content"]))
-        ui["outline"].options = [o for o in ui["outline"].options if o not in uploaded] + list(uploaded)
+        self.uploaded[key] = (f["name"], bytes(f["content"]))
+        outline = self.ui["outline"]
+        outline.options = [o for o in outline.options if o not in self.uploaded] + list(self.uploaded)
         try:
-            ui["outline"].value = key
-            fit_upload(key)
-            status.value = "<pre style='font-size: 10px'>" + studio.fit.report() + "</pre>"
-        except ValueError as e:      # OutlineError and a bad --scale: one line, the reason
-            status.value = f"<b>outline refused</b>: {e}"
-        handle.update(render())
-
-    upload.observe(on_upload, names="value")
-    ui["outline"].observe(show_vertices, names="value")
-    show_vertices()
-    buttons[0].on_click(lambda _: run())
-    buttons[1].on_click(lambda _: run(list(lock.value)))
-    buttons[2].on_click(export)
-    refresh_lock()
-    display(w.VBox([w.HBox([w.VBox(list(ui.values())), w.VBox([lock, *buttons])]),
-                    w.HBox([upload, w.VBox(list(fit_ui.values()))]), status]))
-    handle = display(render(), display_id=True)
+            outline.value = key
+            self.fit_upload(key)
+            self.status.value = "<pre style='font-size: 10px'>" + self.studio.fit.report() + "</pre>"
+        except ValueError as e:      # OutlineError and a bad SVG scale: one line, the reason
+            self.status.value = f"<b>outline refused</b>: {e}"
+        self.handle.update(self.render())

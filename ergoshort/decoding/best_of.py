@@ -16,29 +16,31 @@ def meets(plan: FloorPlan, programme: Programme) -> bool:
 
 def select_best(records: Sequence[Generated], rule: str = "coverage-then-ergonomic",
                 programme: Programme | None = None) -> Generated:
-    """One plan from several drawn for the same prompt: among the valid ones (with a programme,
-    the valid ones that meet it, if any do; then the plausible ones, `ergoshort.plausible`, if
-    any are), the largest covered share of the boundary, ties (within 1e-9) broken by the lower
-    ergonomic cost (a plan with no cost counts as costlier than any with one), then by draw
-    order. With no valid plan, the first parsed one, else the first
-    record."""
+    """One plan from several drawn for the same prompt: the first of `ranked`."""
+    return ranked(records, rule, programme)[0]
+
+
+def ranked(records: Sequence[Generated], rule: str = "coverage-then-ergonomic",
+           programme: Programme | None = None) -> list[Generated]:
+    """The records best first. Valid plans come first: with a programme, those that meet it
+    before those that do not; then the plausible ones (`ergoshort.plausible`) before the others;
+    within that, the largest covered share of the boundary, ties (within 1e-9) broken by the
+    lower ergonomic cost (a plan with no cost counts as costlier than any with one), then by
+    draw order. Then the invalid parsed plans, then the unparsed records, each in draw order."""
     if rule not in SELECTIONS:
         raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {rule!r}")
     from ..ergonomics import ergonomic_costs
     from ..metrics import plan_geometry
     from ..plausible import PlausibleProgramme, problems
-    parsed = [(i, r.plan) for i, r in enumerate(records) if r.plan is not None]
-    if not parsed:
-        return records[0]
-    geo = plan_geometry([p for _, p in parsed])
-    valid = [(i, p, g) for (i, p), g in zip(parsed, geo) if g.valid]
-    if not valid:
-        return records[parsed[0][0]]
-    if programme:
-        valid = [v for v in valid if meets(v[1], programme)] or valid
+    parsed = [i for i, r in enumerate(records) if r.plan is not None]
+    geo = dict(zip(parsed, plan_geometry([records[i].plan for i in parsed])))
+    valid = [i for i in parsed if geo[i].valid]
+    costs = dict(zip(valid, ergonomic_costs([records[i].plan for i in valid])))
     learned = PlausibleProgramme.load()
-    valid = [v for v in valid if not any(problems(v[1], learned).values())] or valid
-    costs = ergonomic_costs([p for _, p, _ in valid])
-    key = lambda k: (-round(valid[k][2].coverage, 9), math.inf if math.isnan(costs[k].total) else costs[k].total, k)
-    best = min(range(len(valid)), key=key)
-    return records[valid[best][0]]
+
+    def key(i):
+        plan, cost = records[i].plan, costs[i].total
+        return (bool(programme) and not meets(plan, programme), any(problems(plan, learned).values()),
+                -round(geo[i].coverage, 9), math.inf if math.isnan(cost) else cost, i)
+    rest = [i for i in parsed if i not in costs] + [i for i in range(len(records)) if i not in geo]
+    return [records[i] for i in sorted(valid, key=key) + rest]
