@@ -10,7 +10,6 @@ from typing import Sequence
 
 import numpy as np
 
-from .decoding.grid import largest_square
 from .plan import RoomType
 
 
@@ -60,6 +59,7 @@ def room_cells(polygon: Sequence[tuple[int, int]]) -> np.ndarray:
 
 def learn_room_sizes(plans, percentile: float = 1.0, progress: bool = True) -> RoomSizes:
     """Per room type, the `percentile` of room area (cells) and of width (`largest_square`)."""
+    from .decoding.grid import largest_square      # here: the decoder's configuration reads this module
     from tqdm.auto import tqdm
     areas: dict[int, list[int]] = {int(t): [] for t in RoomType}
     widths: dict[int, list[int]] = {int(t): [] for t in RoomType}

@@ -67,3 +67,18 @@ def test_this_environment_has_the_pinned_versions():
         if Version(have).public != Version(version).public:
             wrong.append(f"{name} {have} (constraints.txt: {version})")
     assert not wrong, f"installed versions differ from constraints.txt: {', '.join(wrong)}; run make setup"
+
+
+def test_every_module_imports_on_its_own():
+    """Each module can be the first of the project's imported (an import circle breaks only some
+    orders): one interpreter imports each in turn, the project's modules forgotten before each."""
+    import subprocess
+    root = Path(__file__).resolve().parents[1]
+    mods = sorted(".".join(p.relative_to(root).with_suffix("").parts).removesuffix(".__init__")
+                  for p in (root / "ergoshort").rglob("*.py") if p.name != "__main__.py")
+    code = ("import importlib, sys\nbad = []\nfor m in sys.argv[1:]:\n"
+            "    for k in [k for k in sys.modules if k.split('.')[0] == 'ergoshort']:\n        del sys.modules[k]\n"
+            "    try:\n        importlib.import_module(m)\n    except ImportError as e:\n        bad.append(f'{m}: {e}')\n"
+            "print('\\n'.join(bad))\n")
+    out = subprocess.run([sys.executable, "-c", code, *mods], cwd=root, capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == "", out.stdout + out.stderr[-2000:]

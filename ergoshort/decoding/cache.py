@@ -5,7 +5,10 @@ calls the model.
 """
 from __future__ import annotations
 
+import math
+
 import torch
+import torch.nn.functional as F
 
 from .. import tokens as tk
 
@@ -68,7 +71,43 @@ class RowCache:
 
 
 def step(model, tok, run, mask, pos, cache):
+    """One token per row through the model; (cache, next-token logits). GPT-2 with the sdpa
+    attention (the library's default) runs in `_gpt2_step`, the same operations in the same
+    order without the library's per-call work, which at these sizes costs more than the
+    arithmetic; any other model, through its own forward."""
     nxy, nvx = tk.next_indices(run)
+    pos = pos[:, None].clamp_max(model.config.n_positions - 1)
+    if _plain_gpt2(model):
+        return cache, _gpt2_step(model, tok[:, None], nxy[:, None], nvx[:, None], pos, mask, cache)
     out = model(input_ids=tok[:, None], xy_ids=nxy[:, None], vertex_ids=nvx[:, None], attention_mask=mask,
-                position_ids=pos[:, None].clamp_max(model.config.n_positions - 1), cache=cache, use_cache=True)
+                position_ids=pos, cache=cache, use_cache=True)
     return out.cache, out.logits[:, -1]
+
+
+def _plain_gpt2(model) -> bool:
+    c = model.config
+    return (hasattr(model, "embed") and not model.training and c._attn_implementation == "sdpa"
+            and c.activation_function == "gelu_new" and not c.add_cross_attention
+            and not getattr(c, "scale_attn_by_inverse_layer_idx", False))
+
+
+def _gpt2_step(model, ids, xy, vertex, pos, mask, cache) -> torch.Tensor:
+    """GPT-2's forward for one new token per row (`transformers`' GPT2Block, unrolled), with
+    the keys and values written through `cache.update`."""
+    tr = model.transformer
+    h = model.embed(ids, xy, vertex) + tr.wpe(pos)
+    B, _, C = h.shape
+    for i, blk in enumerate(tr.h):
+        a = blk.attn
+        x = F.layer_norm(h, (C,), blk.ln_1.weight, blk.ln_1.bias, blk.ln_1.eps)
+        q, k, v = torch.addmm(a.c_attn.bias, x.view(B, C), a.c_attn.weight).view(B, 1, 3 * C).split(C, dim=2)
+        heads = (B, 1, a.num_heads, a.head_dim)
+        k, v = cache.update(k.view(heads).transpose(1, 2), v.view(heads).transpose(1, 2), i)
+        o = F.scaled_dot_product_attention(q.view(heads).transpose(1, 2), k, v, attn_mask=mask, scale=a.scaling)
+        h = torch.addmm(a.c_proj.bias, o.transpose(1, 2).reshape(B, C), a.c_proj.weight).view(B, 1, C) + h
+        x = F.layer_norm(h, (C,), blk.ln_2.weight, blk.ln_2.bias, blk.ln_2.eps)
+        m = torch.addmm(blk.mlp.c_fc.bias, x.view(B, C), blk.mlp.c_fc.weight)
+        m = 0.5 * m * (1.0 + torch.tanh(math.sqrt(2.0 / math.pi) * (m + 0.044715 * torch.pow(m, 3.0))))   # gelu_new
+        h = torch.addmm(blk.mlp.c_proj.bias, m, blk.mlp.c_proj.weight).view(B, 1, C) + h
+    h = F.layer_norm(h, (C,), tr.ln_f.weight, tr.ln_f.bias, tr.ln_f.eps)
+    return F.linear(h[:, -1], model.lm_head.weight)

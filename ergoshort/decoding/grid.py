@@ -81,34 +81,39 @@ def holds_squares(masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
     return per_width(holds_square, masks, widths)
 
 
-def shifted(e: torch.Tensor, dx: int, dy: int) -> torch.Tensor:
-    """e moved so that (y, x) reads (y + dy, x + dx); False beyond the grid.
+def grown(e: torch.Tensor, t: int) -> torch.Tensor:
+    """e[y, x] & e[y, x + t] & e[y + t, x] & e[y + t, x + t] (False beyond the grid): where
+    e marks the lower-left cells of free s-squares, the lower-left cells of free (s + t)-squares
+    (t <= s), by two ANDs of overlapping views.
 
-    >>> shifted(torch.tensor([[[True, False], [False, True]]]), 1, 1).tolist()
-    [[[True, False], [False, False]]]
-    >>> shifted(torch.ones(1, 2, 2, dtype=torch.bool), 3, 0).any().item()       # moved off the grid
+    >>> grown(torch.ones(1, 3, 3, dtype=torch.bool), 1)[0].int().tolist()
+    [[1, 1, 0], [1, 1, 0], [0, 0, 0]]
+    >>> grown(torch.ones(1, 2, 2, dtype=torch.bool), 3).any().item()       # moved off the grid
     False
     """
-    if dy >= e.shape[1] or dx >= e.shape[2]:
-        return torch.zeros_like(e)
-    return F.pad(e[:, dy:, dx:], (0, dx, 0, dy))
+    out = torch.zeros_like(e)
+    H, W = e.shape[1], e.shape[2]
+    if t < H and t < W:
+        pair = e[:, :, :W - t] & e[:, :, t:]
+        out[:, :H - t, :W - t] = pair[:, :H - t] & pair[:, t:]
+    return out
 
 
 def square_corners(free: torch.Tensor, w: int) -> torch.Tensor:
     """(n, y, x): the w x w square of cells with lower-left cell (x, y) is all free. Grown by
     steps: four s-squares at offsets 0 and t (t <= s) cover an (s + t)-square, so log2(w) rounds
-    of four shifted ANDs.
+    of `grown`.
 
     >>> f = torch.zeros(1, 8, 8, dtype=torch.bool); f[0, 1:6, 2:7] = True     # a 5 x 5 block
     >>> square_corners(f, 5)[0].nonzero().tolist(), bool(square_corners(f, 6).any())
     ([[1, 2]], False)
     """
-    e, size = free.clone(), 1
+    e, size = free, 1
     while size < w:
         t = min(size, w - size)
-        e = e & shifted(e, t, 0) & shifted(e, 0, t) & shifted(e, t, t)
+        e = grown(e, t)
         size += t
-    return e
+    return e if e is not free else free.clone()
 
 
 def holds_square(free: torch.Tensor, w: int) -> torch.Tensor:
@@ -142,30 +147,38 @@ def rectangle_widths(up: torch.Tensor, width: int, area: int) -> torch.Tensor:
 
 def reach_by_width(up: torch.Tensor, widest: int):
     """(w, reach) for w = 1 .. widest: reach (n, y, x) is the height of the tallest free
-    rectangle w cells wide with lower-left cell (x, y) (`up`: `free_above` of the free cells)."""
-    reach = up
+    rectangle w cells wide with lower-left cell (x, y) (`up`: `free_above` of the free cells).
+    One tensor, updated in place from width to width: use each before taking the next."""
+    reach, W = up.clone(), up.shape[2]
     for w in range(1, widest + 1):
         if w > 1:
-            reach = torch.minimum(reach, F.pad(up[:, :, w - 1:], (0, w - 1)))
+            k = max(W - w + 1, 0)
+            torch.minimum(reach[:, :, :k], up[:, :, w - 1:w - 1 + k], out=reach[:, :, :k])
+            reach[:, :, k:] = 0
         yield w, reach
 
 
 def holds_rectangles(free: torch.Tensor, widths: Sequence[int], areas: Sequence[int]) -> torch.Tensor:
     """(n, k): free cells (n, y, x) hold a free rectangle at least widths[j] wide and high and of
     at least areas[j] cells (the rectangle test of `rectangle_corners`, for k sizes at once: a
-    size fits where, for some width w, the tallest free rectangle w wide is tall enough)."""
-    spans = [(w, max(w, -(-a // w))) for w, a in zip(widths, areas)]
+    size fits where, for some width w, the tallest free rectangle w wide is tall enough). Widths
+    are tried narrowest first, until every size is found or no rectangle is that wide."""
+    spans = [(w, max(w, -(-a // w)), a) for w, a in zip(widths, areas)]
     up = free_above(windowed(free)).to(torch.int16)     # heights <= 256: int16 is exact and 4x lighter
-    tallest = []                                        # per width w = 1, 2, ...: (n,) the tallest rectangle
-    for _, reach in reach_by_width(up, min(max(hi for _, hi in spans), up.shape[2])):
-        tallest.append(reach.flatten(1).amax(1))
-        if not bool(tallest[-1].any()):
+    found = torch.zeros(free.shape[0], len(spans), dtype=torch.bool, device=free.device)
+    narrowest = min(lo for lo, _, _ in spans)
+    for w, reach in reach_by_width(up, min(max(hi for _, hi, _ in spans), up.shape[2])):
+        if w < narrowest:
+            continue
+        tallest = reach.flatten(1).amax(1)              # (n,) the tallest rectangle w wide
+        if not bool(tallest.any()):
             break                                       # no rectangle this wide, so none wider
-    tallest = torch.stack(tallest, 1)                   # (n, widths)
-    w = torch.arange(1, tallest.shape[1] + 1, device=free.device)
-    need = torch.stack([torch.where((w >= width) & (w <= hi), torch.clamp(-(-area // w), min=width), N * N + 1)
-                        for (width, hi), area in zip(spans, areas)])          # (k, widths)
-    return (tallest[:, None, :] >= need[None]).any(2)
+        for j, (lo, hi, area) in enumerate(spans):
+            if lo <= w <= hi:
+                found[:, j] |= tallest >= max(lo, -(-area // w))
+        if bool(found.all()):
+            break
+    return found
 
 
 def rectangle_corners(up: torch.Tensor, width: int, area: int) -> torch.Tensor:

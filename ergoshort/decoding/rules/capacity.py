@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import torch
 
-from ..grid import holds_rectangles, holds_square, shifted, windowed
+from ..grid import grown, holds_rectangles, holds_square, windowed
 from ..state import DecodeState, Tables
 
 
@@ -34,7 +34,7 @@ def types_that_fit(free: torch.Tensor, tables: Tables) -> torch.Tensor:
             break
         while size < w:
             t = min(size, w - size)
-            e = e & shifted(e, t, 0) & shifted(e, 0, t) & shifted(e, t, t)
+            e = grown(e, t)
             size += t
         held = e.flatten(1).any(1)
         out[todo[~held][:, None], (min_width >= w).nonzero().squeeze(1)[None]] = False

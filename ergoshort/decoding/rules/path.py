@@ -20,7 +20,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from ..grid import N, per_width, prefix_count, range_count, square_corners
+from ..grid import N, bounds, per_width, prefix_count, range_count, square_corners
 from ..state import DecodeState
 
 HORIZONTAL, VERTICAL = +1, -1
@@ -115,4 +115,8 @@ def start_points(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
     """(n, y, x) lattice points where the room of each row may start: a free square of half its
     type's minimum width up-right of it, and not a start point that was rolled back."""
     half = (state.tables.min_width[state.path.room_type[rows]] // 2).clamp_min(1)
-    return per_width(square_corners, state.free[rows], half) & ~state.retry.forbidden[rows]
+    free = state.free[rows]
+    ys, xs = bounds(free)                   # no square reaches past the free cells' window
+    out = torch.zeros_like(free)
+    out[:, ys, xs] = per_width(square_corners, free[:, ys, xs], half)
+    return out & ~state.retry.forbidden[rows]
