@@ -4,8 +4,10 @@ the two in one run so that both see the same machine. Prints JSON: per model and
 seconds, plans per second, speed ratio (now / before) and whether both wrote the same plans.
 
 python benchmarks/generate_speed.py [--before ../before] [--models ce,ergo] [--n 256] [--batch 64]
-    [--samples 8] [--only greedy,constrained,best_of_8] [--rounds 1] [--threads 2]
-(`git worktree add ../before <commit>` makes the other checkout.)"""
+    [--samples 8] [--only greedy,constrained,best_of_8] [--rounds 1] [--threads 2] [--workers 1]
+(`git worktree add ../before <commit>` makes the other checkout.) --workers N decodes this
+code's runs in N processes of one thread each (`generate(workers=N)`); the other checkout's run
+as it is."""
 import argparse
 import hashlib
 import json
@@ -29,6 +31,8 @@ def worker(a) -> None:
     prompts = read_jsonl(f"{a.data}/test.jsonl", limit=a.n)
     model = load_model(a.model)
     kw = {"decoding": a.decoding} if a.decoding != "best_of" else {"samples": a.samples}
+    if a.workers > 1:
+        kw["workers"] = a.workers
     generate(model, prompts[:max(a.batch // kw.get("samples", 1), 1)], batch_size=a.batch, progress=False, **kw)
     stats: dict = {}
     t = time.perf_counter()
@@ -46,7 +50,8 @@ def timed(tree: Path, a, model: str, decoding: str) -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": str(a.threads)}
     cmd = [sys.executable, str(HERE / "benchmarks" / "generate_speed.py"), "--worker", "--model", model,
            "--decoding", decoding, "--data", str(Path(a.data).resolve()), "--n", str(a.n), "--batch", str(a.batch),
-           "--samples", str(a.samples), "--threads", str(a.threads)]
+           "--samples", str(a.samples), "--threads", str(a.threads),
+           "--workers", str(a.workers if tree == HERE else 1)]
     out = subprocess.run(cmd, env=env, cwd=tree, capture_output=True, text=True)
     if out.returncode:
         sys.exit(f"error: {tree}: {model} {decoding}: {out.stderr.strip().splitlines()[-1]}")
@@ -63,6 +68,7 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=8)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=1)
+    ap.add_argument("--workers", type=int, default=1, help="processes for this code's runs")
     ap.add_argument("--only", default="", help="comma-separated subset of greedy,constrained,best_of_N")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--model", help=argparse.SUPPRESS)
@@ -74,7 +80,7 @@ def main() -> None:
     runs = {"greedy": "greedy", "constrained": "constrained", f"best_of_{a.samples}": "best_of"}
     if a.only:
         runs = {k: v for k, v in runs.items() if k in a.only.split(",")}
-    res: dict = {"prompts": a.n, "batch": a.batch, "threads": a.threads, "rounds": a.rounds}
+    res: dict = {"prompts": a.n, "batch": a.batch, "threads": a.threads, "rounds": a.rounds, "workers_now": a.workers}
     for model in a.models.split(","):
         for name, decoding in runs.items():
             got: dict = {t: [] for t in trees}

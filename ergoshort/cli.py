@@ -9,6 +9,7 @@ from .guard import (UsageError, bounded, check_output, device, input_file, non_n
 
 MAX_SAMPLES = 64          # best of N: beyond this, draws add cost and no plan worth the wait
 MAX_BATCH = 4096
+MAX_WORKERS = 32
 MAX_BACKTRACK = 256       # rooms given back; no plan holds a tenth of that
 MAX_PLANS_DRAWN = 1000    # plans in one figure
 
@@ -268,6 +269,9 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
                         "room gives up to N of its last rooms back and writes the lacking ones first (default: 24; "
                         f"best of N: 0; at most {MAX_BACKTRACK}; docs/decoding.md)")
     p.add_argument("--batch-size", type=bounded(int, 1, MAX_BATCH), default=64, help=f"prompts a batch (1 to {MAX_BATCH})")
+    p.add_argument("--workers", type=bounded(int, 1, MAX_WORKERS), default=1,
+                   help=f"processes of one thread each that decode the batches in turn, on the CPU (1 to "
+                        f"{MAX_WORKERS}; the plans are the same: 2 on a 2-core machine decodes faster than 1)")
     p.add_argument("--temperature", type=bounded(float, 0, 100, low_open=True), default=None,
                    help="sampling temperature, above 0 and at most 100 (default 1.0; best of N: 0.7, which covers "
                         "more, docs/decoding.md)")
@@ -359,6 +363,9 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
     from .generate import written_ids
     from .model import resolve
     model = _load_model(a.run, a.device)
+    if a.workers > 1 and next(model.parameters()).device.type != "cpu":
+        raise UsageError(f"--workers {a.workers}: worker processes decode on the CPU, the model is on "
+                         f"{next(model.parameters()).device}; use --device cpu or --workers 1")
     settings = outfile.settings(a, "complete" if keep_rooms else "generate", resolve(a.run))
     ids = [p.id for p in prompts] if prompts is not None else [f"scratch-{i}" for i in range(a.n)]
     with open(a.out, "a", encoding="utf-8") as f:
@@ -391,7 +398,7 @@ def _write_batches(a, f, model, prompts, done, keep_rooms):
                                    batch_size=a.batch_size, top_p=a.top_p,
                                    seed=a.seed, samples=a.samples, select=a.select, stats=stats, skip=done,
                                    programme=a.programme, programme_draws=a.programme_draws,
-                                   keep_rooms=keep_rooms,
+                                   keep_rooms=keep_rooms, workers=a.workers,
                                    **{k: v for k, v in (("temperature", a.temperature), ("reserve", a.reserve),
                                                         ("required_first", a.required_first),
                                                         ("backtrack", a.backtrack)) if v is not None}):

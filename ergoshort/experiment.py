@@ -36,6 +36,9 @@ def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "gr
     if samples > 1 or decoding.startswith("constrained"):
         # the decoder's settings and rule set: a changed decoder does not reuse older files
         how += "-" + decoder_config(decoding, samples, **settings).cache_key()
+    if samples > 1 or decoding.endswith("sample"):
+        from .decoding.sampling import SAMPLER_VERSION
+        how += f"-s{SAMPLER_VERSION}"          # nor does a changed sampler
     tag = f"{Path(str(model_name)).name}_{how}_{len(prompts)}_{prompts_key(prompts)}_{int(weights.st_mtime)}"
     cache = cache or paths.BUILD / "generated"
     path = cache / f"{tag}.jsonl"

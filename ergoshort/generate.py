@@ -18,16 +18,16 @@ from . import tokens as tk
 from .decoding import BEST_OF, CONSTRAINED, DecoderConfig
 from .decoding.best_of import SELECTIONS, meets, select_best  # noqa: F401  (select_best: public here too)
 from .decoding.cache import RowCache, left_padded, step
-from .decoding.loop import constrained_ids
-from .decoding.sampling import sample
+from .decoding.loop import Decoder, constrained_ids
+from .decoding.sampling import draw_keys, sample, uniform
 from .plan import FloorPlan, Generated
 from .programme import Programme
 from .room_sizes import RoomSizes
+from .shards import sharded
 
 DECODINGS = ("greedy", "sample", "constrained", "constrained-sample")
-# Constrained decodings take the prompts of this many batches at a time and keep a batch's rows
-# busy: a row whose plan is finished starts the next prompt (docs/decoding.md, "Keeping the batch busy")
-REFILL_BATCHES = 4
+# the programme's redraws take their randomness from keys apart from the first draws'
+REDRAW_SEED = 104_729
 
 
 def decoder_config(decoding: str, samples: int = 1, **settings) -> DecoderConfig:
@@ -55,45 +55,50 @@ def _append(seqs, tok, lengths, finished, max_len):
 def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_len: int = tk.CONTEXT_LENGTH,
                  seed: int = 0, boundaries: list | None = None, stats: dict | None = None,
                  kept: list | None = None, width: int | None = None, config: DecoderConfig | None = None,
-                 **settings) -> list[list[int]]:
+                 keys: torch.Tensor | None = None, **settings) -> list[list[int]]:
     """Continue each prompt (token ids) until EOS or max_len. `settings`: `DecoderConfig` fields
     (temperature and top_p for every sampled decoding; the rest for constrained decodings), over
     `config` (default: no rule beyond validity switched on). Constrained decodings with `width`:
     at most that many rows in flight, a finished row taken over by the next prompt (greedy and
-    sample decoding run the prompts as one batch). `stats` (a dict), if given, receives per-row
-    `rolled_back` and `given_back` counts of constrained decoding."""
+    sample decoding run the prompts as one batch). `keys` (one per prompt): the draws' keys to
+    their randomness (default: `sampling.draw_keys` of `seed` and the prompts' places). `stats`
+    (a dict), if given, receives per-row `rolled_back` and `given_back` counts of constrained
+    decoding."""
     if decoding not in DECODINGS:
         raise ValueError(f"decoding must be one of {', '.join(DECODINGS)}, got {decoding!r}")
     cfg = (config or DecoderConfig()).replace(**settings)
+    if keys is None:
+        keys = draw_keys(seed, torch.arange(len(prompts)))
     if not decoding.startswith("constrained"):
         if cfg.programme or cfg.reserve or cfg.required_first or cfg.backtrack:
             raise ValueError("a room programme, `reserve`, `required_first` and `backtrack` are enforced by the "
                              "constrained decoder: use constrained decoding")
-        return _plain_ids(model, prompts, decoding == "sample", max_len, cfg, seed)
+        return _plain_ids(model, prompts, decoding == "sample", max_len, cfg, keys)
     ends_ok = [len(p) >= tk.DOOR_TOKENS and (p[-tk.DOOR_TOKENS] == tk.DOOR or (kept and kept[i]))
                for i, p in enumerate(prompts)]
     if boundaries is None or not all(ends_ok):
         raise ValueError("constrained decoding needs boundary + door prompts (ending with the door, "
                          "or with the kept rooms given in `kept`)")
-    return constrained_ids(model, prompts, boundaries, cfg, decoding == "constrained-sample", max_len, seed,
+    return constrained_ids(model, prompts, boundaries, cfg, decoding == "constrained-sample", max_len, keys,
                            kept, width, stats)
 
 
-def _plain_ids(model, prompts, sampled: bool, max_len: int, cfg: DecoderConfig, seed: int) -> list[list[int]]:
+def _plain_ids(model, prompts, sampled: bool, max_len: int, cfg: DecoderConfig, keys: torch.Tensor) -> list[list[int]]:
     """Greedy or sample decoding: the model alone, one batch, on the row cache (each row writes
     one column a step; a finished row writes over its last, which no one reads)."""
     dev = next(model.parameters()).device
     ids, mask, xy, vx, pos, run = left_padded(prompts, dev)
-    gen = torch.Generator(device=dev).manual_seed(seed)
+    keys = keys.to(dev)
     out = model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos, use_cache=True)
     logits = out.logits[:, -1]
     seqs = [list(p) for p in prompts]
     lengths = torch.tensor([len(p) for p in prompts], device=dev)
     cache = RowCache(out.cache, ids.shape[1] - lengths, ids.shape[1] + max_len - int(lengths.min()))
     finished = lengths >= max_len
-    for _ in range(max_len - int(lengths.min())):
+    for it in range(max_len - int(lengths.min())):
         logits = logits.float()
-        tok = sample(logits, cfg.temperature, cfg.top_p, gen) if sampled else logits.argmax(-1)
+        tok = sample(logits, cfg.temperature, cfg.top_p, uniform(keys, torch.full_like(keys, 2 * it))) \
+            if sampled else logits.argmax(-1)
         tok = torch.where(finished, torch.full_like(tok, tk.PAD), tok)
         lengths, finished = _append(seqs, tok, lengths, finished, max_len)
         if bool(finished.all()):
@@ -140,13 +145,19 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
                   batch_size: int = 64, progress: bool = True, samples: int = 1,
                   select: str = "coverage-then-ergonomic", seed: int = 0, stats: dict | None = None,
                   skip: set[str] | frozenset = frozenset(), keep_rooms: bool = False,
-                  programme_draws: int = 8, **kw) -> Iterator[list[Generated]]:
-    """`generate` one batch at a time: yields each batch's records (in prompt order) as soon as
-    it is finished, so a caller can write them before the next batch starts. Prompts whose id is
-    in `skip` (already written, when resuming) are left out; batches keep the positions, and so
-    the seeds, they have in an uninterrupted run. With `keep_rooms` (lock and complete), each
-    prompt's rooms are written into the prompt after the door and kept exactly; the model
-    writes the rest (under constrained decoding, around them).
+                  programme_draws: int = 8, workers: int = 1, **kw) -> Iterator[list[Generated]]:
+    """`generate` a batch at a time: yields records (in prompt order) as soon as a batch's worth
+    is finished, so a caller can write them while the rest are decoded. Prompts whose id is in
+    `skip` (already written, when resuming) are left out; a draw's randomness follows from the
+    seed and its prompt's place among all prompts (`sampling.draw_keys`), so a resumed run
+    writes what an uninterrupted one would have, whatever the batch size. With `keep_rooms`
+    (lock and complete), each prompt's rooms are written into the prompt after the door and
+    kept exactly; the model writes the rest (under constrained decoding, around them).
+
+    Constrained decodings run all prompts through one decoder that keeps `batch_size` rows in
+    flight, a finished row taking up the next draw (docs/decoding.md, "Rows kept busy"). With
+    `workers` > 1, that many processes of one thread each decode the batches in turn
+    (`ergoshort.shards`); the plans are the same.
 
     With a room programme (`programme=`, constrained decodings), a plan that ended short of it
     (the decoder found no place for a missing room) is drawn again `programme_draws` times with
@@ -154,47 +165,98 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
     short gets the record `programme_unmet: <what is missing>`, never a plan that breaks the
     programme."""
     decoding = _checked_decoding(prompts, decoding, batch_size, samples, select)
-    programme = kw.get("programme")
-    if isinstance(programme, str):
-        programme = kw["programme"] = Programme.parse(programme)
+    if isinstance(kw.get("programme"), str):
+        kw["programme"] = Programme.parse(kw["programme"])
     work = [(p.id, p) for p in prompts] if prompts is not None else [(f"scratch-{i}", None) for i in range(n)]
-    per_batch = max(1, batch_size // samples)      # whole prompts in a batch
-    # constrained decodings keep batch_size rows in flight over REFILL_BATCHES batches' prompts
-    per_chunk = per_batch * (REFILL_BATCHES if decoding.startswith("constrained") else 1)
     for k, v in decoder_settings(decoding, samples).items():
         kw.setdefault(k, v)
+    todo = [(pos, pid, p) for pos, (pid, p) in enumerate(work) if pid not in skip]
     counts: dict = {"rolled_back": [], "given_back": []}
+    run = _Run(model, decoding, max(1, batch_size // samples), samples, select, seed, keep_rooms, programme_draws,
+               counts, kw)
     desc = f"generating ({decoding}{f', best of {samples}' if samples > 1 else ''})"
     bar = tqdm(total=len(work), desc=desc, disable=not progress, unit="plan")
-    bar.update(sum(pid in skip for pid, _ in work))
+    bar.update(len(work) - len(todo))
+    method = "constrained" if decoding.startswith("constrained") else "plain"
+    if method == "constrained":
+        run.decoder_config()                            # a bad setting fails here, not in a worker
+    batches = sharded(run, todo, workers, method) if workers > 1 else getattr(run, method)(todo)
     try:
-        for b in range(0, len(work), per_chunk):
-            chunk = [(pid, p) for pid, p in work[b:b + per_chunk] if pid not in skip]
-            if not chunk:
-                continue
-            records, items = _chunk_items(chunk, keep_rooms, samples)
-            if items:
-                batch_stats: dict = {}
-                extra = {"kept": [it[3] for it in items]} if keep_rooms else {}
-                seqs = generate_ids(model, [it[1] for it in items], decoding,
-                                    boundaries=[it[2] for it in items] if prompts is not None else None,
-                                    seed=seed + b * samples, stats=batch_stats, width=per_batch * samples,
-                                    **extra, **kw)
-                for key, got in counts.items():
-                    got += batch_stats.get(key, [])
-                drawn = [tk.try_decode(s, chunk[it[0]][0]) for it, s in zip(items, seqs)]
-                for k in range(0, len(drawn), samples):
-                    j = items[k][0]
-                    records[j] = select_best(drawn[k:k + samples], select, programme) if samples > 1 else drawn[k]
-                if programme:
-                    _meet_programme(model, records, {it[0]: it for it in items}, chunk, programme, programme_draws,
-                                    select, seed + 104_729 + b, kw)
-            bar.update(len(chunk))
-            yield [records[j] for j in range(len(chunk))]
+        for batch in batches:
+            bar.update(len(batch))
+            yield batch
     finally:
         bar.close()
         if stats is not None:
             stats.update(counts)
+
+
+class _Run:
+    """The batches of one `iter_generate` call."""
+
+    def __init__(self, model, decoding, per_batch, samples, select, seed, keep_rooms, programme_draws, counts, kw):
+        self.model, self.decoding, self.per_batch, self.samples = model, decoding, per_batch, samples
+        self.select, self.seed, self.keep_rooms, self.draws = select, seed, keep_rooms, programme_draws
+        self.counts, self.kw, self.programme = counts, kw, kw.get("programme")
+
+    def plain(self, todo) -> Iterator[list[Generated]]:
+        """Greedy and sample decoding: the model alone, one batch of prompts at a time."""
+        for b in range(0, len(todo), self.per_batch):
+            chunk = todo[b:b + self.per_batch]
+            records, items = _chunk_items([(pid, p) for _, pid, p in chunk], self.keep_rooms, 1)
+            if items:
+                keys = draw_keys(self.seed, torch.tensor([chunk[it[0]][0] for it in items]))
+                seqs = generate_ids(self.model, [it[1] for it in items], self.decoding, keys=keys, **self.kw)
+                for it, s in zip(items, seqs):
+                    records[it[0]] = tk.try_decode(s, chunk[it[0]][1])
+            yield [records[j] for j in range(len(chunk))]
+
+    def constrained(self, todo) -> Iterator[list[Generated]]:
+        """Every draw of every prompt through one decoder; the records of the first prompts not
+        yet yielded, a batch's worth at a time, as soon as their draws are all finished."""
+        S = self.samples
+        records, items = _chunk_items([(pid, p) for _, pid, p in todo], self.keep_rooms, S)
+        keys = draw_keys(self.seed, torch.tensor([todo[it[0]][0] * S + k % S for k, it in enumerate(items)],
+                                                 dtype=torch.long))
+        max_len, cfg = self.kw.get("max_len", tk.CONTEXT_LENGTH), self.decoder_config()
+        dec = Decoder(self.model, [it[1] for it in items], [it[2] for it in items], cfg,
+                      self.decoding == "constrained-sample", max_len, keys,
+                      [it[3] for it in items] if self.keep_rooms else None, self.per_batch * S)
+        self.item_of = {it[0]: it for it in items}      # a prompt's first draw, for the programme's redraws
+        drawn: dict = {}
+        emitted = 0
+        for i, seq, rolled, given in _without_grad(dec.run() if items else iter(())):
+            self.counts["rolled_back"].append(rolled)
+            self.counts["given_back"].append(given)
+            j = items[i][0]
+            drawn.setdefault(j, {})[i] = tk.try_decode(seq, todo[j][1])
+            if len(drawn[j]) == S:      # in draw order
+                got = [d for _, d in sorted(drawn.pop(j).items())]
+                records[j] = select_best(got, self.select, self.programme) if S > 1 else got[0]
+            while emitted < len(todo) and self._ready(records, emitted, len(todo)):
+                yield self._batch(records, todo, emitted)
+                emitted = min(emitted + self.per_batch, len(todo))
+        while emitted < len(todo):
+            yield self._batch(records, todo, emitted)
+            emitted = min(emitted + self.per_batch, len(todo))
+
+    def decoder_config(self) -> DecoderConfig:
+        settings = {k: v for k, v in self.kw.items() if k not in ("max_len", "config")}
+        return (self.kw.get("config") or DecoderConfig()).replace(**settings)
+
+    def _ready(self, records, at, n) -> bool:
+        return all(j in records for j in range(at, min(at + self.per_batch, n)))
+
+    def _batch(self, records, todo, at) -> list[Generated]:
+        idx = range(at, min(at + self.per_batch, len(todo)))
+        if self.programme:
+            chunk = [(todo[j][1], todo[j][2]) for j in idx]
+            got = {k: records[j] for k, j in enumerate(idx)}
+            item_of = {k: self.item_of[j] for k, j in enumerate(idx) if j in self.item_of}
+            _meet_programme(self.model, got, item_of, chunk, self.programme, self.draws,
+                            self.select, self.seed + REDRAW_SEED, [todo[j][0] for j in idx], self.kw)
+            return [got[k] for k in range(len(chunk))]
+        return [records[j] for j in idx]
 
 
 def _checked_decoding(prompts, decoding: str, batch_size: int, samples: int, select: str) -> str:
@@ -212,6 +274,17 @@ def _checked_decoding(prompts, decoding: str, batch_size: int, samples: int, sel
     if decoding.startswith("constrained") and prompts is None:
         raise ValueError("constrained decoding needs prompts (boundary + door)")
     return decoding
+
+
+def _without_grad(it: Iterator) -> Iterator:
+    """The items of generator `it`, each worked out without autograd (the caller's own code
+    between them keeps its grad mode)."""
+    while True:
+        with torch.no_grad():
+            got = next(it, None)
+        if got is None:
+            return
+        yield got
 
 
 def _chunk_items(chunk, keep_rooms: bool, samples: int):
@@ -234,14 +307,16 @@ def _short(rec: Generated, programme: Programme) -> bool:
     return rec.plan is not None and not meets(rec.plan, programme)
 
 
-def _meet_programme(model, records, item_of, chunk, programme, draws, select, seed, kw) -> None:
-    """Redraw the prompts whose plan ended short of the programme; refuse those still short."""
+def _meet_programme(model, records, item_of, chunk, programme, draws, select, seed, places, kw) -> None:
+    """Redraw the prompts whose plan ended short of the programme; refuse those still short.
+    `places`: each chunk prompt's place in the run (the redraws' keys follow from it)."""
     short = [j for j, r in records.items() if _short(r, programme)]
     if short and draws > 0:
         items = [item_of[j] for j in short for _ in range(draws)]
         extra = {"kept": [it[3] for it in items]} if items[0][3] is not None else {}
+        keys = draw_keys(seed, torch.tensor([places[j] * draws + k for j in short for k in range(draws)]))
         seqs = generate_ids(model, [it[1] for it in items], "constrained-sample",
-                            boundaries=[it[2] for it in items], seed=seed, **extra, **kw)
+                            boundaries=[it[2] for it in items], keys=keys, **extra, **kw)
         for n, j in enumerate(short):
             drawn = [tk.try_decode(sq, chunk[j][0]) for sq in seqs[n * draws:(n + 1) * draws]]
             best = select_best(drawn, select, programme)

@@ -3,8 +3,9 @@ the lock that keeps a second writer out, and the checks `--resume` makes so that
 mixes decodings.
 
 The first line of the file is `{"ergoshort_settings": {...}}` (docs/formats.md): the command,
-the model's weights' digest, the decoding and its options, the seed, the batch size (seeds
-follow batch positions) and the decoder's rule set. Readers of plans skip it (`plan.iter_records`).
+the model's weights' digest, the decoding and its options, the seed, the batch size (recorded,
+not compared: no plan depends on it), the decoder's rule set and the sampler's version. Readers
+of plans skip it (`plan.iter_records`).
 """
 from __future__ import annotations
 
@@ -17,10 +18,10 @@ from .guard import UsageError
 from .plan import SETTINGS_KEY, read_settings
 
 # settings that must agree for a resumed file to hold one decoding; the model's name or path
-# may differ where its weights do not
+# may differ where its weights do not, and the batch size changes no plan (`decoding.sampling`)
 COMPARED = ("command", "weights_sha256", "decoding", "samples", "select", "programme", "programme_draws",
-            "reserve", "required_first", "backtrack", "temperature", "top_p", "seed", "batch_size", "keep",
-            "n", "rules")
+            "reserve", "required_first", "backtrack", "temperature", "top_p", "seed", "keep", "n", "rules",
+            "sampler")
 
 
 def weights_digest(model_dir: str | Path) -> str:
@@ -34,13 +35,14 @@ def weights_digest(model_dir: str | Path) -> str:
 def settings(a, command: str, model_dir: Path) -> dict:
     """What made a file, from the parsed arguments of `generate` or `complete`."""
     from .decoding.config import RULESET_VERSION
+    from .decoding.sampling import SAMPLER_VERSION
     s = {"command": command, "model": str(a.run), "weights_sha256": weights_digest(model_dir),
          "decoding": a.decoding, "samples": a.samples, "select": a.select,
          "programme": str(a.programme) if a.programme else None, "programme_draws": a.programme_draws,
          "reserve": a.reserve, "required_first": a.required_first, "backtrack": a.backtrack,
          "temperature": a.temperature, "top_p": a.top_p, "seed": a.seed, "batch_size": a.batch_size,
          "keep": getattr(a, "keep", None), "n": None if getattr(a, "prompts", True) else a.n,
-         "rules": RULESET_VERSION}
+         "rules": RULESET_VERSION, "sampler": SAMPLER_VERSION}
     return json.loads(json.dumps(s))      # as it reads back
 
 

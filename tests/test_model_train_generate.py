@@ -94,14 +94,26 @@ def test_left_padded_batch_decodes_like_single_prompts():
     assert both[1] == generate_ids(m, [b], max_len=60)[0]
 
 
-def test_each_batch_follows_the_seed(monkeypatch):
-    import ergoshort.generate as g
-    seen = []
-    real = g.generate_ids
-    monkeypatch.setattr(g, "generate_ids", lambda *a, **kw: seen.append(kw["seed"]) or real(*a, **kw))
-    g.generate(tiny(), [l_shaped_plan("a"), l_shaped_plan("b")], decoding="sample", batch_size=1, seed=5,
-               progress=False, max_len=40)
-    assert seen == [5, 6]                      # batch k draws with seed + k, for every batch
+@pytest.mark.parametrize("decoding", ["sample", "constrained-sample"])
+def test_a_sampled_plan_depends_on_neither_the_batch_nor_the_prompts_skipped(monkeypatch, decoding):
+    monkeypatch.setattr(tk, "try_decode", lambda s, pid: Generated(pid, None, "raw: draw", tuple(s)))   # the raw draws
+    rng = random.Random(3)
+    prompts = [guillotine_plan(rng, 4, c) for c in "abcde"]
+    draw = lambda **kw: {r.id: r.ids for r in generate(tiny(), prompts, decoding=decoding, seed=5,  # noqa: E731
+                                                          progress=False, max_len=80, **kw)}
+    one = draw(batch_size=5)
+    assert draw(batch_size=2) == one == draw(batch_size=1)
+    assert draw(batch_size=2, skip={"a", "c"}) == {k: v for k, v in one.items() if k not in "ac"}   # a resumed run
+    assert len(set(one.values())) == len(one)          # each prompt draws its own
+
+
+@pytest.mark.parametrize("decoding", ["sample", "constrained-sample"])
+def test_worker_processes_write_the_plans_one_process_writes(decoding):
+    rng = random.Random(4)
+    prompts = [guillotine_plan(rng, 4, c) for c in "abcde"]
+    draw = lambda **kw: [r.to_dict() for r in generate(tiny(), prompts, decoding=decoding, seed=2, batch_size=2,  # noqa: E731
+                                                        progress=False, max_len=80, **kw)]
+    assert draw(workers=2) == draw()                   # two processes (ergoshort.shards) take turns
 
 
 def test_different_seeds_give_different_plans_in_every_batch(monkeypatch):

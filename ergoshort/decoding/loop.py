@@ -8,6 +8,7 @@ empty, for its slowest plan.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Iterator
 
 import torch
 
@@ -17,7 +18,7 @@ from .cache import RowCache, left_padded, step
 from .config import DecoderConfig
 from .masks import between_rooms, step_masks
 from .rules.capacity import Memo
-from .sampling import choose
+from .sampling import choose, uniform
 from .state import DecodeState, Tables
 
 
@@ -46,20 +47,18 @@ class Rows:
 
 
 class Decoder:
-    """One constrained decoding of `prompts` (token ids ending with the door, or with kept rooms)."""
+    """One constrained decoding of `prompts` (token ids ending with the door, or with kept rooms).
+    `keys` (n,): each draw's key to its randomness (`sampling.draw_keys`)."""
 
     def __init__(self, model, prompts, boundaries, config: DecoderConfig, sampled: bool, max_len: int,
-                 seed: int, kept=None, width: int | None = None):
+                 keys: torch.Tensor, kept=None, width: int | None = None):
         self.model, self.prompts, self.boundaries, self.kept = model, prompts, boundaries, kept
         self.config, self.sampled, self.max_len = config, sampled, max_len
         self.dev = next(model.parameters()).device
         self.tables = Tables.build(config, self.dev)
-        self.gen = torch.Generator(device=self.dev).manual_seed(seed)
+        self.keys = keys.to(self.dev)
         self.cap = 3 * max_len                       # iterations a row may take, rolled-back tokens included
         self.n_all = len(prompts)
-        self.results: list = [None] * self.n_all
-        self.rolled = [0] * self.n_all
-        self.given = [0] * self.n_all
         self.first_rows = list(range(min(width or self.n_all, self.n_all)))
 
     def begin(self, idx: list[int]):
@@ -72,7 +71,9 @@ class Decoder:
         lens = torch.tensor([len(self.prompts[i]) for i in idx], device=self.dev)
         return state, out, ids.shape[1] - lens, run, lens
 
-    def run(self) -> list[list[int]]:
+    def run(self) -> Iterator[tuple[int, list[int], int, int]]:
+        """Each draw as it finishes: (its index in `prompts`, token ids, rooms rolled back,
+        rooms given back)."""
         W = len(self.first_rows)
         self.state, out, start, run, lengths = self.begin(self.first_rows)
         z = lambda: torch.zeros(W, dtype=torch.bool, device=self.dev)
@@ -85,10 +86,10 @@ class Decoder:
         logits = out.logits[:, -1].float()
         while True:
             tok = self.choose(logits)
-            self.advance(tok, logits)
+            yield from self.advance(tok, logits)
             rows = self.rows
             if bool(rows.harvested.all()) and self.nxt == self.n_all:
-                return self.results
+                return
             rows.run = torch.where(tk.is_coord(tok), rows.run + 1, 0)
             _, raw = step(self.model, tok, rows.run, self.cache.point(rows.lengths), rows.lengths - 1, self.cache)
             logits = raw.float()
@@ -105,7 +106,7 @@ class Decoder:
         if bool(self.step.stuck.any()):
             self.roll_back_stuck(logits)
         masked = logits.masked_fill(~self.step.ok, float("-inf"))
-        tok = choose(masked, self.sampled, self.config.temperature, self.config.top_p, self.gen)
+        tok = self.draw(masked, torch.arange(len(masked), device=self.dev), 0)
         tok = torch.where(self.rows.finished, torch.full_like(tok, tk.PAD), tok)
         if self.config.backtrack:
             tok = self.give_back(tok, logits)
@@ -148,12 +149,21 @@ class Decoder:
         ok = between_rooms(self.state, self.memo, back, self.left(), logits[back].argmax(-1))
         masked = logits[back].masked_fill(~ok, float("-inf"))
         tok = tok.clone()
-        tok[back] = choose(masked, self.sampled, self.config.temperature, self.config.top_p, self.gen)
+        tok[back] = self.draw(masked, back, 1)
         return tok
 
-    def advance(self, tok: torch.Tensor, logits: torch.Tensor) -> None:
-        """State, sequences and bookkeeping after the chosen tokens; finished rows' plans are
-        collected (the kept plan where it scores better than the plan as it ended)."""
+    def draw(self, masked: torch.Tensor, rows: torch.Tensor, salt: int) -> torch.Tensor:
+        """The tokens of `rows` from their masked logits; a sampled draw's number comes from
+        the row's key and iteration (`salt` 1: a second choice in the same iteration)."""
+        if not self.sampled:
+            return masked.argmax(-1)
+        slot = torch.tensor(self.rows.slot, device=self.dev)[rows]
+        u = uniform(self.keys[slot], 2 * self.rows.it[rows] + salt)
+        return choose(masked, True, self.config.temperature, self.config.top_p, u)
+
+    def advance(self, tok: torch.Tensor, logits: torch.Tensor) -> Iterator[tuple[int, list[int], int, int]]:
+        """State, sequences and bookkeeping after the chosen tokens; yields the rows that
+        finished (the kept plan where it scores better than the plan as it ended), as `run` does."""
         rows, state = self.rows, self.state
         new_room = tk.is_room_type(tok)
         backtrack.advance_rows(state, self.memo, self.step, tok)
@@ -166,12 +176,12 @@ class Decoder:
             rows.marks[r].append((int(rows.lengths[r]) - 1, logits[r].clone()))
         rows.it += 1
         rows.finished |= rows.it >= self.cap
-        for r in (rows.finished & ~rows.harvested).nonzero().squeeze(1).tolist():
-            better = rows.kept_plan[r] is not None and state.retry.best_kept[r] > backtrack.score(state, self.step, r)
-            p = rows.slot[r]
-            self.results[p] = rows.kept_plan[r] if better else rows.seqs[r]
-            self.rolled[p], self.given[p] = int(state.retry.rolled_back[r]), int(state.retry.given_back[r])
+        done = (rows.finished & ~rows.harvested).nonzero().squeeze(1).tolist()
         rows.harvested |= rows.finished
+        for r in done:
+            better = rows.kept_plan[r] is not None and state.retry.best_kept[r] > backtrack.score(state, self.step, r)
+            yield (rows.slot[r], rows.kept_plan[r] if better else rows.seqs[r], int(state.retry.rolled_back[r]),
+                   int(state.retry.given_back[r]))
 
     def refill(self, logits: torch.Tensor) -> None:
         """Finished rows take up the next prompts, a group at a time (one model call each)."""
@@ -193,11 +203,15 @@ class Decoder:
         logits[take] = out.logits[:, -1].float()
 
 
-def constrained_ids(model, prompts, boundaries, config: DecoderConfig, sampled: bool, max_len: int, seed: int,
-                    kept=None, width: int | None = None, stats: dict | None = None) -> list[list[int]]:
+def constrained_ids(model, prompts, boundaries, config: DecoderConfig, sampled: bool, max_len: int,
+                    keys: torch.Tensor, kept=None, width: int | None = None,
+                    stats: dict | None = None) -> list[list[int]]:
     """Constrained decoding of all `prompts`, at most `width` rows in flight."""
-    dec = Decoder(model, prompts, boundaries, config, sampled, max_len, seed, kept, width)
-    out = dec.run()
+    out: list = [None] * len(prompts)
+    rolled, given = [0] * len(prompts), [0] * len(prompts)
+    for i, seq, rolled[i], given[i] in Decoder(model, prompts, boundaries, config, sampled, max_len, keys, kept,
+                                               width).run():
+        out[i] = seq
     if stats is not None:
-        stats["rolled_back"], stats["given_back"] = dec.rolled, dec.given
+        stats["rolled_back"], stats["given_back"] = rolled, given
     return out
