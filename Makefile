@@ -66,6 +66,7 @@ notebooks: setup
 
 # Full settings on the prepared data: executed notebooks in build/notebooks-full, figures/ refreshed.
 figures: setup $(DATA)/manifest.json
+	$(PY) notebooks/warm_cache.py     # both models' plans decoded side by side, for notebooks 05 and 09
 	VENV=$(VENV) notebooks/run_all.sh full
 	$(PY) -m ergoshort demo --out figures/demo.png --force   # make figures owns figures/
 	$(PY) -m ergoshort.results    # the README's results block, from figures/table_results*.json

@@ -56,8 +56,8 @@ def realism_lines(r: dict) -> list[str]:
                           f"{d['distinct_sequences_pct']:.1f}% distinct room-type sequences"
                           for name, d in r["diversity"].items())
     first = next(iter(r["diversity"].values()))
-    return [f"Realism against the real plan of each prompt (notebook 09, docs/evaluation.md; best of N on its "
-            f"first prompts, as the Plans measured row says):", "",
+    return ["Realism against the real plan of each prompt (notebook 09, docs/evaluation.md; the Plans measured "
+            "row says how many plans each column scored):", "",
             format_realism(r["realism"], "markdown"), "",
             f"Diversity per boundary, {r['diversity_prompts']} prompts x {first['samples']} constrained samples at "
             f"temperature {first['temperature']:g}: {diversity}."]

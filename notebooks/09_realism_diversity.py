@@ -33,7 +33,7 @@ smoke: bool = False  # CI mode: a handful of prompts, tables to build/figures-sm
 publish: bool = False  # set by make figures: write figures/ from the prepared split
 n_prompts: int = 0  # test prompts for the realism table, 0 for the whole test split
 best_of: int = 8  # N of best of N, 0 to leave it out
-best_of_prompts: int = 1000  # prompts for the best-of-N columns, the same first prompts as notebook 05
+best_of_prompts: int = 0  # prompts for the best-of-N columns, the same first prompts as notebook 05, 0 for all
 diversity_prompts: int = 200  # the fixed subset of prompts drawn N times for diversity
 diversity_samples: int = 8  # samples per prompt
 temperature: float = 1.0  # the sampling temperature of both models' diversity samples
@@ -65,7 +65,7 @@ print(source_note)
 # ## Realism against the real plan of each prompt
 #
 # The plans are the ones notebook 05 decodes (the same cache): greedy and constrained on every
-# prompt, best of N on its first prompts. The RPLAN column scores the real plans against
+# prompt, best of N on every prompt too. The RPLAN column scores the real plans against
 # themselves, the check that every distance is zero there.
 
 # %%
