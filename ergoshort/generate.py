@@ -8,6 +8,8 @@ constrained samples per prompt and keeps one by a stated rule (`decoding.best_of
 """
 from __future__ import annotations
 
+import dataclasses
+
 from pathlib import Path
 from typing import Iterator, Sequence
 
@@ -255,8 +257,21 @@ class _Run:
             item_of = {k: self.item_of[j] for k, j in enumerate(idx) if j in self.item_of}
             _meet_programme(self.model, got, item_of, chunk, self.programme, self.draws,
                             self.select, self.seed + REDRAW_SEED, [todo[j][0] for j in idx], self.kw)
-            return [got[k] for k in range(len(chunk))]
-        return [records[j] for j in idx]
+            return flag_uncovered([got[k] for k in range(len(chunk))])
+        return flag_uncovered([records[j] for j in idx])
+
+
+def flag_uncovered(records: list[Generated]) -> list[Generated]:
+    """A constrained plan that does not tile its boundary says so: its record carries the error
+    `uncovered` (the share of the boundary in no room) beside the plan."""
+    from .metrics import plan_geometry
+    at = [k for k, r in enumerate(records) if r.plan is not None and r.error is None]
+    out = list(records)
+    for k, g in zip(at, plan_geometry([records[k].plan for k in at])):
+        if g.valid and not g.fully_covered:
+            share = max(100 * (1 - g.coverage), 0.05)
+            out[k] = dataclasses.replace(records[k], error=f"uncovered: {share:.1f}% of the boundary is in no room")
+    return out
 
 
 def _checked_decoding(prompts, decoding: str, batch_size: int, samples: int, select: str) -> str:

@@ -267,14 +267,21 @@ def _point_problems(pts, what: str, min_vertices: int) -> list[str]:
 
 # --- JSON Lines ---------------------------------------------------------------------------
 
+# errors a plan may carry (the plan is there, short of a guarantee)
+PLAN_FLAWS = ("uncovered",)
+
+
 @dataclass(frozen=True)
 class Generated:
-    """One line of a generated-plans file: the plan drawn for a prompt, or why there is none.
+    """One line of a generated-plans file: the plan drawn for a prompt, or why there is none, or
+    a plan with what it falls short of.
 
     `error` is "code: reason" (a `tokens.ParseError` code such as `missing_eos`, or a prompt
     problem such as `prompt_too_long`); `ids` keeps the token ids of a sequence that did not
-    parse, so that an evaluation protocol with other parsing rules can read it again.
-    On disk (docs/formats.md): a plan's JSON, or {"id", "error", "ids"}.
+    parse, so that an evaluation protocol with other parsing rules can read it again. A plan
+    may carry an error of `PLAN_FLAWS` (`uncovered`: the constrained decoder could not tile the
+    boundary): the plan is there, and it is not passed off as finished.
+    On disk (docs/formats.md): a plan's JSON (with "error" for a flawed one), or {"id", "error", "ids"}.
 
     >>> g = Generated.from_dict({"id": "7", "error": "missing_eos: no EOS in 320 tokens", "ids": [1, 3]})
     >>> g.code, g.plan is None, Generated.from_dict(g.to_dict()) == g
@@ -286,8 +293,10 @@ class Generated:
     ids: tuple[int, ...] = ()
 
     def __post_init__(self):
-        if (self.plan is None) == (self.error is None):
-            raise ValueError(f"generated record {self.id!r}: needs exactly one of a plan and an error")
+        if self.plan is None and self.error is None:
+            raise ValueError(f"generated record {self.id!r}: needs a plan or an error")
+        if self.plan is not None and self.error is not None and self.code not in PLAN_FLAWS:
+            raise ValueError(f"generated record {self.id!r}: a plan may carry only the errors {', '.join(PLAN_FLAWS)}")
 
     @property
     def code(self) -> str | None:
@@ -295,12 +304,15 @@ class Generated:
 
     def to_dict(self) -> dict:
         if self.plan is not None:
-            return self.plan.to_dict()
+            return {**self.plan.to_dict(), **({"error": self.error} if self.error else {})}
         return {"id": self.id, "error": self.error, **({"ids": list(self.ids)} if self.ids else {})}
 
     @classmethod
     def from_dict(cls, obj: dict, where: str = "") -> "Generated":
         """A record as `to_dict` writes it; a plan line of a plain plans file reads as a plan."""
+        if isinstance(obj, dict) and "error" in obj and "boundary" in obj:
+            plan = FloorPlan.from_dict({k: v for k, v in obj.items() if k != "error"}, where=where)
+            return cls(plan.id, plan, str(obj["error"]))
         if isinstance(obj, dict) and "error" in obj:
             ids = obj.get("ids") or ()
             if not (isinstance(ids, list | tuple) and all(isinstance(t, int) for t in ids)):

@@ -6,6 +6,8 @@ split like the room sizes are (`python -m ergoshort plausible`), not typed by ha
   per band of area): no plan of 70 m2 with three bathrooms.
 - **On the boundary**: the types whose rooms (almost) always share a wall with the outline (the
   balcony): one inside the flat is not a balcony.
+- **Usual**: the types most real plans have (a master room, a second bedroom): a plan that lacks
+  one is not implausible, but the decoder keeps such a room when it gets stuck.
 - **Rare**: the types few real plans have (storage, entrance, dining, ...): the model may write
   them, the decoder never picks them for it.
 
@@ -27,6 +29,7 @@ T = len(RoomType)
 ALWAYS_SHARE = 0.995      # a type in at least this share of real plans is always there
 OUTSIDE_SHARE = 0.999     # a type whose rooms touch the outline at least this often lies on it
 RARE_SHARE = 0.05         # a type in fewer real plans than this is rare
+USUAL_SHARE = 0.95        # a type in at least this share of real plans is usual
 SMALL_ROOM_M2 = 1.0       # a room under this is no room (a Table 1 row of its own)
 
 
@@ -45,7 +48,8 @@ def shared_wall(room, boundary) -> float:
 @dataclass(frozen=True)
 class PlausibleProgramme:
     """Learned per type: `always` (every plan has one), `maximum` per band of boundary area
-    (band k holds areas in [edges[k-1], edges[k]) m2), `outside` (lies on the outline), `rare`."""
+    (band k holds areas in [edges[k-1], edges[k]) m2), `outside` (lies on the outline), `rare`,
+    `usual` (most plans have one; the always-there types where a file does not say)."""
     band_edges_m2: tuple[float, ...]
     maximum: tuple[tuple[int, ...], ...]
     always: tuple[bool, ...]
@@ -53,6 +57,11 @@ class PlausibleProgramme:
     rare: tuple[bool, ...]
     source: str = "default"
     area_range_m2: tuple[float, ...] = ()      # 1st and 99th percentile of boundary area
+    usual: tuple[bool, ...] = ()
+
+    def __post_init__(self):
+        if not self.usual:
+            object.__setattr__(self, "usual", self.always)
 
     def band(self, area: float) -> int:
         """The band of a boundary of `area` m2.
@@ -78,7 +87,7 @@ class PlausibleProgramme:
         return {"source": self.source, "band_edges_m2": list(self.band_edges_m2),
                 "maximum": [dict(zip(names, m)) for m in self.maximum],
                 "always": pick(self.always), "outside": pick(self.outside), "rare": pick(self.rare),
-                "area_range_m2": list(self.area_range_m2)}
+                "usual": pick(self.usual), "area_range_m2": list(self.area_range_m2)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "PlausibleProgramme":
@@ -87,7 +96,8 @@ class PlausibleProgramme:
         return cls(tuple(float(e) for e in d["band_edges_m2"]),
                    tuple(tuple(int(m[n]) for n in names) for m in d["maximum"]),
                    flags("always"), flags("outside"), flags("rare"), str(d.get("source", "")),
-                   tuple(float(v) for v in d.get("area_range_m2", ())))
+                   tuple(float(v) for v in d.get("area_range_m2", ())),
+                   flags("usual") if "usual" in d else ())
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> "PlausibleProgramme":
@@ -120,7 +130,8 @@ def learn_plausible(plans, bands: int = 5, percentile: float = 99.0, progress: b
                               tuple(bool(s >= ALWAYS_SHARE) for s in share), tuple(bool(o) for o in outside),
                               tuple(bool(s < RARE_SHARE) for s in share),
                               f"{len(plans)} training plans: {bands} bands of area, percentile {percentile:g}",
-                              tuple(round(float(v), 2) for v in np.percentile(areas, [1, 99])))
+                              tuple(round(float(v), 2) for v in np.percentile(areas, [1, 99])),
+                              tuple(bool(s >= USUAL_SHARE) for s in share))
 
 
 CHECKS = ("always", "outside", "counts")

@@ -330,8 +330,9 @@ class StudioPanel:
                 self.set_prompt()
             studio.generate(ui["model"].value, ui["decoding"].value, ui["samples"].value,
                             ui["programme"].value.strip() or None, ui["seed"].value, keep)
-            self.status.value = (f"<b>unparsable</b>: {studio.error}" if studio.error is not None
-                                 else rooms_html(studio.plan, keep))
+            self.status.value = (f"<b>unparsable</b>: {studio.error}" if studio.plan is None
+                                 else rooms_html(studio.plan, keep)
+                                 + (f"<br><b>{studio.error}</b>" if studio.error else ""))
         except ValueError as e:
             self.status.value = f"<b>error</b>: {e}"
         finally:

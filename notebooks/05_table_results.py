@@ -122,3 +122,31 @@ for c, i in enumerate(changed):
 add_legend(fig, [p for i in changed for p in (before[i], after[i]) if p is not None], bottom=0.06)
 save_figure(fig, FIG / "figure_plausible_before_after.png")
 plt.show()
+
+# %% [markdown]
+# Valid is not yet tiled. The same prompts without the tiling rule (`tile=False`) and with it:
+# the plans that left part of the boundary in no room, beside the plan the decoder writes now. A
+# closing room takes the slivers and strips it would leave by the walls, which no room could
+# take; the titles give each plan's covered share.
+
+# %%
+from ergoshort.metrics import plan_geometry
+
+untiled = as_plans(generated("ce", head, "constrained", progress=not smoke, tile=False), protocol)
+share = lambda p: plan_geometry([p])[0] if p is not None else None  # noqa: E731
+gaps = [i for i, p in enumerate(untiled) if p is not None and share(p).valid and not share(p).fully_covered]
+tiled_now = sum(a is not None and share(a).fully_covered for a in after)
+print(f"without the tiling rule: {len(head) - len(gaps)} of {len(head)} plans tile the boundary; now: {tiled_now}")
+shown = gaps[:4]
+fig, axes = plt.subplots(2, max(len(shown), 1), figsize=(3.2 * max(len(shown), 1), 7.4), squeeze=False)
+for ax in axes.flat:
+    ax.axis("off")
+for c, i in enumerate(shown):
+    for r, (plans, label) in enumerate(((untiled, "tile=False"), (after, "now"))):
+        g = share(plans[i])
+        cover = f"{100 * g.coverage:.1f}% covered" if g is not None and g.valid else "no valid plan"
+        draw_plan(plans[i], axes[r, c], title=textwrap.fill(f"{head[i].id}, {label}: {cover}", 44))
+        axes[r, c].title.set_fontsize(7)
+add_legend(fig, [p for i in shown for p in (untiled[i], after[i]) if p is not None], bottom=0.06)
+save_figure(fig, FIG / "figure_tiling_before_after.png")
+plt.show()

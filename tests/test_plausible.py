@@ -130,7 +130,7 @@ def test_the_last_region_becomes_the_last_room():
     while int(tok[0]) != tk.EOS:
         s.update(tok)
         ok, stuck = s.allowed(LEFT)
-        backtrack.force_last_rooms(s.state, s.step)
+        backtrack.force_rooms(s.state, s.step)
         assert s.step.ok[0].sum() == 1 and not s.step.stuck[0]
         tok = s.step.ok[0].nonzero()[0]
     assert s.closable[0]

@@ -26,7 +26,8 @@ from .rules.capacity import Memo, fits, lacking_groups, lacking_types, types_tha
 from .rules.last_room import last_room_tokens
 from .rules.plausible import keeps_type
 from .rules.rectangle import writing_lacking
-from .state import DecodeState, advance
+from .rules.tiling import grown_room
+from .state import CLOSE, CLOSE_LAST, DecodeState, advance
 
 # a row that gives rooms back has at least this many rollbacks left for the lacking rooms
 RETRIES_ON_GIVE_BACK = 1
@@ -48,8 +49,9 @@ def rooms_closed(state: DecodeState, rows: list[int]) -> None:
 def advance_rows(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Tensor) -> None:
     """Every row takes its chosen token; a room that closes ends what the memo and the policy
     kept for the free cells and the room before it."""
+    ends = (tk.is_room_type(tok) | (tok == tk.EOS)).tolist()
     for r, forced in enumerate(state.retry.forced):
-        if forced and forced[0] == int(tok[r]):
+        if forced and (forced[0] == int(tok[r]) or (forced[0] in (CLOSE, CLOSE_LAST) and ends[r])):
             forced.pop(0)
     closed = advance(state, tok, step.close_interior)
     for r in closed:
@@ -57,31 +59,73 @@ def advance_rows(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Ten
     rooms_closed(state, closed)
 
 
-def force_last_rooms(state: DecodeState, step: StepMasks) -> None:
-    """Rows writing their last region (`last_room`): the next of its tokens is the one allowed.
-    One whose room cannot close where its outline ends is stuck, like any room."""
+def force_rooms(state: DecodeState, step: StepMasks) -> None:
+    """Rows writing a room of the tiling rules (a grown room, a last region): the next of its
+    tokens is the one allowed; where its outline ends, the room closes (a type or EOS, as the
+    masks allow). One whose room cannot close there is stuck, like any room."""
     for r, forced in enumerate(state.retry.forced):
         if not forced:
             continue
-        if forced[0] == tk.EOS and not bool(step.closable[r]):
-            forced.clear()
-            step.stuck[r] = True
+        if forced[0] in (CLOSE, CLOSE_LAST):
+            if not bool(step.closable[r]):
+                forced.clear()
+                step.stuck[r] = True
+            else:
+                step.ok[r, tk.COORD_BASE:] = False
             continue
         step.ok[r] = False
         step.ok[r, forced[0]] = True
         step.stuck[r] = False
 
 
+def forced_room(state: DecodeState, r: int) -> bool:
+    """Row r is writing a room of the tiling rules and has not reached its close."""
+    forced = state.retry.forced[r]
+    return bool(forced) and forced[0] not in (CLOSE, CLOSE_LAST)
+
+
+def grow_rooms(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Tensor,
+               remaining: torch.Tensor) -> dict[int, int]:
+    """Rows whose chosen token closes their room, or ends the plan after it, where that room
+    leaves leftovers beside it that no room can take (`tiling.grown_room`) drop the room and
+    write it again, grown: {row: its type's token}; the rest of it is forced in the steps that
+    follow. Only the room closing now or the plan's last room: no later room depends on them."""
+    if not state.tables.config.tile:
+        return {}
+    ends = (tk.is_room_type(tok) | (tok == tk.EOS)) & ~state.done
+    out = {}
+    for r in (ends & (state.path.in_room | (tok == tk.EOS))).nonzero().squeeze(1).tolist():
+        closing = bool(state.path.in_room[r])
+        if state.retry.forced[r] or (closing and r not in step.close_interior) or not (closing or state.history[r]):
+            continue
+        if closing:
+            t, interior = int(state.path.room_type[r]), step.close_interior[r]
+        else:
+            interior, t, _ = state.history[r][-1]
+        tokens = grown_room(state, r, t, interior, not closing, int(remaining[r]))
+        if not tokens:
+            continue
+        if closing:
+            leave_room(state, memo, step, torch.tensor([r], device=state.free.device))
+        else:
+            state.drop_rooms(r, 1)
+            memo.free_changed(r)
+        state.retry.forced[r] = tokens
+        state.retry.rolled_back[r] += 1             # the room is written again: a rollback of sorts
+        out[r] = tokens[0]
+    return out
+
+
 def last_rooms(state: DecodeState, step: StepMasks, tok: torch.Tensor, logits: torch.Tensor,
                remaining: torch.Tensor) -> torch.Tensor:
     """Rows about to end (EOS) whose free cells, the room they close now taken, are one region a
     plausible room takes write it as their last room: their token becomes its type, the rest is
-    forced in the steps that follow (`force_last_rooms`)."""
+    forced in the steps that follow (`force_rooms`)."""
     if not state.tables.config.last_region:
         return tok
     ending = ((tok == tk.EOS) & ~state.done).nonzero().squeeze(1).tolist()
     for r in ending:
-        if state.retry.forced[r]:
+        if forced_room(state, r):
             continue
         free, counts = state.free[r], state.counts[r].clone()
         if state.path.in_room[r]:

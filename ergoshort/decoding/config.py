@@ -25,7 +25,7 @@ from ..room_sizes import RoomSizes
 
 # The rule set's version: raised whenever a rule changes which plans a configuration writes, so
 # that cached generations (`experiment.generated`) made by other rules are not reused.
-RULESET_VERSION = 9
+RULESET_VERSION = 10
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,8 @@ class DecoderConfig:
     top_p: float = 0.9              # sampling only
     sizes: RoomSizes | None = None  # None: the shipped `room_sizes.json`
     plausible: bool = True          # the plausible programme's rules (`rules/plausible.py`)
-    last_region: bool = True        # a plan about to end writes its one free region as its last room
+    last_region: bool = True        # a plan about to end writes its free regions as its last rooms
+    tile: bool = True               # a closing room takes the leftovers beside it that no room can take
     plausible_programme: PlausibleProgramme | None = None   # None: the shipped `plausible.json`
 
     def replace(self, **changes) -> "DecoderConfig":

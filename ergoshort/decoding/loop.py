@@ -19,7 +19,7 @@ from .config import DecoderConfig
 from .masks import between_rooms, step_masks
 from .rules.capacity import Memo
 from .sampling import choose, uniform
-from .state import DecodeState, Tables
+from .state import CLOSE_LAST, DecodeState, Tables
 
 
 @dataclass
@@ -102,12 +102,13 @@ class Decoder:
         """The next token of every row: masks, the stuck rows' rollback, the sampler, and the
         give-back of plans about to end lacking a required room."""
         self.step = step_masks(self.state, self.memo, self.left(), logits.argmax(-1))
-        backtrack.force_last_rooms(self.state, self.step)
+        backtrack.force_rooms(self.state, self.step)
         if bool(self.step.stuck.any()):
             self.roll_back_stuck(logits)
         masked = logits.masked_fill(~self.step.ok, float("-inf"))
         tok = self.draw(masked, torch.arange(len(masked), device=self.dev), 0)
         tok = torch.where(self.rows.finished, torch.full_like(tok, tk.PAD), tok)
+        tok = self.grow(tok, logits)
         if self.config.backtrack:
             tok = self.give_back(tok, logits)
         return backtrack.last_rooms(self.state, self.step, tok, logits, self.left())
@@ -131,11 +132,24 @@ class Decoder:
         ok[give_up] = False
         ok[give_up, tk.EOS] = True
 
+    def grow(self, tok: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
+        """Rows whose room would close leaving leftovers no room can take write it again, grown
+        into them (`backtrack.grow_rooms`): back to the room's start, then its forced tokens."""
+        grown = backtrack.grow_rooms(self.state, self.memo, self.step, tok, self.left())
+        if not grown:
+            return tok
+        tok = tok.clone()
+        for r, first in grown.items():
+            self.rows.rewind(r, 1, logits)
+            tok[r] = first
+        return tok
+
     def give_back(self, tok: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
         """Rows whose plan would end (EOS) lacking a required room give rooms back and choose
         again; a plan as it would have ended is kept where it is the row's best so far."""
         ending = (tok == tk.EOS).nonzero().squeeze(1)
-        ending = ending[[not self.state.retry.forced[r] for r in ending.tolist()]]   # a last region ends as written
+        ending = ending[[self.state.retry.forced[r][:1] != [CLOSE_LAST]
+                         for r in ending.tolist()]]   # a last region ends as written
         if ending.numel() == 0:
             return tok
         depth, best = backtrack.give_back(self.state, self.memo, self.step, ending)

@@ -1,8 +1,9 @@
 """The decoder's rules as a transformers `LogitsProcessor`, for plain constrained greedy decoding
 or sampling through `model.generate(logits_processor=...)`.
 
-transformers' loop cannot go back, so this adapter has no rollback, no give-back and no row
-refill: a row that gets stuck ends its plan there (EOS). Where the package's own loop
+transformers' loop cannot go back, so this adapter has no rollback, no give-back, no row refill
+and none of the tiling rules' rooms (a grown room is written again; a last region is forced): a
+row that gets stuck ends its plan there (EOS). Where the package's own loop
 (`loop.py`) needs none of those, both write the same plans.
 
     proc = ConstrainedProcessor([boundary], prompt_length=len(ids))

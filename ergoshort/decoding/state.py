@@ -26,6 +26,9 @@ from .grid import N, between, boundary_cells
 T = len(RoomType)
 # 90th percentile of real rooms' vertex counts is 10: past this many, a room closes when it can
 STEER_VERTICES = 12
+# what `RetryMemory.forced` holds beside tokens: the room ends here (a type or EOS, as the masks
+# allow); after CLOSE_LAST (the last region's) the plan gives no rooms back
+CLOSE, CLOSE_LAST = -1, -2
 
 
 @dataclass
@@ -46,6 +49,7 @@ class Tables:
     band_edges_m2: torch.Tensor     # (K - 1,) the plausible programme's bands of boundary area ...
     band_max: torch.Tensor          # (K, T) ... and the most rooms of each type in each
     always: torch.Tensor            # (T,) types every plan has (the living room)
+    usual: torch.Tensor             # (T,) types most plans have (a master room): a stuck one keeps its type
     outside: torch.Tensor           # (T,) types that lie on the outline
     rare: torch.Tensor              # (T,) types that are never the decoder's fallback
 
@@ -87,12 +91,13 @@ def _plausible_tables(config: DecoderConfig, device) -> dict:
     named = [lo > 0 or hi is not None for lo, hi in zip(config.programme.minimum, config.programme.maximum)]
     if not config.plausible:
         off = torch.zeros(T, dtype=torch.bool, device=device)
-        return {"always": off, "band_edges_m2": torch.zeros(0, dtype=torch.float64, device=device),
+        return {"always": off, "usual": off, "band_edges_m2": torch.zeros(0, dtype=torch.float64, device=device),
                 "band_max": torch.full((1, T), N * N, device=device), "outside": off, "rare": off}
     p = config.plausible_limits()
     band_max = torch.tensor(p.maximum, device=device)
     band_max[:, torch.tensor(named, device=device)] = N * N
     return {"always": torch.tensor([a and not n for a, n in zip(p.always, named)], device=device),
+            "usual": torch.tensor([u and not n for u, n in zip(p.usual, named)], device=device),
             "band_edges_m2": torch.tensor(p.band_edges_m2, dtype=torch.float64, device=device),
             "band_max": band_max, "outside": torch.tensor(p.outside, device=device),
             "rare": torch.tensor(p.rare, device=device)}
@@ -164,7 +169,7 @@ class RetryMemory:
     backtrack_left: torch.Tensor    # (B,) rooms it may still give back
     given_back: torch.Tensor        # (B,) rooms given back so far
     rolled_back: torch.Tensor       # (B,) rooms rolled back so far
-    forced: list                    # per row, the tokens of its last room still to write (`rules/last_room.py`)
+    forced: list                    # per row, the tokens of a room the tiling rules write, still to come
     tried: list                     # per row, the points (room serials) gone back to before
     best_kept: list                 # per row, the score of the best plan it had before giving back
 

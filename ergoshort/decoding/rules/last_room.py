@@ -15,7 +15,7 @@ import torch
 from ... import tokens as tk
 from ...metrics import narrow_spaces
 from ..grid import largest_square
-from ..state import DecodeState
+from ..state import CLOSE_LAST, DecodeState
 from .capacity import lacking_types
 from .plausible import borders, count_limits
 
@@ -66,7 +66,8 @@ def largest_region(free: np.ndarray) -> np.ndarray:
 
 def last_room_tokens(state: DecodeState, r: int, free: torch.Tensor, logits: torch.Tensor,
                      counts: torch.Tensor, remaining: int) -> list[int] | None:
-    """Row r's last room over its `free` cells (y, x), as tokens (its type, its vertices, EOS),
+    """Row r's last room over its `free` cells (y, x), as tokens (its type, its vertices,
+    `CLOSE_LAST`: then the plan ends, or writes its next region),
     with the room counts `counts` (T,) it has and `logits` (V,) the model's scores now; None where
     no type takes the region, the context cannot hold it, or it has a narrow space and the room
     would be none the plan lacks."""
@@ -88,8 +89,8 @@ def last_room_tokens(state: DecodeState, r: int, free: torch.Tensor, logits: tor
         return None
     needed = (t.always & (counts == 0)) | lacking_types(counts[None], t)[0]
     score = logits[tk.ROOM_BASE:tk.COORD_BASE].float().clone()
-    score += 1e4 * (t.always & (counts == 0)) + 1e3 * needed
+    score += 1e4 * (t.always & (counts == 0)) + 1e3 * needed + 1e2 * (t.usual & (counts == 0))
     kind = int(score.masked_fill(~ok, float("-inf")).argmax())
     if narrow_spaces(outline) and not bool(needed[kind]):
         return None                 # a narrow space is taken only for a room the plan needs
-    return [tk.ROOM_BASE + kind] + [tk.COORD_BASE + c for v in outline for c in v] + [tk.EOS]
+    return [tk.ROOM_BASE + kind] + [tk.COORD_BASE + c for v in outline for c in v] + [CLOSE_LAST]

@@ -5,8 +5,9 @@
   shares a wall with it.
 - Not the fallback: a rare type (storage, entrance, ...) comes next only where the model chose it
   or nothing else fits.
-- A stuck room keeps its type where the plan lacks it (`backtrack.rollback` asks): a stuck living
-  room is retried as a living room, elsewhere, not turned into what fits.
+- A stuck room keeps its type where the plan lacks it and real plans (almost) always have one
+  (`backtrack.rollback` asks): a stuck living or master room is retried as one, elsewhere, not
+  turned into what fits.
 (That every plan has its always-there rooms is the capacity rules' required groups, which
 `state.Tables` extends with them.)
 A user's programme wins over all of these for the types it names.
@@ -68,10 +69,10 @@ def borders(cells: torch.Tensor, outside: torch.Tensor) -> torch.Tensor:
 
 
 def keeps_type(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
-    """(n,) the room being written in `rows` is of a type the plan lacks (an always-there or a
-    required room): a retry keeps its type. False everywhere with `plausible` off."""
+    """(n,) the room being written in `rows` is of a type the plan lacks (a required, an
+    always-there or a usual room): a retry keeps its type. False everywhere with `plausible` off."""
     if not state.tables.config.plausible:
         return torch.zeros(len(rows), dtype=torch.bool, device=state.free.device)
     t = state.tables
-    lacking = lacking_types(state.counts[rows], t) | (t.always[None] & (state.counts[rows] == 0))
+    lacking = lacking_types(state.counts[rows], t) | ((t.always | t.usual)[None] & (state.counts[rows] == 0))
     return lacking[torch.arange(len(rows), device=lacking.device), state.path.room_type[rows]]

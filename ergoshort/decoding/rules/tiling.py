@@ -1,0 +1,135 @@
+"""Tiling rules: a plan leaves nothing free that it could have covered.
+
+- A closing room takes the leftovers it makes (`grown_room`). Where a room's closing would leave
+  free cells beside it in a region that no room of a type the plan may still add can take (under
+  its type's minimum area or width: a strip by a wall, a corner), the room is written again as
+  itself and those regions, one outline, if that outline is a simple polygon the room may have
+  (no hole, at most `max_vertices`, no narrow space it did not have). The model wrote the room
+  and chose to end it; the decoder only draws its walls on to the walls that bound the leftover,
+  so nothing is left that no later room could fill.
+- The last regions become the last rooms (`rules/last_room.py`): a plan about to end writes each
+  free region a plausible room can take as one, the largest first.
+A region that neither rule can take stays free; the record then says the plan is not covered
+(`generate`'s `uncovered` error code).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from ... import tokens as tk
+from ...metrics import NARROW_PASSAGE_M, narrow_spaces
+from ...plan import METRES_PER_UNIT
+from ..grid import largest_square
+from ..state import CLOSE, DecodeState
+from .last_room import region_outline
+from .plausible import count_limits
+
+# a region narrower than a passage (`metrics.NARROW_PASSAGE_M`) is a strip, not a room
+PASSAGE = math.ceil(NARROW_PASSAGE_M / METRES_PER_UNIT)
+
+
+def beside(cells: np.ndarray) -> np.ndarray:
+    """`cells` (y, x) and their 4-neighbours.
+
+    >>> beside(np.eye(3, dtype=bool)).astype(int).tolist()
+    [[1, 1, 0], [1, 1, 1], [0, 1, 1]]
+    """
+    out = cells.copy()
+    out[1:] |= cells[:-1]
+    out[:-1] |= cells[1:]
+    out[:, 1:] |= cells[:, :-1]
+    out[:, :-1] |= cells[:, 1:]
+    return out
+
+
+def takeable(cells: np.ndarray, outside: np.ndarray, ok: torch.Tensor, tables) -> bool:
+    """Region `cells` (y, x; `outside`: the cells outside the boundary, same window, with a
+    cell's margin round the region) could be a room of one of the types `ok` (T,) may still
+    add: its minimum area and width, on the outline where it must be, and the region no strip
+    narrower than a passage (a room there would be a narrow space).
+
+    >>> from ergoshort.decoding.state import Tables
+    >>> from ergoshort.decoding.config import DecoderConfig
+    >>> t = Tables.build(DecoderConfig(), "cpu"); every = torch.ones(len(t.min_area), dtype=torch.bool)
+    >>> strip = np.zeros((30, 100), bool); strip[1:11, 1:99] = True          # 0.7 m x 6.9 m
+    >>> room = np.zeros((30, 100), bool); room[1:29, 1:40] = True            # 2 m x 2.7 m
+    >>> takeable(strip, ~strip, every, t), takeable(room, np.zeros_like(room), every, t)
+    (False, True)
+    """
+    ok = ok & (int(cells.sum()) >= tables.min_area)
+    if not bool(ok.any()):
+        return False
+    if bool((ok & tables.outside).any()) and not (beside(cells) & outside).any():
+        ok = ok & ~tables.outside
+    widths = tables.min_width.clamp_min(PASSAGE)[ok]
+    return widths.numel() > 0 and holds(cells, int(widths.min()))
+
+
+def holds(cells: np.ndarray, w: int) -> bool:
+    """`cells` (y, x) hold a free w x w square (`grid.square_corners`'s growth, on one small
+    array in numpy, where a tensor's overhead would dominate).
+
+    >>> c = np.zeros((9, 9), bool); c[1:7, 2:8] = True
+    >>> holds(c, 6), holds(c, 7)
+    (True, False)
+    """
+    e, size = cells, 1
+    while size < w:
+        t = min(size, w - size)
+        if t >= e.shape[0] or t >= e.shape[1]:
+            return False
+        pair = e[:, :-t] & e[:, t:]
+        e = pair[:-t] & pair[t:]
+        size += t
+    return bool(e.any())
+
+
+def leftovers_beside(state: DecodeState, r: int, inside: np.ndarray, left: np.ndarray,
+                     counts: torch.Tensor) -> np.ndarray | None:
+    """The cells of `left` (y, x: what row r has free with its room of `inside` in place) in
+    regions beside that room that no room can take (None: none). `counts`: the plan's rooms."""
+    from scipy import ndimage
+    if not left.any():
+        return None
+    t = state.tables
+    ok = (counts < t.prog_max) & (counts < count_limits(state, torch.tensor([r], device=counts.device))[0])
+    near = beside(inside)
+    labels, _ = ndimage.label(left)
+    touching = np.unique(labels[near & left])
+    boxes = ndimage.find_objects(labels)
+    outside = state.outside[r].cpu().numpy()
+    out = np.zeros_like(left)
+    for k in touching[touching > 0].tolist():
+        ys, xs = boxes[k - 1]
+        win = slice(max(ys.start - 1, 0), ys.stop + 1), slice(max(xs.start - 1, 0), xs.stop + 1)
+        region = labels[win] == k
+        if not takeable(region, outside[win], ok, t):
+            out[win] |= region
+    return out if out.any() else None
+
+
+def grown_room(state: DecodeState, r: int, t: int, interior: torch.Tensor, closed: bool,
+               remaining: int) -> list[int] | None:
+    """Row r's room of type t and `interior` (about to close, or its last room with `closed`)
+    written again to take the leftovers beside it: its type's token, its outline's coordinates
+    and `CLOSE`; None where it leaves none or the grown outline is not a room it may have."""
+    counts = state.counts[r].clone()
+    if not closed:
+        counts[t] += 1
+    own = interior.cpu().numpy()
+    extra = leftovers_beside(state, r, own, state.free[r].cpu().numpy() & ~own, counts)
+    if extra is None:
+        return None
+    outline = region_outline(own | extra)
+    if outline is None or len(outline) > state.tables.config.max_vertices or 2 * len(outline) + 3 > remaining:
+        return None
+    # a sliver thinner than the narrowest leftover an edge may leave (`gap`) is taken even where
+    # that makes a narrow space: left free, it would be a gap in the plan the same width
+    if narrow_spaces(outline) and largest_square(extra) >= state.tables.gap:
+        before = region_outline(own)
+        if before is None or len(narrow_spaces(outline)) > len(narrow_spaces(before)):
+            return None
+    return [tk.ROOM_BASE + t] + [tk.COORD_BASE + c for v in outline for c in v] + [CLOSE]

@@ -1,0 +1,120 @@
+"""The tiling rules on hand-built states: a closing room takes the leftovers it makes that no
+room can take, a region a room could take is left to one, and every region a room can take
+becomes one before the plan ends."""
+import numpy as np
+import torch
+
+from ergoshort import tokens as tk
+from ergoshort.decoding import backtrack
+from ergoshort.decoding.rules import tiling
+from ergoshort.decoding.state import CLOSE, CLOSE_LAST
+from ergoshort.plan import RoomType
+from test_decoding_rules import room
+from test_plausible import LEFT, written
+
+EOS = torch.tensor([tk.EOS])
+
+
+def write_forced(s, first: int, ends_with: int):
+    """Step row 0 of `s` through the room the tiling rules forced on it, `first` its type's
+    token: each step allows exactly its next token, up to the close."""
+    tok = torch.tensor([first])
+    while True:
+        s.update(tok)
+        s.allowed(LEFT)
+        backtrack.force_rooms(s.state, s.step)
+        assert not s.step.stuck[0]
+        if s.state.retry.forced[0] == [ends_with]:
+            assert s.closable[0] and not s.step.ok[0, tk.COORD_BASE:].any()   # it closes here
+            return
+        assert s.step.ok[0].sum() == 1
+        tok = s.step.ok[0].nonzero()[0]
+
+
+def test_a_closing_room_takes_the_strip_it_would_leave_beside_the_wall():
+    kitchen_on_top = room(RoomType.KITCHEN, 0, 50, 100, 50, 100, 100, 0, 100)
+    s = written(kitchen_on_top + room(RoomType.LIVING, 0, 0, 96, 0, 96, 50, 0, 50))   # 4 cells short of the wall
+    s.allowed(LEFT)
+    assert s.closable[0]
+    grown = backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT)
+    assert grown == {0: tk.room_token(RoomType.LIVING)}
+    outline = [tk.COORD_BASE + c for c in (0, 0, 100, 0, 100, 50, 0, 50)]
+    assert s.state.retry.forced[0] == [tk.room_token(RoomType.LIVING)] + outline + [CLOSE]
+    assert not s.state.path.in_room[0]                      # the room as written is dropped
+    write_forced(s, grown[0], CLOSE)
+    s.update(EOS)
+    assert not s.state.free.any() and int(s.state.counts[0, RoomType.LIVING]) == 1
+
+
+def test_a_region_a_room_could_take_is_left_for_one():
+    s = written(room(RoomType.LIVING, 0, 0, 100, 0, 100, 50, 0, 50))      # leaves a 100 x 50 region
+    s.allowed(LEFT)
+    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {}
+    assert not s.state.retry.forced[0] and s.state.path.in_room[0]
+
+
+def test_the_plans_last_room_grows_into_a_strip_left_beside_it():
+    s = written(room(RoomType.KITCHEN, 0, 50, 100, 50, 100, 70, 0, 70)      # a band, free space above it
+                + room(RoomType.LIVING, 0, 0, 96, 0, 96, 50, 0, 50) + [tk.room_token(RoomType.BATHROOM)])
+    s.state.path.leave(torch.tensor([0]))            # the bathroom, not begun, goes: the plan ends
+    s.allowed(LEFT)
+    assert int(s.state.free[0, :50].sum()) == 4 * 50     # the strip the living room left
+    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {0: tk.room_token(RoomType.LIVING)}
+    assert int(s.state.counts[0, RoomType.LIVING]) == 0            # given back, to be written grown
+    write_forced(s, tk.room_token(RoomType.LIVING), CLOSE)
+    s.update(EOS)
+    assert not s.state.free[0, :50].any() and int(s.state.counts[0, RoomType.LIVING]) == 1
+
+
+def test_every_region_a_room_can_take_becomes_one_before_the_plan_ends():
+    s = written(room(RoomType.KITCHEN, 0, 40, 100, 40, 100, 60, 0, 60))   # two regions, below and above
+    s.allowed(LEFT)
+    tok = backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    assert int(tok[0]) == tk.room_token(RoomType.LIVING)
+    write_forced(s, int(tok[0]), CLOSE_LAST)
+    tok = backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    assert tk.is_room_type(tok)[0]                           # the other region, as the next room
+    write_forced(s, int(tok[0]), CLOSE_LAST)
+    s.update(EOS)
+    assert not s.state.free.any() and int(s.state.n_rooms[0]) == 3
+
+
+def test_a_strip_is_not_a_room_however_long():
+    from ergoshort.decoding.config import DecoderConfig
+    from ergoshort.decoding.state import Tables
+    t = Tables.build(DecoderConfig(), "cpu")
+    every = torch.ones(len(t.min_area), dtype=torch.bool)
+    strip = np.zeros((20, 250), bool)
+    strip[1:1 + tiling.PASSAGE - 1, 1:249] = True           # one cell short of a passage, 17 m long
+    assert not tiling.takeable(strip, ~strip, every, t)
+    strip[1:1 + tiling.PASSAGE + 5, 1:249] = True
+    assert tiling.takeable(strip, ~strip, every, t)
+
+
+def test_a_plan_the_decoder_could_not_tile_says_so_beside_the_plan():
+    import pytest
+
+    from ergoshort.generate import flag_uncovered
+    from ergoshort.plan import Generated
+    from test_plausible import plan_of
+    from synthetic import rect
+    strip_left = plan_of((RoomType.LIVING, rect(0, 0, 96, 100))).replace(id="a")
+    tiled = plan_of((RoomType.LIVING, rect(0, 0, 100, 100))).replace(id="b")
+    flagged, fine = flag_uncovered([Generated("a", strip_left), Generated("b", tiled)])
+    assert flagged.code == "uncovered" and flagged.plan == strip_left and "4.0% of the boundary" in flagged.error
+    assert fine.error is None
+    assert Generated.from_dict(flagged.to_dict()) == flagged           # on disk: the plan's line and its error
+    with pytest.raises(ValueError, match="may carry only"):
+        Generated("c", tiled, "missing_eos: cut off")
+
+
+def test_constrained_records_say_uncovered_exactly_where_the_plan_does_not_tile():
+    from ergoshort.demo import demo_prompts
+    from ergoshort.generate import generate
+    from ergoshort.metrics import plan_geometry
+    from ergoshort.model import load_model
+    recs = generate(load_model("ce"), demo_prompts(), decoding="constrained", progress=False, tile=False,
+                    last_region=False)
+    covered = [g.fully_covered for g in plan_geometry([r.plan for r in recs])]
+    assert [r.code == "uncovered" for r in recs] == [not c for c in covered]
+    assert not all(covered)                  # without the tiling rules some demo plan leaves a gap
