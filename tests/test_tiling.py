@@ -19,7 +19,7 @@ def write_forced(s, first: int, ends_with: int):
     """Step row 0 of `s` through the room the tiling rules forced on it, `first` its type's
     token: each step allows exactly its next token, up to the close."""
     tok = torch.tensor([first])
-    while True:
+    for _ in range(2 * 40 + 2):                   # a room's tokens: at most 40 vertices
         s.update(tok)
         s.allowed(LEFT)
         backtrack.force_rooms(s.state, s.step)
@@ -29,6 +29,7 @@ def write_forced(s, first: int, ends_with: int):
             return
         assert s.step.ok[0].sum() == 1
         tok = s.step.ok[0].nonzero()[0]
+    raise AssertionError(f"the forced room never reached {ends_with}")
 
 
 def test_a_closing_room_takes_the_strip_it_would_leave_beside_the_wall():
