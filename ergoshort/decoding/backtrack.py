@@ -14,6 +14,11 @@ plan that would end lacking a required room. The only writer of `RetryMemory`.
   its last rooms, as few as make a place where every lacking group has a type that fits, never
   back to a point it went back to before; it then writes its lacking rooms first, with a retry
   for them. It never ends worse than the best plan it had (`score`): the loop keeps that one.
+- Growing (`tile`): a room about to close, or the plan's last room when it ends, that leaves
+  leftovers beside it no room can take is dropped and written again as one outline with them
+  (`rules/tiling.py`); its tokens are forced, then it closes (`force_rooms`).
+- Last regions (`last_region`): a plan about to end writes each free region a plausible room
+  takes as a room of its own (`rules/last_room.py`), forced the same way.
 """
 from __future__ import annotations
 
