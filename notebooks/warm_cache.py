@@ -40,7 +40,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--best-of", type=int, default=8, help="N of best of N as the notebooks use it, 0 for none")
     ap.add_argument("--best-of-prompts", type=int, default=1000,
-                    help="the first test prompts of best of N, 0 for all (as notebooks 05 and 09 use it)")
+                    help="the first test prompts of best of N, 0 for all (as notebook 05 uses it)")
     ap.add_argument("--processes", type=int, default=2)
     a = ap.parse_args()
     jobs = [(name, a.best_of, a.best_of_prompts) for name in MODELS]
