@@ -1,12 +1,12 @@
 """Tiling rules: a plan leaves nothing free that it could have covered.
 
-- A closing room takes the leftovers it makes (`grown_room`). Where a room's closing would leave
-  free cells beside it in a region that no room of a type the plan may still add can take (under
-  its type's minimum area or width: a strip by a wall, a corner), the room is written again as
-  itself and those regions, one outline, if that outline is a simple polygon the room may have
-  (no hole, at most `max_vertices`, no narrow space it did not have). The model wrote the room
-  and chose to end it; the decoder only draws its walls on to the walls that bound the leftover,
-  so nothing is left that no later room could fill.
+- A closing room takes the leftovers it makes (`grown_room`). Where a room's closing (or the
+  plan's end, for its last room) would leave free regions beside it that no room of a type the
+  plan may still add can take (under every such type's minimum area or width, on the outline
+  where the type must be, or a strip narrower than a passage), the room is written again as
+  itself and those regions, one outline: no hole, at most `max_vertices`, and no narrow space it
+  did not have, unless what it takes is a sliver thinner than `gap`. The model wrote the room
+  and chose to end it; the decoder only moves its walls on to the walls that bound the leftover.
 - The last regions become the last rooms (`rules/last_room.py`): a plan about to end writes each
   free region a plausible room can take as one, the largest first.
 A region that neither rule can take stays free; the record then says the plan is not covered
