@@ -46,20 +46,37 @@ class Rows:
         self.run[r] = 0
 
 
+class InOrder:
+    """The queue of a decoding that writes every item once, in order."""
+
+    def __init__(self, n: int):
+        self.n, self.nxt = n, 0
+
+    def pending(self) -> int:
+        return self.n - self.nxt
+
+    def take(self, k: int) -> list[int]:
+        idx = list(range(self.nxt, min(self.nxt + k, self.n)))
+        self.nxt += len(idx)
+        return idx
+
+
 class Decoder:
     """One constrained decoding of `prompts` (token ids ending with the door, or with kept rooms).
-    `keys` (n,): each draw's key to its randomness (`sampling.draw_keys`)."""
+    `keys` (n,): each draw's key to its randomness (`sampling.draw_keys`). `queue` says which
+    items rows start next (`take`, `pending`; default `InOrder`, each once): its owner may add
+    to it while `run` yields, as best of N does (`best_of.DrawQueue`)."""
 
     def __init__(self, model, prompts, boundaries, config: DecoderConfig, sampled: bool, max_len: int,
-                 keys: torch.Tensor, kept=None, width: int | None = None):
+                 keys: torch.Tensor, kept=None, width: int | None = None, queue=None):
         self.model, self.prompts, self.boundaries, self.kept = model, prompts, boundaries, kept
         self.config, self.sampled, self.max_len = config, sampled, max_len
         self.dev = next(model.parameters()).device
         self.tables = Tables.build(config, self.dev)
         self.keys = keys.to(self.dev)
         self.cap = 3 * max_len                       # iterations a row may take, rolled-back tokens included
-        self.n_all = len(prompts)
-        self.first_rows = list(range(min(width or self.n_all, self.n_all)))
+        self.queue = queue or InOrder(len(prompts))
+        self.width = width or len(prompts)
 
     def begin(self, idx: list[int]):
         """The prompts `idx` through the model, and their fresh decoding state."""
@@ -74,13 +91,16 @@ class Decoder:
     def run(self) -> Iterator[tuple[int, list[int], int, int]]:
         """Each draw as it finishes: (its index in `prompts`, token ids, rooms rolled back,
         rooms given back)."""
-        W = len(self.first_rows)
-        self.state, out, start, run, lengths = self.begin(self.first_rows)
+        first = self.queue.take(self.width)
+        if not first:
+            return
+        W = len(first)
+        self.state, out, start, run, lengths = self.begin(first)
         z = lambda: torch.zeros(W, dtype=torch.bool, device=self.dev)
-        self.rows = Rows(list(self.first_rows), [list(self.prompts[i]) for i in self.first_rows], lengths, run,
+        self.rows = Rows(first, [list(self.prompts[i]) for i in first], lengths, run,
                          [[] for _ in range(W)], [None] * W, torch.zeros(W, dtype=torch.long, device=self.dev),
                          z(), z())
-        self.memo, self.nxt = Memo(), W
+        self.memo = Memo()
         widest = max(map(len, self.prompts)) - min(map(len, self.prompts))
         self.cache = RowCache(out.cache, start, widest + self.max_len)
         logits = out.logits[:, -1].float()
@@ -88,7 +108,7 @@ class Decoder:
             tok = self.choose(logits)
             yield from self.advance(tok, logits)
             rows = self.rows
-            if bool(rows.harvested.all()) and self.nxt == self.n_all:
+            if bool(rows.harvested.all()) and self.queue.pending() == 0:
                 return
             rows.run = torch.where(tk.is_coord(tok), rows.run + 1, 0)
             _, raw = step(self.model, tok, rows.run, self.cache.point(rows.lengths), rows.lengths - 1, self.cache)
@@ -198,14 +218,15 @@ class Decoder:
                    int(state.retry.given_back[r]))
 
     def refill(self, logits: torch.Tensor) -> None:
-        """Finished rows take up the next prompts, a group at a time (one model call each)."""
+        """Finished rows take up the next items of the queue, a group at a time (one model call
+        each)."""
         rows = self.rows
         free_rows = rows.harvested.nonzero().squeeze(1)
-        if self.nxt >= self.n_all or len(free_rows) < min(max(1, len(rows.slot) // 8), self.n_all - self.nxt):
+        pending = self.queue.pending()
+        if pending == 0 or len(free_rows) < min(max(1, len(rows.slot) // 8), pending):
             return
-        take = free_rows[:self.n_all - self.nxt]
-        idx = list(range(self.nxt, self.nxt + len(take)))
-        self.nxt += len(take)
+        idx = self.queue.take(len(free_rows))
+        take = free_rows[:len(idx)]
         fresh, out, start, run_new, lens = self.begin(idx)
         self.state.replace_rows(take, fresh)
         self.cache.refill(take, out.cache, start)

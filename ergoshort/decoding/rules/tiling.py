@@ -91,24 +91,33 @@ def leftovers_beside(state: DecodeState, r: int, inside: np.ndarray, left: np.nd
                      counts: torch.Tensor) -> np.ndarray | None:
     """The cells of `left` (y, x: what row r has free with its room of `inside` in place) in
     regions beside that room that no room can take (None: none). `counts`: the plan's rooms."""
-    from scipy import ndimage
     if not left.any():
         return None
+    # the free cells' window with a cell's margin: the regions, what borders them and the
+    # outside cells beside them are all in it
+    ys, xs = (np.flatnonzero(left.any(a)) for a in (1, 0))
+    win = slice(max(ys[0] - 1, 0), ys[-1] + 2), slice(max(xs[0] - 1, 0), xs[-1] + 2)
     t = state.tables
     ok = (counts < t.prog_max) & (counts < count_limits(state, torch.tensor([r], device=counts.device))[0])
-    near = beside(inside)
+    out = np.zeros_like(left)
+    out[win] = _untakeable(inside[win], left[win], state.outside[r][win].cpu().numpy(), ok, t)
+    return out if out.any() else None
+
+
+def _untakeable(inside: np.ndarray, left: np.ndarray, outside: np.ndarray, ok: torch.Tensor, tables) -> np.ndarray:
+    """The regions of `left` beside `inside` that `takeable` refuses, on one window."""
+    from scipy import ndimage
     labels, _ = ndimage.label(left)
-    touching = np.unique(labels[near & left])
+    touching = np.unique(labels[beside(inside) & left])
     boxes = ndimage.find_objects(labels)
-    outside = state.outside[r].cpu().numpy()
     out = np.zeros_like(left)
     for k in touching[touching > 0].tolist():
         ys, xs = boxes[k - 1]
         win = slice(max(ys.start - 1, 0), ys.stop + 1), slice(max(xs.start - 1, 0), xs.stop + 1)
         region = labels[win] == k
-        if not takeable(region, outside[win], ok, t):
+        if not takeable(region, outside[win], ok, tables):
             out[win] |= region
-    return out if out.any() else None
+    return out
 
 
 def grown_room(state: DecodeState, r: int, t: int, interior: torch.Tensor, closed: bool,

@@ -1,0 +1,65 @@
+"""Best of N stops drawing for a prompt at a draw no later draw can beat, and keeps the plan
+that all N draws would have given."""
+import pytest
+import torch
+
+from ergoshort import tokens as tk
+from ergoshort.decoding import BEST_OF
+from ergoshort.decoding.best_of import DrawQueue, select_best, unbeatable
+from ergoshort.decoding.loop import constrained_ids
+from ergoshort.decoding.sampling import draw_keys
+from ergoshort.plan import FloorPlan, FrontDoor, Generated, Room, RoomType
+from ergoshort.programme import Programme
+from synthetic import rect
+
+B, DOOR = rect(0, 0, 100, 100), FrontDoor((0, 10), (0, 20))
+
+
+def plan(*rooms):
+    return Generated("p", FloorPlan(B, DOOR, rooms, "p"))
+
+
+def test_only_a_plan_that_covers_all_costs_nothing_and_is_plausible_is_unbeatable():
+    near = plan(Room(RoomType.LIVING, rect(0, 0, 100, 50)), Room(RoomType.BATHROOM, rect(0, 50, 100, 100)))
+    half = plan(Room(RoomType.LIVING, rect(0, 0, 100, 50)))
+    far = plan(Room(RoomType.LIVING, rect(0, 0, 100, 40)), Room(RoomType.BALCONY, rect(0, 40, 100, 60)),
+               Room(RoomType.BATHROOM, rect(0, 60, 100, 100)))
+    no_living = plan(Room(RoomType.SECOND, rect(0, 0, 100, 50)), Room(RoomType.BATHROOM, rect(0, 50, 100, 100)))
+    assert unbeatable(near)
+    assert not unbeatable(half) and not unbeatable(far) and not unbeatable(no_living)
+    assert not unbeatable(near, programme=Programme.parse("kitchen>=1"))
+    # and it is what the selection keeps, whatever comes after it
+    assert select_best([half, near, far, near]) is not None and select_best([near, near]) is near
+
+
+def test_a_prompts_next_draw_waits_for_its_last():
+    q = DrawQueue([[0, 1, 2], [3, 4, 5]])
+    assert q.take(1) == [0] and q.pending() == 1
+    assert q.take(4) == [3] and q.pending() == 0
+    assert q.again(1) and q.take(4) == [4]
+    assert q.again(0) and q.again(0) and q.take(1) == [1] and not q.again(0)
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    from ergoshort.model import load_model
+    return load_model("ce")
+
+
+def test_best_of_keeps_what_all_draws_would_give_with_fewer_draws(shipped):
+    from ergoshort.demo import demo_prompts
+    from ergoshort.generate import generate
+    prompts, S = demo_prompts()[:6], 4
+    stats: dict = {}
+    got = generate(shipped, prompts, samples=S, seed=2, batch_size=8, progress=False, stats=stats)
+    # every draw of every prompt, as best of N made them before it stopped early
+    ids = [tk.encode_ids(p, rooms=False, eos=False) for p in prompts for _ in range(S)]
+    keys = draw_keys(2, torch.arange(len(ids)))
+    with torch.no_grad():
+        seqs = constrained_ids(shipped, ids, [list(p.boundary) for p in prompts for _ in range(S)], BEST_OF,
+                               True, tk.CONTEXT_LENGTH, keys, width=8)
+    drawn = [[tk.try_decode(s, p.id) for s in seqs[j * S:(j + 1) * S]] for j, p in enumerate(prompts)]
+    want = [select_best(d) for d in drawn]
+    assert [g.plan for g in got] == [w.plan for w in want]
+    stopped = [next((k + 1 for k, d in enumerate(ds) if unbeatable(d)), S) for ds in drawn]
+    assert len(stats["rolled_back"]) == sum(stopped) < len(ids)
