@@ -18,7 +18,7 @@ from tqdm.auto import tqdm
 
 from . import tokens as tk
 from .decoding import BEST_OF, CONSTRAINED, DecoderConfig
-from .decoding.best_of import SELECTIONS, DrawQueue, meets, select_best, unbeatable  # noqa: F401  (select_best: public here too)
+from .decoding.best_of import SELECTIONS, Draws, meets, select_best  # noqa: F401  (select_best: public here too)
 from .decoding.cache import RowCache, left_padded, step
 from .decoding.loop import Decoder, constrained_ids
 from .decoding.sampling import draw_keys, sample, uniform
@@ -215,32 +215,28 @@ class _Run:
 
     def constrained(self, todo) -> Iterator[list[Generated]]:
         """Every draw of every prompt through one decoder; the records of the first prompts not
-        yet yielded, a batch's worth at a time, as soon as they are settled. Best of N draws a
+        yet yielded, a batch's worth at a time, as soon as they are settled. Best of N makes a
         prompt's draws one after another and stops at one no later draw could beat
-        (`best_of.unbeatable`): the plan kept is the one all N draws would give."""
+        (`best_of.Draws`): the plan kept is the one all N draws would give."""
         S = self.samples
         records, items = _chunk_items([(pid, p) for _, pid, p in todo], self.keep_rooms, S)
         keys = draw_keys(self.seed, torch.tensor([todo[it[0]][0] * S + k % S for k, it in enumerate(items)],
                                                  dtype=torch.long))
         max_len, cfg = self.kw.get("max_len", tk.CONTEXT_LENGTH), self.decoder_config()
-        groups = [list(range(k, k + S)) for k in range(0, len(items), S)]
-        queue = DrawQueue(groups) if S > 1 else None
+        best_of = Draws(len(items) // S, S, self.select, self.programme) if S > 1 else None
         dec = Decoder(self.model, [it[1] for it in items], [it[2] for it in items], cfg,
                       self.decoding == "constrained-sample", max_len, keys,
-                      [it[3] for it in items] if self.keep_rooms else None, self.per_batch * S, queue)
+                      [it[3] for it in items] if self.keep_rooms else None, self.per_batch * S, best_of)
         self.item_of = {it[0]: it for it in items}      # a prompt's first draw, for the programme's redraws
-        drawn: dict = {}
         emitted = 0
         for i, seq, rolled, given in _without_grad(dec.run() if items else iter(())):
             self.counts["rolled_back"].append(rolled)
             self.counts["given_back"].append(given)
             j = items[i][0]
-            got = drawn.setdefault(j, [])
-            got.append(tk.try_decode(seq, todo[j][1]))       # in draw order: one draw at a time
-            if S == 1:
-                records[j] = drawn.pop(j)[0]
-            elif unbeatable(got[-1], self.select, self.programme) or not queue.again(i // S):
-                records[j] = select_best(drawn.pop(j), self.select, self.programme)
+            got = tk.try_decode(seq, todo[j][1])
+            kept = best_of.add(i, got) if best_of else got
+            if kept is not None:
+                records[j] = kept
             while emitted < len(todo) and self._ready(records, emitted, len(todo)):
                 yield self._batch(records, todo, emitted)
                 emitted = min(emitted + self.per_batch, len(todo))

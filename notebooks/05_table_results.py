@@ -33,7 +33,7 @@ n_prompts: int = 0  # test prompts to use, 0 for the whole test split
 constrained: bool = True  # add the constrained and best-of-N columns
 constrained_prompts: int = 0  # prompts for the constrained columns, 0 for the same as greedy
 best_of: int = 8  # N of best of N, 0 to leave it out
-best_of_prompts: int = 1000  # prompts for the best-of-N columns, 0 for the same as constrained; N draws each
+best_of_prompts: int = 0  # prompts for the best-of-N columns, 0 for the same as constrained; up to N draws each
 protocol: str = "paper"  # paper: computed as the paper's evaluation code does; strict: as its text states
 before_after_prompts: int = 300  # prompts of the figure of plans before and after the plausible programme
 

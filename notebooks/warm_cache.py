@@ -4,7 +4,7 @@ Much of a decoding step is Python on one core, so the two models decoded side by
 thread each, finish sooner on a 2-core machine than one after the other with two threads. The
 notebooks then find every file in `build/generated` (`experiment.generated`).
 
-    python notebooks/warm_cache.py [--best-of 8] [--best-of-prompts 1000] [--processes 2]
+    python notebooks/warm_cache.py [--best-of 8] [--best-of-prompts 0] [--processes 2]
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def decode_all(job: tuple[str, int, int]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--best-of", type=int, default=8, help="N of best of N as the notebooks use it, 0 for none")
-    ap.add_argument("--best-of-prompts", type=int, default=1000,
+    ap.add_argument("--best-of-prompts", type=int, default=0,
                     help="the first test prompts of best of N, 0 for all (as notebook 05 uses it)")
     ap.add_argument("--processes", type=int, default=2)
     a = ap.parse_args()

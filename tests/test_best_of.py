@@ -5,7 +5,7 @@ import torch
 
 from ergoshort import tokens as tk
 from ergoshort.decoding import BEST_OF
-from ergoshort.decoding.best_of import DrawQueue, select_best, unbeatable
+from ergoshort.decoding.best_of import Draws, select_best, unbeatable
 from ergoshort.decoding.loop import constrained_ids
 from ergoshort.decoding.sampling import draw_keys
 from ergoshort.plan import FloorPlan, FrontDoor, Generated, Room, RoomType
@@ -28,16 +28,30 @@ def test_only_a_plan_that_covers_all_costs_nothing_and_is_plausible_is_unbeatabl
     assert unbeatable(near)
     assert not unbeatable(half) and not unbeatable(far) and not unbeatable(no_living)
     assert not unbeatable(near, programme=Programme.parse("kitchen>=1"))
-    # and it is what the selection keeps, whatever comes after it
-    assert select_best([half, near, far, near]) is not None and select_best([near, near]) is near
+    # and it is what the selection keeps, whatever comes after it: a tie goes to the earlier draw
+    again = plan(*near.plan.rooms)
+    assert select_best([half, near, far, again]) is near and select_best([again, near]) is again
 
 
-def test_a_prompts_next_draw_waits_for_its_last():
-    q = DrawQueue([[0, 1, 2], [3, 4, 5]])
-    assert q.take(1) == [0] and q.pending() == 1
-    assert q.take(4) == [3] and q.pending() == 0
-    assert q.again(1) and q.take(4) == [4]
-    assert q.again(0) and q.again(0) and q.take(1) == [1] and not q.again(0)
+def test_a_prompts_next_draw_waits_for_its_last_and_spare_rows_draw_ahead():
+    d = Draws(2, 3)
+    assert d.take(1) == [0] and d.take(1) == [3] and d.pending() == 2
+    assert d.add(3, plan()) is None                # an empty plan does not settle prompt 1
+    assert d.take(1) == [4]                        # its next draw, before drawing ahead for prompt 0
+    assert d.take(3) == [1, 5, 2] and d.pending() == 0      # rows with nothing else draw ahead, in turn
+
+
+def test_the_first_unbeatable_draw_settles_its_prompt_and_later_ones_are_dropped():
+    near = plan(Room(RoomType.LIVING, rect(0, 0, 100, 50)), Room(RoomType.BATHROOM, rect(0, 50, 100, 100)))
+    half = plan(Room(RoomType.LIVING, rect(0, 0, 100, 50)))
+    d = Draws(1, 4)
+    d.take(4)
+    assert d.add(1, near) is None                # draw 0 is not in yet
+    assert d.add(0, half) is near                # draws 0 and 1 in: 1 is unbeatable
+    assert d.add(2, half) is None and d.pending() == 0
+    d = Draws(1, 2)
+    d.take(2)
+    assert d.add(1, half) is None and d.add(0, half) is half  # all in, none unbeatable: the best
 
 
 @pytest.fixture(scope="module")
@@ -62,4 +76,4 @@ def test_best_of_keeps_what_all_draws_would_give_with_fewer_draws(shipped):
     want = [select_best(d) for d in drawn]
     assert [g.plan for g in got] == [w.plan for w in want]
     stopped = [next((k + 1 for k, d in enumerate(ds) if unbeatable(d)), S) for ds in drawn]
-    assert len(stats["rolled_back"]) == sum(stopped) < len(ids)
+    assert sum(stopped) <= len(stats["rolled_back"]) < len(ids)

@@ -3,7 +3,6 @@ needs no more draws: a draw that no later draw can be ranked before (`unbeatable
 so the draws after it are never made and the plan kept is the one all N would have given."""
 from __future__ import annotations
 
-import heapq
 import math
 from typing import Sequence
 
@@ -72,40 +71,69 @@ def _keys(records: Sequence[Generated], rule: str, programme: Programme | None) 
     return out
 
 
-class DrawQueue:
-    """Which draws a decoder starts next, best of N's way: a prompt's draws one at a time, its
-    next draw only once the last is in and did not settle it (`again`); draws of prompts already
-    begun before new prompts. `groups`: each prompt's draw indices, in draw order.
+class Draws:
+    """Best of N over a run of `n` prompts with `samples` draws each (draw k of prompt g is item
+    g * samples + k): which draws a decoder starts next (its queue: `take`, `pending`) and, as
+    draws come in (`add`), the record kept for each prompt once it is settled.
 
-    >>> q = DrawQueue([[0, 1], [2, 3], [4, 5]])
-    >>> q.take(2), q.pending()
-    ([0, 2], 1)
-    >>> q.again(0), q.take(5), q.pending()
-    (True, [1, 4], 0)
+    A prompt's next draw starts once its last is in and did not settle it; new prompts come
+    after the prompts already begun; rows with nothing else to do start the next draws of
+    prompts not yet settled (a few prompts still get all their rows). A prompt is settled by the
+    first draw, in draw order, that is `unbeatable`, or by all its draws: the record kept is the
+    one `select_best` gives over all of them.
+
+    >>> d = Draws(3, 2)
+    >>> d.take(2), d.pending()
+    ([0, 2], 3)
+    >>> d.add(0, Generated("a", None, "parse")), d.take(1)
+    (None, [1])
+    >>> d.take(9), d.pending()
+    ([4, 3, 5], 0)
     """
 
-    def __init__(self, groups: list[list[int]]):
-        self.groups, self.drawn = groups, [0] * len(groups)
-        self.new, self.ready = 0, []        # the next prompt not begun; heap of (prompt, draw) to start
+    def __init__(self, n: int, samples: int, rule: str = "coverage-then-ergonomic",
+                 programme: Programme | None = None):
+        self.n, self.S, self.rule, self.programme = n, samples, rule, programme
+        self.started, self.running, self.checked = [0] * n, [0] * n, [0] * n
+        self.got: dict[int, dict[int, Generated]] = {}
+        self.open: set[int] = set()             # begun, not settled, with draws left to start
+        self.settled: set[int] = set()
+        self.new = 0                            # the next prompt not begun
 
     def pending(self) -> int:
-        return len(self.ready) + len(self.groups) - self.new
+        return len(self.open) + self.n - self.new
 
     def take(self, k: int) -> list[int]:
-        out = []
-        while len(out) < k and self.ready:
-            out.append(heapq.heappop(self.ready)[1])
-        while len(out) < k and self.new < len(self.groups):
-            out.append(self.groups[self.new][0])
-            self.drawn[self.new] = 1
+        waiting = [g for g in sorted(self.open) if not self.running[g]][:k]
+        out = [self._start(g) for g in waiting]
+        while len(out) < k and self.new < self.n:
+            self.open.add(self.new)
             self.new += 1
+            out.append(self._start(self.new - 1))
+        while len(out) < k and self.open:
+            out += [self._start(g) for g in sorted(self.open)[:k - len(out)]]
         return out
 
-    def again(self, g: int) -> bool:
-        """Prompt g's next draw is to be made; False where it has none left."""
-        if self.drawn[g] >= len(self.groups[g]):
-            return False
-        heapq.heappush(self.ready, (g, self.groups[g][self.drawn[g]]))
-        self.drawn[g] += 1
-        return True
+    def _start(self, g: int) -> int:
+        self.started[g] += 1
+        self.running[g] += 1
+        if self.started[g] == self.S:
+            self.open.discard(g)
+        return g * self.S + self.started[g] - 1
 
+    def add(self, item: int, record: Generated) -> Generated | None:
+        """Draw `item` is in: its prompt's kept record, where this settles it; else None."""
+        g, k = divmod(item, self.S)
+        self.running[g] -= 1
+        if g in self.settled:
+            return None
+        got = self.got.setdefault(g, {})
+        got[k] = record
+        while self.checked[g] in got:
+            self.checked[g] += 1
+            if unbeatable(got[self.checked[g] - 1], self.rule, self.programme) or self.checked[g] == self.S:
+                self.settled.add(g)
+                self.open.discard(g)
+                drawn = self.got.pop(g)
+                return select_best([drawn[d] for d in range(self.checked[g])], self.rule, self.programme)
+        return None

@@ -65,7 +65,7 @@ class Decoder:
     """One constrained decoding of `prompts` (token ids ending with the door, or with kept rooms).
     `keys` (n,): each draw's key to its randomness (`sampling.draw_keys`). `queue` says which
     items rows start next (`take`, `pending`; default `InOrder`, each once): its owner may add
-    to it while `run` yields, as best of N does (`best_of.DrawQueue`)."""
+    to it while `run` yields, as best of N does (`best_of.Draws`)."""
 
     def __init__(self, model, prompts, boundaries, config: DecoderConfig, sampled: bool, max_len: int,
                  keys: torch.Tensor, kept=None, width: int | None = None, queue=None):
