@@ -1,7 +1,8 @@
 """Generated plans per second on real test prompts: greedy, constrained and best of N, for this
 code and, with --before, for another checkout of the project (a git worktree), alternating
 the two in one run so that both see the same machine. Prints JSON: per model and decoding the
-seconds, plans per second, speed ratio (now / before) and whether both wrote the same plans.
+seconds, plans per second, speed ratio (now / before), whether both wrote the same plans and the
+draws made per plan (best of N stops early).
 
 python benchmarks/generate_speed.py [--before ../before] [--models ce,ergo] [--n 256] [--batch 64]
     [--samples 8] [--only greedy,constrained,best_of_8] [--rounds 1] [--threads 2] [--workers 1]
@@ -43,7 +44,8 @@ def worker(a) -> None:
         h.update(json.dumps(tk.encode_ids(r.plan) if r.plan is not None else r.error).encode())
     rolled = stats.get("rolled_back", [])
     print(json.dumps({"seconds": round(dt, 2), "plans_per_s": round(len(prompts) / dt, 2), "plans": h.hexdigest()[:16],
-                      "rolled_back_per_drawn_plan": round(sum(rolled) / len(rolled), 3) if rolled else 0.0}))
+                      "rolled_back_per_drawn_plan": round(sum(rolled) / len(rolled), 3) if rolled else 0.0,
+                      "draws_per_plan": round(len(rolled) / len(prompts), 2)}))
 
 
 def timed(tree: Path, a, model: str, decoding: str) -> dict:
@@ -88,7 +90,8 @@ def main() -> None:
                 for t in (list(trees) if k % 2 == 0 else list(trees)[::-1]):     # alternate who goes first
                     got[t].append(timed(trees[t], a, model, decoding))
             row = {t: {"seconds": min(g["seconds"] for g in v), "plans_per_s": max(g["plans_per_s"] for g in v),
-                       "rolled_back_per_drawn_plan": v[0]["rolled_back_per_drawn_plan"]} for t, v in got.items()}
+                       "rolled_back_per_drawn_plan": v[0]["rolled_back_per_drawn_plan"],
+                       "draws_per_plan": v[0].get("draws_per_plan")} for t, v in got.items()}
             if "before" in got:
                 row["speed_ratio"] = round(row["now"]["plans_per_s"] / row["before"]["plans_per_s"], 3)
                 row["same_plans"] = all(g["plans"] == got["before"][0]["plans"] for v in got.values() for g in v)
