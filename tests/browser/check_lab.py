@@ -244,10 +244,19 @@ def main() -> int:
 
         wait_for(lambda: len(lock_list().options) == len(first), 30, "the lock list to list the rooms", driver)
         chosen = [1, 2]
-        for k in chosen:
-            settled(lambda: lock_list().select_by_index(k))
-        wait_for(lambda: [o.text for o in lock_list().all_selected_options] == [lock_list().options[k].text for k in chosen],
-                 30, "the two rooms to be selected", driver)
+
+        def selected() -> bool:
+            return [o.text for o in lock_list().all_selected_options] == [lock_list().options[k].text for k in chosen]
+
+        # the widget re-renders from the kernel's copy of its value, which may still hold the first
+        # selection alone: select again until both stay selected for a moment
+        for _ in range(4):
+            for k in chosen:
+                settled(lambda: lock_list().select_by_index(k))
+            time.sleep(1.5)
+            if settled(selected):
+                break
+        wait_for(lambda: settled(selected), 30, "the two rooms to be selected", driver)
         locked = [first[k].split(": ", 1)[1] for k in chosen]
         click(lambda: button("Regenerate the rest"), driver, "Regenerate the rest")
         second = wait_for(lambda: rooms() != first and "(locked, was" in "\n".join(rooms()) and rooms(), 180,
