@@ -29,7 +29,11 @@ def ranked(records: Sequence[Generated], rule: str = "coverage-then-ergonomic",
     within that, the largest covered share of the boundary, ties (within 1e-9) broken by the
     lower ergonomic cost (a plan with no cost counts as costlier than any with one), then by
     draw order. Then the invalid parsed plans, then the unparsed records, each in draw order."""
-    keys = _keys(records, rule, programme)
+    return _in_order(records, _keys(records, rule, programme))
+
+
+def _in_order(records: Sequence[Generated], keys: dict[int, tuple]) -> list[Generated]:
+    """`records` in `ranked`'s order, given the ranking keys of the valid ones (`_keys`)."""
     valid = sorted(keys, key=lambda i: keys[i] + (i,))
     parsed = [i for i, r in enumerate(records) if r.plan is not None]
     rest = [i for i in parsed if i not in keys] + [i for i, r in enumerate(records) if r.plan is None]
@@ -48,11 +52,13 @@ def unbeatable(record: Generated, rule: str = "coverage-then-ergonomic", program
     >>> unbeatable(Generated("a", None, "missing_eos: cut off"))
     False
     """
-    return _keys([record], rule, programme).get(0, ()) == BEST_KEY
+    return _keys([record], rule, programme).get(0) == BEST_KEY
 
 
-def _keys(records: Sequence[Generated], rule: str, programme: Programme | None) -> dict[int, tuple]:
-    """{index: ranking key} of the valid plans among `records` (`ranked`'s order, draw order aside)."""
+def _keys(records: Sequence[Generated], rule: str, programme: Programme | None,
+          learned=None) -> dict[int, tuple]:
+    """{index: ranking key} of the valid plans among `records` (`ranked`'s order, draw order
+    aside); `learned`: the plausible programme (default: the shipped one, read here)."""
     if rule not in SELECTIONS:
         raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {rule!r}")
     from ..ergonomics import ergonomic_costs
@@ -62,7 +68,7 @@ def _keys(records: Sequence[Generated], rule: str, programme: Programme | None) 
     geo = dict(zip(parsed, plan_geometry([records[i].plan for i in parsed])))
     valid = [i for i in parsed if geo[i].valid]
     costs = dict(zip(valid, ergonomic_costs([records[i].plan for i in valid])))
-    learned = PlausibleProgramme.load()
+    learned = learned or PlausibleProgramme.load()
     out = {}
     for i in valid:
         plan, cost = records[i].plan, costs[i].total
@@ -93,9 +99,12 @@ class Draws:
 
     def __init__(self, n: int, samples: int, rule: str = "coverage-then-ergonomic",
                  programme: Programme | None = None):
+        from ..plausible import PlausibleProgramme
         self.n, self.S, self.rule, self.programme = n, samples, rule, programme
+        self.learned = PlausibleProgramme.load()     # read once, not at every draw
         self.started, self.running, self.checked = [0] * n, [0] * n, [0] * n
         self.got: dict[int, dict[int, Generated]] = {}
+        self.keys: dict[int, dict[int, tuple]] = {}  # per prompt, the ranking keys of its valid draws checked
         self.open: set[int] = set()             # begun, not settled, with draws left to start
         self.settled: set[int] = set()
         self.new = 0                            # the next prompt not begun
@@ -129,11 +138,16 @@ class Draws:
             return None
         got = self.got.setdefault(g, {})
         got[k] = record
+        keys = self.keys.setdefault(g, {})
         while self.checked[g] in got:
+            d = self.checked[g]
             self.checked[g] += 1
-            if unbeatable(got[self.checked[g] - 1], self.rule, self.programme) or self.checked[g] == self.S:
+            key = _keys([got[d]], self.rule, self.programme, self.learned).get(0)   # each draw's once
+            if key is not None:
+                keys[d] = key
+            if key == BEST_KEY or self.checked[g] == self.S:   # `unbeatable`, from the key it has
                 self.settled.add(g)
                 self.open.discard(g)
                 drawn = self.got.pop(g)
-                return select_best([drawn[d] for d in range(self.checked[g])], self.rule, self.programme)
+                return _in_order([drawn[i] for i in range(self.checked[g])], self.keys.pop(g))[0]
         return None
