@@ -15,6 +15,23 @@ KEYS = ("plans", "validity", "fully_covered", "no_overlap", "ergonomic_cost_m", 
         "three_bathrooms_pct", "master_per_plan", "small_rooms_pct")
 
 
+COMMON = ("living", "master", "kitchen", "bathroom", "second", "balcony")
+
+
+def median_areas(plans) -> dict:
+    """Median area (m2) of each common room type's rooms in `plans` (None where there is none)."""
+    import numpy as np
+
+    from ergoshort.plan import RoomType
+    from ergoshort.plausible import area_m2
+    out = {}
+    for name in COMMON:
+        t = RoomType[name.upper()]
+        a = [area_m2(r.polygon) for p in plans if p is not None for r in p.rooms if r.type == t]
+        out[name] = round(float(np.median(a)), 2) if a else None
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", default="data/rplan")
@@ -37,12 +54,14 @@ def main() -> None:
     prompts = read_jsonl(f"{a.data}/{a.split}.jsonl", limit=a.n)
     pick = lambda t: {k: round(v, 3) if isinstance(v, float) else v for k, v in t.as_dict().items() if k in KEYS}
     out = {"split": a.split, "n": len(prompts), "settings": a.set, "ground_truth": pick(evaluate(prompts))}
+    out["ground_truth"]["median_area_m2"] = median_areas(prompts)
     for m in a.models.split(","):
         model = load_model(m)
         for d in a.decodings.split(","):
             t = time.perf_counter()
             recs = generate(model, prompts, decoding=d, batch_size=a.batch, progress=False, **settings)
             col = pick(evaluate(as_plans(recs)))
+            col["median_area_m2"] = median_areas(as_plans(recs))
             col["seconds"] = round(time.perf_counter() - t, 1)
             out[f"{m}/{d}"] = col
     print(json.dumps(out, indent=1))

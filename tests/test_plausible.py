@@ -166,3 +166,32 @@ def test_best_of_n_keeps_a_plausible_draw_over_an_implausible_one_that_covers_mo
     draws = [Generated("p", covers_all), Generated("p", with_living)]
     assert select_best(draws).plan == with_living           # the shipped programme: a living room always
     assert select_best(draws[:1]).plan == covers_all
+
+
+def _types_allowed(s) -> set[int]:
+    ok, _ = s.allowed(LEFT)
+    return set(ok[0, tk.ROOM_BASE:tk.COORD_BASE].nonzero().flatten().tolist())
+
+
+def test_a_plan_about_to_end_without_a_living_room_gives_rooms_back_and_writes_one():
+    full = room(RoomType.KITCHEN, 0, 0, 100, 0, 100, 40, 0, 40) + room(RoomType.BATHROOM, 0, 40, 30, 40, 30, 100, 0, 100) \
+        + room(RoomType.SECOND, 30, 40, 60, 40, 60, 100, 30, 100) + room(RoomType.BALCONY, 60, 40, 100, 40, 100, 100, 60, 100)
+    s = written(full, backtrack=3)
+    ok, _ = s.allowed(LEFT)
+    assert ok[0, tk.EOS]                                       # full: the plan would end here, no living room
+    depth, best = s.give_back(ROW)
+    assert depth.tolist() == [1] and best.tolist() == [True]  # the balcony goes: a living room fits
+    assert _types_allowed(s) == {int(RoomType.LIVING)}        # and it comes next, not another room
+    off = written(full, backtrack=3, plausible=False)          # no always-there rooms: nothing lacks
+    off.allowed(LEFT)
+    assert off.give_back(ROW)[0].tolist() == [0]
+
+
+def test_where_no_living_room_fits_rooms_are_given_back_for_the_required_ones_alone():
+    no_living = RoomSizes([100 * 100 + 1] + [4] * (T - 1), [2] * T, "test")   # no living room fits anywhere
+    full = room(RoomType.BATHROOM, 0, 0, 100, 0, 100, 40, 0, 40) + room(RoomType.SECOND, 0, 40, 50, 40, 50, 100, 0, 100) \
+        + room(RoomType.BALCONY, 50, 40, 100, 40, 100, 100, 50, 100)
+    s = rule_set_8_written(full, no_living, BOX, plausible=True, plausible_programme=limits(), backtrack=3)
+    s.allowed(LEFT)
+    assert s.give_back(ROW)[0].tolist() == [1]                # for the kitchen: the balcony goes
+    assert int(RoomType.KITCHEN) in _types_allowed(s)

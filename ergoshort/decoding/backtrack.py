@@ -1,5 +1,5 @@
 """The retry and give-back policy, in one place: what happens to a row that is stuck, and to a
-plan that would end lacking a required room. The only writer of `RetryMemory`.
+plan that would end lacking a required or an always-there room. The only writer of `RetryMemory`.
 
 - Rollback: a stuck room is dropped (back to the end of the previous room); its start point and
   its near neighbours are forbidden, and its type is not preferred next (another type may come
@@ -10,10 +10,11 @@ plan that would end lacking a required room. The only writer of `RetryMemory`.
 - Last try (`last_try`): a row out of retries that can give no rooms back (best of N's draws)
   and still lacks a required room of a type that fits gets one more try, that room first, as a
   rectangle; if that sticks too, the plan ends.
-- Giving back (`backtrack` rooms in all): a plan about to end (EOS) lacking a required room drops
-  its last rooms, as few as make a place where every lacking group has a type that fits, never
-  back to a point it went back to before; it then writes its lacking rooms first, with a retry
-  for them. It never ends worse than the best plan it had (`score`): the loop keeps that one.
+- Giving back (`backtrack` rooms in all): a plan about to end (EOS) lacking a required room or
+  an always-there one (the living room) drops its last rooms, as few as make a place where every
+  lacking group has a type that fits (else where the required ones do), never back to a point it
+  went back to before; it then writes its lacking rooms first (the required ones before the
+  living room), with a retry for them. It never ends worse than the best plan it had (`score`): the loop keeps that one.
 - Growing (`tile`): a room about to close, or the plan's last room when it ends, that leaves
   leftovers beside it no room can take is dropped and written again as one outline with them
   (`rules/tiling.py`); its tokens are forced, then it closes (`force_rooms`).
@@ -202,14 +203,33 @@ def score(state: DecodeState, step: StepMasks, r: int) -> tuple[int, int, int]:
 
 def give_back_depth(state: DecodeState, r: int) -> int:
     """How many rooms row r gives back (the room being written counts as one), 0 for none: the
-    fewest that free a place where each required group it would then lack has a type that fits."""
+    fewest that free a place where each required group it would then lack has a type that fits,
+    and each always-there room it lacks (the living room) too; where no depth frees all of
+    those, the fewest that free the required groups alone."""
     tables = state.tables
     current = int(state.path.in_room[r])
     counts = state.counts[r].clone()
     if current:
         counts[state.path.room_type[r]] += 1       # EOS would close the room being written
-    if not lacking_groups(counts[None], tables)[0].any():
-        return 0
+    for groups in _give_back_groups(tables):
+        if bool(((counts[None] @ groups.T) < 1).any()):
+            d = _freeing_depth(state, r, current, groups)
+            if d:
+                return d
+    return 0
+
+
+def _give_back_groups(tables) -> list[torch.Tensor]:
+    """What a plan gives rooms back for, most first, each (G, T): its required groups and its
+    always-there rooms (the living room), then the required groups alone."""
+    always = torch.eye(len(tables.always), dtype=torch.long, device=tables.required.device)[tables.always]
+    return [torch.cat([tables.required, always]), tables.required] if len(always) else [tables.required]
+
+
+def _freeing_depth(state: DecodeState, r: int, current: int, groups: torch.Tensor) -> int:
+    """The fewest rooms row r gives back for a place where each of `groups` (G, T) it would
+    then lack has a type that fits; 0 where none within its give-back budget does."""
+    tables = state.tables
     counts = state.counts[r].clone()
     free, hist = state.free[r].clone(), state.history[r]
     for d in range(1, int(state.retry.backtrack_left[r]) + 1):
@@ -222,14 +242,15 @@ def give_back_depth(state: DecodeState, r: int) -> int:
             counts[t] -= 1
         if state.point(r, j) in state.retry.tried[r]:
             continue                                 # it would write the same again
-        fit = (types_that_fit(free[None], tables).long() @ tables.required.T) > 0
-        if bool(fit[lacking_groups(counts[None], tables)].all()):
+        fit = ((types_that_fit(free[None], tables).long() @ groups.T) > 0)[0]
+        if bool(fit[(counts @ groups.T) < 1].all()):
             return d
     return 0
 
 
 def give_back(state: DecodeState, memo: Memo, step: StepMasks, rows: torch.Tensor):
-    """Rows about to end (EOS) that would lack a required room give their last rooms back.
+    """Rows about to end (EOS) that would lack a required or an always-there room give their last
+    rooms back.
     Returns (rooms given back per row, rows whose plan as it would have ended is their best so
     far: the caller keeps it)."""
     dev = state.free.device

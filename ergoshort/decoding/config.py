@@ -25,7 +25,7 @@ from ..room_sizes import RoomSizes
 
 # The rule set's version: raised whenever a rule changes which plans a configuration writes, so
 # that cached generations (`experiment.generated`) made by other rules are not reused.
-RULESET_VERSION = 10
+RULESET_VERSION = 11
 
 
 @dataclass(frozen=True)
@@ -88,7 +88,8 @@ class DecoderConfig:
         return f"r{RULESET_VERSION}-" + hashlib.blake2b(text.encode(), digest_size=5).hexdigest()
 
 
-# Every constrained decoding: a plan that would end lacking a required room may give rooms back.
+# Every constrained decoding: a plan that would end lacking a required room or its living room
+# may give rooms back.
 CONSTRAINED = DecoderConfig(backtrack=24)
 # Best of N's draws: cooler samples (at 1.0 most draws use up their retries), the required rooms
 # first and kept space for (which a single draw pays for in coverage and the selection recovers),

@@ -120,7 +120,7 @@ class Decoder:
 
     def choose(self, logits: torch.Tensor) -> torch.Tensor:
         """The next token of every row: masks, the stuck rows' rollback, the sampler, and the
-        give-back of plans about to end lacking a required room."""
+        give-back of plans about to end lacking a required or an always-there room."""
         self.step = step_masks(self.state, self.memo, self.left(), logits.argmax(-1))
         backtrack.force_rooms(self.state, self.step)
         if bool(self.step.stuck.any()):
@@ -165,8 +165,9 @@ class Decoder:
         return tok
 
     def give_back(self, tok: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
-        """Rows whose plan would end (EOS) lacking a required room give rooms back and choose
-        again; a plan as it would have ended is kept where it is the row's best so far."""
+        """Rows whose plan would end (EOS) lacking a required or an always-there room give rooms
+        back and choose again; a plan as it would have ended is kept where it is the row's best
+        so far."""
         ending = (tok == tk.EOS).nonzero().squeeze(1)
         ending = ending[[self.state.retry.forced[r][:1] != [CLOSE_LAST]
                          for r in ending.tolist()]]   # a last region ends as written

@@ -54,7 +54,8 @@ def room_types(state: DecodeState, memo: capacity.Memo, rows: torch.Tensor, rema
 def type_preferences(state: DecodeState, rows: torch.Tensor, counts: torch.Tensor, fits: torch.Tensor) -> torch.Tensor:
     """Which of the types that may come next are preferred: with `required_first` (and in a row
     that gave rooms back) a lacking required type, or the living room, the hub the others are
-    placed around; after a rollback, another type than the one that got stuck."""
+    placed around; in a row that gave rooms back and has its required rooms, a lacking
+    always-there type; after a rollback, another type than the one that got stuck."""
     retry = state.retry
     banned, forced = retry.banned[rows], retry.lacking_first[rows]
     required_first = state.tables.config.required_first
@@ -63,6 +64,10 @@ def type_preferences(state: DecodeState, rows: torch.Tensor, counts: torch.Tenso
         # is forbidden) rather than fill the place it made with another
         lacking = capacity.lacking_types(counts, state.tables)
         first = lacking & fits & (~banned | forced[:, None]) & ~retry.given_type[rows]
+        # with its required rooms there, a row that gave rooms back writes the always-there room
+        # it gave them back for (left to the model, it fills the place with another room again)
+        always = forced[:, None] & ~first.any(1, keepdim=True) & state.tables.always[None] & (counts == 0) & fits
+        first = first | always
         hub = first.any(1, keepdim=True) & state.tables.hub[None] & ~banned & ~forced[:, None]
         fits = torch.where((forced | required_first)[:, None], preferences.prefer(fits, first | hub), fits)
     return preferences.prefer(fits, ~banned)
