@@ -60,8 +60,9 @@ def main() -> None:
         for d in a.decodings.split(","):
             t = time.perf_counter()
             recs = generate(model, prompts, decoding=d, batch_size=a.batch, progress=False, **settings)
-            col = pick(evaluate(as_plans(recs)))
-            col["median_area_m2"] = median_areas(as_plans(recs))
+            plans = as_plans(recs)
+            col = pick(evaluate(plans))
+            col["median_area_m2"] = median_areas(plans)
             col["seconds"] = round(time.perf_counter() - t, 1)
             out[f"{m}/{d}"] = col
     print(json.dumps(out, indent=1))

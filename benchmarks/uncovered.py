@@ -9,7 +9,7 @@ Kinds, worst first (a plan counts under the worst kind among its free regions):
   width, on the outline where the type must be, no strip under a passage): the decoder had a
   room to write there and did not (retries ran out, or as a last room it was narrow, had a hole
   or too many vertices);
-- `strip`: narrower than a passage (0.9 m) everywhere;
+- `strip`: narrower than a passage (0.9 m) everywhere, or too small for a room of any type;
 - `used_up`: a room could take it, but only of a type at its count limit for the plan's size;
 - `sliver`: narrower than the narrowest leftover an edge may leave (`gap`).
 """
@@ -25,27 +25,14 @@ KINDS = ("room", "strip", "used_up", "sliver")
 def free_regions(plan):
     """(labels, count, outside) of the boundary's cells that no room covers (cell centres)."""
     from scipy import ndimage
-    inside = cells_of(plan.boundary)
+
+    from ergoshort.decoding.grid import boundary_cells
+    inside = boundary_cells(plan.boundary)
     free = inside.copy()
     for r in plan.rooms:
-        free &= ~cells_of(r.polygon)
+        free &= ~boundary_cells(r.polygon)
     labels, n = ndimage.label(free)
     return labels, n, ~inside
-
-
-def cells_of(polygon) -> np.ndarray:
-    """(y, x) grid cells whose centre lies inside `polygon`, tested within its bounding box only."""
-    from matplotlib.path import Path as MplPath
-
-    from ergoshort.decoding.grid import N
-    pts = np.asarray(polygon, float)
-    x0, y0 = np.clip(np.floor(pts.min(0)).astype(int), 0, N)
-    x1, y1 = np.clip(np.ceil(pts.max(0)).astype(int), 0, N)
-    yy, xx = np.mgrid[y0:y1, x0:x1]
-    out = np.zeros((N, N), bool)
-    out[y0:y1, x0:x1] = MplPath(pts).contains_points(
-        np.stack([xx.ravel() + 0.5, yy.ravel() + 0.5], 1)).reshape(yy.shape)
-    return out
 
 
 def kind_of(region, outside, counts, limit, tables) -> str:

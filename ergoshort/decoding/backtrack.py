@@ -14,7 +14,8 @@ plan that would end lacking a required or an always-there room. The only writer 
   an always-there one (the living room) drops its last rooms, as few as make a place where every
   lacking group has a type that fits (else where the required ones do), never back to a point it
   went back to before; it then writes its lacking rooms first (the required ones before the
-  living room), with a retry for them. It never ends worse than the best plan it had (`score`): the loop keeps that one.
+  living room), with a retry for them. It never ends worse than the best plan it had (`score`):
+  the loop keeps that one.
 - Growing (`tile`): a room about to close, or the plan's last room when it ends, that leaves
   leftovers beside it no room can take is dropped and written again as one outline with them
   (`rules/tiling.py`); its tokens are forced, then it closes (`force_rooms`).

@@ -201,9 +201,15 @@ def boundary_cells(boundary: Sequence[tuple[int, int]]) -> np.ndarray:
     [[1, 1, 0], [0, 0, 0]]
     """
     from matplotlib.path import Path as MplPath
-    yy, xx = np.mgrid[0:N, 0:N]
-    return MplPath(np.asarray(boundary, float)).contains_points(
-        np.stack([xx.ravel() + 0.5, yy.ravel() + 0.5], 1)).reshape(N, N)
+    pts = np.asarray(boundary, float)
+    # only the cells of the polygon's bounding box can be inside it
+    x0, y0 = np.clip(np.floor(pts.min(0)).astype(int), 0, N)
+    x1, y1 = np.clip(np.ceil(pts.max(0)).astype(int), 0, N)
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    out = np.zeros((N, N), bool)
+    out[y0:y1, x0:x1] = MplPath(pts).contains_points(
+        np.stack([xx.ravel() + 0.5, yy.ravel() + 0.5], 1)).reshape(yy.shape)
+    return out
 
 
 def between(lo: torch.Tensor, hi: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
