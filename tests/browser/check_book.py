@@ -36,6 +36,20 @@ def wait_for(predicate, timeout: float, what: str, driver=None):
     fail(f"timed out after {timeout:.0f} s waiting for {what}", driver)
 
 
+def table_of_contents(driver, url: str, By) -> list[str]:
+    """The index's toctree links, once the page has them; loads the page again if it came up empty
+    (a headless browser can report a page loaded before a static server has answered it)."""
+    for _ in range(3):
+        driver.get(url)
+        end = time.time() + 15
+        while time.time() < end:
+            links = driver.find_elements(By.CSS_SELECTOR, ".toctree-wrapper a")
+            if links:
+                return [a.get_attribute("href") for a in links]
+            time.sleep(0.25)
+    return []
+
+
 def main() -> int:
     from selenium import webdriver
     from selenium.webdriver.chrome.options import Options
@@ -53,18 +67,19 @@ def main() -> int:
     base = f"http://127.0.0.1:{server.server_address[1]}"
     opts = Options()
     opts.binary_location = "/usr/bin/chromium"
-    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--no-proxy-server",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
                  "--window-size=1300,1000"):
         opts.add_argument(flag)
     driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
     try:
-        driver.get(f"{base}/index.html")
-        toc = [a.get_attribute("href") for a in driver.find_elements(By.CSS_SELECTOR, ".toctree-wrapper a")]
         notebooks = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.py"))
+        toc = table_of_contents(driver, f"{base}/index.html", By)
         unlisted = [n for n in notebooks if not any(f"notebooks/executed/{n}.html" in (h or "") for h in toc)]
         if unlisted:
-            fail(f"the table of contents misses {unlisted}", driver)
+            body = " ".join(driver.execute_script("return document.body ? document.body.innerText : ''").split())
+            fail(f"the table of contents misses {unlisted} ({len(toc)} links on {driver.current_url!r}, "
+                 f"title {driver.title!r}, text {body[:160]!r})", driver)
         driver.save_screenshot(str(SHOTS / "book-index.png"))
         for page in ("README.html", "notebooks/executed/03_ergonomic_loss.html", "notebooks/executed/05_table_results.html"):
             driver.get(f"{base}/{page}")
