@@ -6,7 +6,7 @@ import torch
 from ergoshort import tokens as tk
 from ergoshort.decoding import BEST_OF
 from ergoshort.decoding.best_of import Draws, select_best, unbeatable
-from ergoshort.decoding.loop import constrained_ids
+from ergoshort.decoding.loop import Decoder, InOrder, constrained_ids
 from ergoshort.decoding.sampling import draw_keys
 from ergoshort.plan import FloorPlan, FrontDoor, Generated, Room, RoomType
 from ergoshort.programme import Programme
@@ -48,6 +48,7 @@ def test_the_first_unbeatable_draw_settles_its_prompt_and_later_ones_are_dropped
     d.take(4)
     assert d.add(1, near) is None                # draw 0 is not in yet
     assert d.add(0, half) is near                # draws 0 and 1 in: 1 is unbeatable
+    assert d.unwanted() == {2, 3} and d.unwanted() == set()   # in flight when it settled: a decoder stops them
     assert d.add(2, half) is None and d.pending() == 0
     d = Draws(1, 2)
     d.take(2)
@@ -77,3 +78,24 @@ def test_best_of_keeps_what_all_draws_would_give_with_fewer_draws(shipped):
     assert [g.plan for g in got] == [w.plan for w in want]
     stopped = [next((k + 1 for k, d in enumerate(ds) if unbeatable(d)), S) for ds in drawn]
     assert sum(stopped) <= len(stats["rolled_back"]) < len(ids)
+
+
+def test_a_decoder_stops_the_rows_whose_items_the_queue_no_longer_wants(shipped):
+    from ergoshort.demo import demo_prompts
+
+    class DropsOne(InOrder):
+        asked = 0
+
+        def unwanted(self):
+            self.asked += 1
+            return {1} if self.asked == 1 else set()
+
+    prompts = demo_prompts()[:4]
+    ids = [tk.encode_ids(p, rooms=False, eos=False) for p in prompts]
+    args = (shipped, ids, [list(p.boundary) for p in prompts], BEST_OF, True, tk.CONTEXT_LENGTH,
+            draw_keys(0, torch.arange(4)))
+    with torch.no_grad():
+        every = {i: seq for i, seq, _, _ in Decoder(*args).run()}
+        kept = {i: seq for i, seq, _, _ in Decoder(*args, queue=DropsOne(4)).run()}
+    assert sorted(every) == [0, 1, 2, 3] and sorted(kept) == [0, 2, 3]
+    assert all(kept[i] == every[i] for i in kept)

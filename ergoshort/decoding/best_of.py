@@ -84,7 +84,8 @@ class Draws:
 
     A prompt's next draw starts once its last is in and did not settle it; new prompts come
     after the prompts already begun; rows with nothing else to do start the next draws of
-    prompts not yet settled (a few prompts still get all their rows). A prompt is settled by the
+    prompts not yet settled, and such draws still running when their prompt settles stop
+    (`unwanted`). A prompt is settled by the
     first draw, in draw order, that is `unbeatable`, or by all its draws: the record kept is the
     one `select_best` gives over all of them.
 
@@ -107,6 +108,8 @@ class Draws:
         self.keys: dict[int, dict[int, tuple]] = {}  # per prompt, the ranking keys of its valid draws checked
         self.open: set[int] = set()             # begun, not settled, with draws left to start
         self.settled: set[int] = set()
+        self.flight: dict[int, set[int]] = {}   # per prompt, its draws started and not yet in
+        self.stale: set[int] = set()            # draws in flight of prompts settled since `unwanted`
         self.new = 0                            # the next prompt not begun
 
     def pending(self) -> int:
@@ -123,9 +126,16 @@ class Draws:
             out += [self._start(g) for g in sorted(self.open)[:k - len(out)]]
         return out
 
+    def unwanted(self) -> set[int]:
+        """The draws in flight whose prompts were settled since the last call: a decoder may stop
+        them (their results would be ignored)."""
+        out, self.stale = self.stale, set()
+        return out
+
     def _start(self, g: int) -> int:
         self.started[g] += 1
         self.running[g] += 1
+        self.flight.setdefault(g, set()).add(g * self.S + self.started[g] - 1)
         if self.started[g] == self.S:
             self.open.discard(g)
         return g * self.S + self.started[g] - 1
@@ -134,6 +144,8 @@ class Draws:
         """Draw `item` is in: its prompt's kept record, where this settles it; else None."""
         g, k = divmod(item, self.S)
         self.running[g] -= 1
+        self.flight.get(g, set()).discard(item)
+        self.stale.discard(item)
         if g in self.settled:
             return None
         got = self.got.setdefault(g, {})
@@ -148,6 +160,7 @@ class Draws:
             if key == BEST_KEY or self.checked[g] == self.S:   # `unbeatable`, from the key it has
                 self.settled.add(g)
                 self.open.discard(g)
+                self.stale |= self.flight.pop(g)
                 drawn = self.got.pop(g)
                 return _in_order([drawn[i] for i in range(self.checked[g])], self.keys.pop(g))[0]
         return None

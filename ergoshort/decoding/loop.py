@@ -60,12 +60,17 @@ class InOrder:
         self.nxt += len(idx)
         return idx
 
+    def unwanted(self) -> set[int]:
+        """Items in flight no longer needed since the last call: none, here."""
+        return set()
+
 
 class Decoder:
     """One constrained decoding of `prompts` (token ids ending with the door, or with kept rooms).
     `keys` (n,): each draw's key to its randomness (`sampling.draw_keys`). `queue` says which
-    items rows start next (`take`, `pending`; default `InOrder`, each once): its owner may add
-    to it while `run` yields, as best of N does (`best_of.Draws`)."""
+    items rows start next (`take`, `pending`; default `InOrder`, each once) and which rows in
+    flight it no longer needs (`unwanted`): its owner may change it while `run` yields, as best
+    of N does (`best_of.Draws`)."""
 
     def __init__(self, model, prompts, boundaries, config: DecoderConfig, sampled: bool, max_len: int,
                  keys: torch.Tensor, kept=None, width: int | None = None, queue=None):
@@ -107,6 +112,7 @@ class Decoder:
         while True:
             tok = self.choose(logits)
             yield from self.advance(tok, logits)
+            self.drop_unwanted()
             rows = self.rows
             if bool(rows.harvested.all()) and self.queue.pending() == 0:
                 return
@@ -217,6 +223,18 @@ class Decoder:
             better = rows.kept_plan[r] is not None and state.retry.best_kept[r] > backtrack.score(state, self.step, r)
             yield (rows.slot[r], rows.kept_plan[r] if better else rows.seqs[r], int(state.retry.rolled_back[r]),
                    int(state.retry.given_back[r]))
+
+    def drop_unwanted(self) -> None:
+        """Rows writing an item the queue no longer needs (best of N: a draw of a prompt another
+        draw has settled) stop, unreported, and are free for the next items."""
+        unwanted = self.queue.unwanted()
+        rows = self.rows
+        if not unwanted or bool(rows.harvested.all()):
+            return
+        drop = [r for r in (~rows.harvested).nonzero().squeeze(1).tolist() if rows.slot[r] in unwanted]
+        if drop:
+            drop = torch.tensor(drop, device=self.dev)
+            rows.finished[drop] = rows.harvested[drop] = True
 
     def refill(self, logits: torch.Tensor) -> None:
         """Finished rows take up the next items of the queue, a group at a time (one model call
