@@ -85,9 +85,8 @@ class Draws:
     A prompt's next draw starts once its last is in and did not settle it; new prompts come
     after the prompts already begun; rows with nothing else to do start the next draws of
     prompts not yet settled, and such draws still running when their prompt settles stop
-    (`unwanted`). A prompt is settled by the
-    first draw, in draw order, that is `unbeatable`, or by all its draws: the record kept is the
-    one `select_best` gives over all of them.
+    (`unwanted`). A prompt is settled by the first draw, in draw order, that is `unbeatable`, or
+    by all its draws: the record kept is the one `select_best` gives over all of them.
 
     >>> d = Draws(3, 2)
     >>> d.take(2), d.pending()
