@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .guard import (UsageError, bounded, check_output, device, input_file, non_negative_int, positive_float,
@@ -10,6 +11,7 @@ from .guard import (UsageError, bounded, check_output, device, input_file, non_n
 MAX_SAMPLES = 64          # best of N: beyond this, draws add cost and no plan worth the wait
 MAX_BATCH = 4096
 MAX_WORKERS = 32
+AUTO_WORKERS_ROWS = 512   # rows of decoding (prompts x samples) from which --workers defaults to the cores
 MAX_BACKTRACK = 256       # rooms given back; no plan holds a tenth of that
 MAX_PLANS_DRAWN = 1000    # plans in one figure
 
@@ -269,9 +271,10 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
                         "room gives up to N of its last rooms back and writes the lacking ones first (default: 24; "
                         f"best of N: 0; at most {MAX_BACKTRACK}; docs/decoding.md)")
     p.add_argument("--batch-size", type=bounded(int, 1, MAX_BATCH), default=64, help=f"prompts a batch (1 to {MAX_BATCH})")
-    p.add_argument("--workers", type=bounded(int, 1, MAX_WORKERS), default=1,
+    p.add_argument("--workers", type=bounded(int, 1, MAX_WORKERS), default=None,
                    help=f"processes of one thread each that decode the batches in turn, on the CPU (1 to "
-                        f"{MAX_WORKERS}; the plans are the same: 2 on a 2-core machine decodes faster than 1)")
+                        f"{MAX_WORKERS}; the plans are the same; default: one per CPU core for a run of at least "
+                        f"{AUTO_WORKERS_ROWS} rows of decoding (prompts x samples) on the CPU, else 1)")
     p.add_argument("--temperature", type=bounded(float, 0, 100, low_open=True), default=None,
                    help="sampling temperature, above 0 and at most 100 (default 1.0; best of N: 0.7, which covers "
                         "more, docs/decoding.md)")
@@ -363,7 +366,12 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
     from .generate import written_ids
     from .model import resolve
     model = _load_model(a.run, a.device)
-    if a.workers > 1 and next(model.parameters()).device.type != "cpu":
+    on_cpu = next(model.parameters()).device.type == "cpu"
+    if a.workers is None:
+        a.workers = auto_workers(len(prompts) if prompts is not None else a.n, a.samples, on_cpu)
+        if a.workers > 1:
+            print(f"decoding in {a.workers} processes, one per CPU core (--workers 1: one)", file=sys.stderr)
+    if a.workers > 1 and not on_cpu:
         raise UsageError(f"--workers {a.workers}: worker processes decode on the CPU, the model is on "
                          f"{next(model.parameters()).device}; use --device cpu or --workers 1")
     settings = outfile.settings(a, "complete" if keep_rooms else "generate", resolve(a.run))
@@ -386,6 +394,19 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
     print(f"wrote {a.out}: {n} plans, {ok} parsed ({100 * ok / max(n, 1):.1f}%){extra}"
           + (f"; {len(done)} kept from before" if done else ""))
     return 0
+
+
+def auto_workers(n: int, samples: int, on_cpu: bool) -> int:
+    """`--workers` left out: one process per CPU core where the run is long enough to repay their
+    start (each loads the model; much of a decoding step is Python on one core), else one.
+
+    >>> auto_workers(10, 8, True), auto_workers(4007, 8, False)
+    (1, 1)
+    """
+    if not on_cpu or n * max(samples, 1) < AUTO_WORKERS_ROWS:
+        return 1
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(cores, MAX_WORKERS))
 
 
 def _write_batches(a, f, model, prompts, done, keep_rooms):
