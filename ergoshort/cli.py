@@ -273,8 +273,9 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
     p.add_argument("--batch-size", type=bounded(int, 1, MAX_BATCH), default=64, help=f"prompts a batch (1 to {MAX_BATCH})")
     p.add_argument("--workers", type=bounded(int, 1, MAX_WORKERS), default=None,
                    help=f"processes of one thread each that decode the batches in turn, on the CPU (1 to "
-                        f"{MAX_WORKERS}; the plans are the same; default: one per CPU core for a run of at least "
-                        f"{AUTO_WORKERS_ROWS} rows of decoding (prompts x samples) on the CPU, else 1)")
+                        f"{MAX_WORKERS}; the same plans, but for a rare rounding tie; default: one per CPU core "
+                        f"for a run of at least {AUTO_WORKERS_ROWS} rows of decoding (prompts x samples) on the "
+                        "CPU, else 1)")
     p.add_argument("--temperature", type=bounded(float, 0, 100, low_open=True), default=None,
                    help="sampling temperature, above 0 and at most 100 (default 1.0; best of N: 0.7, which covers "
                         "more, docs/decoding.md)")

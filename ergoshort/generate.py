@@ -152,14 +152,15 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0,
     is finished, so a caller can write them while the rest are decoded. Prompts whose id is in
     `skip` (already written, when resuming) are left out; a draw's randomness follows from the
     seed and its prompt's place among all prompts (`sampling.draw_keys`), so a resumed run
-    writes what an uninterrupted one would have, whatever the batch size. With `keep_rooms`
+    writes what an uninterrupted one would have, whatever the batch size (but for a rare sampled
+    token that the rounding of other batch mates' arithmetic tips the other way). With `keep_rooms`
     (lock and complete), each prompt's rooms are written into the prompt after the door and
     kept exactly; the model writes the rest (under constrained decoding, around them).
 
     Constrained decodings run all prompts through one decoder that keeps `batch_size` rows in
     flight, a finished row taking up the next draw (docs/decoding.md, "Rows kept busy"). With
     `workers` > 1, that many processes of one thread each decode the batches in turn
-    (`ergoshort.shards`); the plans are the same.
+    (`ergoshort.shards`); the plans are the same, with the same rare exception.
 
     With a room programme (`programme=`, constrained decodings), a plan that ended short of it
     (the decoder found no place for a missing room) is drawn again `programme_draws` times with
