@@ -102,7 +102,7 @@ class Draws:
         from ..plausible import PlausibleProgramme
         self.n, self.S, self.rule, self.programme = n, samples, rule, programme
         self.learned = PlausibleProgramme.load()     # read once, not at every draw
-        self.started, self.running, self.checked = [0] * n, [0] * n, [0] * n
+        self.started, self.checked = [0] * n, [0] * n
         self.got: dict[int, dict[int, Generated]] = {}
         self.keys: dict[int, dict[int, tuple]] = {}  # per prompt, the ranking keys of its valid draws checked
         self.open: set[int] = set()             # begun, not settled, with draws left to start
@@ -115,7 +115,7 @@ class Draws:
         return len(self.open) + self.n - self.new
 
     def take(self, k: int) -> list[int]:
-        waiting = [g for g in sorted(self.open) if not self.running[g]][:k]
+        waiting = [g for g in sorted(self.open) if not self.flight.get(g)][:k]
         out = [self._start(g) for g in waiting]
         while len(out) < k and self.new < self.n:
             self.open.add(self.new)
@@ -133,16 +133,15 @@ class Draws:
 
     def _start(self, g: int) -> int:
         self.started[g] += 1
-        self.running[g] += 1
-        self.flight.setdefault(g, set()).add(g * self.S + self.started[g] - 1)
+        item = g * self.S + self.started[g] - 1
+        self.flight.setdefault(g, set()).add(item)
         if self.started[g] == self.S:
             self.open.discard(g)
-        return g * self.S + self.started[g] - 1
+        return item
 
     def add(self, item: int, record: Generated) -> Generated | None:
         """Draw `item` is in: its prompt's kept record, where this settles it; else None."""
         g, k = divmod(item, self.S)
-        self.running[g] -= 1
         self.flight.get(g, set()).discard(item)
         self.stale.discard(item)
         if g in self.settled:
