@@ -245,6 +245,29 @@ def test_rows_that_finish_take_up_the_next_real_prompts(real_plans):
     _refilled_like_one_batch(real_plans[:24], 8)
 
 
+def test_a_batch_with_nothing_left_to_start_shrinks_to_the_rows_still_writing(monkeypatch):
+    """Once the queue is empty, finished rows leave the batch (half of it at a time): the model
+    runs on fewer rows, and every prompt gets the sequence and rollbacks it gets without that."""
+    from ergoshort.decoding import loop
+    from ergoshort.demo import demo_prompts
+    from ergoshort.model import load_model
+    prompts, m = demo_prompts(), load_model("ce")           # a trained model: its plans depend on its cache
+    ids = [tk.encode_ids(p, rooms=False, eos=False) for p in prompts]
+    bounds = [list(p.boundary) for p in prompts]
+    shrunk, whole, rows = {}, {}, []
+    step = loop.step
+    monkeypatch.setattr(loop, "step", lambda model, tok, *a: rows.append(len(tok)) or step(model, tok, *a))
+    got = generate_ids(m, ids, "constrained", boundaries=bounds, stats=shrunk)
+    steps = len(rows)
+    with monkeypatch.context() as mp:
+        mp.setattr(loop.Decoder, "shrink", lambda self, tok: tok)
+        want = generate_ids(m, ids, "constrained", boundaries=bounds, stats=whole)
+    n = len(prompts)
+    assert rows[0] == n and min(rows[:steps]) <= n // 2 and set(rows[steps:]) == {n}
+    assert got == want and shrunk["rolled_back"] == whole["rolled_back"]
+    assert sum(whole["rolled_back"]) > 0
+
+
 def test_best_of_n_prefers_coverage_then_lower_cost():
     b = rect(0, 0, 100, 100)
     door = FrontDoor((0, 10), (0, 20))

@@ -55,6 +55,13 @@ class RowCache:
             self.values[l][rows, :, :P] = layer.values
         self.start[rows] = start
 
+    def keep_rows(self, rows: torch.Tensor) -> None:
+        """Only `rows` stay, in their order (copies each layer's keys and values once)."""
+        self.keys = [k[rows] for k in self.keys]
+        self.values = [v[rows] for v in self.values]
+        self.start, self.col = self.start[rows], self.col[rows]
+        self.ar = torch.arange(len(rows), device=rows.device)
+
     def point(self, length: torch.Tensor) -> torch.Tensor:
         """Before a step: each row's next token goes to column start + length - 1. Returns the
         4-D attention mask (B, 1, 1, columns in use) of the columns each row may see."""

@@ -15,6 +15,20 @@ from ..plan import GRID
 N = GRID
 
 
+def any_cell(masks: torch.Tensor, dim=None) -> torch.Tensor:
+    """`masks.any(dim)` of boolean cell masks (dim None: of all cells), as the largest of their
+    bytes: on the CPU, torch's boolean `any` runs many times slower than a byte maximum.
+
+    >>> m = torch.zeros(2, 3, 4, dtype=torch.bool); m[1, 2, 0] = True
+    >>> any_cell(m).item(), any_cell(m, (1, 2)).tolist(), any_cell(m[1], 0).tolist()
+    (True, [False, True], [True, False, False, False])
+    """
+    if masks.numel() == 0:
+        return masks.any() if dim is None else masks.any(dim)
+    b = masks.view(torch.uint8)
+    return (b.max() if dim is None else b.amax(dim)).bool()
+
+
 def largest_square(mask: np.ndarray | torch.Tensor) -> int:
     """Side of the largest square of cells inside `mask` (0 for an empty mask): a room's width
     in the sense that a sliver, however long, has a small one.
@@ -29,9 +43,9 @@ def largest_square(mask: np.ndarray | torch.Tensor) -> int:
     0
     """
     t = torch.as_tensor(np.asarray(mask) if not torch.is_tensor(mask) else mask).bool()[None]
-    if not t.any():
+    if not any_cell(t):
         return 0
-    ys, xs = t[0].any(1).nonzero(), t[0].any(0).nonzero()
+    ys, xs = any_cell(t[0], 1).nonzero(), any_cell(t[0], 0).nonzero()
     lo, hi = 1, min(int(ys.max() - ys.min()) + 1, int(xs.max() - xs.min()) + 1)
     while lo < hi:                              # holding a w-square is monotone in w: binary search
         mid = (lo + hi + 1) // 2
@@ -52,8 +66,8 @@ def bounds(masks: torch.Tensor) -> tuple[slice, slice]:
     >>> bounds(torch.zeros(1, 4, 4, dtype=torch.bool))
     (slice(0, 1, None), slice(0, 1, None))
     """
-    union = masks.any(0)                                # one pass over the masks, then (y, x) only
-    rows, cols = union.any(1).nonzero().squeeze(1), union.any(0).nonzero().squeeze(1)
+    union = any_cell(masks, 0)                          # one pass over the masks, then (y, x) only
+    rows, cols = any_cell(union, 1).nonzero().squeeze(1), any_cell(union, 0).nonzero().squeeze(1)
     if rows.numel() == 0:
         return slice(0, 1), slice(0, 1)
     return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
@@ -118,7 +132,7 @@ def square_corners(free: torch.Tensor, w: int) -> torch.Tensor:
 
 def holds_square(free: torch.Tensor, w: int) -> torch.Tensor:
     """(n,) bool: some w x w square of cells is all free."""
-    return square_corners(windowed(free), w).flatten(1).any(1)
+    return any_cell(square_corners(windowed(free), w), (1, 2))
 
 
 def free_above(free: torch.Tensor) -> torch.Tensor:

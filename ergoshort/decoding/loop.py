@@ -45,6 +45,12 @@ class Rows:
         logits[r] = chose
         self.run[r] = 0
 
+    def keep(self, rows: torch.Tensor) -> "Rows":
+        idx = rows.tolist()
+        return Rows([self.slot[i] for i in idx], [self.seqs[i] for i in idx], self.lengths[rows], self.run[rows],
+                    [self.marks[i] for i in idx], [self.kept_plan[i] for i in idx], self.it[rows],
+                    self.finished[rows], self.harvested[rows])
+
 
 class InOrder:
     """The queue of a decoding that writes every item once, in order."""
@@ -117,6 +123,8 @@ class Decoder:
             if bool(rows.harvested.all()) and self.queue.pending() == 0:
                 return
             rows.run = torch.where(tk.is_coord(tok), rows.run + 1, 0)
+            tok = self.shrink(tok)
+            rows = self.rows
             _, raw = step(self.model, tok, rows.run, self.cache.point(rows.lengths), rows.lengths - 1, self.cache)
             logits = raw.float()
             self.refill(logits)
@@ -235,6 +243,22 @@ class Decoder:
         if drop:
             drop = torch.tensor(drop, device=self.dev)
             rows.finished[drop] = rows.harvested[drop] = True
+
+    def shrink(self, tok: torch.Tensor) -> torch.Tensor:
+        """With nothing left to start, rows whose plans are in leave the batch once they are
+        half of it, so that a step's work shrinks with the plans still being written (their
+        tokens `tok` with them; returns those of the rows kept). A queue's `pending` never
+        rises again once it is 0, so no row is missed."""
+        live = ~self.rows.harvested
+        n = int(live.sum())
+        if self.queue.pending() or n == 0 or n > len(live) // 2:
+            return tok
+        keep = live.nonzero().squeeze(1)
+        self.state = self.state.keep_rows(keep)
+        self.rows = self.rows.keep(keep)
+        self.cache.keep_rows(keep)
+        self.memo.keep_rows(keep.tolist())
+        return tok[keep]
 
     def refill(self, logits: torch.Tensor) -> None:
         """Finished rows take up the next items of the queue, a group at a time (one model call

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import torch
 
 from .. import tokens as tk
-from .grid import N
+from .grid import N, any_cell
 from .rules import capacity, closing, path, plausible, preferences, programme, rectangle
 from .state import DecodeState
 
@@ -174,7 +174,7 @@ def _x_mask(state, memo, ph: _Phase, rect, vt, budget, steer) -> torch.Tensor:
     if ph.start_x.any():
         r = ph.start_x.nonzero().squeeze(1)
         sp = _starts(state, r, rect)
-        cx[r] = sp.any(1)
+        cx[r] = any_cell(sp, 1)
         memo.starts = {row: sp[i] for i, row in enumerate(r.tolist())}   # for the y that follows
     if ph.horiz_x.any():
         r = (ph.horiz_x & budget).nonzero().squeeze(1)

@@ -114,6 +114,15 @@ def _rows_of(obj, rows: torch.Tensor, fresh) -> None:
                 mine[r] = theirs[i]
 
 
+def _keep_rows(obj, rows: torch.Tensor, idx: list[int]):
+    """Dataclass `obj` with only the rows `rows` (`idx` as a list) of each per-row field."""
+    kept = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        kept[f.name] = v[rows] if isinstance(v, torch.Tensor) else [v[i] for i in idx] if isinstance(v, list) else v
+    return dataclasses.replace(obj, **kept)
+
+
 @dataclass
 class RoomPath:
     """The room each row is writing (vertex k is the k-th (x, y) pair after its type token)."""
@@ -227,6 +236,14 @@ class DecodeState:
             self.history[r] = fresh.history[i]
         _rows_of(self.path, rows, fresh.path)
         _rows_of(self.retry, rows, fresh.retry)
+
+    def keep_rows(self, rows: torch.Tensor) -> "DecodeState":
+        """The state of `rows` alone, in their order (a decoder whose queue is empty drops its
+        finished rows so that its steps shrink with the work left)."""
+        idx = rows.tolist()
+        kept = _keep_rows(self, rows, idx)
+        kept.path, kept.retry = _keep_rows(self.path, rows, idx), _keep_rows(self.retry, rows, idx)
+        return kept
 
     def close_room(self, r: int, interior: torch.Tensor) -> None:
         """Row r's room is complete: its cells are taken and it joins the history."""

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import torch
 
-from ..grid import grown, holds_rectangles, holds_square, windowed
+from ..grid import any_cell, grown, holds_rectangles, holds_square, windowed
 from ..state import DecodeState, Tables
 
 
@@ -36,7 +36,7 @@ def types_that_fit(free: torch.Tensor, tables: Tables) -> torch.Tensor:
             t = min(size, w - size)
             e = grown(e, t)
             size += t
-        held = e.flatten(1).any(1)
+        held = any_cell(e, (1, 2))
         out[todo[~held][:, None], (min_width >= w).nonzero().squeeze(1)[None]] = False
         todo, e = todo[held], e[held]
     out[todo[:, None], (min_width == widths[-1]).nonzero().squeeze(1)[None]] = False
@@ -81,6 +81,13 @@ class Memo:
         self.free_changed(r)
         if r in self.fit_closing:
             self.fit_now[r] = self.fit_closing[r]
+
+    def keep_rows(self, idx: list[int]) -> None:
+        """Rows `idx` become rows 0, 1, ... (the decoder dropped the others)."""
+        new = {old: i for i, old in enumerate(idx)}
+        for name in ("fit_now", "fit_closing", "rect_now", "starts"):
+            table = getattr(self, name)
+            setattr(self, name, {new[r]: v for r, v in table.items() if r in new})
 
     def forget(self, r: int) -> None:
         self.free_changed(r)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import torch
 
-from ..grid import between, holds_squares
+from ..grid import any_cell, between, holds_squares
 from ..state import DecodeState
 from .capacity import Memo, leaves_room_for_missing
 from .plausible import on_outline
@@ -41,7 +41,7 @@ def close_check(state: DecodeState, memo: Memo, rows: torch.Tensor) -> tuple[tor
     if rows.numel() == 0:
         return torch.zeros(0, dtype=torch.bool, device=state.free.device), {}
     interior = closing_interior(state, rows)
-    ok = closing_edge_ok(state, rows) & ~(interior & ~state.free[rows]).flatten(1).any(1)
+    ok = closing_edge_ok(state, rows) & ~any_cell(interior & ~state.free[rows], (1, 2))
     t = state.path.room_type[rows]
     ok &= interior.flatten(1).sum(1) >= state.tables.min_area[t]
     if ok.any():

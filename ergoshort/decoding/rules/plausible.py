@@ -19,6 +19,7 @@ import torch.nn.functional as F
 
 from ... import tokens as tk
 from ...plan import METRES_PER_UNIT
+from ..grid import any_cell
 from ..state import DecodeState
 from .capacity import lacking_types
 from .preferences import prefer
@@ -65,7 +66,7 @@ def borders(cells: torch.Tensor, outside: torch.Tensor) -> torch.Tensor:
     """
     o = F.pad(outside.to(torch.uint8), (1, 1, 1, 1), value=1).bool()
     near = o[:, 1:-1, :-2] | o[:, 1:-1, 2:] | o[:, :-2, 1:-1] | o[:, 2:, 1:-1]
-    return (cells & near).flatten(1).any(1)
+    return any_cell(cells & near, (1, 2))
 
 
 def keeps_type(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
