@@ -392,6 +392,9 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
     given = stats.get("given_back")
     if given and any(given):
         extra += f", {sum(given) / len(given):.2f} given back for a required room"
+    from .plan import PLAN_FLAWS
+    flawed = [f"{stats[c]} {c}" for c in PLAN_FLAWS if stats.get(c)]
+    extra += f"; {', '.join(flawed)} (in the record's error)" if flawed else ""
     print(f"wrote {a.out}: {n} plans, {ok} parsed ({100 * ok / max(n, 1):.1f}%){extra}"
           + (f"; {len(done)} kept from before" if done else ""))
     return 0
@@ -427,6 +430,9 @@ def _write_batches(a, f, model, prompts, done, keep_rooms):
             append_records(f, batch)
             n += len(batch)
             ok += sum(r.plan is not None for r in batch)
+            for r in batch:
+                for code in r.flaws:
+                    stats[code] = stats.get(code, 0) + 1
     except KeyboardInterrupt:
         print(f"\n{a.out} holds {n + len(done)} finished plans; rerun with --resume to complete it",
               file=sys.stderr)

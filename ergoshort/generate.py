@@ -22,7 +22,7 @@ from .decoding.best_of import SELECTIONS, Draws, meets, select_best  # noqa: F40
 from .decoding.cache import RowCache, left_padded, step
 from .decoding.loop import Decoder, constrained_ids
 from .decoding.sampling import draw_keys, sample, uniform
-from .plan import FloorPlan, Generated
+from .plan import FloorPlan, Generated, RoomType
 from .programme import Programme
 from .room_sizes import RoomSizes
 from .shards import sharded
@@ -260,20 +260,29 @@ class _Run:
             item_of = {k: self.item_of[j] for k, j in enumerate(idx) if j in self.item_of}
             _meet_programme(self.model, got, item_of, chunk, self.programme, self.draws,
                             self.select, self.seed + REDRAW_SEED, [todo[j][0] for j in idx], self.kw)
-            return flag_uncovered([got[k] for k in range(len(chunk))])
-        return flag_uncovered([records[j] for j in idx])
+            return flag_flaws([got[k] for k in range(len(chunk))], self.programme)
+        return flag_flaws([records[j] for j in idx], self.programme)
 
 
-def flag_uncovered(records: list[Generated]) -> list[Generated]:
-    """A constrained plan that does not tile its boundary says so: its record carries the error
-    `uncovered` (the share of the boundary in no room) beside the plan."""
+def flag_flaws(records: list[Generated], programme: Programme | None = None) -> list[Generated]:
+    """A constrained plan short of a guarantee says so beside the plan: its record carries the
+    error `uncovered` (the share of the boundary in no room) where it does not tile its
+    boundary, and `implausible` (what the plausible programme's checks found) where it is not a
+    plausible apartment; both, joined by "; ", where both. The plausible programme leaves the
+    types a user's `programme` names to it."""
     from .metrics import plan_geometry
+    from .plausible import PlausibleProgramme, problems
+    learned = PlausibleProgramme.load().leaving(programme.named() if programme else (False,) * len(RoomType))
     at = [k for k, r in enumerate(records) if r.plan is not None and r.error is None]
     out = list(records)
     for k, g in zip(at, plan_geometry([records[k].plan for k in at])):
-        if g.valid and not g.fully_covered:
-            share = max(100 * (1 - g.coverage), 0.05)
-            out[k] = dataclasses.replace(records[k], error=f"uncovered: {share:.1f}% of the boundary is in no room")
+        if not g.valid:
+            continue
+        flaws = [] if g.fully_covered else [f"uncovered: {max(100 * (1 - g.coverage), 0.05):.1f}% of the boundary is in no room"]
+        found = [p for ps in problems(records[k].plan, learned).values() for p in ps]
+        flaws += [f"implausible: {', '.join(found)}"] if found else []
+        if flaws:
+            out[k] = dataclasses.replace(records[k], error="; ".join(flaws))
     return out
 
 

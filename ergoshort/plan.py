@@ -268,7 +268,7 @@ def _point_problems(pts, what: str, min_vertices: int) -> list[str]:
 # --- JSON Lines ---------------------------------------------------------------------------
 
 # errors a plan may carry (the plan is there, short of a guarantee)
-PLAN_FLAWS = ("uncovered",)
+PLAN_FLAWS = ("uncovered", "implausible")
 
 
 @dataclass(frozen=True)
@@ -279,8 +279,9 @@ class Generated:
     `error` is "code: reason" (a `tokens.ParseError` code such as `missing_eos`, or a prompt
     problem such as `prompt_too_long`); `ids` keeps the token ids of a sequence that did not
     parse, so that an evaluation protocol with other parsing rules can read it again. A plan
-    may carry an error of `PLAN_FLAWS` (`uncovered`: the constrained decoder could not tile the
-    boundary): the plan is there, and it is not passed off as finished.
+    may carry errors of `PLAN_FLAWS` (`uncovered`: the constrained decoder could not tile the
+    boundary; `implausible`: the plan fails a check of the plausible programme), joined by "; "
+    (`flaws`): the plan is there, and it is not passed off as finished.
     On disk (docs/formats.md): a plan's JSON (with "error" for a flawed one), or {"id", "error", "ids"}.
 
     >>> g = Generated.from_dict({"id": "7", "error": "missing_eos: no EOS in 320 tokens", "ids": [1, 3]})
@@ -295,12 +296,19 @@ class Generated:
     def __post_init__(self):
         if self.plan is None and self.error is None:
             raise ValueError(f"generated record {self.id!r}: needs a plan or an error")
-        if self.plan is not None and self.error is not None and self.code not in PLAN_FLAWS:
+        if self.plan is not None and self.error is not None and not set(self.flaws) <= set(PLAN_FLAWS):
             raise ValueError(f"generated record {self.id!r}: a plan may carry only the errors {', '.join(PLAN_FLAWS)}")
 
     @property
     def code(self) -> str | None:
         return self.error.split(":", 1)[0] if self.error else None
+
+    @property
+    def flaws(self) -> tuple[str, ...]:
+        """The codes of the `PLAN_FLAWS` a plan's record carries (none: a finished plan)."""
+        if self.plan is None or not self.error:
+            return ()
+        return tuple(part.split(":", 1)[0] for part in self.error.split("; "))
 
     def to_dict(self) -> dict:
         if self.plan is not None:

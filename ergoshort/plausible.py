@@ -17,19 +17,21 @@ nothing, and each check on its own (`metrics`). The constrained decoder keeps th
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .plan import METRES_PER_UNIT, FloorPlan, RoomType
+from .plan import GRID, METRES_PER_UNIT, FloorPlan, RoomType
 
 T = len(RoomType)
 ALWAYS_SHARE = 0.995      # a type in at least this share of real plans is always there
 OUTSIDE_SHARE = 0.999     # a type whose rooms touch the outline at least this often lies on it
 RARE_SHARE = 0.05         # a type in fewer real plans than this is rare
 USUAL_SHARE = 0.95        # a type in at least this share of real plans is usual
+NO_LIMIT = GRID * GRID     # a count no plan reaches (more rooms than cells)
 SMALL_ROOM_M2 = 1.0       # a room under this is no room (a Table 1 row of its own)
 
 
@@ -73,6 +75,19 @@ class PlausibleProgramme:
 
     def maximum_for(self, area: float) -> tuple[int, ...]:
         return self.maximum[self.band(area)]
+
+    def leaving(self, named: tuple[bool, ...]) -> "PlausibleProgramme":
+        """This programme without a say over the `named` types (a user's room programme names
+        them, and wins): no count limit, not always or usually there.
+
+        >>> p = PlausibleProgramme.default().leaving(tuple(t == RoomType.LIVING for t in RoomType))
+        >>> p.always[RoomType.LIVING], p.outside[RoomType.BALCONY]
+        (False, True)
+        """
+        free = lambda flags: tuple(f and not n for f, n in zip(flags, named))
+        return dataclasses.replace(self, maximum=tuple(tuple(NO_LIMIT if n else m for m, n in zip(row, named))
+                                                       for row in self.maximum),
+                                   always=free(self.always), usual=free(self.usual))
 
     @classmethod
     def default(cls) -> "PlausibleProgramme":

@@ -41,6 +41,10 @@ class Programme:
 
     NAMES = {t.name.lower(): t for t in RoomType}
 
+    def named(self) -> tuple[bool, ...]:
+        """Per type: does this programme say how many (a minimum or a maximum)?"""
+        return tuple(lo > 0 or hi is not None for lo, hi in zip(self.minimum, self.maximum))
+
     @classmethod
     def parse(cls, text: str | None) -> "Programme":
         lo, hi = [0] * len(RoomType), [None] * len(RoomType)

@@ -95,18 +95,36 @@ def test_a_strip_is_not_a_room_however_long():
 def test_a_plan_the_decoder_could_not_tile_says_so_beside_the_plan():
     import pytest
 
-    from ergoshort.generate import flag_uncovered
+    from ergoshort.generate import flag_flaws
     from ergoshort.plan import Generated
     from test_plausible import plan_of
     from synthetic import rect
-    strip_left = plan_of((RoomType.LIVING, rect(0, 0, 96, 100))).replace(id="a")
-    tiled = plan_of((RoomType.LIVING, rect(0, 0, 100, 100))).replace(id="b")
-    flagged, fine = flag_uncovered([Generated("a", strip_left), Generated("b", tiled)])
+    strip_left = plan_of((RoomType.LIVING, rect(0, 0, 96, 50)), (RoomType.BATHROOM, rect(0, 50, 96, 100))).replace(id="a")
+    tiled = plan_of((RoomType.LIVING, rect(0, 0, 100, 50)), (RoomType.BATHROOM, rect(0, 50, 100, 100))).replace(id="b")
+    flagged, fine = flag_flaws([Generated("a", strip_left), Generated("b", tiled)])
     assert flagged.code == "uncovered" and flagged.plan == strip_left and "4.0% of the boundary" in flagged.error
     assert fine.error is None
     assert Generated.from_dict(flagged.to_dict()) == flagged           # on disk: the plan's line and its error
     with pytest.raises(ValueError, match="may carry only"):
         Generated("c", tiled, "missing_eos: cut off")
+
+
+def test_an_implausible_plan_says_why_beside_the_plan_unless_the_users_programme_asked_for_it():
+    from ergoshort.generate import flag_flaws
+    from ergoshort.plan import Generated
+    from ergoshort.programme import Programme
+    from test_plausible import plan_of
+    from synthetic import rect
+    inside = plan_of((RoomType.SECOND, rect(0, 0, 100, 40)), (RoomType.BATHROOM, rect(0, 40, 40, 60)),
+                     (RoomType.BALCONY, rect(40, 40, 60, 60)), (RoomType.KITCHEN, rect(60, 40, 100, 60)),
+                     (RoomType.MASTER, rect(0, 60, 100, 100))).replace(id="a")
+    gap = plan_of((RoomType.SECOND, rect(0, 0, 96, 100))).replace(id="b")
+    flagged, both = flag_flaws([Generated("a", inside), Generated("b", gap)])
+    assert flagged.error == "implausible: no living room, balcony 2 has no outside wall" and flagged.plan == inside
+    assert both.flaws == ("uncovered", "implausible") and both.error.endswith("implausible: no living room, no bathroom")
+    assert Generated.from_dict(both.to_dict()) == both
+    asked, = flag_flaws([Generated("b", gap)], Programme.parse("living=0"))
+    assert asked.error.endswith("implausible: no bathroom")    # the user's programme names the living room
 
 
 def test_constrained_records_say_uncovered_exactly_where_the_plan_does_not_tile():
@@ -117,5 +135,5 @@ def test_constrained_records_say_uncovered_exactly_where_the_plan_does_not_tile(
     recs = generate(load_model("ce"), demo_prompts(), decoding="constrained", progress=False, tile=False,
                     last_region=False)
     covered = [g.fully_covered for g in plan_geometry([r.plan for r in recs])]
-    assert [r.code == "uncovered" for r in recs] == [not c for c in covered]
+    assert ["uncovered" in r.flaws for r in recs] == [not c for c in covered]
     assert not all(covered)                  # without the tiling rules some demo plan leaves a gap

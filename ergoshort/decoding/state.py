@@ -88,18 +88,14 @@ class Tables:
 def _plausible_tables(config: DecoderConfig, device) -> dict:
     """The plausible programme as tensors; the types a user's programme names are left to it
     (no count limit, not always there), and with `plausible` off nothing binds."""
-    named = [lo > 0 or hi is not None for lo, hi in zip(config.programme.minimum, config.programme.maximum)]
     if not config.plausible:
         off = torch.zeros(T, dtype=torch.bool, device=device)
         return {"always": off, "usual": off, "band_edges_m2": torch.zeros(0, dtype=torch.float64, device=device),
                 "band_max": torch.full((1, T), N * N, device=device), "outside": off, "rare": off}
-    p = config.plausible_limits()
-    band_max = torch.tensor(p.maximum, device=device)
-    band_max[:, torch.tensor(named, device=device)] = N * N
-    return {"always": torch.tensor([a and not n for a, n in zip(p.always, named)], device=device),
-            "usual": torch.tensor([u and not n for u, n in zip(p.usual, named)], device=device),
+    p = config.plausible_limits().leaving(config.programme.named())
+    return {"always": torch.tensor(p.always, device=device), "usual": torch.tensor(p.usual, device=device),
             "band_edges_m2": torch.tensor(p.band_edges_m2, dtype=torch.float64, device=device),
-            "band_max": band_max, "outside": torch.tensor(p.outside, device=device),
+            "band_max": torch.tensor(p.maximum, device=device), "outside": torch.tensor(p.outside, device=device),
             "rare": torch.tensor(p.rare, device=device)}
 
 
