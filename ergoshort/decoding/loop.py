@@ -19,7 +19,7 @@ from .config import DecoderConfig
 from .masks import between_rooms, step_masks
 from .rules.capacity import Memo
 from .sampling import choose, uniform
-from .state import CLOSE_LAST, DecodeState, Tables
+from .state import CLOSE_LAST, DecodeState, Tables, rows_kept
 
 
 @dataclass
@@ -44,12 +44,6 @@ class Rows:
         self.lengths[r] = length
         logits[r] = chose
         self.run[r] = 0
-
-    def keep(self, rows: torch.Tensor) -> "Rows":
-        idx = rows.tolist()
-        return Rows([self.slot[i] for i in idx], [self.seqs[i] for i in idx], self.lengths[rows], self.run[rows],
-                    [self.marks[i] for i in idx], [self.kept_plan[i] for i in idx], self.it[rows],
-                    self.finished[rows], self.harvested[rows])
 
 
 class InOrder:
@@ -247,15 +241,15 @@ class Decoder:
     def shrink(self, tok: torch.Tensor) -> torch.Tensor:
         """With nothing left to start, rows whose plans are in leave the batch once they are
         half of it, so that a step's work shrinks with the plans still being written (their
-        tokens `tok` with them; returns those of the rows kept). A queue's `pending` never
-        rises again once it is 0, so no row is missed."""
+        tokens `tok` with them; returns those of the rows kept). Neither queue here has more
+        to start once `pending` is 0; one that had would find the batch narrower."""
         live = ~self.rows.harvested
         n = int(live.sum())
         if self.queue.pending() or n == 0 or n > len(live) // 2:
             return tok
         keep = live.nonzero().squeeze(1)
         self.state = self.state.keep_rows(keep)
-        self.rows = self.rows.keep(keep)
+        self.rows = rows_kept(self.rows, keep)
         self.cache.keep_rows(keep)
         self.memo.keep_rows(keep.tolist())
         return tok[keep]

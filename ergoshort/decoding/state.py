@@ -110,9 +110,10 @@ def _rows_of(obj, rows: torch.Tensor, fresh) -> None:
                 mine[r] = theirs[i]
 
 
-def _keep_rows(obj, rows: torch.Tensor, idx: list[int]):
-    """Dataclass `obj` with only the rows `rows` (`idx` as a list) of each per-row field."""
-    kept = {}
+def rows_kept(obj, rows: torch.Tensor):
+    """Dataclass `obj` with only the rows `rows`, in their order, of each per-row field (a
+    tensor or a list; other fields are shared)."""
+    idx, kept = rows.tolist(), {}
     for f in dataclasses.fields(obj):
         v = getattr(obj, f.name)
         kept[f.name] = v[rows] if isinstance(v, torch.Tensor) else [v[i] for i in idx] if isinstance(v, list) else v
@@ -236,9 +237,8 @@ class DecodeState:
     def keep_rows(self, rows: torch.Tensor) -> "DecodeState":
         """The state of `rows` alone, in their order (a decoder whose queue is empty drops its
         finished rows so that its steps shrink with the work left)."""
-        idx = rows.tolist()
-        kept = _keep_rows(self, rows, idx)
-        kept.path, kept.retry = _keep_rows(self.path, rows, idx), _keep_rows(self.retry, rows, idx)
+        kept = rows_kept(self, rows)
+        kept.path, kept.retry = rows_kept(self.path, rows), rows_kept(self.retry, rows)
         return kept
 
     def close_room(self, r: int, interior: torch.Tensor) -> None:
