@@ -11,7 +11,8 @@ from .guard import (UsageError, bounded, check_output, device, input_file, non_n
 MAX_SAMPLES = 64          # best of N: beyond this, draws add cost and no plan worth the wait
 MAX_BATCH = 4096
 MAX_WORKERS = 32
-AUTO_WORKERS_ROWS = 512   # rows of decoding (prompts x samples) from which --workers defaults to the cores
+AUTO_WORKERS_ROWS = 128   # rows of decoding (prompts x samples) from which --workers defaults to the cores
+# (where workers fork, on Linux; elsewhere each spawns an interpreter and loads the model: 4 x that)
 MAX_BACKTRACK = 256       # rooms given back; no plan holds a tenth of that
 MAX_PLANS_DRAWN = 1000    # plans in one figure
 
@@ -274,8 +275,8 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
     p.add_argument("--workers", type=bounded(int, 1, MAX_WORKERS), default=None,
                    help=f"processes of one thread each that decode the batches in turn, on the CPU (1 to "
                         f"{MAX_WORKERS}; the same plans, but for a rare rounding tie; default: one per CPU core "
-                        f"for a run of at least {AUTO_WORKERS_ROWS} rows of decoding (prompts x samples) on the "
-                        "CPU, else 1)")
+                        f"for a run of at least {AUTO_WORKERS_ROWS} rows of decoding (prompts x samples; on "
+                        "Linux, where workers fork, 4 x that elsewhere) on the CPU, else 1)")
     p.add_argument("--temperature", type=bounded(float, 0, 100, low_open=True), default=None,
                    help="sampling temperature, above 0 and at most 100 (default 1.0; best of N: 0.7, which covers "
                         "more, docs/decoding.md)")
@@ -402,12 +403,13 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
 
 def auto_workers(n: int, samples: int, on_cpu: bool) -> int:
     """`--workers` left out: one process per CPU core where the run is long enough to repay their
-    start (each loads the model; much of a decoding step is Python on one core), else one.
+    start (much of a decoding step is Python on one core), else one.
 
     >>> auto_workers(10, 8, True), auto_workers(4007, 8, False)
     (1, 1)
     """
-    if not on_cpu or n * max(samples, 1) < AUTO_WORKERS_ROWS:
+    least = AUTO_WORKERS_ROWS if sys.platform.startswith("linux") else 4 * AUTO_WORKERS_ROWS
+    if not on_cpu or n * max(samples, 1) < least:
         return 1
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     return max(1, min(cores, MAX_WORKERS))
