@@ -408,8 +408,8 @@ def auto_workers(n: int, samples: int, on_cpu: bool) -> int:
     >>> auto_workers(10, 8, True), auto_workers(4007, 8, False)
     (1, 1)
     """
-    least = AUTO_WORKERS_ROWS if sys.platform.startswith("linux") else 4 * AUTO_WORKERS_ROWS
-    if not on_cpu or n * max(samples, 1) < least:
+    from .shards import forks
+    if not on_cpu or n * max(samples, 1) < AUTO_WORKERS_ROWS * (1 if forks(on_cpu) else 4):
         return 1
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     return max(1, min(cores, MAX_WORKERS))

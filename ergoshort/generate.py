@@ -9,6 +9,7 @@ constrained samples per prompt and keeps one by a stated rule (`decoding.best_of
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 from pathlib import Path
 from typing import Iterator, Sequence
@@ -22,7 +23,7 @@ from .decoding.best_of import SELECTIONS, Draws, meets, select_best  # noqa: F40
 from .decoding.cache import RowCache, left_padded, step
 from .decoding.loop import Decoder, constrained_ids
 from .decoding.sampling import draw_keys, sample, uniform
-from .plan import FloorPlan, Generated, RoomType
+from .plan import FloorPlan, Generated
 from .programme import Programme
 from .room_sizes import RoomSizes
 from .shards import sharded
@@ -202,6 +203,12 @@ class _Run:
         self.select, self.seed, self.keep_rooms, self.draws = select, seed, keep_rooms, programme_draws
         self.counts, self.kw, self.programme = counts, kw, kw.get("programme")
 
+    @functools.cached_property
+    def learned(self):
+        """The plausible programme that records' flaws are checked against, read once a run."""
+        from .plausible import PlausibleProgramme
+        return PlausibleProgramme.load()
+
     def plain(self, todo) -> Iterator[list[Generated]]:
         """Greedy and sample decoding: the model alone, one batch of prompts at a time."""
         for b in range(0, len(todo), self.per_batch):
@@ -260,19 +267,19 @@ class _Run:
             item_of = {k: self.item_of[j] for k, j in enumerate(idx) if j in self.item_of}
             _meet_programme(self.model, got, item_of, chunk, self.programme, self.draws,
                             self.select, self.seed + REDRAW_SEED, [todo[j][0] for j in idx], self.kw)
-            return flag_flaws([got[k] for k in range(len(chunk))], self.programme)
-        return flag_flaws([records[j] for j in idx], self.programme)
+            return flag_flaws([got[k] for k in range(len(chunk))], self.programme, self.learned)
+        return flag_flaws([records[j] for j in idx], self.programme, self.learned)
 
 
-def flag_flaws(records: list[Generated], programme: Programme | None = None) -> list[Generated]:
+def flag_flaws(records: list[Generated], programme: Programme | None = None, learned=None) -> list[Generated]:
     """A constrained plan short of a guarantee says so beside the plan: its record carries the
     error `uncovered` (the share of the boundary in no room) where it does not tile its
     boundary, and `implausible` (what the plausible programme's checks found) where it is not a
-    plausible apartment; both, joined by "; ", where both. The plausible programme leaves the
-    types a user's `programme` names to it."""
+    plausible apartment; both, joined by "; ", where both. The plausible programme (`learned`,
+    default the shipped one) leaves the types a user's `programme` names to it."""
     from .metrics import plan_geometry
     from .plausible import PlausibleProgramme, problems
-    learned = PlausibleProgramme.load().leaving(programme.named() if programme else (False,) * len(RoomType))
+    learned = (learned or PlausibleProgramme.load()).leaving((programme or Programme()).named())
     at = [k for k, r in enumerate(records) if r.plan is not None and r.error is None]
     out = list(records)
     for k, g in zip(at, plan_geometry([records[k].plan for k in at])):

@@ -21,7 +21,8 @@ def sharded(run, todo: list, workers: int, method: str) -> Iterator[list]:
     per = run.per_batch
     chunks = [todo[i:i + per] for i in range(0, len(todo), per)]
     workers = max(1, min(workers, len(chunks)))
-    ctx = mp.get_context(_start_method(run.model))
+    on_cpu = all(p.device.type == "cpu" for p in run.model.parameters())
+    ctx = mp.get_context("fork" if forks(on_cpu) else "spawn")
     outs = [ctx.Queue() for _ in range(workers)]
     procs = [ctx.Process(target=_work, args=(run, method, chunks[w::workers], outs[w]), daemon=True)
              for w in range(workers)]
@@ -40,13 +41,12 @@ def sharded(run, todo: list, workers: int, method: str) -> Iterator[list]:
             p.join()
 
 
-def _start_method(model) -> str:
-    """How workers start: forked where that is safe (Linux, a model on the CPU), so that they
-    begin at once with the parent's imports and model, as data loaders' workers do; else
-    spawned, a fresh interpreter each (seconds of imports: CUDA does not survive a fork, and
-    other systems do not fork)."""
-    on_cpu = all(p.device.type == "cpu" for p in model.parameters())
-    return "fork" if sys.platform.startswith("linux") and on_cpu else "spawn"
+def forks(on_cpu: bool) -> bool:
+    """Workers fork where that is safe (Linux, a model on the CPU), so that they begin at once
+    with the parent's imports and model, as data loaders' workers do; else each is spawned, a
+    fresh interpreter (seconds of imports: CUDA does not survive a fork, other systems do not
+    fork)."""
+    return sys.platform.startswith("linux") and on_cpu
 
 
 def _take(queue, kind: str, w: int, procs):
