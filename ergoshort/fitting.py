@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass, field
 
 from .export import Frame
-from .plan import GRID, METRES_PER_UNIT, FloorPlan, FrontDoor, canonical_polygon
+from .plan import GRID, METRES_PER_UNIT, FloorPlan, FrontDoor, canonical_polygon, without_collinear
 
 DEFAULT_TOLERANCE_M = 0.10      # how far an edge may stray off the axes and still be snapped onto them
 MIN_DOOR_M = 0.6                # narrower is not a front door (99.3% of RPLAN's doors are wider)
@@ -258,7 +258,7 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
     place = lambda p: (p[0] / s + tx, ty - p[1] / s)  # noqa: E731  metres on the axes -> grid
     grid_f = [place(p) for p in ring]
     boundary = canonical_polygon(snap(grid_f, kinds))
-    boundary = _drop_collinear(boundary)
+    boundary = without_collinear(boundary)
     if len(boundary) < 4:
         raise OutlineError("outline: snapping to the 7.03 cm grid collapses it (an edge shorter than a grid step?)")
     check_simple(boundary, "snapped outline")
@@ -344,20 +344,6 @@ def _centre(ring):
 def _extent(ring):
     xs, ys = [x for x, _ in ring], [y for _, y in ring]
     return max(xs) - min(xs), max(ys) - min(ys)
-
-
-def _drop_collinear(pts):
-    pts = list(pts)
-    changed = True
-    while changed and len(pts) >= 3:
-        changed = False
-        for i in range(len(pts)):
-            (ax, ay), (bx, by), (cx, cy) = pts[i - 1], pts[i], pts[(i + 1) % len(pts)]
-            if (bx - ax) * (cy - by) - (by - ay) * (cx - bx) == 0:
-                del pts[i]
-                changed = True
-                break
-    return canonical_polygon(pts)
 
 
 def _max_move_cm(grid_f, boundary, scale) -> float:

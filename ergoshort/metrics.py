@@ -24,7 +24,7 @@ import numpy as np
 import shapely
 
 from .ergonomics import check_protocol, ergonomic_costs
-from .plan import METRES_PER_UNIT, FloorPlan, Generated, RoomType, read_generated
+from .plan import METRES_PER_UNIT, FloorPlan, Generated, RoomType, read_generated, without_collinear
 
 DEFAULT_PROTOCOL = "paper"   # Table 1 is there to be set beside the paper's: computed as its code does
 
@@ -86,7 +86,8 @@ REQUIRED = ((RoomType.KITCHEN,), (RoomType.BATHROOM,), SLEEPING)
 
 
 def narrow_spaces(polygon, passage_m: float = NARROW_PASSAGE_M, depth_m: float = NARROW_DEPTH_M) -> list[int]:
-    """Edges (by index of their first vertex) of a room that are narrow spaces: shorter than
+    """Edges (by index of their first vertex, once collinear vertices are dropped) of a room that
+    are narrow spaces: shorter than
     `passage_m`, between two corners that turn the same way (a niche or a narrow strip), with
     both neighbouring edges longer than `depth_m`. Metres at RPLAN's scale.
 
@@ -95,7 +96,7 @@ def narrow_spaces(polygon, passage_m: float = NARROW_PASSAGE_M, depth_m: float =
     >>> narrow_spaces([(0, 0), (100, 0), (100, 100), (0, 100)])
     []
     """
-    pts = np.asarray(polygon, float)
+    pts = np.asarray(without_collinear(polygon), float)    # a wall is one edge however it was written
     n = len(pts)
     if n < 4:
         return []

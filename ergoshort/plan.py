@@ -99,6 +99,25 @@ def canonical_polygon(points: Iterable[Iterable[int]]) -> tuple[Point, ...]:
     return tuple(pts[k:] + pts[:k])
 
 
+def without_collinear(points: Iterable[Iterable[int]]) -> tuple[Point, ...]:
+    """The canonical polygon with no vertex on a straight run (repeated vertices included):
+    the same geometry with one vertex per corner.
+
+    >>> without_collinear([(0, 0), (1, 0), (1, 0), (2, 0), (2, 1), (0, 1)])
+    ((0, 0), (2, 0), (2, 1), (0, 1))
+    """
+    pts = list(canonical_polygon(points))
+    i = 0
+    while len(pts) >= 3 and i < len(pts):
+        (ax, ay), (bx, by), (cx, cy) = pts[i - 1], pts[i], pts[(i + 1) % len(pts)]
+        if (bx - ax) * (cy - by) - (by - ay) * (cx - bx) == 0:
+            del pts[i]
+            i = max(i - 1, 0)
+        else:
+            i += 1
+    return canonical_polygon(pts)
+
+
 def canonical_door(a: Iterable[int], b: Iterable[int]) -> tuple[Point, Point]:
     pa, pb = (int(a[0]), int(a[1])), (int(b[0]), int(b[1]))
     return (pa, pb) if pa <= pb else (pb, pa)

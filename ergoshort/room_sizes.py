@@ -1,5 +1,6 @@
-"""The smallest plausible room of each type, learned from the training split: the decoder lets a
-room close only when it is at least this large and this wide (`python -m ergoshort room-sizes`).
+"""The smallest and the largest plausible room of each type, learned from the training split: the
+decoder lets a room close only when it is at least this large and this wide, and no larger than
+its type's largest (`python -m ergoshort room-sizes`).
 """
 from __future__ import annotations
 
@@ -16,26 +17,28 @@ from .plan import RoomType
 @dataclass
 class RoomSizes:
     """Per room type: the smallest plausible area (cells = grid units^2) and width (the side of
-    the largest square of cells the room holds, grid units): by default the 1st percentile of
-    the training split (`python -m ergoshort room-sizes`)."""
+    the largest square of cells the room holds, grid units), by default the 1st percentile of
+    the training split, and the largest plausible area, the 99th (`python -m ergoshort
+    room-sizes`); no `max_area`: no largest."""
     min_area: list[int]
     min_width: list[int]
     source: str = "default"
+    max_area: list[int] | None = None
 
     @property
     def smallest_width(self) -> int:
         return min(self.min_width)
 
     def to_dict(self) -> dict:
-        return {"source": self.source,
-                "min_area": {t.name.lower(): a for t, a in zip(RoomType, self.min_area)},
-                "min_width": {t.name.lower(): w for t, w in zip(RoomType, self.min_width)}}
+        per_type = lambda values: {t.name.lower(): v for t, v in zip(RoomType, values)}
+        out = {"source": self.source, "min_area": per_type(self.min_area), "min_width": per_type(self.min_width)}
+        return out if self.max_area is None else {**out, "max_area": per_type(self.max_area)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "RoomSizes":
         names = [t.name.lower() for t in RoomType]
         return cls([int(d["min_area"][n]) for n in names], [int(d["min_width"][n]) for n in names],
-                   str(d.get("source", "")))
+                   str(d.get("source", "")), [int(d["max_area"][n]) for n in names] if "max_area" in d else None)
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> "RoomSizes":
@@ -58,7 +61,8 @@ def room_cells(polygon: Sequence[tuple[int, int]]) -> np.ndarray:
 
 
 def learn_room_sizes(plans, percentile: float = 1.0, progress: bool = True) -> RoomSizes:
-    """Per room type, the `percentile` of room area (cells) and of width (`largest_square`)."""
+    """Per room type, the `percentile` of room area (cells) and of width (`largest_square`), and
+    the 100 - `percentile` of area."""
     from .decoding.grid import largest_square      # here: the decoder's configuration reads this module
     from tqdm.auto import tqdm
     areas: dict[int, list[int]] = {int(t): [] for t in RoomType}
@@ -71,6 +75,8 @@ def learn_room_sizes(plans, percentile: float = 1.0, progress: bool = True) -> R
     pick = lambda v, default: int(np.floor(np.percentile(v, percentile))) if v else default
     all_a = [a for v in areas.values() for a in v]
     all_w = [w for v in widths.values() for w in v]
+    top = 100 - percentile
     return RoomSizes([pick(areas[int(t)], pick(all_a, 16)) for t in RoomType],
                      [max(1, pick(widths[int(t)], pick(all_w, 3))) for t in RoomType],
-                     f"percentile {percentile:g} of {len(plans)} training plans (seeded sample)")
+                     f"percentiles {percentile:g} and {top:g} of {len(plans)} training plans (seeded sample)",
+                     [int(np.ceil(np.percentile(areas[int(t)] or all_a, top))) for t in RoomType])

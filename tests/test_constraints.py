@@ -64,10 +64,11 @@ def test_an_edge_may_not_run_through_an_earlier_room_or_leave_the_boundary():
     feed(s2, room(0, 20, 20, 40, 20))
     ok, _ = s2.allowed(LEFT)
     ys = ok[0, tk.COORD_BASE:].nonzero().flatten()
-    # from (40, 20) a vertical edge goes up only (down is outside), at most to the top wall
+    # from (40, 20) a vertical edge goes up only (down is outside), at most to the top wall; or
+    # it has no length (y = 20 again), the wall going on along y = 20
     ok2, _ = feed(s2, [tk.coord_token(40)])
     ys = ok2[0, tk.COORD_BASE:].nonzero().flatten()
-    assert int(ys.min()) > 20 and int(ys.max()) == 120
+    assert int(ys[ys != 20].min()) > 20 and int(ys.max()) == 120 and 20 in ys.tolist()
 
 
 def test_a_room_may_not_enclose_an_earlier_room():
@@ -161,6 +162,13 @@ def test_an_edge_that_would_make_a_narrow_space_is_avoided():
     ok, _ = feed(s, room(0, 10, 10, 50, 10, 50, 30, 30, 30, 30, 20))
     assert not ok[0, tk.coord_token(10)] and ok[0, tk.coord_token(20)]
     assert narrow_spaces([(10, 10), (50, 10), (50, 30), (30, 30), (30, 20), (10, 20)])
+
+
+def test_a_narrow_space_is_found_however_its_walls_were_written():
+    from ergoshort.metrics import narrow_spaces
+    strip = [(0, 0), (10, 0), (10, 100), (0, 100)]            # 0.7 m x 7 m: both ends narrow
+    assert len(narrow_spaces(strip)) == 2
+    assert len(narrow_spaces([(0, 0), (10, 0), (10, 0), (10, 60), (10, 60), (10, 100), (0, 100)])) == 2
 
 
 def test_a_room_type_that_got_stuck_is_not_retried_first():

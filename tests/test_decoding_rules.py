@@ -54,12 +54,30 @@ def test_a_vertical_edge_runs_along_free_cells_only_and_is_the_same_rule_on_the_
     assert not bwd.any() and fwd[0, 60] and not fwd[0, 61]
 
 
+def test_a_vertex_written_again_goes_on_along_the_wall_only_where_the_wall_goes_on():
+    s = written(room(0, 0, 0, 40, 0, 40, 0, 100, 0))        # (40, 0) twice: on along y = 0 to x = 100
+    assert (int(s.state.path.back_x[0]), int(s.state.path.back2_x[0])) == (40, 0)
+    s = written(room(2, 40, 0, 100, 0, 100, 40, 40, 40) + room(0, 0, 0, 40, 0, 40))   # a kitchen ahead
+    ok, _ = s.allowed(LEFT)
+    assert not ok[0, tk.coord_token(0)] and ok[0, tk.coord_token(40)]   # no length and nowhere on: a turn
+
+
 def test_a_room_closes_only_around_free_cells_and_takes_its_interior():
     s = written(room(3, 10, 10, 30, 10, 30, 40, 10, 40))
     ok, interiors = closing.close_check(s.state, Memo(), ROW)
     assert ok.tolist() == [True] and int(interiors[0].sum()) == 20 * 30
     s.state.free[0, 20, 20] = False                              # an earlier room inside
     assert closing.close_check(s.state, Memo(), ROW)[0].tolist() == [False]
+
+
+def test_a_room_closes_no_larger_than_its_types_largest_area():
+    capped = RoomSizes([4] * 13, [2] * 13, "test", [20 * 30] * 13)
+    s = written(room(3, 10, 10, 30, 10, 30, 40, 10, 40), capped, largest=True)       # 20 x 30 cells
+    assert closing.close_check(s.state, Memo(), ROW)[0].tolist() == [True]
+    s = written(room(3, 10, 10, 31, 10, 31, 40, 10, 40), capped, largest=True)       # one column more
+    assert closing.close_check(s.state, Memo(), ROW)[0].tolist() == [False]
+    s = written(room(3, 10, 10, 31, 10, 31, 40, 10, 40), capped, largest=False)
+    assert closing.close_check(s.state, Memo(), ROW)[0].tolist() == [True]
 
 
 def test_a_type_fits_where_its_area_and_its_square_do():

@@ -8,7 +8,7 @@ cache key that names the plans it writes.
 >>> DecoderConfig().replace(backtracks=3)  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-ValueError: unknown decoder setting 'backtracks'; settings: backtrack, gap, last_region, ...
+ValueError: unknown decoder setting 'backtracks'; settings: backtrack, gap, largest, last_region, ...
 >>> CONSTRAINED.cache_key() == CONSTRAINED.replace().cache_key() != BEST_OF.cache_key()
 True
 """
@@ -25,7 +25,7 @@ from ..room_sizes import RoomSizes
 
 # The rule set's version: raised whenever a rule changes which plans a configuration writes, so
 # that cached generations (`experiment.generated`) made by other rules are not reused.
-RULESET_VERSION = 11
+RULESET_VERSION = 12
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,7 @@ class DecoderConfig:
     plausible: bool = True          # the plausible programme's rules (`rules/plausible.py`)
     last_region: bool = True        # a plan about to end writes its free regions as its last rooms
     tile: bool = True               # a closing room takes the leftovers beside it that no room can take
+    largest: bool = False           # a room closes no larger than its type's largest plausible area
     plausible_programme: PlausibleProgramme | None = None   # None: the shipped `plausible.json`
 
     def replace(self, **changes) -> "DecoderConfig":

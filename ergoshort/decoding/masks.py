@@ -123,9 +123,9 @@ def step_masks(state: DecodeState, memo: capacity.Memo, remaining: torch.Tensor,
     ok = torch.zeros(B, tk.VOCAB_SIZE, dtype=torch.bool, device=dev)
     _segment_end(state, memo, ok, ph.live & ~state.path.in_room, closable, remaining, interiors, top)
     budget = remaining >= 4                                  # a vertex and the close still fit
-    vt = _vertical_ends(state, ph, rect)
+    vt = _vertical_ends(state, ph, rect, top)
     prev_starts, memo.starts = memo.starts, {}
-    cx = _x_mask(state, memo, ph, rect, vt, budget, preferences.steer(state, wants_end, remaining))
+    cx = _x_mask(state, memo, ph, rect, vt, budget, preferences.steer(state, wants_end, remaining), top)
     cy = _y_mask(state, prev_starts, ph, rect, vt)
     ok[:, tk.COORD_BASE:] = cx | cy
     close_now = closable & (preferences.steer(state, wants_end, remaining) | rect)
@@ -152,7 +152,7 @@ def _segment_end(state, memo, ok, between, closable, remaining, interiors, top) 
     ok[:, tk.EOS] = eos & seg_end & ((state.n_rooms > 0) | closable)
 
 
-def _vertical_ends(state, ph: _Phase, rect) -> torch.Tensor:
+def _vertical_ends(state, ph: _Phase, rect, top) -> torch.Tensor:
     """(B, N): where a vertical edge may end, for the rows about to write one (x or y)."""
     vt = torch.zeros(state.B, N, dtype=torch.bool, device=state.free.device)
     if not (ph.vert_x | ph.vert_y).any():
@@ -163,10 +163,22 @@ def _vertical_ends(state, ph: _Phase, rect) -> torch.Tensor:
         row = int(r[i])
         raw[i] &= rectangle.rectangle_height(state, row) if ph.n_v[row] == 2 else False
     vt[r] = preferences.edge_preferences(state, r, raw, path.VERTICAL)
+    _allow_repeat(state, vt, ph.vert_y & ~rect, state.path.prev_y, top, path.VERTICAL)
     return vt
 
 
-def _x_mask(state, memo, ph: _Phase, rect, vt, budget, steer) -> torch.Tensor:
+def _allow_repeat(state, ends, rows, prev, top, s) -> None:
+    """Where the model's top token (with no model: any) writes the previous vertex again, an
+    edge of kind s of no length is allowed in `ends` (B, N) of `rows` (B,) if the wall goes on."""
+    if top is not None:
+        rows = rows & (top == tk.COORD_BASE + prev)
+    r = rows.nonzero().squeeze(1)
+    if r.numel():
+        r = r[path.repeats(state, r, s)]
+        ends[r, prev[r]] = True
+
+
+def _x_mask(state, memo, ph: _Phase, rect, vt, budget, steer, top) -> torch.Tensor:
     """(B, N): allowed x coordinates: a start's x, a horizontal edge's end, or the previous x
     repeated for a vertical edge (where some y can follow)."""
     p, v = state.path, state.tables.v
@@ -182,7 +194,10 @@ def _x_mask(state, memo, ph: _Phase, rect, vt, budget, steer) -> torch.Tensor:
         for i in rect[r].nonzero().squeeze(1).tolist():
             row = int(r[i])   # a rectangle: its width, then back to the start
             raw[i] = rectangle.rectangle_width(state, row) & raw[i] if ph.n_v[row] == 1 else v == p.first_x[row]
-        h = preferences.edge_preferences(state, r, raw, path.HORIZONTAL)
+        h = torch.zeros_like(cx)
+        h[r] = preferences.edge_preferences(state, r, raw, path.HORIZONTAL)
+        _allow_repeat(state, h, ph.horiz_x & budget & ~rect, p.prev_x, top, path.HORIZONTAL)
+        h = h[r]
         at_first = v[None] == p.first_x[r, None]
         prefer_close = steer[r][:, None] & (h & at_first).any(1, keepdim=True)
         cx[r] = torch.where(prefer_close, h & at_first, h)

@@ -37,6 +37,7 @@ class Tables:
     config: DecoderConfig
     min_area: torch.Tensor          # (T,) cells
     min_width: torch.Tensor         # (T,) side of the largest square
+    max_area: torch.Tensor          # (T,) cells (N * N: no largest)
     prog_min: torch.Tensor          # (T,) the programme's minimum per type
     prog_max: torch.Tensor          # (T,) its maximum (N * N: none)
     required: torch.Tensor          # (3, T) the required groups: kitchen, bathroom, sleeping room
@@ -70,7 +71,8 @@ class Tables:
         groups = torch.cat([groups, required]) if config.reserve else groups
         hub = torch.zeros(T, dtype=torch.bool, device=device)
         hub[int(RoomType.LIVING)] = True
-        return cls(config, min_area, torch.tensor(sizes.min_width, device=device),
+        max_area = torch.tensor(sizes.max_area if sizes.max_area and config.largest else [N * N] * T, device=device)
+        return cls(config, min_area, torch.tensor(sizes.min_width, device=device), max_area,
                    torch.tensor(prog.minimum, device=device),
                    torch.tensor([N * N if h is None else h for h in prog.maximum], device=device),
                    required, groups,
@@ -282,16 +284,17 @@ def advance(state: DecodeState, tok: torch.Tensor, close_interior: dict) -> list
     n_v = p.n_vertices
     first = y_step & (n_v == 0)
     later = y_step & (n_v > 0)
+    moved = later & ((p.pending_x != p.prev_x) | (val != p.prev_y))   # a repeated vertex keeps the edges behind it
     p.first_x = torch.where(first, p.pending_x, p.first_x)
     p.first_y = torch.where(first, val, p.first_y)
     _trace_edges(p, later.nonzero().squeeze(1), val, state.tables.v)
     if first.any():
         fr = first.nonzero().squeeze(1)
         p.visited[fr, val[fr], p.pending_x[fr]] = True
-    p.back2_x = torch.where(later, p.back_x, torch.where(first, p.pending_x, p.back2_x))
-    p.back2_y = torch.where(later, p.back_y, torch.where(first, val, p.back2_y))
-    p.back_x = torch.where(later, p.prev_x, torch.where(first, p.pending_x, p.back_x))
-    p.back_y = torch.where(later, p.prev_y, torch.where(first, val, p.back_y))
+    p.back2_x = torch.where(moved, p.back_x, torch.where(first, p.pending_x, p.back2_x))
+    p.back2_y = torch.where(moved, p.back_y, torch.where(first, val, p.back2_y))
+    p.back_x = torch.where(moved, p.prev_x, torch.where(first, p.pending_x, p.back_x))
+    p.back_y = torch.where(moved, p.prev_y, torch.where(first, val, p.back_y))
     p.first_edge = torch.where(later & (n_v == 1), p.pending_x - p.first_x, p.first_edge)
     p.prev_x = torch.where(y_step, p.pending_x, p.prev_x)
     p.prev_y = torch.where(y_step, val, p.prev_y)

@@ -3,7 +3,8 @@
 A room may close at an even vertex count of at least 4 standing at the first vertex's x, when
 the closing edge (down to the first vertex) crosses no visited point and no taken cell, its
 interior (winding number != 0) is all free (so it contains no earlier room), it is at least its
-type's minimum area and holds a square of its minimum width, a room of a type that lies on the
+type's minimum area and holds a square of its minimum width, with `largest` at most its type's
+largest area, a room of a type that lies on the
 outline shares a wall with it (`plausible.on_outline`), and it leaves a place for every room the
 programme (and, with `reserve`, the required rooms) still needs.
 """
@@ -43,7 +44,8 @@ def close_check(state: DecodeState, memo: Memo, rows: torch.Tensor) -> tuple[tor
     interior = closing_interior(state, rows)
     ok = closing_edge_ok(state, rows) & ~any_cell(interior & ~state.free[rows], (1, 2))
     t = state.path.room_type[rows]
-    ok &= interior.flatten(1).sum(1) >= state.tables.min_area[t]
+    area = interior.flatten(1).sum(1)
+    ok &= (area >= state.tables.min_area[t]) & (area <= state.tables.max_area[t])
     if ok.any():
         sel = ok.nonzero().squeeze(1)
         ok[sel] = holds_squares(interior[sel], state.tables.min_width[t[sel]])

@@ -18,6 +18,7 @@ from ..grid import largest_square
 from ..state import CLOSE_LAST, DecodeState
 from .capacity import lacking_types
 from .plausible import borders, count_limits
+from .preferences import prefer
 
 
 def region_outline(free: np.ndarray) -> list[tuple[int, int]] | None:
@@ -80,6 +81,7 @@ def last_room_tokens(state: DecodeState, r: int, free: torch.Tensor, logits: tor
     if not ok.any():
         return None
     ok &= largest_square(free) >= t.min_width
+    ok = prefer(ok[None], (area <= t.max_area)[None])[0]      # a large region is a large room's
     if t.outside.any() and not bool(borders(free[None], state.outside[r][None])[0]):
         ok &= ~t.outside
     if not ok.any():

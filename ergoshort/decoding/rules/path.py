@@ -9,7 +9,10 @@ The codec writes a room in one fixed form (positive orientation, first vertex th
 - the path visits no lattice point twice, and no vertex lies left of the first one (or level
   with it and lower), so the first vertex stays the canonical start;
 - an edge ends at the wall or at least `gap` cells before it, so it leaves no sliver;
-- an edge ends only where the next edge (or the close) can go on.
+- an edge ends only where the next edge (or the close) can go on;
+- an edge of no length (the model writes its previous vertex again) is allowed where the edge
+  after it can go on straight: the model repeats a vertex where it means to go on along a wall,
+  and a mask without it makes it bend the wall instead (`repeats`).
 A horizontal edge at line y moves along x; a vertical one at line x moves along y. Both are one
 computation over an axis (`edge_ends`) with `s`, the side its inside is on: +1 for horizontal
 edges (moving +x, the inside is the row above), -1 for vertical ones (moving +y, the inside is
@@ -109,6 +112,18 @@ def vertical_targets(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
     ok = (fwd | bwd) & ~((p.prev_x[rows] == p.first_x[rows])[:, None] & (Y <= p.first_y[rows, None]))
     left, right = turns(state, rows, VERTICAL)
     return ok & (right | (left & (p.prev_x[rows] - 1 >= p.first_x[rows])[:, None]))
+
+
+def repeats(state: DecodeState, rows: torch.Tensor, s: int) -> torch.Tensor:
+    """(n,) rows whose next edge, of kind s, may have no length: not the first edge, and the
+    edge of the other kind after it has somewhere to end. Standing still leaves the path and
+    the free cells as they are, so that edge's targets are the other kind's targets now."""
+    other = vertical_targets if s == HORIZONTAL else horizontal_targets
+    ok = state.path.n_vertices[rows] >= (3 if s == HORIZONTAL else 2)
+    if ok.any():
+        sel = ok.nonzero().squeeze(1)
+        ok[sel] = other(state, rows[sel]).any(1)
+    return ok
 
 
 def start_points(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
