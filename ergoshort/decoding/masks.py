@@ -162,20 +162,23 @@ def _vertical_ends(state, ph: _Phase, rect, top) -> torch.Tensor:
     for i in rect[r].nonzero().squeeze(1).tolist():          # a rectangle: its height, then closed
         row = int(r[i])
         raw[i] &= rectangle.rectangle_height(state, row) if ph.n_v[row] == 2 else False
-    vt[r] = preferences.edge_preferences(state, r, raw, path.VERTICAL)
-    _allow_repeat(state, vt, ph.vert_y & ~rect, state.path.prev_y, top, path.VERTICAL)
+    ends = preferences.edge_preferences(state, r, raw, path.VERTICAL)
+    vt[r] = _allow_repeat(state, ends, r, ph.vert_y[r] & ~rect[r], top, path.VERTICAL)
     return vt
 
 
-def _allow_repeat(state, ends, rows, prev, top, s) -> None:
-    """Where the model's top token (with no model: any) writes the previous vertex again, an
-    edge of kind s of no length is allowed in `ends` (B, N) of `rows` (B,) if the wall goes on."""
+def _allow_repeat(state, ends, rows, want, top, s) -> torch.Tensor:
+    """`ends` (n, N) of edges of kind s from `rows` (n,), with an edge of no length added where
+    `want` (n,) and the model's top token (with no model: any) writes the previous vertex
+    again, if the wall goes on after it (`path.repeats`)."""
+    prev = (state.path.prev_x if s == path.HORIZONTAL else state.path.prev_y)[rows]
     if top is not None:
-        rows = rows & (top == tk.COORD_BASE + prev)
-    r = rows.nonzero().squeeze(1)
-    if r.numel():
-        r = r[path.repeats(state, r, s)]
-        ends[r, prev[r]] = True
+        want = want & (top[rows] == tk.COORD_BASE + prev)
+    i = want.nonzero().squeeze(1)
+    if i.numel():
+        i = i[path.repeats(state, rows[i], s)]
+        ends[i, prev[i]] = True
+    return ends
 
 
 def _x_mask(state, memo, ph: _Phase, rect, vt, budget, steer, top) -> torch.Tensor:
@@ -194,10 +197,8 @@ def _x_mask(state, memo, ph: _Phase, rect, vt, budget, steer, top) -> torch.Tens
         for i in rect[r].nonzero().squeeze(1).tolist():
             row = int(r[i])   # a rectangle: its width, then back to the start
             raw[i] = rectangle.rectangle_width(state, row) & raw[i] if ph.n_v[row] == 1 else v == p.first_x[row]
-        h = torch.zeros_like(cx)
-        h[r] = preferences.edge_preferences(state, r, raw, path.HORIZONTAL)
-        _allow_repeat(state, h, ph.horiz_x & budget & ~rect, p.prev_x, top, path.HORIZONTAL)
-        h = h[r]
+        h = _allow_repeat(state, preferences.edge_preferences(state, r, raw, path.HORIZONTAL), r, ~rect[r], top,
+                          path.HORIZONTAL)
         at_first = v[None] == p.first_x[r, None]
         prefer_close = steer[r][:, None] & (h & at_first).any(1, keepdim=True)
         cx[r] = torch.where(prefer_close, h & at_first, h)
