@@ -19,6 +19,8 @@ plan that would end lacking a required or an always-there room. The only writer 
 - Growing (`tile`): a room about to close, or the plan's last room when it ends, that leaves
   leftovers beside it no room can take is dropped and written again as one outline with them
   (`rules/tiling.py`); its tokens are forced, then it closes (`force_rooms`).
+- Winding down: a row down to its last iterations makes no more rollbacks and gives no more
+  rooms back (`wind_down`), keeping them for its last region.
 - Last regions (`last_region`): a plan about to end writes each free region a plausible room
   takes as a room of its own (`rules/last_room.py`), forced the same way.
 """
@@ -64,6 +66,21 @@ def advance_rows(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Ten
     for r in closed:
         memo.room_closed(r)
     rooms_closed(state, closed)
+
+
+def last_rooms_reserve(config) -> int:
+    """Iterations a row keeps for the end of its plan: the room it is writing and one last
+    region, each of the most vertices a room may have."""
+    return 2 * (2 * config.max_vertices + 2)
+
+
+def wind_down(state: DecodeState, iterations_left: torch.Tensor) -> None:
+    """Rows down to their last iterations (`last_rooms_reserve`) make no more rollbacks and
+    give no more rooms back, so that a plan that spent its iterations on retries still ends with
+    its free region written as its last room, not cut off where it stood."""
+    late = iterations_left <= last_rooms_reserve(state.tables.config)
+    state.retry.retries_left[late] = 0
+    state.retry.backtrack_left[late] = 0
 
 
 def force_rooms(state: DecodeState, step: StepMasks) -> None:

@@ -129,6 +129,7 @@ class Decoder:
     def choose(self, logits: torch.Tensor) -> torch.Tensor:
         """The next token of every row: masks, the stuck rows' rollback, the sampler, and the
         give-back of plans about to end lacking a required or an always-there room."""
+        backtrack.wind_down(self.state, self.cap - self.rows.it)
         self.step = step_masks(self.state, self.memo, self.left(), logits.argmax(-1))
         backtrack.force_rooms(self.state, self.step)
         if bool(self.step.stuck.any()):

@@ -69,6 +69,8 @@ class Tables:
         for i, (t, _) in enumerate(minimums):
             groups[i, t] = 1
         groups = torch.cat([groups, required]) if config.reserve else groups
+        if config.keep_living and config.plausible:
+            groups = torch.cat([groups, _always_groups(plausible["always"])])
         hub = torch.zeros(T, dtype=torch.bool, device=device)
         hub[int(RoomType.LIVING)] = True
         max_area = torch.tensor(sizes.max_area if sizes.max_area and config.largest else [N * N] * T, device=device)
@@ -85,6 +87,12 @@ class Tables:
     @property
     def has_minimum(self) -> bool:
         return bool(self.prog_min.any())
+
+
+def _always_groups(always: torch.Tensor) -> torch.Tensor:
+    """(G, T): one group per always-there type (the living room), kept space for like a
+    required room (`keep_living`)."""
+    return torch.eye(T, dtype=torch.long, device=always.device)[always]
 
 
 def _plausible_tables(config: DecoderConfig, device) -> dict:
