@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from ergoshort import tokens as tk
-from ergoshort.decoding import DecoderConfig, PlanState as _PlanState
+from ergoshort.decoding import DecoderConfig, PlanState as _PlanState, backtrack
 from ergoshort.decoding.masks import step_masks
 from ergoshort.decoding.rules import capacity, closing, path, preferences, programme, rectangle
 from ergoshort.decoding.rules.capacity import Memo
@@ -78,6 +78,32 @@ def test_a_room_closes_no_larger_than_its_types_largest_area():
     assert closing.close_check(s.state, Memo(), ROW)[0].tolist() == [False]
     s = written(room(3, 10, 10, 31, 10, 31, 40, 10, 40), capped, largest=False)
     assert closing.close_check(s.state, Memo(), ROW)[0].tolist() == [True]
+
+
+def test_a_room_keeps_a_place_for_an_always_there_room_until_the_plan_has_one():
+    # the living room needs a 50-square; a second bedroom 60 wide leaves a 40 x 100 strip
+    sizes = RoomSizes([2500] + [4] * 12, [50] + [2] * 12, "test")
+    wide = room(int(RoomType.SECOND), 0, 0, 60, 0, 60, 100, 0, 100)
+    closes = lambda tokens, keep: closing.close_check(
+        written(tokens, sizes, plausible=True, keep_always=keep).state, Memo(), ROW)[0].tolist()
+    assert closes(wide, True) == [False] and closes(wide, False) == [True]
+    assert closes(room(int(RoomType.SECOND), 0, 0, 40, 0, 40, 100, 0, 100), True) == [True]
+    # with the living room in, the second bedroom still leaves a place for a bathroom, also
+    # always there
+    living = room(int(RoomType.LIVING), 40, 0, 100, 0, 100, 100, 40, 100) + [tk.room_token(int(RoomType.SECOND))]
+    assert closes(living + [tk.coord_token(v) for v in (0, 0, 40, 0, 40, 100, 0, 100)], False) == [True]
+    assert closes(living + [tk.coord_token(v) for v in (0, 0, 40, 0, 40, 100, 0, 100)], True) == [False]
+    assert closes(living + [tk.coord_token(v) for v in (0, 0, 30, 0, 30, 100, 0, 100)], True) == [True]
+
+
+def test_a_row_down_to_its_last_iterations_ends_instead_of_retrying():
+    def stuck_with(iterations_left):
+        s = written(room(3, 10, 10, 30, 10), last_try=False, backtrack=3)
+        backtrack.wind_down(s.state, torch.tensor([iterations_left]))
+        return s.rollback(ROW).tolist(), int(s.state.retry.backtrack_left[0])
+    reserve = backtrack.last_rooms_reserve(DecoderConfig())
+    assert stuck_with(reserve + 1) == ([True], 3)
+    assert stuck_with(reserve) == ([False], 0)
 
 
 def test_a_type_fits_where_its_area_and_its_square_do():

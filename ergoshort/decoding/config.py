@@ -37,7 +37,7 @@ class DecoderConfig:
     gap: int | None = None          # narrowest leftover an edge may leave (None: the smallest room's width)
     programme: Programme = field(default_factory=Programme)
     reserve: bool = False           # a closing room keeps a place (a rectangle) for each lacking required room
-    keep_living: bool = False       # a closing room keeps a place for the living room while the plan lacks one
+    keep_always: bool = False       # a closing room keeps a place for each always-there room the plan lacks
     avoid_slivers: bool = False     # prefer edges that leave no sliver beside them
     required_first: bool = False    # while a required room is lacking and fits, new rooms are of its type
     backtrack: int = 0              # rooms a plan may give back, in all, to make a place for a lacking one
@@ -91,8 +91,9 @@ class DecoderConfig:
 
 
 # Every constrained decoding: a plan that would end lacking a required room or its living room
-# may give rooms back, and its rooms keep a place for the living room until it has one.
-CONSTRAINED = DecoderConfig(backtrack=24, keep_living=True)
+# may give rooms back, and its rooms keep a place for an always-there room (the living room, a
+# bathroom) until it has one.
+CONSTRAINED = DecoderConfig(backtrack=24, keep_always=True)
 # Best of N's draws: cooler samples (at 1.0 most draws use up their retries), the required rooms
 # first and kept space for (which a single draw pays for in coverage and the selection recovers),
 # no rooms given back (which costs the draws coverage).

@@ -69,7 +69,7 @@ class Tables:
         for i, (t, _) in enumerate(minimums):
             groups[i, t] = 1
         groups = torch.cat([groups, required]) if config.reserve else groups
-        if config.keep_living and config.plausible:
+        if config.keep_always and config.plausible:
             groups = torch.cat([groups, _always_groups(plausible["always"])])
         hub = torch.zeros(T, dtype=torch.bool, device=device)
         hub[int(RoomType.LIVING)] = True
@@ -90,8 +90,8 @@ class Tables:
 
 
 def _always_groups(always: torch.Tensor) -> torch.Tensor:
-    """(G, T): one group per always-there type (the living room), kept space for like a
-    required room (`keep_living`)."""
+    """(G, T): one group per always-there type (the living room, a bathroom), kept a place
+    for like a required room (`keep_always`)."""
     return torch.eye(T, dtype=torch.long, device=always.device)[always]
 
 
