@@ -263,6 +263,10 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
                    help="constrained decodings: a room may not take the last place where a kitchen, a bathroom or a "
                         "sleeping room the plan lacks would fit (default: on for best of N, off otherwise; "
                         "docs/decoding.md)")
+    p.add_argument("--keep-always", action=argparse.BooleanOptionalAction, default=None,
+                   help="constrained decodings: a room may not take the last place where a living room or a "
+                        "bathroom the plan lacks would fit (default: on for constrained decoding, off for best of "
+                        "N; docs/decoding.md)")
     p.add_argument("--required-first", action=argparse.BooleanOptionalAction, default=None,
                    help="constrained decodings: while the plan lacks a kitchen, a bathroom or a sleeping room and "
                         "one fits, the next room is one of them or the living room (default: on for best of N, "
@@ -289,8 +293,8 @@ def _decoding_args(p, default: str, decoding_help: str, verb: str):
 
 
 def _check_programme(a) -> None:
-    for flag, given in (("--programme", a.programme), ("--reserve", a.reserve), ("--required-first", a.required_first),
-                        ("--backtrack", a.backtrack)):
+    for flag, given in (("--programme", a.programme), ("--reserve", a.reserve), ("--keep-always", a.keep_always),
+                        ("--required-first", a.required_first), ("--backtrack", a.backtrack)):
         if given and not (a.decoding.startswith("constrained") or a.samples > 1):
             raise UsageError(f"{flag} is enforced by the constrained decoder: add --decoding constrained "
                              "(or constrained-sample, or --samples N)")
@@ -427,6 +431,7 @@ def _write_batches(a, f, model, prompts, done, keep_rooms):
                                    programme=a.programme, programme_draws=a.programme_draws,
                                    keep_rooms=keep_rooms, workers=a.workers,
                                    **{k: v for k, v in (("temperature", a.temperature), ("reserve", a.reserve),
+                                                        ("keep_always", a.keep_always),
                                                         ("required_first", a.required_first),
                                                         ("backtrack", a.backtrack)) if v is not None}):
             append_records(f, batch)

@@ -73,9 +73,9 @@ def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_
     if keys is None:
         keys = draw_keys(seed, torch.arange(len(prompts)))
     if not decoding.startswith("constrained"):
-        if cfg.programme or cfg.reserve or cfg.required_first or cfg.backtrack:
-            raise ValueError("a room programme, `reserve`, `required_first` and `backtrack` are enforced by the "
-                             "constrained decoder: use constrained decoding")
+        if cfg.programme or cfg.reserve or cfg.keep_always or cfg.required_first or cfg.backtrack:
+            raise ValueError("a room programme, `reserve`, `keep_always`, `required_first` and `backtrack` are "
+                             "enforced by the constrained decoder: use constrained decoding")
         return _plain_ids(model, prompts, decoding == "sample", max_len, cfg, keys)
     ends_ok = [len(p) >= tk.DOOR_TOKENS and (p[-tk.DOOR_TOKENS] == tk.DOOR or (kept and kept[i]))
                for i, p in enumerate(prompts)]

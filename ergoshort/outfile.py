@@ -20,7 +20,7 @@ from .plan import SETTINGS_KEY, read_settings
 # settings that must agree for a resumed file to hold one decoding; the model's name or path
 # may differ where its weights do not, and the batch size changes no plan (`decoding.sampling`)
 COMPARED = ("command", "weights_sha256", "decoding", "samples", "select", "programme", "programme_draws",
-            "reserve", "required_first", "backtrack", "temperature", "top_p", "seed", "keep", "n", "rules",
+            "reserve", "keep_always", "required_first", "backtrack", "temperature", "top_p", "seed", "keep", "n", "rules",
             "sampler")
 
 
@@ -39,7 +39,7 @@ def settings(a, command: str, model_dir: Path) -> dict:
     s = {"command": command, "model": str(a.run), "weights_sha256": weights_digest(model_dir),
          "decoding": a.decoding, "samples": a.samples, "select": a.select,
          "programme": str(a.programme) if a.programme else None, "programme_draws": a.programme_draws,
-         "reserve": a.reserve, "required_first": a.required_first, "backtrack": a.backtrack,
+         "reserve": a.reserve, "keep_always": a.keep_always, "required_first": a.required_first, "backtrack": a.backtrack,
          "temperature": a.temperature, "top_p": a.top_p, "seed": a.seed, "batch_size": a.batch_size,
          "keep": getattr(a, "keep", None), "n": None if getattr(a, "prompts", True) else a.n,
          "rules": RULESET_VERSION, "sampler": SAMPLER_VERSION}

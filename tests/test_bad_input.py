@@ -218,6 +218,7 @@ def test_strict_loading(tmp_path, capsys):
      ["sauna"]),
     (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--programme", "bathroom=1"], ["--programme", "constrained"]),
     (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--reserve"], ["--reserve", "constrained"]),
+    (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--keep-always"], ["--keep-always", "constrained"]),
     (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--required-first"], ["--required-first", "constrained"]),
     (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--backtrack", "3"], ["--backtrack", "constrained"]),
     (["generate", "ce", "--out", "{o}", "--prompts", "{p}", "--decoding", "constrained", "--backtrack", "-1"],

@@ -41,7 +41,7 @@ class Tables:
     prog_min: torch.Tensor          # (T,) the programme's minimum per type
     prog_max: torch.Tensor          # (T,) its maximum (N * N: none)
     required: torch.Tensor          # (3, T) the required groups: kitchen, bathroom, sleeping room
-    groups: torch.Tensor            # (G, T) rooms a closing room must leave space for: programme, then `reserve`
+    groups: torch.Tensor            # (G, T) rooms a closing room must leave space for: programme, `reserve`, `keep_always`
     group_min: torch.Tensor         # (G,) rooms each group needs
     group_strict: torch.Tensor      # (G,) a programme group (always binding), not a required one
     hub: torch.Tensor               # (T,) the living room: may come first among the required rooms

@@ -6,7 +6,8 @@ interior (winding number != 0) is all free (so it contains no earlier room), it 
 type's minimum area and holds a square of its minimum width, with `largest` at most its type's
 largest area, a room of a type that lies on the
 outline shares a wall with it (`plausible.on_outline`), and it leaves a place for every room the
-programme (and, with `reserve`, the required rooms) still needs.
+programme (and, with `reserve`, the required rooms; with `keep_always`, the always-there ones)
+still needs.
 """
 from __future__ import annotations
 
