@@ -122,8 +122,8 @@ def rectangles_now(state: DecodeState, memo: Memo, rows: torch.Tensor) -> torch.
 def leaves_room_for_missing(state: DecodeState, memo: Memo, rows: torch.Tensor, interior: torch.Tensor) -> torch.Tensor:
     """(n,) for rows about to close a room of `interior` (n, y, x): every group still missing
     after it keeps a type that fits in what it leaves free. A programme's minimum always binds;
-    a required or always-there room (`reserve`, `keep_always`) only where it fitted before this room, and a required room that
-    had a free rectangle of its size keeps one."""
+    a required or always-there room (`reserve`, `keep_always`) only where it fitted before this
+    room, and a required room that had a free rectangle of its size keeps one."""
     tables = state.tables
     n = len(rows)
     ok = torch.ones(n, dtype=torch.bool, device=interior.device)
