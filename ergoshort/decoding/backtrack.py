@@ -36,7 +36,7 @@ from .rules.last_room import last_room_tokens
 from .rules.plausible import keeps_type
 from .rules.rectangle import writing_lacking
 from .rules.tiling import grown_room
-from .state import CLOSE, CLOSE_LAST, DecodeState, advance
+from .state import CLOSE, CLOSE_LAST, DecodeState, advance, always_groups
 
 # a row that gives rooms back has at least this many rollbacks left for the lacking rooms
 RETRIES_ON_GIVE_BACK = 1
@@ -240,7 +240,7 @@ def give_back_depth(state: DecodeState, r: int) -> int:
 def _give_back_groups(tables) -> list[torch.Tensor]:
     """What a plan gives rooms back for, most first, each (G, T): its required groups and its
     always-there rooms (the living room), then the required groups alone."""
-    always = torch.eye(len(tables.always), dtype=torch.long, device=tables.required.device)[tables.always]
+    always = always_groups(tables.always)
     return [torch.cat([tables.required, always]), tables.required] if len(always) else [tables.required]
 
 

@@ -69,8 +69,8 @@ class Tables:
         for i, (t, _) in enumerate(minimums):
             groups[i, t] = 1
         groups = torch.cat([groups, required]) if config.reserve else groups
-        if config.keep_always and config.plausible:
-            groups = torch.cat([groups, _always_groups(plausible["always"])])
+        if config.keep_always:
+            groups = torch.cat([groups, always_groups(plausible["always"])])
         hub = torch.zeros(T, dtype=torch.bool, device=device)
         hub[int(RoomType.LIVING)] = True
         max_area = torch.tensor(sizes.max_area if sizes.max_area and config.largest else [N * N] * T, device=device)
@@ -89,9 +89,9 @@ class Tables:
         return bool(self.prog_min.any())
 
 
-def _always_groups(always: torch.Tensor) -> torch.Tensor:
-    """(G, T): one group per always-there type (the living room, a bathroom), kept a place
-    for like a required room (`keep_always`)."""
+def always_groups(always: torch.Tensor) -> torch.Tensor:
+    """(G, T): one group per always-there type (the living room, a bathroom), as required
+    groups are (kept a place for with `keep_always`, given rooms back for)."""
     return torch.eye(T, dtype=torch.long, device=always.device)[always]
 
 
