@@ -117,6 +117,15 @@ def test_a_type_fits_where_its_area_and_its_square_do():
     assert not capacity.types_that_fit(free, tables).any()
 
 
+def test_a_type_fits_only_where_one_region_holds_its_area():
+    tables = PlanState([rect(0, 0, 100, 100)], "cpu", RoomSizes([300] * 13, [10] * 13)).state.tables
+    free = torch.zeros(1, 256, 256, dtype=torch.bool)
+    free[0, :15, :15] = free[0, 20:35, :15] = True          # two 15-squares: 450 cells, 225 each
+    assert not capacity.types_that_fit(free, tables).any()
+    free[0, 15:20, :15] = True                               # joined into one region
+    assert capacity.types_that_fit(free, tables).all()
+
+
 def test_a_used_up_type_is_masked_and_a_missing_one_comes_first():
     tables = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE,
                        programme=Programme.parse("bathroom<=1,kitchen>=1")).state.tables

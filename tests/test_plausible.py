@@ -1,6 +1,8 @@
 """The plausible programme: learned from plans, checked on plans (Table 1's rows), and kept by the
 constrained decoder as rules of their own (counts, the outline, the retry's type, rare types, the
 last region) on hand-built states."""
+import dataclasses
+
 import numpy as np
 import torch
 
@@ -117,6 +119,19 @@ def test_a_rare_type_comes_only_where_the_model_chose_it():
     storage = tk.room_token(RoomType.STORAGE)
     assert not s.allowed(LEFT, torch.tensor([tk.room_token(RoomType.KITCHEN)]))[0][0, storage]
     assert s.allowed(LEFT, torch.tensor([storage]))[0][0, storage]
+
+
+def test_a_sleeping_room_the_model_starts_is_the_master_room_while_the_plan_has_none():
+    flags = lambda ts: tuple(t in ts for t in RoomType)
+    learned = dataclasses.replace(limits(), usual=flags((RoomType.LIVING, RoomType.MASTER, RoomType.SECOND)))
+    second, master = tk.room_token(RoomType.SECOND), tk.room_token(RoomType.MASTER)
+    s = written(room(RoomType.LIVING, 0, 0, 50, 0, 50, 100, 0, 100), learned)
+    ok = s.allowed(LEFT, torch.tensor([second]))[0][0]
+    assert ok[master] and not ok[second]
+    assert s.allowed(LEFT, torch.tensor([master]))[0][0, master]      # never the other way round
+    assert s.allowed(LEFT, torch.tensor([tk.room_token(RoomType.KITCHEN)]))[0][0, second]   # not the model's choice
+    s = written(room(RoomType.MASTER, 0, 0, 50, 0, 50, 100, 0, 100), learned)
+    assert s.allowed(LEFT, torch.tensor([second]))[0][0, second]                           # it has one
 
 
 def test_the_last_region_becomes_the_last_room():

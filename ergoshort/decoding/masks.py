@@ -48,6 +48,7 @@ def room_types(state: DecodeState, memo: capacity.Memo, rows: torch.Tensor, rema
     fits = capacity.fits(state, memo, rows, close_interior) & (remaining[rows] >= 10)[:, None]
     fits = programme.programme_types(state.tables, counts, fits)
     fits = plausible.plausible_types(state, rows, counts, fits, top)
+    fits = plausible.usual_first(state, rows, counts, fits, top)
     return type_preferences(state, rows, counts, fits)
 
 

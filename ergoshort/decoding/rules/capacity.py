@@ -1,6 +1,6 @@
 """Capacity rules: which room types still fit in what a plan has free, and the end rule.
 
-A type fits free cells that hold at least its minimum area in all and a free square of its
+A type fits free cells that hold at least its minimum area in one connected region and a free square of its
 minimum width. A new room may only be of a type that fits; the plan may end (EOS) only when no
 type fits (what is left could not hold the smallest room). The required rooms (kitchen,
 bathroom, a sleeping room) are groups of types; a plan lacks a group while it has no room of it.
@@ -13,14 +13,15 @@ from dataclasses import dataclass, field
 
 import torch
 
-from ..grid import any_cell, grown, holds_rectangles, holds_square, windowed
+from ..grid import any_cell, grown, holds_rectangles, holds_square, largest_region_area, windowed
 from ..state import DecodeState, Tables
 
 
 def types_that_fit(free: torch.Tensor, tables: Tables) -> torch.Tensor:
     """(n, room types): free cells (n, y, x) hold a room of the type: at least its minimum area
-    in all, and a free square of its minimum width. The end rule is that none fits."""
-    area = free.flatten(1).sum(1)
+    in one connected region, and a free square of its minimum width. The end rule is that none
+    fits."""
+    area = largest_region_area(free)
     out = area[:, None] >= tables.min_area[None]
     free = windowed(free)
     min_width = tables.min_width

@@ -3,6 +3,8 @@
 - Counts: a type at the count that real plans of the row's boundary area reach is used up.
 - On the outline: a room of a type that lies on the outline (the balcony) closes only where it
   shares a wall with it.
+- Usual first: where the model starts a sleeping room other than the master room in a plan
+  with none, the room is a master room where one fits.
 - Not the fallback: a rare type (storage, entrance, ...) comes next only where the model chose it
   or nothing else fits.
 - A stuck room keeps its type where the plan lacks it and real plans (almost) always have one
@@ -43,6 +45,25 @@ def plausible_types(state: DecodeState, rows: torch.Tensor, counts: torch.Tensor
         is_type = tk.is_room_type(top)
         chosen[is_type.nonzero().squeeze(1), (top[is_type] - tk.ROOM_BASE)] = True
     return prefer(fits, ~state.tables.rare[None] | chosen)
+
+
+def usual_first(state: DecodeState, rows: torch.Tensor, counts: torch.Tensor, fits: torch.Tensor,
+                top: torch.Tensor | None) -> torch.Tensor:
+    """Of the types that may come next in `rows` (n, types): where the model's top token `top`
+    (n,) is a type of a required group that lists a usual type before it (RPLAN lists the master
+    room first of the sleeping rooms) and the plan has no room of that type, that type where it
+    fits. Left alone, the model writes a second bedroom first and the master room last, where
+    the constrained plan has often no place left for it."""
+    t = state.tables
+    if top is None or not t.config.plausible:
+        return fits
+    is_type = tk.is_room_type(top)
+    chosen = (top - tk.ROOM_BASE).clamp(0, fits.shape[1] - 1)
+    siblings = (t.required[:, chosen].T @ t.required) > 0                 # (n, types)
+    types = torch.arange(fits.shape[1], device=fits.device)
+    before = types[None] < chosen[:, None]
+    want = siblings & before & (t.usual[None] & (counts == 0)) & is_type[:, None]
+    return prefer(fits, want)
 
 
 def on_outline(state: DecodeState, rows: torch.Tensor, interior: torch.Tensor) -> torch.Tensor:
