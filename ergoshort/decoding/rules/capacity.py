@@ -56,10 +56,13 @@ def lacking_types(counts: torch.Tensor, tables: Tables) -> torch.Tensor:
 
 def rectangle_groups(free: torch.Tensor, tables: Tables) -> torch.Tensor:
     """(n, groups): the required groups with a type that has a free rectangle of its minimum
-    width and area in `free` (n, y, x); the programme's groups are left False."""
-    types = tables.required.any(0).nonzero().squeeze(1)
+    width and area in `free` (n, y, x); the programme's groups are left False. Only the
+    required types of those groups are looked for."""
+    soft = tables.groups[~tables.group_strict].any(0)
+    types = (tables.required.any(0) & soft).nonzero().squeeze(1)
     fit = torch.zeros(free.shape[0], tables.min_area.shape[0], dtype=torch.long, device=free.device)
-    fit[:, types] = holds_rectangles(free, tables.min_width[types].tolist(), tables.min_area[types].tolist()).long()
+    if types.numel():
+        fit[:, types] = holds_rectangles(free, tables.min_width[types].tolist(), tables.min_area[types].tolist()).long()
     return ((fit @ tables.groups.T) > 0) & ~tables.group_strict[None]
 
 
