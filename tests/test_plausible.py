@@ -129,6 +129,8 @@ def test_a_sleeping_room_the_model_starts_is_the_master_room_while_the_plan_has_
     ok = s.allowed(LEFT, torch.tensor([second]))[0][0]
     assert ok[master] and not ok[second]
     assert s.allowed(LEFT, torch.tensor([master]))[0][0, master]      # never the other way round
+    s.state.retry.banned[0, RoomType.MASTER] = True                   # a master room got stuck here
+    assert s.allowed(LEFT, torch.tensor([second]))[0][0, second]
     assert s.allowed(LEFT, torch.tensor([tk.room_token(RoomType.KITCHEN)]))[0][0, second]   # not the model's choice
     s = written(room(RoomType.MASTER, 0, 0, 50, 0, 50, 100, 0, 100), learned)
     assert s.allowed(LEFT, torch.tensor([second]))[0][0, second]                           # it has one

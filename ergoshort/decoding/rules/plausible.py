@@ -63,7 +63,7 @@ def usual_first(state: DecodeState, rows: torch.Tensor, counts: torch.Tensor, fi
     types = torch.arange(fits.shape[1], device=fits.device)
     before = types[None] < chosen[:, None]
     want = siblings & before & (t.usual[None] & (counts == 0)) & is_type[:, None]
-    return prefer(fits, want)
+    return prefer(fits, want & ~state.retry.banned[rows])         # a master room that got stuck: not again
 
 
 def on_outline(state: DecodeState, rows: torch.Tensor, interior: torch.Tensor) -> torch.Tensor:
