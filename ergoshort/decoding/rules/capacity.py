@@ -1,8 +1,8 @@
 """Capacity rules: which room types still fit in what a plan has free, and the end rule.
 
-A type fits free cells that hold at least its minimum area in one connected region and a free square of its
-minimum width. A new room may only be of a type that fits; the plan may end (EOS) only when no
-type fits (what is left could not hold the smallest room). The required rooms (kitchen,
+A type fits free cells that hold at least its minimum area in one connected region and a free
+square of its minimum width. A new room may only be of a type that fits; the plan may end (EOS)
+only when no type fits (what is left could not hold the smallest room). The required rooms (kitchen,
 bathroom, a sleeping room) are groups of types; a plan lacks a group while it has no room of it.
 What these rules work out from a row's free cells is kept in a `Memo` until the cells change
 (a room closes or is given back): most steps change nothing.
