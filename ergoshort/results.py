@@ -27,9 +27,12 @@ def paired_line(decoding: str, pr: dict) -> str:
     """One sentence for one decoding's paired comparison (`experiment.paired_summary`)."""
     if not pr.get("prompts_both_valid"):
         return f"Paired ({decoding}): no prompt where both plans are valid and have a cost."
+    base, ours = pr["baseline_cost_m"], pr["ours_cost_m"]
+    # both at cost 0 (a handful of prompts, all perfect) have no ratio
+    ratio = f"{ours / base:.2f} x" if base > 0 else ("both 0" if ours == 0 else "baseline 0")
     return (f"Paired ({decoding}), over the {pr['prompts_both_valid']} prompts where both plans are valid and have "
-            f"a cost: baseline {pr['baseline_cost_m']:.3f} m, ours {pr['ours_cost_m']:.3f} m "
-            f"({pr['ours_cost_m'] / pr['baseline_cost_m']:.2f} x); perfect {pr['baseline_perfect_pct']:.1f}% vs "
+            f"a cost: baseline {base:.3f} m, ours {ours:.3f} m "
+            f"({ratio}); perfect {pr['baseline_perfect_pct']:.1f}% vs "
             f"{pr['ours_perfect_pct']:.1f}%; ours lower on {pr['ours_lower_pct']:.1f}% of them, higher on "
             f"{pr['ours_higher_pct']:.1f}%.")
 

@@ -34,3 +34,11 @@ def test_a_readme_without_the_block_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match="results block"):
         results.check(bare, ROOT / "figures")
     assert results.main(["--readme", str(bare), "--figures", str(ROOT / "figures"), "--check"]) == 2
+
+
+def test_a_paired_line_with_a_baseline_at_no_cost_has_no_ratio():
+    pr = {"prompts_both_valid": 3, "baseline_cost_m": 0.0, "ours_cost_m": 0.0, "baseline_perfect_pct": 100.0,
+          "ours_perfect_pct": 100.0, "ours_lower_pct": 0.0, "ours_higher_pct": 0.0}
+    assert "(both 0)" in results.paired_line("best of 8", pr)
+    assert "(baseline 0)" in results.paired_line("best of 8", {**pr, "ours_cost_m": 0.5})
+    assert "(0.50 x)" in results.paired_line("greedy", {**pr, "baseline_cost_m": 1.0, "ours_cost_m": 0.5})
