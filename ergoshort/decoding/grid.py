@@ -73,21 +73,30 @@ def bounds(masks: torch.Tensor) -> tuple[slice, slice]:
     return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
 
 
+def largest_region(free: np.ndarray) -> np.ndarray:
+    """The largest 4-connected region of `free` cells (the slivers elsewhere stay free).
+
+    >>> f = np.zeros((4, 4), bool); f[0, 0] = True; f[2:, 1:] = True
+    >>> int(largest_region(f).sum())
+    6
+    """
+    from scipy import ndimage
+    labels, n = ndimage.label(free)
+    if n <= 1:
+        return free
+    return labels == 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
+
+
 def largest_region_area(masks: torch.Tensor) -> torch.Tensor:
-    """(n,): the cells of each mask's (n, y, x) largest 4-connected region: a room lies in one
-    region, so what the others add to the free area cannot hold it.
+    """(n,): the cells of each mask's (n, y, x) `largest_region`: a room lies in one region, so
+    what the others add to the free area cannot hold it.
 
     >>> m = torch.zeros(2, 4, 4, dtype=torch.bool); m[0, 0, 0] = True; m[0, 2:, 1:] = True
     >>> largest_region_area(m).tolist()
     [6, 0]
     """
-    from scipy import ndimage
-    out = torch.zeros(masks.shape[0], dtype=torch.long)
-    for i, m in enumerate(windowed(masks).cpu().numpy()):
-        labels, n = ndimage.label(m)
-        if n:
-            out[i] = int(np.bincount(labels.ravel())[1:].max())
-    return out.to(masks.device)
+    areas = [int(largest_region(m).sum()) for m in windowed(masks).cpu().numpy()]
+    return torch.tensor(areas, dtype=torch.long, device=masks.device)
 
 
 def windowed(masks: torch.Tensor) -> torch.Tensor:

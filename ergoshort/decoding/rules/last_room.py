@@ -14,7 +14,7 @@ import torch
 
 from ... import tokens as tk
 from ...metrics import narrow_spaces
-from ..grid import largest_square
+from ..grid import largest_region, largest_square
 from ..state import CLOSE_LAST, DecodeState
 from .capacity import lacking_types
 from .plausible import borders, count_limits
@@ -49,20 +49,6 @@ def region_outline(free: np.ndarray) -> list[tuple[int, int]] | None:
     k = min(range(len(pts)), key=lambda i: pts[i])
     pts = pts[k:] + pts[:k]
     return pts if pts[1][1] == pts[0][1] and pts[-1][0] == pts[0][0] else None
-
-
-def largest_region(free: np.ndarray) -> np.ndarray:
-    """The largest 4-connected region of `free` cells (the slivers elsewhere stay free).
-
-    >>> f = np.zeros((4, 4), bool); f[0, 0] = True; f[2:, 1:] = True
-    >>> int(largest_region(f).sum())
-    6
-    """
-    from scipy import ndimage
-    labels, n = ndimage.label(free)
-    if n <= 1:
-        return free
-    return labels == 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
 
 
 def last_room_tokens(state: DecodeState, r: int, free: torch.Tensor, logits: torch.Tensor,
