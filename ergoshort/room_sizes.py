@@ -29,6 +29,18 @@ class RoomSizes:
     def smallest_width(self) -> int:
         return min(self.min_width)
 
+    def typical_area(self) -> list[int]:
+        """Per type, the geometric mean of its smallest and largest plausible area: the middle of
+        its spread on a log scale, the size a room of the type is given where the decoder, not
+        the model, sizes it; without `max_area`, twice the smallest.
+
+        >>> RoomSizes([100, 400], [5, 10], max_area=[400, 1600]).typical_area()
+        [200, 800]
+        """
+        if self.max_area is None:
+            return [2 * a for a in self.min_area]
+        return [int(round((lo * hi) ** 0.5)) for lo, hi in zip(self.min_area, self.max_area)]
+
     def to_dict(self) -> dict:
         per_type = lambda values: {t.name.lower(): v for t, v in zip(RoomType, values)}
         out = {"source": self.source, "min_area": per_type(self.min_area), "min_width": per_type(self.min_width)}

@@ -137,7 +137,8 @@ def test_a_sleeping_room_the_model_starts_is_the_master_room_while_the_plan_has_
 
 
 def test_the_last_region_becomes_the_last_room():
-    rooms = room(RoomType.KITCHEN, 0, 0, 100, 0, 100, 40, 0, 40) + room(RoomType.BATHROOM, 50, 40, 100, 40, 100, 100, 50, 100)
+    rooms = (room(RoomType.KITCHEN, 0, 0, 100, 0, 100, 40, 0, 40) + room(RoomType.BATHROOM, 50, 40, 100, 40, 100, 70, 50, 70)
+             + room(RoomType.MASTER, 50, 70, 100, 70, 100, 100, 50, 100))
     s = written(rooms)
     ok, _ = s.allowed(LEFT)
     eos = torch.tensor([tk.EOS])

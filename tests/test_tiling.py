@@ -68,7 +68,9 @@ def test_the_plans_last_room_grows_into_a_strip_left_beside_it():
 
 
 def test_every_region_a_room_can_take_becomes_one_before_the_plan_ends():
-    s = written(room(RoomType.KITCHEN, 0, 40, 100, 40, 100, 60, 0, 60))   # two regions, below and above
+    across = (room(RoomType.BATHROOM, 0, 40, 20, 40, 20, 60, 0, 60) + room(RoomType.MASTER, 20, 40, 40, 40, 40, 60, 20, 60)
+              + room(RoomType.KITCHEN, 40, 40, 100, 40, 100, 60, 40, 60))
+    s = written(across)                                      # two regions, below and above
     s.allowed(LEFT)
     tok = backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
     assert int(tok[0]) == tk.room_token(RoomType.LIVING)
@@ -77,7 +79,7 @@ def test_every_region_a_room_can_take_becomes_one_before_the_plan_ends():
     assert tk.is_room_type(tok)[0]                           # the other region, as the next room
     write_forced(s, int(tok[0]), CLOSE_LAST)
     s.update(EOS)
-    assert not s.state.free.any() and int(s.state.n_rooms[0]) == 3
+    assert not s.state.free.any() and int(s.state.n_rooms[0]) == 5
 
 
 def test_a_strip_is_not_a_room_however_long():
@@ -137,3 +139,77 @@ def test_constrained_records_say_uncovered_exactly_where_the_plan_does_not_tile(
     covered = [g.fully_covered for g in plan_geometry([r.plan for r in recs])]
     assert ["uncovered" in r.flaws for r in recs] == [not c for c in covered]
     assert not all(covered)                  # without the tiling rules some demo plan leaves a gap
+
+
+def test_a_last_region_two_lacking_rooms_need_gives_one_a_corner_rectangle_and_the_rest_to_the_other():
+    from ergoshort.room_sizes import RoomSizes
+    from test_decoding_rules import written as stepped
+    from test_plausible import BOX, limits
+    n = len(RoomType)
+    sizes = RoomSizes([300] * n, [2] * n, "test", [40000 if t == RoomType.LIVING else 1200 for t in RoomType])
+    s = stepped(room(RoomType.MASTER, 0, 0, 20, 0, 20, 100, 0, 100), sizes, BOX, plausible=True, last_region=True,
+                plausible_programme=limits())                # lacking: a living room, a kitchen, a bathroom
+    written_types = []
+    for _ in range(3):
+        s.allowed(LEFT)
+        tok = backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+        written_types.append(RoomType(int(tok[0]) - tk.ROOM_BASE))
+        xy = [v - tk.COORD_BASE for v in s.state.retry.forced[0][1:-1]]
+        write_forced(s, int(tok[0]), CLOSE_LAST)
+        if len(written_types) < 3:                           # a carved room: a rectangle of the typical area
+            (x0, y0), (x1, _), (_, y1) = xy[0:2], xy[2:4], xy[4:6]
+            assert len(xy) == 8 and 600 <= (x1 - x0) * (y1 - y0) <= 660      # typical: 600
+    s.update(EOS)
+    assert written_types[2] == RoomType.LIVING and set(written_types[:2]) == {RoomType.KITCHEN, RoomType.BATHROOM}
+    assert not s.state.free.any()
+
+
+def test_a_last_region_is_not_forced_on_a_room_whose_close_would_take_a_kept_place():
+    from ergoshort.room_sizes import RoomSizes
+    from test_decoding_rules import written as stepped
+    from test_plausible import BOX, limits
+    n = len(RoomType)
+    big = RoomSizes([3000 if t == RoomType.LIVING else 4 for t in RoomType], [2] * n, "test")
+    s = stepped(room(RoomType.MASTER, 0, 0, 20, 0, 20, 100, 0, 100), big, BOX, plausible=True, last_region=True,
+                keep_always=True, plausible_programme=limits(always=(RoomType.LIVING, RoomType.BATHROOM)))
+    s.allowed(LEFT)
+    s.state.free[0, :, 20:] = False
+    s.state.free[0, :60, 20:70] = True                      # room for one of the two, not for both
+    tok = backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    assert int(tok[0]) == tk.EOS and not s.state.retry.forced[0]
+
+
+def test_a_row_down_to_its_last_iterations_writes_its_region_instead_of_starting_a_room():
+    s = written(room(RoomType.KITCHEN, 0, 0, 100, 0, 100, 40, 0, 40) + room(RoomType.BATHROOM, 50, 40, 100, 40, 100, 70, 50, 70)
+                + room(RoomType.MASTER, 50, 70, 100, 70, 100, 100, 50, 100))
+    s.allowed(LEFT)
+    study = torch.tensor([tk.room_token(RoomType.STUDY)])
+    args = (s.state, s.step, study, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    assert int(backtrack.last_rooms(*args, late=torch.tensor([False]))[0]) == tk.room_token(RoomType.STUDY)
+    assert not s.state.retry.forced[0]
+    assert int(backtrack.last_rooms(*args, late=torch.tensor([True]))[0]) == tk.room_token(RoomType.LIVING)
+    write_forced(s, tk.room_token(RoomType.LIVING), CLOSE_LAST)
+    s.update(EOS)
+    assert not s.state.free.any()
+
+
+def test_before_any_room_is_given_back_only_a_plan_lacking_no_required_room_writes_its_last_region():
+    ends_without_living = written(room(RoomType.KITCHEN, 0, 0, 100, 0, 100, 40, 0, 40)
+                                  + room(RoomType.BATHROOM, 50, 40, 100, 40, 100, 70, 50, 70)
+                                  + room(RoomType.MASTER, 50, 70, 100, 70, 100, 100, 50, 100))
+    ends_without_bathroom = written(room(RoomType.KITCHEN, 0, 0, 100, 0, 100, 40, 0, 40)
+                                    + room(RoomType.MASTER, 50, 40, 100, 40, 100, 100, 50, 100))
+    for s, written_now in ((ends_without_living, True), (ends_without_bathroom, False)):
+        s.allowed(LEFT)
+        tok = backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT, lacking=False)
+        assert (int(tok[0]) != tk.EOS) == written_now and bool(s.state.retry.forced[0]) == written_now
+
+
+def test_before_any_room_is_given_back_a_region_with_a_narrow_space_is_left_to_the_model():
+    s = written(room(RoomType.KITCHEN, 0, 0, 100, 0, 100, 40, 0, 40) + room(RoomType.BATHROOM, 60, 40, 100, 40, 100, 70, 60, 70)
+                + room(RoomType.MASTER, 60, 70, 100, 70, 100, 100, 60, 100)
+                + room(RoomType.SECOND, 0, 70, 50, 70, 50, 100, 0, 100))    # a 0.7 m slot between the bedrooms
+    s.allowed(LEFT)
+    args = (s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    assert int(backtrack.last_rooms(*args, lacking=False)[0]) == tk.EOS
+    assert int(backtrack.last_rooms(*args)[0]) == tk.room_token(RoomType.LIVING)    # at the very end, it is taken

@@ -74,13 +74,14 @@ def last_rooms_reserve(config) -> int:
     return 2 * (2 * config.max_vertices + 2)
 
 
-def wind_down(state: DecodeState, iterations_left: torch.Tensor) -> None:
+def wind_down(state: DecodeState, iterations_left: torch.Tensor) -> torch.Tensor:
     """Rows down to their last iterations (`last_rooms_reserve`) make no more rollbacks and
     give no more rooms back, so that a plan that spent its iterations on retries still ends with
-    its free region written as its last room, not cut off where it stood."""
+    its free region written as its last room, not cut off where it stood. Returns those rows (B,)."""
     late = iterations_left <= last_rooms_reserve(state.tables.config)
     state.retry.retries_left[late] = 0
     state.retry.backtrack_left[late] = 0
+    return late
 
 
 def force_rooms(state: DecodeState, step: StepMasks) -> None:
@@ -141,13 +142,20 @@ def grow_rooms(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Tenso
 
 
 def last_rooms(state: DecodeState, step: StepMasks, tok: torch.Tensor, logits: torch.Tensor,
-               remaining: torch.Tensor) -> torch.Tensor:
-    """Rows about to end (EOS) whose free cells, the room they close now taken, are one region a
-    plausible room takes write it as their last room: their token becomes its type, the rest is
-    forced in the steps that follow (`force_rooms`)."""
+               remaining: torch.Tensor, late: torch.Tensor | None = None, lacking: bool = True) -> torch.Tensor:
+    """Rows about to end (EOS), and `late` rows (`wind_down`) about to start a room, whose free
+    cells, the room they close now taken, are one region a plausible room takes write it as their
+    last room: their token becomes its type, the rest is forced in the steps that follow
+    (`force_rooms`). A late row's new room would spend the iterations its last region needs.
+    `lacking` False leaves out the rows whose plan lacks a required room, and regions with a
+    narrow space: the give-back, which comes between the two calls, lets the model write those; a
+    living room it lacks is the last region's to take, before any room is given back for it."""
     if not state.tables.config.last_region:
         return tok
-    ending = ((tok == tk.EOS) & ~state.done).nonzero().squeeze(1).tolist()
+    ending = tok == tk.EOS
+    if late is not None:
+        ending = ending | (late & tk.is_room_type(tok))
+    ending = (ending & ~state.done).nonzero().squeeze(1).tolist()
     for r in ending:
         if forced_room(state, r):
             continue
@@ -157,9 +165,9 @@ def last_rooms(state: DecodeState, step: StepMasks, tok: torch.Tensor, logits: t
                 continue
             free = free & ~step.close_interior[r]
             counts[state.path.room_type[r]] += 1
-        if not bool(free.any()):
+        if not bool(free.any()) or (not lacking and bool(lacking_types(counts[None], state.tables).any())):
             continue
-        tokens = last_room_tokens(state, r, free, logits[r], counts, int(remaining[r]))
+        tokens = last_room_tokens(state, r, free, logits[r], counts, int(remaining[r]), clean=not lacking)
         if tokens:
             tok = tok.clone()
             tok[r] = tokens[0]

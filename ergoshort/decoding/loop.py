@@ -129,7 +129,7 @@ class Decoder:
     def choose(self, logits: torch.Tensor) -> torch.Tensor:
         """The next token of every row: masks, the stuck rows' rollback, the sampler, and the
         give-back of plans about to end lacking a required or an always-there room."""
-        backtrack.wind_down(self.state, self.cap - self.rows.it)
+        late = backtrack.wind_down(self.state, self.cap - self.rows.it)
         self.step = step_masks(self.state, self.memo, self.left(), logits.argmax(-1))
         backtrack.force_rooms(self.state, self.step)
         if bool(self.step.stuck.any()):
@@ -138,9 +138,10 @@ class Decoder:
         tok = self.draw(masked, torch.arange(len(masked), device=self.dev), 0)
         tok = torch.where(self.rows.finished, torch.full_like(tok, tk.PAD), tok)
         tok = self.grow(tok, logits)
+        tok = backtrack.last_rooms(self.state, self.step, tok, logits, self.left(), late, lacking=False)
         if self.config.backtrack:
             tok = self.give_back(tok, logits)
-        return backtrack.last_rooms(self.state, self.step, tok, logits, self.left())
+        return backtrack.last_rooms(self.state, self.step, tok, logits, self.left(), late)
 
     def roll_back_stuck(self, logits: torch.Tensor) -> None:
         """Stuck rows in a room drop it and stand between rooms; a row out of retries, or stuck

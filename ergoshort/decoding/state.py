@@ -38,6 +38,7 @@ class Tables:
     min_area: torch.Tensor          # (T,) cells
     min_width: torch.Tensor         # (T,) side of the largest square
     max_area: torch.Tensor          # (T,) cells (N * N: no largest)
+    typical_area: torch.Tensor      # (T,) cells: `RoomSizes.typical_area`
     prog_min: torch.Tensor          # (T,) the programme's minimum per type
     prog_max: torch.Tensor          # (T,) its maximum (N * N: none)
     required: torch.Tensor          # (3, T) the required groups: kitchen, bathroom, sleeping room
@@ -75,6 +76,7 @@ class Tables:
         hub[int(RoomType.LIVING)] = True
         max_area = torch.tensor(sizes.max_area if sizes.max_area and config.largest else [N * N] * T, device=device)
         return cls(config, min_area, torch.tensor(sizes.min_width, device=device), max_area,
+                   torch.tensor(sizes.typical_area(), device=device).maximum(min_area),
                    torch.tensor(prog.minimum, device=device),
                    torch.tensor([N * N if h is None else h for h in prog.maximum], device=device),
                    required, groups,
