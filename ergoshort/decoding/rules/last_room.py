@@ -23,7 +23,7 @@ import torch
 from ... import tokens as tk
 from ...metrics import narrow_spaces
 from ..grid import holds_rectangles, largest_region, largest_square
-from ..state import CLOSE_LAST, DecodeState
+from ..state import CLOSE_LAST, DecodeState, always_groups
 from .capacity import lacking_types, types_that_fit
 from .plausible import borders, count_limits
 from .preferences import prefer
@@ -70,8 +70,7 @@ def lacking_after(tables, counts: torch.Tensor, kind: int) -> list[torch.Tensor]
     `kind`: its always-there types one by one, then its required groups, each once."""
     counts = counts.clone()
     counts[kind] += 1
-    groups = [torch.eye(len(counts), dtype=torch.bool, device=counts.device)[t]
-              for t in (tables.always & (counts == 0)).nonzero().squeeze(1).tolist()]
+    groups = list(always_groups(tables.always & (counts == 0)).bool())
     for g in tables.required[(counts @ tables.required.T) < 1].bool():
         if not any(bool((g == h).all()) for h in groups):
             groups.append(g)
@@ -158,7 +157,7 @@ def carved_room(state: DecodeState, r: int, cells: np.ndarray, kind: int, groups
     score = logits[tk.ROOM_BASE:tk.COORD_BASE].float() + 1e2 * (t.usual & (counts == 0))
     c = int(score.masked_fill(~may, float("-inf")).argmax())
     width, lo, typical = int(t.min_width[c]), int(t.min_area[c]), int(t.typical_area[c])
-    outside = state.outside[r].cpu().numpy() if bool(t.outside[c]) else None
+    outside = state.outside[r].cpu() if bool(t.outside[c]) else None
     for area in (typical, (lo + typical) // 2, lo):
         side = max(width, math.ceil(area ** 0.5))
         long = max(width, math.ceil(area / max(width, round(side * 0.87))))
@@ -171,17 +170,17 @@ def carved_room(state: DecodeState, r: int, cells: np.ndarray, kind: int, groups
 
 
 def best_corner(tables, cells: np.ndarray, dims, kind: int, groups: list[torch.Tensor],
-                outside: np.ndarray | None) -> tuple[int, int, int, int] | None:
+                outside: torch.Tensor | None) -> tuple[int, int, int, int] | None:
     """Of the rectangles of `dims` (w, h) at a vertex of the region `cells` and inside it (on the
     outline where `outside` is given), the one whose rest is one region without holes that holds
     `kind` and a type of each of `groups`, with no narrow space and then the fewest vertices:
     (x0, y0, x1, y1), or None."""
     best, best_key = None, None
     for x0, y0, x1, y1 in corner_rectangles(cells, dims):
-        if outside is not None and not _touches(outside, x0, y0, x1, y1):
-            continue
         rest = cells.copy()
         rest[y0:y1, x0:x1] = False
+        if outside is not None and not bool(borders(torch.from_numpy(cells & ~rest)[None], outside[None])[0]):
+            continue
         outline = region_outline(rest)
         if outline is None or len(outline) > tables.config.max_vertices:
             continue
@@ -190,7 +189,10 @@ def best_corner(tables, cells: np.ndarray, dims, kind: int, groups: list[torch.T
             continue
         free = torch.from_numpy(rest)[None]
         fit = types_that_fit(free, tables)[0]
-        held = holds_rectangles(free, tables.min_width.tolist(), tables.min_area.tolist())[0]
+        held = torch.zeros_like(fit)
+        if groups:                  # a free rectangle for the rooms still to be carved
+            types = torch.stack(groups).any(0).nonzero().squeeze(1)
+            held[types] = holds_rectangles(free, tables.min_width[types].tolist(), tables.min_area[types].tolist())[0]
         if fit[kind] and all(bool((g & fit & held).any()) for g in groups):
             best, best_key = (x0, y0, x1, y1), key
     return best
@@ -220,8 +222,3 @@ def corner_rectangles(cells: np.ndarray, dims):
                     if ii[y1, x1] - ii[y0, x1] - ii[y1, x0] + ii[y0, x0] == w * h:
                         yield x0, y0, x1, y1
 
-
-def _touches(outside: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> bool:
-    """The rectangle's cells have a side on an `outside` cell or on the grid's edge."""
-    pad = np.pad(outside, 1, constant_values=True)
-    return bool(pad[y0:y1 + 2, x0 + 1:x1 + 1][[0, -1]].any() or pad[y0 + 1:y1 + 1, x0:x1 + 2][:, [0, -1]].any())
