@@ -126,6 +126,18 @@ def test_a_type_fits_only_where_one_region_holds_its_area():
     assert capacity.types_that_fit(free, tables).all()
 
 
+def test_a_type_fits_only_where_its_area_and_its_square_lie_in_one_region():
+    tables = PlanState([rect(0, 0, 100, 100)], "cpu", RoomSizes([300] * 13, [15] * 13)).state.tables
+    free = torch.zeros(2, 256, 256, dtype=torch.bool)
+    free[:, :15, :15] = True                                 # a 15-square, 225 cells
+    free[:, 40:50, :40] = True                               # 400 cells, 10 cells wide
+    assert not capacity.types_that_fit(free[:1], tables).any()
+    free[1, 15:40, :5] = True                                # joined into one region
+    assert capacity.types_that_fit(free, tables).tolist() == [[False] * 13, [True] * 13]
+    free[0, 50:55, :40] = True                               # the wide region holds both now
+    assert capacity.types_that_fit(free[:1], tables).all()
+
+
 def test_a_used_up_type_is_masked_and_a_missing_one_comes_first():
     tables = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE,
                        programme=Programme.parse("bathroom<=1,kitchen>=1")).state.tables

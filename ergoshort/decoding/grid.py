@@ -87,18 +87,6 @@ def largest_region(free: np.ndarray) -> np.ndarray:
     return labels == 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
 
 
-def largest_region_area(masks: torch.Tensor) -> torch.Tensor:
-    """(n,): the cells of each mask's (n, y, x) `largest_region`: a room lies in one region, so
-    what the others add to the free area cannot hold it.
-
-    >>> m = torch.zeros(2, 4, 4, dtype=torch.bool); m[0, 0, 0] = True; m[0, 2:, 1:] = True
-    >>> largest_region_area(m).tolist()
-    [6, 0]
-    """
-    areas = [int(largest_region(m).sum()) for m in windowed(masks).cpu().numpy()]
-    return torch.tensor(areas, dtype=torch.long, device=masks.device)
-
-
 def windowed(masks: torch.Tensor) -> torch.Tensor:
     """The masks cut to `bounds`."""
     ys, xs = bounds(masks)

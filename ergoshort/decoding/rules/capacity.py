@@ -11,20 +11,55 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
 import torch
 
-from ..grid import any_cell, grown, holds_rectangles, holds_square, largest_region_area, windowed
+from ..grid import any_cell, grown, holds_rectangles, holds_square, windowed
 from ..state import DecodeState, Tables
 
 
 def types_that_fit(free: torch.Tensor, tables: Tables) -> torch.Tensor:
-    """(n, room types): free cells (n, y, x) hold a room of the type: at least its minimum area
-    in one connected region, and a free square of its minimum width. The end rule is that none
+    """(n, room types): free cells (n, y, x) hold a room of the type: one connected region with
+    at least its minimum area and a free square of its minimum width. The end rule is that none
     fits."""
-    area = largest_region_area(free)
-    out = area[:, None] >= tables.min_area[None]
     free = windowed(free)
+    regions = large_regions(free, int(tables.min_area.min()))
+    out = torch.zeros(len(free), len(tables.min_area), dtype=torch.bool, device=free.device)
+    # most rows' free cells are one region, asked as they are; a row whose free space is split
+    # asks each region that could hold a room apart
+    whole = [r for r, rs in enumerate(regions) if len(rs) == 1 and rs[0][0] is None]
+    if whole:
+        area = torch.tensor([regions[r][0][1] for r in whole], device=free.device)
+        out[whole] = (area[:, None] >= tables.min_area[None]) & squares_that_fit(free[whole], tables)
+    split = [(r, m, a) for r in sorted(set(range(len(free))) - set(whole)) for m, a in regions[r]]
+    if split:
+        masks = torch.from_numpy(np.stack([m for _, m, _ in split])).to(free.device)
+        area = torch.tensor([a for _, _, a in split], device=free.device)
+        fit = (area[:, None] >= tables.min_area[None]) & squares_that_fit(masks, tables)
+        for (r, _, _), f in zip(split, fit):
+            out[r] |= f
+    return out
+
+
+def large_regions(free: torch.Tensor, smallest: int) -> list[list[tuple[np.ndarray | None, int]]]:
+    """Per mask (n, y, x): its connected regions of at least `smallest` cells, as (cells, area);
+    a mask that is one region gives (None, its area): the mask itself answers for it."""
+    from scipy import ndimage
+    out = []
+    for m in free.cpu().numpy():
+        labels, n = ndimage.label(m)
+        if n <= 1:
+            out.append([(None, int(m.sum()))] if n else [])
+            continue
+        area = np.bincount(labels.ravel())[1:]
+        out.append([(labels == 1 + k, int(area[k])) for k in np.flatnonzero(area >= smallest)])
+    return out
+
+
+def squares_that_fit(free: torch.Tensor, tables: Tables) -> torch.Tensor:
+    """(n, room types): free cells (n, y, x) hold a free square of the type's minimum width."""
     min_width = tables.min_width
+    out = torch.ones(len(free), len(min_width), dtype=torch.bool, device=free.device)
     widths = sorted(min_width.unique().tolist())
     # a row that holds the widest square holds every smaller one; the others grow their squares
     # through the widths in turn and drop out at the first they do not hold
