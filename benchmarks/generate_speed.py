@@ -6,13 +6,16 @@ draws made per plan (best of N stops early).
 
 python benchmarks/generate_speed.py [--before ../before] [--models ce,ergo] [--n 256] [--batch 64]
     [--samples 8] [--only greedy,constrained,best_of_8] [--rounds 1] [--threads 2] [--workers 1]
-(`git worktree add ../before <commit>` makes the other checkout.) --workers N decodes this
-code's runs in N processes of one thread each (`generate(workers=N)`); the other checkout's run
-as it is."""
+(`git worktree add ../before <commit>` makes the other checkout.) With greedy and constrained both
+asked for and --before, constrained decoding now is also timed against greedy decoding before,
+the two back to back in each round: per model, the median ratio and its range. --workers N
+decodes this code's runs in N processes of one thread each (`generate(workers=N)`); the other
+checkout's run as it is."""
 import argparse
 import hashlib
 import json
 import os
+import statistics
 import subprocess
 import sys
 import time
@@ -60,6 +63,18 @@ def timed(tree: Path, a, model: str, decoding: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def cross(trees: dict, a, model: str) -> dict:
+    """Constrained decoding now against greedy decoding before, timed back to back in each round
+    (who goes first alternates): the machine's drift between rounds, larger than the effect,
+    then cancels out of each round's ratio. The median and the range of those ratios."""
+    ratios = []
+    for k in range(a.rounds):
+        pair = [("before", "greedy"), ("now", "constrained")]
+        got = {t: timed(trees[t], a, model, d) for t, d in (pair if k % 2 == 0 else pair[::-1])}
+        ratios.append(round(got["now"]["plans_per_s"] / got["before"]["plans_per_s"], 3))
+    return {"median": statistics.median(ratios), "min": min(ratios), "max": max(ratios), "per_round": ratios}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--before", help="another checkout of the project to time beside this one")
@@ -97,8 +112,7 @@ def main() -> None:
                 row["same_plans"] = all(g["plans"] == got["before"][0]["plans"] for v in got.values() for g in v)
             res[f"{model}:{name}"] = row
         if "before" in trees and {"greedy", "constrained"} <= set(runs):
-            res[f"{model}:constrained_now_vs_greedy_before"] = round(
-                res[f"{model}:constrained"]["now"]["plans_per_s"] / res[f"{model}:greedy"]["before"]["plans_per_s"], 3)
+            res[f"{model}:constrained_now_vs_greedy_before"] = cross(trees, a, model)
     print(json.dumps(res))
 
 
