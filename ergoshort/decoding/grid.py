@@ -87,6 +87,26 @@ def largest_region(free: np.ndarray) -> np.ndarray:
     return labels == 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
 
 
+def large_regions(free: torch.Tensor, smallest: int) -> list[list[tuple[np.ndarray | None, int]]]:
+    """Per mask (n, y, x): its connected regions of at least `smallest` cells, as (cells, area);
+    a mask that is one region gives (None, its area): the mask itself answers for it.
+
+    >>> m = torch.zeros(2, 4, 6, dtype=torch.bool); m[0, :, :2] = m[0, :, 4:] = True; m[1, 0, 0] = True
+    >>> [[(c is None, a) for c, a in r] for r in large_regions(m, 2)]
+    [[(False, 8), (False, 8)], [(True, 1)]]
+    """
+    from scipy import ndimage
+    out = []
+    for m in free.cpu().numpy():
+        labels, n = ndimage.label(m)
+        if n <= 1:
+            out.append([(None, int(m.sum()))] if n else [])
+            continue
+        area = np.bincount(labels.ravel())[1:]
+        out.append([(labels == 1 + k, int(area[k])) for k in np.flatnonzero(area >= smallest)])
+    return out
+
+
 def windowed(masks: torch.Tensor) -> torch.Tensor:
     """The masks cut to `bounds`."""
     ys, xs = bounds(masks)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from ..grid import any_cell, grown, holds_rectangles, holds_square, windowed
+from ..grid import any_cell, grown, holds_rectangles, holds_square, large_regions, windowed
 from ..state import DecodeState, Tables
 
 
@@ -38,21 +38,6 @@ def types_that_fit(free: torch.Tensor, tables: Tables) -> torch.Tensor:
         fit = (area[:, None] >= tables.min_area[None]) & squares_that_fit(masks, tables)
         for (r, _, _), f in zip(split, fit):
             out[r] |= f
-    return out
-
-
-def large_regions(free: torch.Tensor, smallest: int) -> list[list[tuple[np.ndarray | None, int]]]:
-    """Per mask (n, y, x): its connected regions of at least `smallest` cells, as (cells, area);
-    a mask that is one region gives (None, its area): the mask itself answers for it."""
-    from scipy import ndimage
-    out = []
-    for m in free.cpu().numpy():
-        labels, n = ndimage.label(m)
-        if n <= 1:
-            out.append([(None, int(m.sum()))] if n else [])
-            continue
-        area = np.bincount(labels.ravel())[1:]
-        out.append([(labels == 1 + k, int(area[k])) for k in np.flatnonzero(area >= smallest)])
     return out
 
 
