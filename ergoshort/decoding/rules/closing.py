@@ -13,19 +13,31 @@ from __future__ import annotations
 
 import torch
 
-from ..grid import any_cell, between, holds_squares
+from ..grid import N, any_cell, between, bounds, holds_squares
 from ..state import DecodeState
 from .capacity import Memo, leaves_room_for_missing
 from .plausible import on_outline
 
 
-def closing_interior(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
-    """(n, y, x): the interior of each row's room if it closed now. The closing edge runs down
-    at x = first_x over [first_y, prev_y) and adds -1 left of it."""
+def room_window(state: DecodeState, rows: torch.Tensor) -> tuple[slice, slice]:
+    """(rows, columns) of the grid holding every cell a room of `rows` could enclose, with a
+    cell's margin (where the grid has one) for the outline test: the window of the points
+    their paths visited. The closing rules ask their questions there, at a fraction of the
+    grid's cost."""
+    ys, xs = bounds(state.path.visited[rows])
+    grow = lambda s: slice(max(s.start - 1, 0), min(s.stop + 1, N))
+    return grow(ys), grow(xs)
+
+
+def closing_interior(state: DecodeState, rows: torch.Tensor, window: tuple[slice, slice] | None = None) -> torch.Tensor:
+    """(n, y, x): the interior of each row's room if it closed now, on `window` (default: the
+    whole grid). The closing edge runs down at x = first_x over [first_y, prev_y) and adds -1
+    left of it."""
     p, v = state.path, state.tables.v
+    ys, xs = window or (slice(0, N), slice(0, N))
     px, py, fy = p.prev_x[rows], p.prev_y[rows], p.first_y[rows]
-    close_w = -(between(fy, py, v)[:, :, None] & (v[None, None, :] < px[:, None, None])).to(torch.int16)
-    return (p.winding[rows] + close_w) != 0
+    close_w = -(between(fy, py, v[ys])[:, :, None] & (v[None, None, xs] < px[:, None, None])).to(torch.int16)
+    return (p.winding[rows, ys, xs] + close_w) != 0
 
 
 def closing_edge_ok(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
@@ -42,8 +54,9 @@ def close_check(state: DecodeState, memo: Memo, rows: torch.Tensor) -> tuple[tor
     (may the room close here (n,), {row: its interior} for the rows that may)."""
     if rows.numel() == 0:
         return torch.zeros(0, dtype=torch.bool, device=state.free.device), {}
-    interior = closing_interior(state, rows)
-    ok = closing_edge_ok(state, rows) & ~any_cell(interior & ~state.free[rows], (1, 2))
+    ys, xs = room_window(state, rows)
+    interior = closing_interior(state, rows, (ys, xs))
+    ok = closing_edge_ok(state, rows) & ~any_cell(interior & ~state.free[rows, ys, xs], (1, 2))
     t = state.path.room_type[rows]
     area = interior.flatten(1).sum(1)
     ok &= (area >= state.tables.min_area[t]) & (area <= state.tables.max_area[t])
@@ -52,8 +65,12 @@ def close_check(state: DecodeState, memo: Memo, rows: torch.Tensor) -> tuple[tor
         ok[sel] = holds_squares(interior[sel], state.tables.min_width[t[sel]])
     if ok.any():
         sel = ok.nonzero().squeeze(1)
-        ok[sel] = on_outline(state, rows[sel], interior[sel])
-    if len(state.tables.group_min) and ok.any():
-        sel = ok.nonzero().squeeze(1)
-        ok[sel] = leaves_room_for_missing(state, memo, rows[sel], interior[sel])
-    return ok, {r: interior[i] for i, r in enumerate(rows.tolist()) if ok[i]}
+        ok[sel] = on_outline(state, rows[sel], interior[sel], (ys, xs))
+    sel = ok.nonzero().squeeze(1)
+    full = torch.zeros(len(sel), N, N, dtype=torch.bool, device=interior.device)
+    full[:, ys, xs] = interior[sel]
+    if len(state.tables.group_min) and len(sel):
+        keep = leaves_room_for_missing(state, memo, rows[sel], full)
+        ok[sel] = keep
+        sel, full = sel[keep], full[keep]
+    return ok, {int(rows[i]): full[k] for k, i in enumerate(sel.tolist())}

@@ -66,14 +66,16 @@ def usual_first(state: DecodeState, rows: torch.Tensor, counts: torch.Tensor, fi
     return prefer(fits, want & ~state.retry.banned[rows])         # a master room that got stuck: not again
 
 
-def on_outline(state: DecodeState, rows: torch.Tensor, interior: torch.Tensor) -> torch.Tensor:
-    """(n,) rows about to close a room of `interior` (n, y, x): true unless its type lies on the
-    outline and no cell of it borders a cell outside the boundary."""
+def on_outline(state: DecodeState, rows: torch.Tensor, interior: torch.Tensor, window=None) -> torch.Tensor:
+    """(n,) rows about to close a room of `interior` (n, y, x; on `window` of the grid, which
+    keeps a cell's margin round the rooms where the grid has one): true unless its type lies on
+    the outline and no cell of it borders a cell outside the boundary."""
     needs = state.tables.outside[state.path.room_type[rows]]
     ok = torch.ones(len(rows), dtype=torch.bool, device=interior.device)
     if needs.any():
         sel = needs.nonzero().squeeze(1)
-        ok[sel] = borders(interior[sel], state.outside[rows[sel]])
+        ys, xs = window or (slice(None), slice(None))
+        ok[sel] = borders(interior[sel], state.outside[rows[sel], ys, xs])
     return ok
 
 
