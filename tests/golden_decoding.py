@@ -4,6 +4,10 @@ that alters plans on purpose regenerates the record in the same commit and says 
 
     python tests/golden_decoding.py            # compare (what the test does), prints the moved cases
     python tests/golden_decoding.py --write    # regenerate tests/fixtures/golden_decoding.json
+    python tests/golden_decoding.py --vouch    # compare; where identical, add this machine to the record's
+
+The record lists the machines (torch build, CPU kernels) it was checked on: the test runs there and
+skips elsewhere, since other kernels may add in another order.
 
 Prompts: the demo outlines (the project's own), plans from nothing, and the first real plans of
 the suite's own RPLAN sample (`conftest.real_plans`; skipped without RPLAN). Only a short hash of
@@ -106,10 +110,13 @@ if __name__ == "__main__":
     got = record(_real_plans())
     if "--write" in sys.argv:
         FIXTURE.parent.mkdir(exist_ok=True)
-        FIXTURE.write_text(json.dumps({"machine": machine(), **got}, indent=1) + "\n")
+        FIXTURE.write_text(json.dumps({"machines": [machine()], **got}, indent=1) + "\n")
         print(f"wrote {FIXTURE}: {len(got)} cases, {sum(map(len, got.values()))} sequences")
     else:
         want = json.loads(FIXTURE.read_text())
-        want.pop("machine")
+        machines = want.pop("machines")
         moved = {k: sum(a != b for a, b in zip(v, want.get(k, []))) for k, v in got.items()}
+        if "--vouch" in sys.argv and not any(moved.values()) and set(got) == set(want) and machine() not in machines:
+            FIXTURE.write_text(json.dumps({"machines": machines + [machine()], **want}, indent=1) + "\n")
+            print(f"identical on {machine()}: added to the record's machines")
         print(json.dumps({k: v for k, v in moved.items() if v} or "identical"))

@@ -7,10 +7,10 @@ import pytest
 from golden_decoding import CASES, FIXTURE, MODELS, machine, run_case
 
 RECORD = json.loads(FIXTURE.read_text())
-MADE_ON = RECORD.pop("machine")
-WHY_SKIP = (f"the golden record was made with {MADE_ON}, this is {machine()}: other kernels add in another "
-            "order (python tests/golden_decoding.py --write on the code before a change, then compare after it)")
-pytestmark = [pytest.mark.slow, pytest.mark.skipif(machine() != MADE_ON, reason=WHY_SKIP)]
+CHECKED_ON = RECORD.pop("machines")
+WHY_SKIP = (f"the golden record was checked on {CHECKED_ON}, this is {machine()}: other kernels may add in another "
+            "order (python tests/golden_decoding.py --vouch on the code before a change adds this machine)")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(machine() not in CHECKED_ON, reason=WHY_SKIP)]
 
 
 @pytest.fixture(scope="module", params=MODELS)
