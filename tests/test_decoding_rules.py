@@ -153,6 +153,15 @@ def test_preferences_narrow_a_mask_but_never_empty_it():
     assert preferences.prefer(ok, torch.tensor([[False, False, True]])).tolist() == ok.tolist()
 
 
+def test_a_room_does_not_start_a_sliver_off_a_wall_while_it_has_another_start():
+    s = written([tk.room_token(0)], gap=8)
+    xs = s.allowed(LEFT)[0][0, tk.COORD_BASE:].nonzero().flatten().tolist()
+    assert 0 in xs and 8 in xs and not set(range(1, 8)) & set(xs)       # at the wall or 8 cells off
+    s.update(torch.tensor([tk.coord_token(20)]))
+    ys = s.allowed(LEFT)[0][0, tk.COORD_BASE:].nonzero().flatten().tolist()
+    assert 0 in ys and 8 in ys and not set(range(1, 8)) & set(ys)
+
+
 def test_rectangle_mode_offers_only_widths_and_heights_of_a_room_that_fits():
     sizes = RoomSizes([600] * 13, [20] * 13)
     s = written(room(2, 0, 0), sizes=sizes)

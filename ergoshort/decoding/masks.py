@@ -226,8 +226,10 @@ def _y_mask(state, prev_starts: dict, ph: _Phase, rect, vt) -> torch.Tensor:
 
 
 def _starts(state, rows, rect) -> torch.Tensor:
-    """(n, y, x) start points of `rows`; for rows in rectangle mode, rectangles' corners."""
+    """(n, y, x) start points of `rows`; for rows in rectangle mode, rectangles' corners; those
+    that leave no sliver beside the room's first edges where a row has any."""
     out = path.start_points(state, rows)
     for i in rect[rows].nonzero().squeeze(1).tolist():
         out[i] &= rectangle.rectangle_starts(state, int(rows[i]))
-    return out
+    n, bad = len(rows), preferences.sliver_starts(state.free[rows], state.tables.gap)
+    return preferences.prefer(out.reshape(n, -1), ~bad.reshape(n, -1)).reshape(out.shape)

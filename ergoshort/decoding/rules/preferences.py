@@ -6,6 +6,10 @@ with nothing (`prefer`).
   avoided while another end is allowed.
 - No sliver (`avoid_slivers`): an edge that would run 1 to gap - 1 cells beside a wall on its
   outside is avoided.
+- No sliver at the start (`sliver_starts`): a room does not start 1 to gap - 1 cells right of a
+  wall or above one, while it has another start: its closing edge or its first edge would run
+  beside that wall with a sliver between. Left there, the sliver is taken by the room that closes
+  beside it, as a finger: a narrow space.
 - Steering to the close: a room the model wants to end (its top token ends the room), that has
   many vertices, or that is short of context, prefers the edge that makes it closable.
 """
@@ -15,7 +19,7 @@ import torch
 
 from ...metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M
 from ...plan import METRES_PER_UNIT
-from ..grid import N, prefix_count, range_count
+from ..grid import N, bounds, free_above, prefix_count, range_count
 from ..state import STEER_VERTICES, DecodeState
 from .path import HORIZONTAL, along, cells_line
 
@@ -91,6 +95,25 @@ def sliver(state: DecodeState, rows, s: int) -> torch.Tensor:
     out_fwd = prefix_count(_short_run(state, rows, s, line - (1 + s) // 2, -s))
     out_bwd = prefix_count(_short_run(state, rows, s, line - (1 - s) // 2, s))
     return ((V > P) & (range_count(out_fwd, P, V) > 0)) | ((V < P) & (range_count(out_bwd, V, P) > 0))
+
+
+def sliver_starts(free: torch.Tensor, gap: int) -> torch.Tensor:
+    """(n, y, x): lattice point (x, y) has 1 to gap - 1 free cells left of it on its row, or
+    below it in its column, before a taken cell.
+
+    >>> f = torch.zeros(1, 6, 8, dtype=torch.bool); f[0, 1:5, 1:7] = True       # a 6 x 4 room
+    >>> sliver_starts(f, 3)[0, 1].int().tolist()                                 # row y = 1
+    [0, 0, 1, 1, 0, 0, 0, 0]
+    """
+    ys, xs = bounds(free)                 # beyond the free cells' window nothing is free
+    w = free[:, ys, xs]
+    left = free_above(w.flip(2).transpose(1, 2)).transpose(1, 2).flip(2)    # free cells from (x, y) leftwards
+    below = free_above(w.flip(1)).flip(1)                                    # ... and downwards
+    run_left, run_below = torch.zeros_like(left), torch.zeros_like(below)
+    run_left[:, :, 1:], run_below[:, 1:] = left[:, :, :-1], below[:, :-1]
+    out = torch.zeros_like(free)
+    out[:, ys, xs] = ((run_left >= 1) & (run_left < gap)) | ((run_below >= 1) & (run_below < gap))
+    return out
 
 
 def steer(state: DecodeState, wants_end, remaining) -> torch.Tensor:
