@@ -503,7 +503,9 @@ def test_a_lacking_room_stuck_after_a_give_back_is_retried_as_a_rectangle():
     s.rollback(torch.tensor([0]))
     assert s.rectangle[0]
     ok, _ = feed(s, [tk.room_token(2), tk.coord_token(60)])
-    assert coords(ok) == set(range(70, 81))         # a 20-high rectangle from y = 70 .. 80 (was: to 95)
+    # a 20-high rectangle's corner from y = 70 .. 80, and of those the ones that leave no sliver
+    # under `gap` (10 here) below it: on the wall or 10 off it (`preferences.sliver_starts`)
+    assert coords(ok) == {70, 80}
     ok, _ = feed(s, [tk.coord_token(70)])
     assert 70 not in coords(ok) and {80, 90, 100} <= coords(ok)     # at least 20 wide (10 would not do)
     ok, _ = feed(s, [tk.coord_token(80), tk.coord_token(70), tk.coord_token(80)])
@@ -539,7 +541,7 @@ def test_a_draw_out_of_retries_that_lacks_a_room_tries_it_once_more_as_a_rectang
     ok, _ = s.allowed(LEFT)
     assert types(ok) == [int(RoomType.KITCHEN)]
     ok, _ = feed(s, [tk.room_token(2), tk.coord_token(60)])
-    assert coords(ok) == set(range(70, 81))         # a rectangle's lower-left corner
+    assert coords(ok) == {70, 80}                   # a rectangle's lower-left corner, no sliver below it
     feed(s, [tk.coord_token(70)])
     assert s.rollback(torch.tensor([0])).tolist() == [False]     # that try stuck too: the plan ends
     # a row that may still give rooms back leaves it to `give_back`
