@@ -38,13 +38,30 @@ def test_a_closing_room_takes_the_strip_it_would_leave_beside_the_wall():
     s.allowed(LEFT)
     assert s.closable[0]
     grown = backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT)
-    assert grown == {0: tk.room_token(RoomType.LIVING)}
+    assert grown == {0: (tk.room_token(RoomType.LIVING), 1)}
     outline = [tk.COORD_BASE + c for c in (0, 0, 100, 0, 100, 50, 0, 50)]
     assert s.state.retry.forced[0] == [tk.room_token(RoomType.LIVING)] + outline + [CLOSE]
     assert not s.state.path.in_room[0]                      # the room as written is dropped
-    write_forced(s, grown[0], CLOSE)
+    write_forced(s, grown[0][0], CLOSE)
     s.update(EOS)
     assert not s.state.free.any() and int(s.state.counts[0, RoomType.LIVING]) == 1
+
+
+def test_a_strip_the_closing_room_cannot_take_goes_to_the_room_before_it():
+    kitchen = room(RoomType.KITCHEN, 0, 0, 50, 0, 50, 90, 0, 90)              # 10 cells short of the top wall
+    living = room(RoomType.LIVING, 50, 0, 100, 0, 100, 100, 50, 100)         # with the strip: a narrow arm
+    s = written(kitchen + living)
+    s.allowed(LEFT)
+    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {}   # no sequence: nothing before it grows
+    grown = backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT, lambda r: [kitchen, living])
+    assert grown == {0: (tk.room_token(RoomType.KITCHEN), 2)}
+    outline = [tk.COORD_BASE + c for c in (0, 0, 50, 0, 50, 100, 0, 100)]
+    assert s.state.retry.forced[0] == [tk.room_token(RoomType.KITCHEN)] + outline + living + [CLOSE]
+    assert int(s.state.counts[0].sum()) == 0 and not s.state.path.in_room[0]   # both written again
+    write_forced(s, grown[0][0], CLOSE)
+    s.update(EOS)
+    assert not s.state.free.any()
+    assert int(s.state.counts[0, RoomType.KITCHEN]) == int(s.state.counts[0, RoomType.LIVING]) == 1
 
 
 def test_a_region_a_room_could_take_is_left_for_one():
@@ -60,7 +77,7 @@ def test_the_plans_last_room_grows_into_a_strip_left_beside_it():
     s.state.path.leave(torch.tensor([0]))            # the bathroom, not begun, goes: the plan ends
     s.allowed(LEFT)
     assert int(s.state.free[0, :50].sum()) == 4 * 50     # the strip the living room left
-    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {0: tk.room_token(RoomType.LIVING)}
+    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {0: (tk.room_token(RoomType.LIVING), 1)}
     assert int(s.state.counts[0, RoomType.LIVING]) == 0            # given back, to be written grown
     write_forced(s, tk.room_token(RoomType.LIVING), CLOSE)
     s.update(EOS)

@@ -18,7 +18,9 @@ plan that would end lacking a required or an always-there room. The only writer 
   the loop keeps that one.
 - Growing (`tile`): a room about to close, or the plan's last room when it ends, that leaves
   leftovers beside it no room can take is dropped and written again as one outline with them
-  (`rules/tiling.py`); its tokens are forced, then it closes (`force_rooms`).
+  (`rules/tiling.py`); where it cannot take them, a room before it that they border is, and the
+  rooms after it are written again as they were. The tokens are forced, then the room closes
+  (`force_rooms`).
 - Winding down: a row down to its last iterations makes no more rollbacks and gives no more
   rooms back (`wind_down`), keeping them for its last region.
 - Last regions (`last_region`): a plan about to end writes each free region a plausible room
@@ -31,11 +33,11 @@ import torch
 from .. import tokens as tk
 from .grid import N
 from .masks import StepMasks
+from .rules import tiling
 from .rules.capacity import Memo, fits, lacking_groups, lacking_types, types_that_fit
 from .rules.last_room import last_room_tokens
 from .rules.plausible import keeps_type
 from .rules.rectangle import writing_lacking
-from .rules.tiling import grown_room
 from .state import CLOSE, CLOSE_LAST, DecodeState, advance, always_groups
 
 # a row that gives rooms back has at least this many rollbacks left for the lacking rooms
@@ -91,16 +93,17 @@ def force_rooms(state: DecodeState, step: StepMasks) -> None:
     for r, forced in enumerate(state.retry.forced):
         if not forced:
             continue
-        if forced[0] in (CLOSE, CLOSE_LAST):
-            if not bool(step.closable[r]):
-                forced.clear()
-                step.stuck[r] = True
-            else:
-                step.ok[r, tk.COORD_BASE:] = False
-            continue
-        step.ok[r] = False
-        step.ok[r, forced[0]] = True
-        step.stuck[r] = False
+        # a room type's token that follows a forced outline closes that room (rooms written again)
+        ends = forced[0] in (CLOSE, CLOSE_LAST) or (bool(tk.is_room_type(forced[0])) and bool(state.path.in_room[r]))
+        if ends and not bool(step.closable[r]):
+            forced.clear()
+            step.stuck[r] = True
+        elif forced[0] in (CLOSE, CLOSE_LAST):
+            step.ok[r, tk.COORD_BASE:] = False
+        else:
+            step.ok[r] = False
+            step.ok[r, forced[0]] = True
+            step.stuck[r] = False
 
 
 def forced_room(state: DecodeState, r: int) -> bool:
@@ -110,11 +113,13 @@ def forced_room(state: DecodeState, r: int) -> bool:
 
 
 def grow_rooms(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Tensor,
-               remaining: torch.Tensor) -> dict[int, int]:
+               remaining: torch.Tensor, written=None) -> dict[int, tuple[int, int]]:
     """Rows whose chosen token closes their room, or ends the plan after it, where that room
-    leaves leftovers beside it that no room can take (`tiling.grown_room`) drop the room and
-    write it again, grown: {row: its type's token}; the rest of it is forced in the steps that
-    follow. Only the room closing now or the plan's last room: no later room depends on them."""
+    leaves leftovers beside it that no room can take drop the room and write it again, grown
+    (`tiling.grown_outline`); where it cannot take them, a room before it grows into them
+    (`tiling.grown_neighbour`; `written(r)`: the tokens of each room in row r's sequence, None:
+    none does). Returns {row: (its first forced token, rooms written again, the one closing
+    counted)}; the rest is forced in the steps that follow."""
     if not state.tables.config.tile:
         return {}
     ends = (tk.is_room_type(tok) | (tok == tk.EOS)) & ~state.done
@@ -123,22 +128,38 @@ def grow_rooms(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Tenso
         closing = bool(state.path.in_room[r])
         if state.retry.forced[r] or (closing and r not in step.close_interior) or not (closing or state.history[r]):
             continue
+        rooms = [(interior, t) for interior, t, _ in state.history[r]]
         if closing:
-            t, interior = int(state.path.room_type[r]), step.close_interior[r]
-        else:
-            interior, t, _ = state.history[r][-1]
-        tokens = grown_room(state, r, t, interior, not closing, int(remaining[r]))
-        if not tokens:
+            rooms.append((step.close_interior[r], int(state.path.room_type[r])))
+        found = _grown(state, r, rooms, closing, written, int(remaining[r]))
+        if found is None:
             continue
+        i, tokens = found
         if closing:
             leave_room(state, memo, step, torch.tensor([r], device=state.free.device))
-        else:
-            state.drop_rooms(r, 1)
+        if len(state.history[r]) > i:
+            state.drop_rooms(r, len(state.history[r]) - i)
             memo.free_changed(r)
         state.retry.forced[r] = tokens
         state.retry.rolled_back[r] += 1             # the room is written again: a rollback of sorts
-        out[r] = tokens[0]
+        out[r] = (tokens[0], len(rooms) - i)
     return out
+
+
+def _grown(state: DecodeState, r: int, rooms: list, closing: bool, written, remaining: int):
+    """(index in `rooms` of the room that grows, the tokens from it on) for row r, whose last
+    room leaves leftovers no room can take; None where there are none or no room takes them."""
+    interior, t = rooms[-1]
+    own = interior.cpu().numpy()
+    extra = tiling.leftovers_of(state, r, t, own, not closing)
+    if extra is None:
+        return None
+    outline = tiling.grown_outline(state, own, extra, t, remaining)
+    if outline is not None:
+        return len(rooms) - 1, tiling.room_tokens(t, outline) + [CLOSE]
+    if written is None:
+        return None
+    return tiling.grown_neighbour(state, r, rooms, written(r), extra, remaining)
 
 
 def last_rooms(state: DecodeState, step: StepMasks, tok: torch.Tensor, logits: torch.Tensor,

@@ -35,6 +35,11 @@ class Rows:
     finished: torch.Tensor
     harvested: torch.Tensor         # finished, and its plan collected
 
+    def rooms_written(self, r: int) -> list[list[int]]:
+        """The tokens of each room in row r's sequence (the one being written: so far)."""
+        starts = [length for length, _ in self.marks[r]] + [len(self.seqs[r])]
+        return [self.seqs[r][a:b] for a, b in zip(starts, starts[1:])]
+
     def rewind(self, r: int, rooms: int, logits: torch.Tensor) -> None:
         """Row r back to before its last `rooms` rooms (the one being written counts): its
         sequence, length and next-token logits as they were when the first of them was chosen."""
@@ -164,13 +169,14 @@ class Decoder:
 
     def grow(self, tok: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
         """Rows whose room would close leaving leftovers no room can take write it again, grown
-        into them (`backtrack.grow_rooms`): back to the room's start, then its forced tokens."""
-        grown = backtrack.grow_rooms(self.state, self.memo, self.step, tok, self.left())
+        into them, or a room before it does (`backtrack.grow_rooms`): back to the start of the
+        room that grows, then its forced tokens."""
+        grown = backtrack.grow_rooms(self.state, self.memo, self.step, tok, self.left(), self.rows.rooms_written)
         if not grown:
             return tok
         tok = tok.clone()
-        for r, first in grown.items():
-            self.rows.rewind(r, 1, logits)
+        for r, (first, rooms) in grown.items():
+            self.rows.rewind(r, rooms, logits)
             tok[r] = first
         return tok
 

@@ -1,12 +1,16 @@
 """Tiling rules: a plan leaves nothing free that it could have covered.
 
-- A closing room takes the leftovers it makes (`grown_room`). Where a room's closing (or the
+- A closing room takes the leftovers it makes (`grown_outline`). Where a room's closing (or the
   plan's end, for its last room) would leave free regions beside it that no room of a type the
   plan may still add can take (under every such type's minimum area or width, on the outline
   where the type must be, or a strip narrower than a passage), the room is written again as
   itself and those regions, one outline: no hole, at most `max_vertices`, and no narrow space it
   did not have, unless what it takes is a sliver thinner than `gap`. The model wrote the room
   and chose to end it; the decoder only moves its walls on to the walls that bound the leftover.
+- Where the closing room cannot take them (it would have a narrow space, a hole, too many
+  vertices), a room before it that they border does (`grown_neighbour`): it is written again
+  grown, and the rooms after it as they were. A strip the closing room cuts off beside an
+  earlier room is most often that room's to take without a narrow space.
 - The last regions become the last rooms (`rules/last_room.py`): a plan about to end writes each
   free region a plausible room can take as one, the largest first.
 A region that neither rule can take stays free; the record then says the plan is not covered
@@ -29,6 +33,9 @@ from .plausible import count_limits
 
 # a region narrower than a passage (`metrics.NARROW_PASSAGE_M`) is a strip, not a room
 PASSAGE = math.ceil(NARROW_PASSAGE_M / METRES_PER_UNIT)
+# a leftover the closing room cannot take goes to one of this many rooms before it: each more
+# is written again, as it was, for every leftover it takes
+NEIGHBOUR_DEPTH = 3
 
 
 def beside(cells: np.ndarray) -> np.ndarray:
@@ -120,25 +127,58 @@ def _untakeable(inside: np.ndarray, left: np.ndarray, outside: np.ndarray, ok: t
     return out
 
 
-def grown_room(state: DecodeState, r: int, t: int, interior: torch.Tensor, closed: bool,
-               remaining: int) -> list[int] | None:
-    """Row r's room of type t and `interior` (about to close, or its last room with `closed`)
-    written again to take the leftovers beside it: its type's token, its outline's coordinates
-    and `CLOSE`; None where it leaves none or the grown outline is not a room it may have."""
+def leftovers_of(state: DecodeState, r: int, t: int, own: np.ndarray, closed: bool) -> np.ndarray | None:
+    """The leftovers no room can take beside row r's room of type t and cells `own` (about to
+    close, or closed with `closed`); None: none."""
     counts = state.counts[r].clone()
     if not closed:
         counts[t] += 1
-    own = interior.cpu().numpy()
-    extra = leftovers_beside(state, r, own, state.free[r].cpu().numpy() & ~own, counts)
-    if extra is None:
-        return None
+    return leftovers_beside(state, r, own, state.free[r].cpu().numpy() & ~own, counts)
+
+
+def grown_outline(state: DecodeState, own: np.ndarray, extra: np.ndarray, t: int,
+                  remaining: int) -> list[tuple[int, int]] | None:
+    """The outline of a room of type t and cells `own` grown into `extra`, where that is a room
+    it may have: one region without holes, at most `max_vertices` and its type's largest area,
+    its tokens within `remaining`, and no narrow space it did not have, unless what it takes is
+    a sliver thinner than `gap`; else None."""
+    tables = state.tables
     outline = region_outline(own | extra)
-    if outline is None or len(outline) > state.tables.config.max_vertices or 2 * len(outline) + 3 > remaining:
+    if outline is None or len(outline) > tables.config.max_vertices or 2 * len(outline) + 3 > remaining:
+        return None
+    if int(own.sum() + extra.sum()) > int(tables.max_area[t]):
         return None
     # a sliver thinner than the narrowest leftover an edge may leave (`gap`) is taken even where
     # that makes a narrow space: left free, it would be a gap in the plan the same width
-    if narrow_spaces(outline) and largest_square(extra) >= state.tables.gap:
+    if narrow_spaces(outline) and largest_square(extra) >= tables.gap:
         before = region_outline(own)
         if before is None or len(narrow_spaces(outline)) > len(narrow_spaces(before)):
             return None
-    return [tk.ROOM_BASE + t] + [tk.COORD_BASE + c for v in outline for c in v] + [CLOSE]
+    return outline
+
+
+def grown_neighbour(state: DecodeState, r: int, rooms: list, written: list, extra: np.ndarray,
+                    remaining: int) -> tuple[int, list[int]] | None:
+    """Where the last of row r's `rooms` ((interior, type) of each room in its sequence, the
+    last one closing or closed) cannot take the leftovers `extra` beside it, the latest of the
+    `NEIGHBOUR_DEPTH` rooms before it that can, grown into them: (its index in `rooms`, the
+    tokens from it on: it grown, the rooms after it as `written` (their tokens, the last one's
+    without its close), `CLOSE`). None where none can. The rooms after it keep their outlines:
+    what it takes is free and no room's."""
+    if len(written) != len(rooms):
+        return None
+    for i in range(len(rooms) - 2, max(len(rooms) - 2 - NEIGHBOUR_DEPTH, -1), -1):
+        interior, t = rooms[i]
+        own = interior.cpu().numpy()
+        if not (beside(own) & extra).any():
+            continue
+        after = [tok for toks in written[i + 1:] for tok in toks]
+        outline = grown_outline(state, own, extra, t, remaining - len(after))
+        if outline is not None:
+            return i, room_tokens(t, outline) + after + [CLOSE]
+    return None
+
+
+def room_tokens(t: int, outline: list[tuple[int, int]]) -> list[int]:
+    """A room's tokens without its close: its type's, then its outline's coordinates."""
+    return [tk.ROOM_BASE + t] + [tk.COORD_BASE + c for v in outline for c in v]
