@@ -64,6 +64,14 @@ def test_a_strip_the_closing_room_cannot_take_goes_to_the_room_before_it():
     assert int(s.state.counts[0, RoomType.KITCHEN]) == int(s.state.counts[0, RoomType.LIVING]) == 1
 
 
+def test_a_room_written_again_that_can_no_longer_close_where_its_outline_ends_is_stuck():
+    s = written(room(RoomType.KITCHEN, 0, 0, 50, 0, 50, 40))             # two vertices: it cannot close
+    s.state.retry.forced[0] = [tk.room_token(RoomType.LIVING)]           # the next room's type would close it
+    s.allowed(LEFT)
+    backtrack.force_rooms(s.state, s.step)
+    assert s.step.stuck[0] and not s.state.retry.forced[0]
+
+
 def test_a_region_a_room_could_take_is_left_for_one():
     s = written(room(RoomType.LIVING, 0, 0, 100, 0, 100, 50, 0, 50))      # leaves a 100 x 50 region
     s.allowed(LEFT)

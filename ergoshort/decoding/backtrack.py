@@ -87,18 +87,19 @@ def wind_down(state: DecodeState, iterations_left: torch.Tensor) -> torch.Tensor
 
 
 def force_rooms(state: DecodeState, step: StepMasks) -> None:
-    """Rows writing a room of the tiling rules (a grown room, a last region): the next of its
-    tokens is the one allowed; where its outline ends, the room closes (a type or EOS, as the
-    masks allow). One whose room cannot close there is stuck, like any room."""
+    """Rows writing rooms of the tiling rules (a grown room and those written again after it, a
+    last region): the next of their tokens is the one allowed; where the last outline ends, the
+    room closes (a type or EOS, as the masks allow). A room that cannot close where its forced
+    outline ends is stuck, like any room."""
     for r, forced in enumerate(state.retry.forced):
         if not forced:
             continue
-        # a room type's token that follows a forced outline closes that room (rooms written again)
-        ends = forced[0] in (CLOSE, CLOSE_LAST) or (bool(tk.is_room_type(forced[0])) and bool(state.path.in_room[r]))
-        if ends and not bool(step.closable[r]):
+        close = forced[0] in (CLOSE, CLOSE_LAST)
+        ends_room = close or (bool(tk.is_room_type(forced[0])) and bool(state.path.in_room[r]))
+        if ends_room and not bool(step.closable[r]):
             forced.clear()
             step.stuck[r] = True
-        elif forced[0] in (CLOSE, CLOSE_LAST):
+        elif close:
             step.ok[r, tk.COORD_BASE:] = False
         else:
             step.ok[r] = False
