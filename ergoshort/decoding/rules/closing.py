@@ -29,12 +29,12 @@ def room_window(state: DecodeState, rows: torch.Tensor) -> tuple[slice, slice]:
     return grow(ys), grow(xs)
 
 
-def closing_interior(state: DecodeState, rows: torch.Tensor, window: tuple[slice, slice] | None = None) -> torch.Tensor:
-    """(n, y, x): the interior of each row's room if it closed now, on `window` (default: the
-    whole grid). The closing edge runs down at x = first_x over [first_y, prev_y) and adds -1
+def closing_interior(state: DecodeState, rows: torch.Tensor, window: tuple[slice, slice]) -> torch.Tensor:
+    """(n, y, x): the interior of each row's room if it closed now, on `window` (`room_window`).
+    The closing edge runs down at x = first_x over [first_y, prev_y) and adds -1
     left of it."""
     p, v = state.path, state.tables.v
-    ys, xs = window or (slice(0, N), slice(0, N))
+    ys, xs = window
     px, py, fy = p.prev_x[rows], p.prev_y[rows], p.first_y[rows]
     close_w = -(between(fy, py, v[ys])[:, :, None] & (v[None, None, xs] < px[:, None, None])).to(torch.int16)
     return (p.winding[rows, ys, xs] + close_w) != 0

@@ -66,7 +66,8 @@ def usual_first(state: DecodeState, rows: torch.Tensor, counts: torch.Tensor, fi
     return prefer(fits, want & ~state.retry.banned[rows])         # a master room that got stuck: not again
 
 
-def on_outline(state: DecodeState, rows: torch.Tensor, interior: torch.Tensor, window=None) -> torch.Tensor:
+def on_outline(state: DecodeState, rows: torch.Tensor, interior: torch.Tensor,
+               window: tuple[slice, slice]) -> torch.Tensor:
     """(n,) rows about to close a room of `interior` (n, y, x; on `window` of the grid, which
     keeps a cell's margin round the rooms where the grid has one): true unless its type lies on
     the outline and no cell of it borders a cell outside the boundary."""
@@ -74,7 +75,7 @@ def on_outline(state: DecodeState, rows: torch.Tensor, interior: torch.Tensor, w
     ok = torch.ones(len(rows), dtype=torch.bool, device=interior.device)
     if needs.any():
         sel = needs.nonzero().squeeze(1)
-        ys, xs = window or (slice(None), slice(None))
+        ys, xs = window
         ok[sel] = borders(interior[sel], state.outside[rows[sel], ys, xs])
     return ok
 
