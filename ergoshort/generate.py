@@ -274,12 +274,15 @@ class _Run:
 def flag_flaws(records: list[Generated], programme: Programme | None = None, learned=None) -> list[Generated]:
     """A constrained plan short of a guarantee says so beside the plan: its record carries the
     error `uncovered` (the share of the boundary in no room) where it does not tile its
-    boundary, and `implausible` (what the plausible programme's checks found) where it is not a
-    plausible apartment; both, joined by "; ", where both. The plausible programme (`learned`,
-    default the shipped one) leaves the types a user's `programme` names to it."""
-    from .metrics import plan_geometry
+    boundary, `implausible` (what the plausible programme's checks found) where it is not a
+    plausible apartment, and `lacking` (`metrics.missing_required`) where it has no kitchen,
+    bathroom or sleeping room (one the first check names already is not named twice); joined by
+    "; ". The plausible programme (`learned`, default the shipped one) and the required rooms
+    leave the types a user's `programme` names to it."""
+    from .metrics import missing_required, plan_geometry
     from .plausible import PlausibleProgramme, problems
-    learned = (learned or PlausibleProgramme.load()).leaving((programme or Programme()).named())
+    named = (programme or Programme()).named()
+    learned = (learned or PlausibleProgramme.load()).leaving(named)
     at = [k for k, r in enumerate(records) if r.plan is not None and r.error is None]
     out = list(records)
     for k, g in zip(at, plan_geometry([records[k].plan for k in at])):
@@ -288,6 +291,8 @@ def flag_flaws(records: list[Generated], programme: Programme | None = None, lea
         flaws = [] if g.fully_covered else [f"uncovered: {max(100 * (1 - g.coverage), 0.05):.1f}% of the boundary is in no room"]
         found = [p for ps in problems(records[k].plan, learned).values() for p in ps]
         flaws += [f"implausible: {', '.join(found)}"] if found else []
+        lacking = [m for m in missing_required(records[k].plan, named) if m not in found]
+        flaws += [f"lacking: {', '.join(lacking)}"] if lacking else []
         if flaws:
             out[k] = dataclasses.replace(records[k], error="; ".join(flaws))
     return out

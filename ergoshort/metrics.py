@@ -118,6 +118,21 @@ def has_required_rooms(plan: FloorPlan) -> bool:
     return all(types & set(group) for group in REQUIRED)
 
 
+def missing_required(plan: FloorPlan, named: tuple[bool, ...] | None = None) -> list[str]:
+    """The groups of `REQUIRED` that `plan` lacks, as 'no kitchen' or 'no sleeping room'; a group
+    with a type that `named` (per type) marks is left out (a user's programme settles it).
+
+    >>> from .plan import FrontDoor, Room
+    >>> box = ((0, 0), (100, 0), (100, 100), (0, 100))
+    >>> missing_required(FloorPlan(box, FrontDoor((0, 0), (10, 0)), (Room(RoomType.KITCHEN, box),)))
+    ['no bathroom', 'no sleeping room']
+    """
+    types = {r.type for r in plan.rooms}
+    named = named or (False,) * len(RoomType)
+    return [f"no {group[0].label.lower() if len(group) == 1 else 'sleeping room'}" for group in REQUIRED
+            if not types & set(group) and not any(named[t] for t in group)]
+
+
 @dataclass
 class Table:
     plans: int

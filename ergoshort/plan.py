@@ -287,7 +287,7 @@ def _point_problems(pts, what: str, min_vertices: int) -> list[str]:
 # --- JSON Lines ---------------------------------------------------------------------------
 
 # errors a plan may carry (the plan is there, short of a guarantee)
-PLAN_FLAWS = ("uncovered", "implausible")
+PLAN_FLAWS = ("uncovered", "implausible", "lacking")
 
 
 @dataclass(frozen=True)
@@ -299,7 +299,8 @@ class Generated:
     problem such as `prompt_too_long`); `ids` keeps the token ids of a sequence that did not
     parse, so that an evaluation protocol with other parsing rules can read it again. A plan
     may carry errors of `PLAN_FLAWS` (`uncovered`: the constrained decoder could not tile the
-    boundary; `implausible`: the plan fails a check of the plausible programme), joined by "; "
+    boundary; `implausible`: the plan fails a check of the plausible programme; `lacking`: it has
+    no kitchen, bathroom or sleeping room), joined by "; "
     (`flaws`): the plan is there, and it is not passed off as finished.
     On disk (docs/formats.md): a plan's JSON (with "error" for a flawed one), or {"id", "error", "ids"}.
 

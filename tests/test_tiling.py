@@ -127,7 +127,8 @@ def test_a_plan_the_decoder_could_not_tile_says_so_beside_the_plan():
     from test_plausible import plan_of
     from synthetic import rect
     strip_left = plan_of((RoomType.LIVING, rect(0, 0, 96, 50)), (RoomType.BATHROOM, rect(0, 50, 96, 100))).replace(id="a")
-    tiled = plan_of((RoomType.LIVING, rect(0, 0, 100, 50)), (RoomType.BATHROOM, rect(0, 50, 100, 100))).replace(id="b")
+    tiled = plan_of((RoomType.LIVING, rect(0, 0, 100, 50)), (RoomType.BATHROOM, rect(0, 50, 30, 100)),
+                    (RoomType.KITCHEN, rect(30, 50, 60, 100)), (RoomType.SECOND, rect(60, 50, 100, 100))).replace(id="b")
     flagged, fine = flag_flaws([Generated("a", strip_left), Generated("b", tiled)])
     assert flagged.code == "uncovered" and flagged.plan == strip_left and "4.0% of the boundary" in flagged.error
     assert fine.error is None
@@ -148,10 +149,16 @@ def test_an_implausible_plan_says_why_beside_the_plan_unless_the_users_programme
     gap = plan_of((RoomType.SECOND, rect(0, 0, 96, 100))).replace(id="b")
     flagged, both = flag_flaws([Generated("a", inside), Generated("b", gap)])
     assert flagged.error == "implausible: no living room, balcony 2 has no outside wall" and flagged.plan == inside
-    assert both.flaws == ("uncovered", "implausible") and both.error.endswith("implausible: no living room, no bathroom")
+    assert both.flaws == ("uncovered", "implausible", "lacking")
+    assert both.error.endswith("implausible: no living room, no bathroom; lacking: no kitchen")   # the bathroom once
     assert Generated.from_dict(both.to_dict()) == both
     asked, = flag_flaws([Generated("b", gap)], Programme.parse("living=0"))
-    assert asked.error.endswith("implausible: no bathroom")    # the user's programme names the living room
+    assert asked.error.endswith("implausible: no bathroom; lacking: no kitchen")   # the programme names the living room
+    no_bedroom = plan_of((RoomType.LIVING, rect(0, 0, 50, 100)), (RoomType.KITCHEN, rect(50, 0, 100, 50)),
+                         (RoomType.BATHROOM, rect(50, 50, 100, 100)))
+    lacking, = flag_flaws([Generated("c", no_bedroom)])
+    assert lacking.error == "lacking: no sleeping room" and lacking.flaws == ("lacking",)
+    assert flag_flaws([Generated("c", no_bedroom)], Programme.parse("second=0"))[0].error is None
 
 
 def test_constrained_records_say_uncovered_exactly_where_the_plan_does_not_tile():
