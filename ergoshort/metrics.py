@@ -114,8 +114,7 @@ def narrow_spaces(polygon, passage_m: float = NARROW_PASSAGE_M, depth_m: float =
 
 def has_required_rooms(plan: FloorPlan) -> bool:
     """A kitchen, a bathroom and a sleeping room (master, child, second or guest)."""
-    types = {r.type for r in plan.rooms}
-    return all(types & set(group) for group in REQUIRED)
+    return not missing_required(plan)
 
 
 def missing_required(plan: FloorPlan, named: tuple[bool, ...] | None = None) -> list[str]:

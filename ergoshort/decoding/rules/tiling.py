@@ -181,4 +181,4 @@ def grown_neighbour(state: DecodeState, r: int, rooms: list, written: list, extr
 
 def room_tokens(t: int, outline: list[tuple[int, int]]) -> list[int]:
     """A room's tokens without its close: its type's, then its outline's coordinates."""
-    return [tk.ROOM_BASE + t] + [tk.COORD_BASE + c for v in outline for c in v]
+    return [tk.room_token(t)] + [tk.coord_token(c) for v in outline for c in v]
