@@ -19,13 +19,14 @@ import hashlib
 import json
 from dataclasses import dataclass, field
 
+from ..plan import RoomType
 from ..plausible import PlausibleProgramme
 from ..programme import Programme
 from ..room_sizes import RoomSizes
 
 # The rule set's version: raised whenever a rule changes which plans a configuration writes, so
 # that cached generations (`experiment.generated`) made by other rules are not reused.
-RULESET_VERSION = 19
+RULESET_VERSION = 20
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,7 @@ class DecoderConfig:
     plausible: bool = True          # the plausible programme's rules (`rules/plausible.py`)
     last_region: bool = True        # a plan about to end writes its free regions as its last rooms
     tile: bool = True               # a closing room takes the leftovers beside it that no room can take
-    largest: bool = False           # a room closes no larger than its type's largest plausible area
+    largest: tuple[str, ...] = ()   # types (names; True: all) a room of closes no larger than their largest area
     plausible_programme: PlausibleProgramme | None = None   # None: the shipped `plausible.json`
 
     def replace(self, **changes) -> "DecoderConfig":
@@ -61,17 +62,33 @@ class DecoderConfig:
             changes["programme"] = Programme.parse(changes["programme"])
         if changes.get("programme") is None and "programme" in changes:
             changes["programme"] = Programme()
+        if isinstance(changes.get("largest"), (list, tuple)):
+            unknown = [n for n in changes["largest"] if n.upper() not in RoomType.__members__]
+            if unknown:
+                raise ValueError(f"largest: unknown room type {unknown[0]!r}; types: "
+                                 + ", ".join(t.name.lower() for t in RoomType))
+            changes["largest"] = tuple(changes["largest"])
         return dataclasses.replace(self, **changes)
 
     def settings(self) -> dict:
         """The fields that differ from the defaults (what a preset changes).
 
         >>> BEST_OF.settings()
-        {'reserve': True, 'required_first': True, 'temperature': 0.7}
+        {'reserve': True, 'required_first': True, 'temperature': 0.7, 'largest': ('kitchen',)}
         """
         base = DecoderConfig()
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
                 if getattr(self, f.name) != getattr(base, f.name)}
+
+    def capped_types(self) -> list[RoomType]:
+        """The types `largest` caps at their largest plausible area.
+
+        >>> [t.name for t in CONSTRAINED.capped_types()]
+        ['KITCHEN']
+        """
+        if self.largest is True or self.largest is False:
+            return list(RoomType) if self.largest else []
+        return [RoomType[name.upper()] for name in self.largest]
 
     def room_sizes(self) -> RoomSizes:
         return self.sizes or RoomSizes.load()
@@ -92,10 +109,11 @@ class DecoderConfig:
 
 # Every constrained decoding: a plan that would end lacking a required room or its living room
 # may give rooms back, and its rooms keep a place for an always-there room (the living room, a
-# bathroom) until it has one.
-CONSTRAINED = DecoderConfig(backtrack=24, keep_always=True)
+# bathroom) until it has one. Kitchens close no larger than 99% of real ones: the model writes
+# them larger (by a fifth at the median, where it writes the other types within a tenth).
+CONSTRAINED = DecoderConfig(backtrack=24, keep_always=True, largest=("kitchen",))
 # Best of N's draws: cooler samples (at 1.0 most draws use up their retries), the required rooms
 # first and kept space for (which a single draw pays for in coverage and the selection recovers),
 # no rooms given back (which costs the draws coverage).
-BEST_OF = DecoderConfig(temperature=0.7, required_first=True, reserve=True, backtrack=0)
+BEST_OF = DecoderConfig(temperature=0.7, required_first=True, reserve=True, backtrack=0, largest=("kitchen",))
 PRESETS = {"constrained": CONSTRAINED, "best-of": BEST_OF}

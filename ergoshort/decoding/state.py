@@ -37,7 +37,7 @@ class Tables:
     config: DecoderConfig
     min_area: torch.Tensor          # (T,) cells
     min_width: torch.Tensor         # (T,) side of the largest square
-    max_area: torch.Tensor          # (T,) cells (N * N: no largest)
+    max_area: torch.Tensor          # (T,) cells (N * N: not capped, `largest`)
     typical_area: torch.Tensor      # (T,) cells: `RoomSizes.typical_area`
     prog_min: torch.Tensor          # (T,) the programme's minimum per type
     prog_max: torch.Tensor          # (T,) its maximum (N * N: none)
@@ -74,7 +74,10 @@ class Tables:
             groups = torch.cat([groups, always_groups(plausible["always"])])
         hub = torch.zeros(T, dtype=torch.bool, device=device)
         hub[int(RoomType.LIVING)] = True
-        max_area = torch.tensor(sizes.max_area if sizes.max_area and config.largest else [N * N] * T, device=device)
+        max_area = torch.full((T,), N * N, device=device)
+        if sizes.max_area:
+            capped = [int(t) for t in config.capped_types()]
+            max_area[capped] = torch.tensor(sizes.max_area, device=device)[capped]
         return cls(config, min_area, torch.tensor(sizes.min_width, device=device), max_area,
                    torch.tensor(sizes.typical_area(), device=device).maximum(min_area),
                    torch.tensor(prog.minimum, device=device),

@@ -139,14 +139,13 @@ def leftovers_of(state: DecodeState, r: int, t: int, own: np.ndarray, closed: bo
 def grown_outline(state: DecodeState, own: np.ndarray, extra: np.ndarray, t: int,
                   remaining: int) -> list[tuple[int, int]] | None:
     """The outline of a room of type t and cells `own` grown into `extra`, where that is a room
-    it may have: one region without holes, at most `max_vertices` and its type's largest area,
-    its tokens within `remaining`, and no narrow space it did not have, unless what it takes is
-    a sliver thinner than `gap`; else None."""
+    it may have: one region without holes, at most `max_vertices`, its tokens within
+    `remaining`, and no narrow space it did not have, unless what it takes is a sliver thinner
+    than `gap`; else None. It may pass its type's largest area (`largest`): no other room can
+    take what it takes."""
     tables = state.tables
     outline = region_outline(own | extra)
     if outline is None or len(outline) > tables.config.max_vertices or 2 * len(outline) + 3 > remaining:
-        return None
-    if int(own.sum() + extra.sum()) > int(tables.max_area[t]):
         return None
     # a sliver thinner than the narrowest leftover an edge may leave (`gap`) is taken even where
     # that makes a narrow space: left free, it would be a gap in the plan the same width
