@@ -155,7 +155,7 @@ def _grown(state: DecodeState, r: int, rooms: list, closing: bool, written, rema
     extra = tiling.leftovers_of(state, r, t, own, not closing)
     if extra is None:
         return None
-    outline = tiling.grown_outline(state, own, extra, t, remaining)
+    outline = tiling.grown_outline(state, own, extra, remaining)
     if outline is not None:
         return len(rooms) - 1, tiling.room_tokens(t, outline) + [CLOSE]
     if written is None:

@@ -136,9 +136,9 @@ def leftovers_of(state: DecodeState, r: int, t: int, own: np.ndarray, closed: bo
     return leftovers_beside(state, r, own, state.free[r].cpu().numpy() & ~own, counts)
 
 
-def grown_outline(state: DecodeState, own: np.ndarray, extra: np.ndarray, t: int,
+def grown_outline(state: DecodeState, own: np.ndarray, extra: np.ndarray,
                   remaining: int) -> list[tuple[int, int]] | None:
-    """The outline of a room of type t and cells `own` grown into `extra`, where that is a room
+    """The outline of a room of cells `own` grown into `extra`, where that is a room
     it may have: one region without holes, at most `max_vertices`, its tokens within
     `remaining`, and no narrow space it did not have, unless what it takes is a sliver thinner
     than `gap`; else None. It may pass its type's largest area (`largest`): no other room can
@@ -172,7 +172,7 @@ def grown_neighbour(state: DecodeState, r: int, rooms: list, written: list, extr
         if not (beside(own) & extra).any():
             continue
         after = [tok for toks in written[i + 1:] for tok in toks]
-        outline = grown_outline(state, own, extra, t, remaining - len(after))
+        outline = grown_outline(state, own, extra, remaining - len(after))
         if outline is not None:
             return i, room_tokens(t, outline) + after + [CLOSE]
     return None
