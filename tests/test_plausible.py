@@ -213,3 +213,21 @@ def test_where_no_living_room_fits_rooms_are_given_back_for_the_required_ones_al
     s.allowed(LEFT)
     assert s.give_back(ROW)[0].tolist() == [1]                # for the kitchen: the balcony goes
     assert int(RoomType.KITCHEN) in _types_allowed(s)
+
+
+def test_a_give_back_frees_a_place_only_for_a_type_below_its_count_limit():
+    # no sleeping room: the balcony's place holds a child room (small) but no master room (50 wide)
+    sizes = RoomSizes([4] * T, [2] * RoomType.MASTER + [50] + [2] * (T - RoomType.MASTER - 1), "test")
+    full = room(RoomType.LIVING, 0, 0, 100, 0, 100, 50, 0, 50) + room(RoomType.KITCHEN, 0, 50, 50, 50, 50, 100, 0, 100) \
+        + room(RoomType.BATHROOM, 50, 50, 100, 50, 100, 75, 50, 75) \
+        + room(RoomType.BALCONY, 50, 75, 100, 75, 100, 100, 50, 100)
+    no_child = limits({t: 0 for t in (RoomType.CHILD, RoomType.GUEST, RoomType.SECOND)})
+    settings = dict(plausible=True, last_region=True, backtrack=4)
+    s = rule_set_8_written(full, sizes, BOX, plausible_programme=no_child, **settings)
+    s.allowed(LEFT)
+    depth, _ = s.give_back(ROW)
+    assert depth.tolist() == [2]                       # the bathroom goes too: a master room fits
+    assert s.free[0, 50:100, 50:100].all()
+    s = rule_set_8_written(full, sizes, BOX, plausible_programme=limits(), **settings)
+    s.allowed(LEFT)
+    assert s.give_back(ROW)[0].tolist() == [1]         # a child room may come: the balcony is enough
