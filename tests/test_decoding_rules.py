@@ -78,6 +78,11 @@ def test_a_room_closes_no_larger_than_its_types_largest_area():
     assert closing.close_check(s.state, Memo(), ROW)[0].tolist() == [False]
     s = written(room(3, 10, 10, 31, 10, 31, 40, 10, 40), capped, largest=False)
     assert closing.close_check(s.state, Memo(), ROW)[0].tolist() == [True]
+    for t, closes in ((2, False), (3, True)):                  # only the kitchen capped
+        s = written(room(t, 10, 10, 31, 10, 31, 40, 10, 40), capped, largest=("kitchen",))
+        assert closing.close_check(s.state, Memo(), ROW)[0].tolist() == [closes]
+    with pytest.raises(ValueError, match="largest: unknown room type 'kitchens'"):
+        DecoderConfig().replace(largest=["kitchens"])
 
 
 def test_a_room_keeps_a_place_for_an_always_there_room_until_the_plan_has_one():

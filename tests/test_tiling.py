@@ -9,8 +9,9 @@ from ergoshort.decoding import backtrack
 from ergoshort.decoding.rules import tiling
 from ergoshort.decoding.state import CLOSE, CLOSE_LAST
 from ergoshort.plan import RoomType
-from test_decoding_rules import room
-from test_plausible import LEFT, written
+from ergoshort.room_sizes import RoomSizes
+from test_decoding_rules import room, written as rule_set_8_written
+from test_plausible import BOX, LEFT, limits, written
 
 EOS = torch.tensor([tk.EOS])
 
@@ -45,6 +46,16 @@ def test_a_closing_room_takes_the_strip_it_would_leave_beside_the_wall():
     write_forced(s, grown[0][0], CLOSE)
     s.update(EOS)
     assert not s.state.free.any() and int(s.state.counts[0, RoomType.LIVING]) == 1
+
+
+def test_a_room_grown_into_a_strip_no_room_can_take_may_pass_its_types_largest_area():
+    capped = RoomSizes([4] * len(RoomType), [2] * len(RoomType), "test", [96 * 50] * len(RoomType))
+    tokens = room(RoomType.KITCHEN, 0, 50, 100, 50, 100, 100, 0, 100) + room(RoomType.LIVING, 0, 0, 96, 0, 96, 50, 0, 50)
+    s = rule_set_8_written(tokens, capped, BOX, plausible=True, last_region=True, plausible_programme=limits(),
+                           largest=("living",))                       # the living room at its largest
+    s.allowed(LEFT)
+    assert s.closable[0]
+    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {0: (tk.room_token(RoomType.LIVING), 1)}
 
 
 def test_a_strip_the_closing_room_cannot_take_goes_to_the_room_before_it():
