@@ -182,6 +182,28 @@ def free_above(free: torch.Tensor) -> torch.Tensor:
     return above - y
 
 
+def short_runs_before(free: torch.Tensor, gap: int, dim: int) -> torch.Tensor:
+    """(n, y, x): the cells just before lattice point p along `dim` (2: left of it on its row,
+    1: below it in its column) are a run of 1 to gap - 1 free cells, ended by a taken cell or
+    the grid's edge. Boolean shifts only: no run lengths are counted.
+
+    >>> f = torch.tensor([[[1, 1, 0, 1, 1, 1, 1]]], dtype=torch.bool)
+    >>> short_runs_before(f, 3, 2)[0, 0].int().tolist()
+    [0, 1, 1, 0, 1, 1, 0]
+    """
+    n = free.shape[dim]
+    edge = torch.ones_like(free.narrow(dim, 0, 1))
+    taken = torch.cat([edge, ~free.narrow(dim, 0, n - 1)], dim)     # at p: cell p - 1 is taken
+    near, k = taken, 1                                                # near: taken within k cells before p
+    while k < gap and k < n:
+        s = min(k, gap - k, n)
+        grown_ = near.clone()
+        grown_.narrow(dim, s, n - s).logical_or_(near.narrow(dim, 0, n - s))
+        grown_.narrow(dim, 0, s).fill_(True)
+        near, k = grown_, k + s
+    return ~taken & (near | (k < gap))            # k >= n: every point has the edge within reach
+
+
 def rectangle_widths(up: torch.Tensor, width: int, area: int) -> torch.Tensor:
     """(n, w): for the cells along a line from a lower-left corner (`up`: `free_above` of that
     row from the corner's x on), whether a free rectangle w + 1 cells wide fits there that is at

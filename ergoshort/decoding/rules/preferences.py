@@ -19,7 +19,7 @@ import torch
 
 from ...metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M
 from ...plan import METRES_PER_UNIT
-from ..grid import N, bounds, free_above, prefix_count, range_count
+from ..grid import N, bounds, prefix_count, range_count, short_runs_before
 from ..state import STEER_VERTICES, DecodeState
 from .path import HORIZONTAL, along, cells_line
 
@@ -107,12 +107,8 @@ def sliver_starts(free: torch.Tensor, gap: int) -> torch.Tensor:
     """
     ys, xs = bounds(free)                 # beyond the free cells' window nothing is free
     w = free[:, ys, xs]
-    left = free_above(w.flip(2).transpose(1, 2)).transpose(1, 2).flip(2)    # free cells from (x, y) leftwards
-    below = free_above(w.flip(1)).flip(1)                                    # ... and downwards
-    run_left, run_below = torch.zeros_like(left), torch.zeros_like(below)
-    run_left[:, :, 1:], run_below[:, 1:] = left[:, :, :-1], below[:, :-1]
     out = torch.zeros_like(free)
-    out[:, ys, xs] = ((run_left >= 1) & (run_left < gap)) | ((run_below >= 1) & (run_below < gap))
+    out[:, ys, xs] = short_runs_before(w, gap, 2) | short_runs_before(w, gap, 1)
     return out
 
 
