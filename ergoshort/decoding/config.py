@@ -109,8 +109,8 @@ class DecoderConfig:
 
 # Every constrained decoding: a plan that would end lacking a required room or its living room
 # may give rooms back, and its rooms keep a place for an always-there room (the living room, a
-# bathroom) until it has one. Kitchens close no larger than 99% of real ones: the model writes
-# them larger (by a fifth at the median, where it writes the other types within a tenth).
+# bathroom) until it has one. Kitchens close no larger than the 99th percentile of training
+# kitchens: the model writes them larger than real ones, more than any other common type.
 CONSTRAINED = DecoderConfig(backtrack=24, keep_always=True, largest=("kitchen",))
 # Best of N's draws: cooler samples (at 1.0 most draws use up their retries), the required rooms
 # first and kept space for (which a single draw pays for in coverage and the selection recovers),
