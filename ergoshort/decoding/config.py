@@ -49,7 +49,7 @@ class DecoderConfig:
     plausible: bool = True          # the plausible programme's rules (`rules/plausible.py`)
     last_region: bool = True        # a plan about to end writes its free regions as its last rooms
     tile: bool = True               # a closing room takes the leftovers beside it that no room can take
-    largest: tuple[str, ...] = ()   # types (names; True: all) a room of closes no larger than their largest area
+    largest: tuple[str, ...] | bool = ()   # types whose rooms close no larger than their largest area (True: all)
     plausible_programme: PlausibleProgramme | None = None   # None: the shipped `plausible.json`
 
     def replace(self, **changes) -> "DecoderConfig":
@@ -62,13 +62,18 @@ class DecoderConfig:
             changes["programme"] = Programme.parse(changes["programme"])
         if changes.get("programme") is None and "programme" in changes:
             changes["programme"] = Programme()
-        if isinstance(changes.get("largest"), (list, tuple)):
-            unknown = [n for n in changes["largest"] if n.upper() not in RoomType.__members__]
+        return dataclasses.replace(self, **changes)
+
+    def __post_init__(self):
+        # `largest` as type names ("kitchen", "kitchen,bathroom" or a sequence), checked here
+        if not isinstance(self.largest, bool):
+            names = self.largest.split(",") if isinstance(self.largest, str) else self.largest
+            names = tuple(n.strip().lower() for n in names if n.strip())
+            unknown = [n for n in names if n.upper() not in RoomType.__members__]
             if unknown:
                 raise ValueError(f"largest: unknown room type {unknown[0]!r}; types: "
                                  + ", ".join(t.name.lower() for t in RoomType))
-            changes["largest"] = tuple(changes["largest"])
-        return dataclasses.replace(self, **changes)
+            object.__setattr__(self, "largest", names)
 
     def settings(self) -> dict:
         """The fields that differ from the defaults (what a preset changes).
@@ -85,8 +90,10 @@ class DecoderConfig:
 
         >>> [t.name for t in CONSTRAINED.capped_types()]
         ['KITCHEN']
+        >>> DecoderConfig(largest="Kitchen, bathroom").largest
+        ('kitchen', 'bathroom')
         """
-        if self.largest is True or self.largest is False:
+        if isinstance(self.largest, bool):
             return list(RoomType) if self.largest else []
         return [RoomType[name.upper()] for name in self.largest]
 
