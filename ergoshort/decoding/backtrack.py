@@ -36,7 +36,7 @@ from .masks import StepMasks
 from .rules import tiling
 from .rules.capacity import Memo, fits, lacking_groups, lacking_types, types_that_fit
 from .rules.last_room import last_room_tokens
-from .rules.plausible import count_limits, keeps_type
+from .rules.plausible import below_counts, keeps_type
 from .rules.rectangle import writing_lacking
 from .state import CLOSE, CLOSE_LAST, DecodeState, advance, always_groups
 
@@ -281,9 +281,6 @@ def _freeing_depth(state: DecodeState, r: int, current: int, groups: torch.Tenso
     tables = state.tables
     counts = state.counts[r].clone()
     free, hist = state.free[r].clone(), state.history[r]
-    # a type the plan has as many of as real plans of its size do (a child room in a small
-    # flat) would not be written there: it frees no place
-    limits = count_limits(state, torch.tensor([r], device=free.device))[0]
     for d in range(1, int(state.retry.backtrack_left[r]) + 1):
         j = d - current                              # closed rooms dropped
         if j > len(hist):
@@ -294,7 +291,8 @@ def _freeing_depth(state: DecodeState, r: int, current: int, groups: torch.Tenso
             counts[t] -= 1
         if state.point(r, j) in state.retry.tried[r]:
             continue                                 # it would write the same again
-        fit = (((types_that_fit(free[None], tables) & (counts < limits)).long() @ groups.T) > 0)[0]
+        # a type at its count (a child room in a small flat) would not be written there
+        fit = (((types_that_fit(free[None], tables) & below_counts(state, r, counts)).long() @ groups.T) > 0)[0]
         if bool(fit[(counts @ groups.T) < 1].all()):
             return d
     return 0

@@ -196,7 +196,7 @@ def short_runs_before(free: torch.Tensor, gap: int, dim: int) -> torch.Tensor:
     taken = torch.cat([edge, ~free.narrow(dim, 0, n - 1)], dim)     # at p: cell p - 1 is taken
     near, k = taken, 1                                                # near: taken within k cells before p
     while k < gap and k < n:
-        s = min(k, gap - k, n)
+        s = min(k, gap - k)
         grown_ = near.clone()
         grown_.narrow(dim, s, n - s).logical_or_(near.narrow(dim, 0, n - s))
         grown_.narrow(dim, 0, s).fill_(True)

@@ -25,7 +25,7 @@ from ...metrics import narrow_spaces
 from ..grid import holds_rectangles, largest_region, largest_square
 from ..state import CLOSE_LAST, DecodeState, always_groups
 from .capacity import lacking_types, types_that_fit
-from .plausible import borders, count_limits
+from .plausible import below_counts, borders
 from .preferences import prefer
 
 
@@ -81,8 +81,7 @@ def region_types(state: DecodeState, r: int, region: torch.Tensor, counts: torch
     """(T,) the types a last room over `region` (y, x) may be in row r with `counts` (T,)."""
     t = state.tables
     area = int(region.sum())
-    row = torch.tensor([r], device=region.device)
-    ok = (area >= t.min_area) & (counts < t.prog_max) & (counts < count_limits(state, row)[0])
+    ok = (area >= t.min_area) & below_counts(state, r, counts)
     if not ok.any():
         return ok
     ok &= largest_square(region) >= t.min_width
@@ -150,8 +149,7 @@ def carved_room(state: DecodeState, r: int, cells: np.ndarray, kind: int, groups
     the context cannot hold it, or no corner leaves the rest one region that holds `kind` and the
     other groups. The largest of its typical, middle and smallest areas that does, square or 4:3."""
     t = state.tables
-    row = torch.tensor([r], device=counts.device)
-    may = groups[0] & (counts < t.prog_max) & (counts < count_limits(state, row)[0])
+    may = groups[0] & below_counts(state, r, counts)
     if budget < 10 or not may.any():
         return None
     score = logits[tk.ROOM_BASE:tk.COORD_BASE].float() + 1e2 * (t.usual & (counts == 0))

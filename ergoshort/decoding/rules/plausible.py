@@ -34,6 +34,13 @@ def count_limits(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
     return t.band_max[band]
 
 
+def below_counts(state: DecodeState, r: int, counts: torch.Tensor) -> torch.Tensor:
+    """(T,) the types row r, with room counts `counts` (T,), may have one more of: below the
+    programme's maximum and the count plans of its size reach."""
+    row = torch.tensor([r], device=counts.device)
+    return (counts < state.tables.prog_max) & (counts < count_limits(state, row)[0])
+
+
 def plausible_types(state: DecodeState, rows: torch.Tensor, counts: torch.Tensor, fits: torch.Tensor,
                     top: torch.Tensor | None) -> torch.Tensor:
     """Of the types that may come next in `rows` (n, types), with the plan's room counts `counts`:

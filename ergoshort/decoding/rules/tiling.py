@@ -29,7 +29,7 @@ from ...plan import METRES_PER_UNIT
 from ..grid import largest_square
 from ..state import CLOSE, DecodeState
 from .last_room import region_outline
-from .plausible import count_limits
+from .plausible import below_counts
 
 # a region narrower than a passage (`metrics.NARROW_PASSAGE_M`) is a strip, not a room
 PASSAGE = math.ceil(NARROW_PASSAGE_M / METRES_PER_UNIT)
@@ -105,7 +105,7 @@ def leftovers_beside(state: DecodeState, r: int, inside: np.ndarray, left: np.nd
     ys, xs = (np.flatnonzero(left.any(a)) for a in (1, 0))
     win = slice(max(ys[0] - 1, 0), ys[-1] + 2), slice(max(xs[0] - 1, 0), xs[-1] + 2)
     t = state.tables
-    ok = (counts < t.prog_max) & (counts < count_limits(state, torch.tensor([r], device=counts.device))[0])
+    ok = below_counts(state, r, counts)
     out = np.zeros_like(left)
     out[win] = _untakeable(inside[win], left[win], state.outside[r][win].cpu().numpy(), ok, t)
     return out if out.any() else None
