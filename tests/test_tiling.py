@@ -256,3 +256,33 @@ def test_before_any_room_is_given_back_a_region_with_a_narrow_space_is_left_to_t
     args = (s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
     assert int(backtrack.last_rooms(*args, lacking=False)[0]) == tk.EOS
     assert int(backtrack.last_rooms(*args)[0]) == tk.room_token(RoomType.LIVING)    # at the very end, it is taken
+
+
+
+# a strip 10 high (under a passage) above the master room and the space beside it: one free
+# region, a room there would have the strip's narrow end
+NARROW_L = (room(RoomType.LIVING, 0, 0, 50, 0, 50, 100, 0, 100) + room(RoomType.BATHROOM, 50, 30, 100, 30, 100, 50, 50, 50)
+            + room(RoomType.MASTER, 70, 60, 100, 60, 100, 100, 70, 100))
+
+
+def test_a_region_a_last_room_would_take_only_with_a_narrow_space_goes_to_the_room_beside_it():
+    kitchen = room(RoomType.KITCHEN, 50, 0, 100, 0, 100, 30, 50, 30)
+    s = written(NARROW_L + kitchen)
+    s.allowed(LEFT)
+    rooms = [NARROW_L[:9], NARROW_L[9:18], NARROW_L[18:], kitchen]
+    assert backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)[0] == tk.EOS
+    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {}   # no sequence: nothing before it grows
+    grown = backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT, lambda r: rooms)
+    assert grown == {0: (tk.room_token(RoomType.MASTER), 2)}            # the master room, and the kitchen again
+    outline = [tk.COORD_BASE + c for c in (50, 50, 100, 50, 100, 100, 50, 100)]
+    assert s.state.retry.forced[0] == [tk.room_token(RoomType.MASTER)] + outline + kitchen + [CLOSE]
+    write_forced(s, grown[0][0], CLOSE)
+    s.update(EOS)
+    assert not s.state.free.any() and int(s.state.n_rooms[0]) == 4
+
+
+def test_a_narrow_region_is_left_to_the_give_back_while_the_plan_lacks_a_room():
+    s = written(NARROW_L)                          # no kitchen
+    s.allowed(LEFT)
+    counts = s.state.counts[0] + torch.eye(len(RoomType), dtype=torch.long)[RoomType.MASTER]   # the master closing
+    assert tiling.narrow_last_regions(s.state, s.state.free[0] & ~s.step.close_interior[0], counts) == []

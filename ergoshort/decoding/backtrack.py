@@ -19,8 +19,9 @@ plan that would end lacking a required or an always-there room. The only writer 
 - Growing (`tile`): a room about to close, or the plan's last room when it ends, that leaves
   leftovers beside it no room can take is dropped and written again as one outline with them
   (`rules/tiling.py`); where it cannot take them, a room before it that they border is, and the
-  rooms after it are written again as they were. The tokens are forced, then the room closes
-  (`force_rooms`).
+  rooms after it are written again as they were; so is a region a plan ending lacking nothing
+  would leave free, where a last room there would have a narrow space. The tokens are forced,
+  then the room closes (`force_rooms`).
 - Winding down: a row down to its last iterations makes no more rollbacks and gives no more
   rooms back (`wind_down`), keeping them for its last region.
 - Last regions (`last_region`): a plan about to end writes each free region a plausible room
@@ -132,7 +133,7 @@ def grow_rooms(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Tenso
         rooms = [(interior, t) for interior, t, _ in state.history[r]]
         if closing:
             rooms.append((step.close_interior[r], int(state.path.room_type[r])))
-        found = _grown(state, r, rooms, closing, written, int(remaining[r]))
+        found = _grown(state, r, rooms, closing, written, int(remaining[r]), bool(tok[r] == tk.EOS))
         if found is None:
             continue
         i, tokens = found
@@ -147,13 +148,23 @@ def grow_rooms(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Tenso
     return out
 
 
-def _grown(state: DecodeState, r: int, rooms: list, closing: bool, written, remaining: int):
+def _grown(state: DecodeState, r: int, rooms: list, closing: bool, written, remaining: int, ending: bool):
     """(index in `rooms` of the room that grows, the tokens from it on) for row r, whose last
-    room leaves leftovers no room can take; None where there are none or no room takes them."""
+    room leaves leftovers no room can take, or whose plan is `ending` with a region a last room
+    would take only with a narrow space; None where there are none or no room takes them."""
     interior, t = rooms[-1]
     own = interior.cpu().numpy()
     extra = tiling.leftovers_of(state, r, t, own, not closing)
     if extra is None:
+        if not ending or written is None or len(written(r)) != len(rooms):
+            return None
+        free, counts = state.free[r], state.counts[r].clone()
+        if closing:
+            free, counts[t] = free & ~interior, counts[t] + 1
+        for region in tiling.narrow_last_regions(state, free, counts):
+            found = tiling.grown_room_of(state, rooms, written(r), region, remaining, len(rooms) - 1, len(rooms))
+            if found is not None:
+                return found
         return None
     outline = tiling.grown_outline(state, own, extra, remaining)
     if outline is not None:

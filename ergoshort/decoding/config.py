@@ -26,7 +26,7 @@ from ..room_sizes import RoomSizes
 
 # The rule set's version: raised whenever a rule changes which plans a configuration writes, so
 # that cached generations (`experiment.generated`) made by other rules are not reused.
-RULESET_VERSION = 20
+RULESET_VERSION = 21
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,7 @@ class DecoderConfig:
         """The fields that differ from the defaults (what a preset changes).
 
         >>> BEST_OF.settings()
-        {'reserve': True, 'required_first': True, 'temperature': 0.7, 'largest': ('kitchen',)}
+        {'reserve': True, 'required_first': True, 'temperature': 0.7, 'largest': ('kitchen', 'master')}
         """
         base = DecoderConfig()
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
@@ -89,7 +89,7 @@ class DecoderConfig:
         """The types `largest` caps at their largest plausible area.
 
         >>> [t.name for t in CONSTRAINED.capped_types()]
-        ['KITCHEN']
+        ['KITCHEN', 'MASTER']
         >>> DecoderConfig(largest="Kitchen, bathroom").largest
         ('kitchen', 'bathroom')
         """
@@ -116,11 +116,13 @@ class DecoderConfig:
 
 # Every constrained decoding: a plan that would end lacking a required room or its living room
 # may give rooms back, and its rooms keep a place for an always-there room (the living room, a
-# bathroom) until it has one. Kitchens close no larger than the 99th percentile of training
-# kitchens: the model writes them larger than real ones, more than any other common type.
-CONSTRAINED = DecoderConfig(backtrack=24, keep_always=True, largest=("kitchen",))
+# bathroom) until it has one. Kitchens and master rooms close no larger than the 99th
+# percentile of their type in training: the model writes kitchens larger than real ones, more
+# than any other common type, and a first master room at times so large that no place is left
+# for the kitchen and the living room.
+CONSTRAINED = DecoderConfig(backtrack=24, keep_always=True, largest=("kitchen", "master"))
 # Best of N's draws: cooler samples (at 1.0 most draws use up their retries), the required rooms
 # first and kept space for (which a single draw pays for in coverage and the selection recovers),
 # no rooms given back (which costs the draws coverage).
-BEST_OF = DecoderConfig(temperature=0.7, required_first=True, reserve=True, backtrack=0, largest=("kitchen",))
+BEST_OF = DecoderConfig(temperature=0.7, required_first=True, reserve=True, backtrack=0, largest=("kitchen", "master"))
 PRESETS = {"constrained": CONSTRAINED, "best-of": BEST_OF}

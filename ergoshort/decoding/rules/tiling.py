@@ -11,6 +11,9 @@
   vertices), a room before it that they border does (`grown_neighbour`): it is written again
   grown, and the rooms after it as they were. A strip the closing room cuts off beside an
   earlier room is most often that room's to take without a narrow space.
+- A plan about to end, lacking no room, with a free region that a last room could take only
+  with a narrow space (`narrow_last_regions`) gives it to the latest room beside it that takes
+  it without one (`grown_room_of`, any room of the plan), written again the same way.
 - The last regions become the last rooms (`rules/last_room.py`): a plan about to end writes each
   free region a plausible room can take as one, the largest first.
 A region that neither rule can take stays free; the record then says the plan is not covered
@@ -28,7 +31,7 @@ from ...metrics import NARROW_PASSAGE_M, narrow_spaces
 from ...plan import METRES_PER_UNIT
 from ..grid import largest_square
 from ..state import CLOSE, DecodeState
-from .last_room import region_outline
+from .last_room import needed_types, region_outline
 from .plausible import below_counts
 
 # a region narrower than a passage (`metrics.NARROW_PASSAGE_M`) is a strip, not a room
@@ -166,7 +169,15 @@ def grown_neighbour(state: DecodeState, r: int, rooms: list, written: list, extr
     what it takes is free and no room's."""
     if len(written) != len(rooms):
         return None
-    for i in range(len(rooms) - 2, max(len(rooms) - 2 - NEIGHBOUR_DEPTH, -1), -1):
+    return grown_room_of(state, rooms, written, extra, remaining, len(rooms) - 2, NEIGHBOUR_DEPTH)
+
+
+def grown_room_of(state: DecodeState, rooms: list, written: list, extra: np.ndarray, remaining: int,
+                  latest: int, depth: int) -> tuple[int, list[int]] | None:
+    """The latest room, from index `latest` back over `depth` rooms, that `extra` borders and
+    that can be grown into it (`grown_outline`): its index and the tokens from it on, as
+    `grown_neighbour` gives them; None where none can."""
+    for i in range(latest, max(latest - depth, -1), -1):
         interior, t = rooms[i]
         own = interior.cpu().numpy()
         if not (beside(own) & extra).any():
@@ -176,6 +187,25 @@ def grown_neighbour(state: DecodeState, r: int, rooms: list, written: list, extr
         if outline is not None:
             return i, room_tokens(t, outline) + after + [CLOSE]
     return None
+
+
+def narrow_last_regions(state: DecodeState, free: torch.Tensor, counts: torch.Tensor) -> list[np.ndarray]:
+    """The regions of `free` (y, x) of a plan about to end with room counts `counts` (T,) that
+    a last room could take only with a narrow space, or not as one outline (`region_outline`),
+    largest first; none while the plan lacks a room (the last-room rules and the give-back are
+    for that). A room beside such a region takes it (`grown_room_of`) rather than leave it free,
+    where it can without a narrow space of its own."""
+    from scipy import ndimage
+    if bool(needed_types(state.tables, counts).any()):
+        return []
+    labels, n = ndimage.label(free.cpu().numpy())
+    out = []
+    for k in range(1, n + 1):
+        region = labels == k
+        outline = region_outline(region)
+        if outline is None or len(outline) > state.tables.config.max_vertices or narrow_spaces(outline):
+            out.append(region)
+    return sorted(out, key=lambda c: -int(c.sum()))
 
 
 def room_tokens(t: int, outline: list[tuple[int, int]]) -> list[int]:
