@@ -261,14 +261,15 @@ class _Run:
 
     def _batch(self, records, todo, at) -> list[Generated]:
         idx = range(at, min(at + self.per_batch, len(todo)))
+        chunk = [(todo[j][1], todo[j][2]) for j in idx]
+        got = {k: records[j] for k, j in enumerate(idx)}
+        item_of = {k: self.item_of[j] for k, j in enumerate(idx) if j in self.item_of}
+        if self.samples > 1 and self.decoder_config().plausible_fallback:
+            _fall_back_to_constrained(self.model, got, item_of, chunk, self.select, self.programme, self.kw)
         if self.programme:
-            chunk = [(todo[j][1], todo[j][2]) for j in idx]
-            got = {k: records[j] for k, j in enumerate(idx)}
-            item_of = {k: self.item_of[j] for k, j in enumerate(idx) if j in self.item_of}
             _meet_programme(self.model, got, item_of, chunk, self.programme, self.draws,
                             self.select, self.seed + REDRAW_SEED, [todo[j][0] for j in idx], self.kw)
-            return flag_flaws([got[k] for k in range(len(chunk))], self.programme, self.learned)
-        return flag_flaws([records[j] for j in idx], self.programme, self.learned)
+        return flag_flaws([got[k] for k in range(len(chunk))], self.programme, self.learned)
 
 
 def flag_flaws(records: list[Generated], programme: Programme | None = None, learned=None) -> list[Generated]:
@@ -344,6 +345,26 @@ def _chunk_items(chunk, keep_rooms: bool, samples: int):
 
 def _short(rec: Generated, programme: Programme) -> bool:
     return rec.plan is not None and not meets(rec.plan, programme)
+
+
+def _fall_back_to_constrained(model, records, item_of, chunk, select, programme, kw) -> None:
+    """Best of N: the prompts none of whose draws is a plausible apartment are decoded once more
+    under the constrained preset (greedy, with the give-back that the draws go without), and
+    that plan joins the ranking (`select_best`), in which a plausible plan comes first. A user's
+    programme and context length carry over; the draws' other settings do not."""
+    from .plausible import PlausibleProgramme, problems
+    learned = PlausibleProgramme.load()
+    bad = [k for k, r in records.items() if k in item_of and r.plan is not None
+           and any(problems(r.plan, learned).values())]
+    if not bad:
+        return
+    items = [item_of[k] for k in bad]
+    extra = {"kept": [it[3] for it in items]} if items[0][3] is not None else {}
+    settings = {**decoder_settings("constrained"), **{k: kw[k] for k in ("programme", "max_len") if k in kw}}
+    seqs = generate_ids(model, [it[1] for it in items], "constrained", boundaries=[it[2] for it in items],
+                        **extra, **settings)
+    for k, seq in zip(bad, seqs):
+        records[k] = select_best([records[k], tk.try_decode(seq, chunk[k][0])], select, programme)
 
 
 def _meet_programme(model, records, item_of, chunk, programme, draws, select, seed, places, kw) -> None:

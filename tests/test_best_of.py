@@ -99,3 +99,20 @@ def test_a_decoder_stops_the_rows_whose_items_the_queue_no_longer_wants(shipped)
         kept = {i: seq for i, seq, _, _ in Decoder(*args, queue=DropsOne(4)).run()}
     assert sorted(every) == [0, 1, 2, 3] and sorted(kept) == [0, 2, 3]
     assert all(kept[i] == every[i] for i in kept)
+
+
+def test_a_prompt_with_no_plausible_draw_keeps_the_constrained_plan_where_that_one_is(shipped):
+    from ergoshort.demo import demo_prompts
+    from ergoshort.generate import _fall_back_to_constrained, generate
+    from ergoshort.plausible import PlausibleProgramme, problems
+    p = demo_prompts()[0]
+    constrained = generate(shipped, [p], decoding="constrained", progress=False)[0]
+    assert not any(problems(constrained.plan, PlausibleProgramme.load()).values())
+    no_living = Generated(p.id, FloorPlan(p.boundary, p.door, tuple(r for r in constrained.plan.rooms
+                                                                   if r.type != RoomType.LIVING), p.id))
+    good = Generated(p.id, FloorPlan(p.boundary, p.door, constrained.plan.rooms[::-1], p.id))
+    item = (0, tk.encode_ids(p, rooms=False, eos=False), list(p.boundary), None)
+    records = {0: no_living, 1: good}
+    _fall_back_to_constrained(shipped, records, {0: item, 1: item}, [(p.id, p)] * 2, "coverage-then-ergonomic",
+                              None, {})
+    assert records[0].plan == constrained.plan and records[1] is good      # a plausible draw stays

@@ -50,6 +50,7 @@ class DecoderConfig:
     last_region: bool = True        # a plan about to end writes its free regions as its last rooms
     tile: bool = True               # a closing room takes the leftovers beside it that no room can take
     largest: tuple[str, ...] | bool = ()   # types whose rooms close no larger than their largest area (True: all)
+    plausible_fallback: bool = False   # best of N: a prompt with no plausible draw gets a constrained decoding too
     plausible_programme: PlausibleProgramme | None = None   # None: the shipped `plausible.json`
 
     def replace(self, **changes) -> "DecoderConfig":
@@ -79,7 +80,7 @@ class DecoderConfig:
         """The fields that differ from the defaults (what a preset changes).
 
         >>> BEST_OF.settings()
-        {'reserve': True, 'required_first': True, 'temperature': 0.7, 'largest': ('kitchen', 'master')}
+        {'reserve': True, 'required_first': True, 'temperature': 0.7, 'largest': ('kitchen', 'master'), 'plausible_fallback': True}
         """
         base = DecoderConfig()
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
@@ -123,6 +124,8 @@ class DecoderConfig:
 CONSTRAINED = DecoderConfig(backtrack=24, keep_always=True, largest=("kitchen", "master"))
 # Best of N's draws: cooler samples (at 1.0 most draws use up their retries), the required rooms
 # first and kept space for (which a single draw pays for in coverage and the selection recovers),
-# no rooms given back (which costs the draws coverage).
-BEST_OF = DecoderConfig(temperature=0.7, required_first=True, reserve=True, backtrack=0, largest=("kitchen", "master"))
+# no rooms given back (which costs the draws coverage); a prompt none of whose draws is a
+# plausible apartment also gets the constrained decoding, give-back and all, to rank with them.
+BEST_OF = DecoderConfig(temperature=0.7, required_first=True, reserve=True, backtrack=0, largest=("kitchen", "master"),
+                        plausible_fallback=True)
 PRESETS = {"constrained": CONSTRAINED, "best-of": BEST_OF}
