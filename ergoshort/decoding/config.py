@@ -108,6 +108,8 @@ class DecoderConfig:
         """A short name of what this configuration writes: every field that changes plans, and
         the rule set's version."""
         fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        if not fields["plausible_fallback"]:
+            del fields["plausible_fallback"]    # off, it changes no plan: the keys from before it stand
         fields["programme"] = str(fields["programme"])
         fields["sizes"] = self.room_sizes().to_dict()
         fields["plausible_programme"] = self.plausible_limits().to_dict() if self.plausible else None
