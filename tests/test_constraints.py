@@ -299,10 +299,12 @@ def test_best_of_n_draws_with_its_own_settings_unless_told():
     rng = random.Random(3)
     prompts = [guillotine_plan(rng, 4, f"t{i}") for i in range(4)]
     draw = lambda **kw: [r.to_dict() for r in generate(m, prompts, samples=2, progress=False, **RULE_SET_8, **kw)]  # noqa: E731
-    default = draw()
-    assert default == draw(**BEST_OF.settings(), backtrack=0)
-    assert default != draw(temperature=1.0)
-    assert default != draw(required_first=False, reserve=False)
+    # an untrained model's draws are all implausible, so the fallback's constrained plan (slow
+    # with such a model) would stand in for them: the draws' own settings show with it off
+    default = draw(plausible_fallback=False)
+    assert default == draw(**{**BEST_OF.settings(), "plausible_fallback": False}, backtrack=0)
+    assert default != draw(temperature=1.0, plausible_fallback=False)
+    assert default != draw(required_first=False, reserve=False, plausible_fallback=False)
 
 
 def test_boundary_cells():
