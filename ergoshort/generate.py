@@ -265,7 +265,8 @@ class _Run:
         got = {k: records[j] for k, j in enumerate(idx)}
         item_of = {k: self.item_of[j] for k, j in enumerate(idx) if j in self.item_of}
         if self.samples > 1 and self.decoder_config().plausible_fallback:
-            _fall_back_to_constrained(self.model, got, item_of, chunk, self.select, self.programme, self.kw)
+            _fall_back_to_constrained(self.model, got, item_of, chunk, self.select, self.programme, self.kw,
+                                      self.learned)
         if self.programme:
             _meet_programme(self.model, got, item_of, chunk, self.programme, self.draws,
                             self.select, self.seed + REDRAW_SEED, [todo[j][0] for j in idx], self.kw)
@@ -347,13 +348,13 @@ def _short(rec: Generated, programme: Programme) -> bool:
     return rec.plan is not None and not meets(rec.plan, programme)
 
 
-def _fall_back_to_constrained(model, records, item_of, chunk, select, programme, kw) -> None:
+def _fall_back_to_constrained(model, records, item_of, chunk, select, programme, kw, learned) -> None:
     """Best of N: the prompts none of whose draws is a plausible apartment are decoded once more
     under the constrained preset (greedy, with the give-back that the draws go without), and
     that plan joins the ranking (`select_best`), in which a plausible plan comes first. A user's
-    programme and context length carry over; the draws' other settings do not."""
-    from .plausible import PlausibleProgramme, problems
-    learned = PlausibleProgramme.load()
+    programme and context length carry over; the draws' other settings do not. `learned`: the
+    plausible programme, read once a run."""
+    from .plausible import problems
     bad = [k for k, r in records.items() if k in item_of and r.plan is not None
            and any(problems(r.plan, learned).values())]
     if not bad:

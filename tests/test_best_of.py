@@ -114,5 +114,5 @@ def test_a_prompt_with_no_plausible_draw_keeps_the_constrained_plan_where_that_o
     item = (0, tk.encode_ids(p, rooms=False, eos=False), list(p.boundary), None)
     records = {0: no_living, 1: good}
     _fall_back_to_constrained(shipped, records, {0: item, 1: item}, [(p.id, p)] * 2, "coverage-then-ergonomic",
-                              None, {})
+                              None, {}, PlausibleProgramme.load())
     assert records[0].plan == constrained.plan and records[1] is good      # a plausible draw stays

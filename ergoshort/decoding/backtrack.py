@@ -156,13 +156,14 @@ def _grown(state: DecodeState, r: int, rooms: list, closing: bool, written, rema
     own = interior.cpu().numpy()
     extra = tiling.leftovers_of(state, r, t, own, not closing)
     if extra is None:
-        if not ending or written is None or len(written(r)) != len(rooms):
+        tokens = written(r) if ending and written is not None else None
+        if tokens is None or len(tokens) != len(rooms):
             return None
         free, counts = state.free[r], state.counts[r].clone()
         if closing:
             free, counts[t] = free & ~interior, counts[t] + 1
         for region in tiling.narrow_last_regions(state, free, counts):
-            found = tiling.grown_room_of(state, rooms, written(r), region, remaining, len(rooms) - 1, len(rooms))
+            found = tiling.grown_room_of(state, rooms, tokens, region, remaining, len(rooms) - 1, len(rooms))
             if found is not None:
                 return found
         return None
