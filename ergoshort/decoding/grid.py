@@ -176,10 +176,13 @@ def free_above(free: torch.Tensor) -> torch.Tensor:
     >>> free_above(f)[0, :, 0].tolist()
     [2, 1, 0, 1]
     """
-    y = torch.arange(free.shape[1], device=free.device)[None, :, None]
-    taken = torch.where(free, free.shape[1], y)                      # the taken cells' own y
-    above = taken.flip(1).cummin(1).values.flip(1)                    # the first taken cell from y up
-    return above - y
+    H = free.shape[1]
+    y = torch.arange(H, dtype=torch.int16, device=free.device)      # heights <= 256: int16 is exact
+    # the scan runs along the last, contiguous axis, from the top down: each column's y reversed
+    top_down = free.transpose(1, 2).flip(2)
+    taken = torch.where(top_down, torch.tensor(H, dtype=torch.int16, device=free.device), y.flip(0))
+    above = taken.contiguous().cummin(2).values.flip(2).transpose(1, 2)   # the first taken cell from y up
+    return (above - y[None, :, None]).contiguous()
 
 
 def short_runs_before(free: torch.Tensor, gap: int, dim: int) -> torch.Tensor:
@@ -234,7 +237,7 @@ def holds_rectangles(free: torch.Tensor, widths: Sequence[int], areas: Sequence[
     size fits where, for some width w, the tallest free rectangle w wide is tall enough). Widths
     are tried narrowest first, until every size is found or no rectangle is that wide."""
     spans = [(w, max(w, -(-a // w)), a) for w, a in zip(widths, areas)]
-    up = free_above(windowed(free)).to(torch.int16)     # heights <= 256: int16 is exact and 4x lighter
+    up = free_above(windowed(free))
     found = torch.zeros(free.shape[0], len(spans), dtype=torch.bool, device=free.device)
     narrowest = min(lo for lo, _, _ in spans)
     for w, reach in reach_by_width(up, min(max(hi for _, hi, _ in spans), up.shape[2])):

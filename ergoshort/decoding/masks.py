@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import torch
 
 from .. import tokens as tk
-from .grid import N, any_cell
+from .grid import N, any_cell, bounds
 from .rules import capacity, closing, path, plausible, preferences, programme, rectangle
 from .state import DecodeState
 
@@ -227,9 +227,15 @@ def _y_mask(state, prev_starts: dict, ph: _Phase, rect, vt) -> torch.Tensor:
 
 def _starts(state, rows, rect) -> torch.Tensor:
     """(n, y, x) start points of `rows`; for rows in rectangle mode, rectangles' corners; those
-    that leave no sliver beside the room's first edges where a row has any."""
-    out = path.start_points(state, rows)
+    that leave no sliver beside the room's first edges where a row has any. Worked out on the
+    window of the rows' free cells: no start lies outside it."""
+    free = state.free[rows]
+    ys, xs = bounds(free)
+    win = free[:, ys, xs]
+    pts = path.start_points(state, rows, win, (ys, xs))
     for i in rect[rows].nonzero().squeeze(1).tolist():
-        out[i] &= rectangle.rectangle_starts(state, int(rows[i]))
-    n, bad = len(rows), preferences.sliver_starts(state.free[rows], state.tables.gap)
-    return preferences.prefer(out.reshape(n, -1), ~bad.reshape(n, -1)).reshape(out.shape)
+        pts[i] &= rectangle.rectangle_starts(state, int(rows[i]))[ys, xs]
+    n, bad = len(rows), preferences.sliver_starts(win, state.tables.gap)
+    out = torch.zeros_like(free)
+    out[:, ys, xs] = preferences.prefer(pts.reshape(n, -1), ~bad.reshape(n, -1)).reshape(pts.shape)
+    return out

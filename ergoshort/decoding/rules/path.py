@@ -23,7 +23,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from ..grid import N, bounds, per_width, prefix_count, range_count, square_corners
+from ..grid import N, per_width, prefix_count, range_count, square_corners
 from ..state import DecodeState
 
 HORIZONTAL, VERTICAL = +1, -1
@@ -126,12 +126,11 @@ def repeats(state: DecodeState, rows: torch.Tensor, s: int) -> torch.Tensor:
     return ok
 
 
-def start_points(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
-    """(n, y, x) lattice points where the room of each row may start: a free square of half its
-    type's minimum width up-right of it, and not a start point that was rolled back."""
+def start_points(state: DecodeState, rows: torch.Tensor, free: torch.Tensor, window) -> torch.Tensor:
+    """(n, y, x) on `window` (rows, columns of the grid; `free`: the free cells of `rows` there,
+    a window holding all of them): lattice points where the room of each row may start: a free
+    square of half its type's minimum width up-right of it, and not a start point that was
+    rolled back."""
     half = (state.tables.min_width[state.path.room_type[rows]] // 2).clamp_min(1)
-    free = state.free[rows]
-    ys, xs = bounds(free)                   # no square reaches past the free cells' window
-    out = torch.zeros_like(free)
-    out[:, ys, xs] = per_width(square_corners, free[:, ys, xs], half)
-    return out & ~state.retry.forbidden[rows]
+    ys, xs = window
+    return per_width(square_corners, free, half) & ~state.retry.forbidden[rows, ys, xs]

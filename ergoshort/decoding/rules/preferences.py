@@ -19,7 +19,7 @@ import torch
 
 from ...metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M
 from ...plan import METRES_PER_UNIT
-from ..grid import N, bounds, prefix_count, range_count, short_runs_before
+from ..grid import N, prefix_count, range_count, short_runs_before
 from ..state import STEER_VERTICES, DecodeState
 from .path import HORIZONTAL, along, cells_line
 
@@ -99,17 +99,14 @@ def sliver(state: DecodeState, rows, s: int) -> torch.Tensor:
 
 def sliver_starts(free: torch.Tensor, gap: int) -> torch.Tensor:
     """(n, y, x): lattice point (x, y) has 1 to gap - 1 free cells left of it on its row, or
-    below it in its column, before a taken cell.
+    below it in its column, before a taken cell. `free` may be cut to a window holding every
+    free cell (the window's edge then stands for the taken cells beyond it).
 
     >>> f = torch.zeros(1, 6, 8, dtype=torch.bool); f[0, 1:5, 1:7] = True       # a 6 x 4 room
     >>> sliver_starts(f, 3)[0, 1].int().tolist()                                 # row y = 1
     [0, 0, 1, 1, 0, 0, 0, 0]
     """
-    ys, xs = bounds(free)                 # beyond the free cells' window nothing is free
-    w = free[:, ys, xs]
-    out = torch.zeros_like(free)
-    out[:, ys, xs] = short_runs_before(w, gap, 2) | short_runs_before(w, gap, 1)
-    return out
+    return short_runs_before(free, gap, 2) | short_runs_before(free, gap, 1)
 
 
 def steer(state: DecodeState, wants_end, remaining) -> torch.Tensor:
