@@ -180,7 +180,7 @@ def free_above(free: torch.Tensor) -> torch.Tensor:
     y = torch.arange(H, dtype=torch.int16, device=free.device)      # heights <= 256: int16 is exact
     # the scan runs along the last, contiguous axis, from the top down: each column's y reversed
     top_down = free.transpose(1, 2).flip(2)
-    taken = torch.where(top_down, torch.tensor(H, dtype=torch.int16, device=free.device), y.flip(0))
+    taken = torch.where(top_down, H, y.flip(0))                       # a Python scalar keeps int16
     above = taken.contiguous().cummin(2).values.flip(2).transpose(1, 2)   # the first taken cell from y up
     return (above - y[None, :, None]).contiguous()
 
