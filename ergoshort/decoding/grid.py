@@ -29,6 +29,22 @@ def any_cell(masks: torch.Tensor, dim=None) -> torch.Tensor:
     return (b.max() if dim is None else b.amax(dim)).bool()
 
 
+def both(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """`a & b` of boolean masks, where one broadcasts, worked on their bytes: torch's boolean
+    `&` is several times slower than the bytes' where an operand broadcasts along the last axis,
+    and far slower across axes ((n, y, 1) with (1, 1, x)).
+
+    >>> both(torch.tensor([[True], [False]]), torch.tensor([[True, False]])).tolist()
+    [[True, False], [False, False]]
+    """
+    return (a.view(torch.uint8) & b.view(torch.uint8)).view(torch.bool)
+
+
+def either(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """`a | b` of boolean masks, where one broadcasts, on their bytes (see `both`)."""
+    return (a.view(torch.uint8) | b.view(torch.uint8)).view(torch.bool)
+
+
 def largest_square(mask: np.ndarray | torch.Tensor) -> int:
     """Side of the largest square of cells inside `mask` (0 for an empty mask): a room's width
     in the sense that a sliver, however long, has a small one.
@@ -130,21 +146,21 @@ def holds_squares(masks: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
 
 
 def grown(e: torch.Tensor, t: int) -> torch.Tensor:
-    """e[y, x] & e[y, x + t] & e[y + t, x] & e[y + t, x + t] (False beyond the grid): where
-    e marks the lower-left cells of free s-squares, the lower-left cells of free (s + t)-squares
-    (t <= s), by two ANDs of overlapping views.
+    """(n, y - t, x - t): e[y, x] & e[y, x + t] & e[y + t, x] & e[y + t, x + t]: where e marks
+    the lower-left cells of free s-squares, the lower-left cells of free (s + t)-squares
+    (t <= s), by two ANDs of overlapping views. The cells dropped at the top and right could
+    not be corners (their squares leave the grid), so the result is not padded back.
 
     >>> grown(torch.ones(1, 3, 3, dtype=torch.bool), 1)[0].int().tolist()
-    [[1, 1, 0], [1, 1, 0], [0, 0, 0]]
+    [[1, 1], [1, 1]]
     >>> grown(torch.ones(1, 2, 2, dtype=torch.bool), 3).any().item()       # moved off the grid
     False
     """
-    out = torch.zeros_like(e)
     H, W = e.shape[1], e.shape[2]
-    if t < H and t < W:
-        pair = e[:, :, :W - t] & e[:, :, t:]
-        out[:, :H - t, :W - t] = pair[:, :H - t] & pair[:, t:]
-    return out
+    if t >= H or t >= W:
+        return e.new_zeros(e.shape[0], 0, 0)
+    pair = e[:, :, :W - t] & e[:, :, t:]
+    return pair[:, :H - t] & pair[:, t:]
 
 
 def square_corners(free: torch.Tensor, w: int) -> torch.Tensor:
@@ -156,17 +172,27 @@ def square_corners(free: torch.Tensor, w: int) -> torch.Tensor:
     >>> square_corners(f, 5)[0].nonzero().tolist(), bool(square_corners(f, 6).any())
     ([[1, 2]], False)
     """
+    e = _corners(free, w)
+    if e is free:
+        return free.clone()
+    out = torch.zeros_like(free)
+    out[:, :e.shape[1], :e.shape[2]] = e
+    return out
+
+
+def _corners(free: torch.Tensor, w: int) -> torch.Tensor:
+    """`square_corners` without the cells that cannot be corners (top and right), unpadded."""
     e, size = free, 1
     while size < w:
         t = min(size, w - size)
         e = grown(e, t)
         size += t
-    return e if e is not free else free.clone()
+    return e
 
 
 def holds_square(free: torch.Tensor, w: int) -> torch.Tensor:
     """(n,) bool: some w x w square of cells is all free."""
-    return any_cell(square_corners(windowed(free), w), (1, 2))
+    return any_cell(_corners(windowed(free), w), (1, 2))
 
 
 def free_above(free: torch.Tensor) -> torch.Tensor:
@@ -290,9 +316,29 @@ def between(lo: torch.Tensor, hi: torch.Tensor, v: torch.Tensor) -> torch.Tensor
     return (v[None] >= lo[:, None]) & (v[None] < hi[:, None])
 
 
-def range_count(prefix: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Count of bad entries in [a, b) per (row, candidate) from an exclusive prefix sum (B, N+1)."""
-    return prefix.gather(1, b.clamp(0, N)) - prefix.gather(1, a.clamp(0, N))
+def same_count(prefix: torch.Tensor, at: torch.Tensor) -> torch.Tensor:
+    """(B, N): no bad entry lies between each v and the row's own index at[b] (in [at, v) for
+    v >= at, in [v, at) below it), from an exclusive prefix count (B, N + 1) (`prefix_count`):
+    the two prefix counts agree. One column per row is gathered; the rest are slices.
+
+    >>> pc = prefix_count(torch.tensor([[0, 1, 0, 0, 1]], dtype=torch.bool))
+    >>> same_count(pc, torch.tensor([3])).int().tolist()
+    [[0, 0, 1, 1, 1]]
+    """
+    return prefix[:, :-1] == prefix.gather(1, at[:, None])
+
+
+def shifted_same(prefix: torch.Tensor, k: int) -> torch.Tensor:
+    """(B, N): no bad entry in [v, v + k) (k > 0) or in [v + k, v) (k < 0), clipped to the grid,
+    from an exclusive prefix count (B, N + 1).
+
+    >>> pc = prefix_count(torch.tensor([[0, 1, 0, 0, 1]], dtype=torch.bool))
+    >>> shifted_same(pc, 2).int().tolist(), shifted_same(pc, -2).int().tolist()
+    ([[0, 0, 1, 0, 0]], [[1, 1, 0, 0, 1]])
+    """
+    n = prefix.shape[1] - 1
+    idx = (torch.arange(n, device=prefix.device) + k).clamp(0, n)
+    return prefix[:, :-1] == prefix[:, idx]
 
 
 def prefix_count(bad: torch.Tensor) -> torch.Tensor:

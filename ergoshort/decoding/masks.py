@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import torch
 
 from .. import tokens as tk
-from .grid import N, any_cell, bounds
+from .grid import N, any_cell, both, bounds
 from .rules import capacity, closing, path, plausible, preferences, programme, rectangle
 from .state import DecodeState
 
@@ -201,10 +201,10 @@ def _x_mask(state, memo, ph: _Phase, rect, vt, budget, steer, top) -> torch.Tens
         h = _allow_repeat(state, preferences.edge_preferences(state, r, raw, path.HORIZONTAL), r, ~rect[r], top,
                           path.HORIZONTAL)
         at_first = v[None] == p.first_x[r, None]
-        prefer_close = steer[r][:, None] & (h & at_first).any(1, keepdim=True)
+        prefer_close = both(steer[r][:, None], any_cell(h & at_first, 1)[:, None])
         cx[r] = torch.where(prefer_close, h & at_first, h)
     if ph.vert_x.any():
-        cx |= (ph.vert_x & vt.any(1) & budget)[:, None] & (v[None] == p.prev_x[:, None])
+        cx |= both((ph.vert_x & any_cell(vt, 1) & budget)[:, None], v[None] == p.prev_x[:, None])
     return cx
 
 
@@ -219,9 +219,9 @@ def _y_mask(state, prev_starts: dict, ph: _Phase, rect, vt) -> torch.Tensor:
         sp = torch.stack(cached) if all(c is not None for c in cached) else _starts(state, r, rect)
         cy[r] = sp[torch.arange(len(r), device=cy.device), :, p.pending_x[r]]
     if ph.horiz_y.any():
-        cy |= ph.horiz_y[:, None] & (v[None] == p.prev_y[:, None])
+        cy |= both(ph.horiz_y[:, None], v[None] == p.prev_y[:, None])
     if ph.vert_y.any():
-        cy |= ph.vert_y[:, None] & vt
+        cy |= both(ph.vert_y[:, None], vt)
     return cy
 
 

@@ -45,7 +45,7 @@ def squares_that_fit(free: torch.Tensor, tables: Tables) -> torch.Tensor:
     """(n, room types): free cells (n, y, x) hold a free square of the type's minimum width."""
     min_width = tables.min_width
     out = torch.ones(len(free), len(min_width), dtype=torch.bool, device=free.device)
-    widths = sorted(min_width.unique().tolist())
+    widths = sorted(set(min_width.tolist()))
     # a row that holds the widest square holds every smaller one; the others grow their squares
     # through the widths in turn and drop out at the first they do not hold
     todo = (~holds_square(free, widths[-1])).nonzero().squeeze(1)

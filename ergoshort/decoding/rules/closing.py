@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import torch
 
-from ..grid import N, any_cell, between, bounds, holds_squares
+from ..grid import N, any_cell, between, both, bounds, holds_squares
 from ..state import DecodeState
 from .capacity import Memo, leaves_room_for_missing
 from .plausible import on_outline
@@ -36,7 +36,7 @@ def closing_interior(state: DecodeState, rows: torch.Tensor, window: tuple[slice
     p, v = state.path, state.tables.v
     ys, xs = window
     px, py, fy = p.prev_x[rows], p.prev_y[rows], p.first_y[rows]
-    close_w = -(between(fy, py, v[ys])[:, :, None] & (v[None, None, xs] < px[:, None, None])).to(torch.int16)
+    close_w = -both(between(fy, py, v[ys])[:, :, None], v[None, None, xs] < px[:, None, None]).to(torch.int16)
     return (p.winding[rows, ys, xs] + close_w) != 0
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from ..grid import N, per_width, prefix_count, range_count, square_corners
+from ..grid import N, both, either, per_width, prefix_count, same_count, shifted_same, square_corners
 from ..state import DecodeState
 
 HORIZONTAL, VERTICAL = +1, -1
@@ -35,7 +35,7 @@ def cells_line(state: DecodeState, rows: torch.Tensor, s: int, k: torch.Tensor) 
     inside = ((k >= 0) & (k < N))[:, None]
     k = k.clamp(0, N - 1)
     line = state.free[rows, k] if s == HORIZONTAL else state.free[rows, :, k]
-    return torch.where(inside, line, False)
+    return both(line, inside)
 
 
 def points_line(state: DecodeState, rows: torch.Tensor, s: int, k: torch.Tensor) -> torch.Tensor:
@@ -44,7 +44,7 @@ def points_line(state: DecodeState, rows: torch.Tensor, s: int, k: torch.Tensor)
     inside = ((k >= 0) & (k < N))[:, None]
     k = k.clamp(0, N - 1)
     line = state.path.visited[rows, k] if s == HORIZONTAL else state.path.visited[rows, :, k]
-    return torch.where(inside, line, True)
+    return either(line, ~inside)
 
 
 def along(state: DecodeState, rows: torch.Tensor, s: int):
@@ -61,31 +61,31 @@ def sides(state: DecodeState, rows: torch.Tensor, s: int):
     return cells_line(state, rows, s, line - (1 - s) // 2), cells_line(state, rows, s, line - (1 + s) // 2)
 
 
-def edge_ends(state: DecodeState, rows: torch.Tensor, s: int):
+def edge_ends(state: DecodeState, rows: torch.Tensor, s: int, lines=None):
     """(forward, backward) (n, N): end positions of an edge of kind s from the previous vertex,
     moving + and -, that cross no visited point and no taken cell on their inside, and stop at
-    the wall or at least `gap` cells before it."""
+    the wall or at least `gap` cells before it. `lines`: `sides` of the rows, where known."""
     line, pos = along(state, rows, s)
-    ahead, behind = sides(state, rows, s)
+    ahead, behind = lines or sides(state, rows, s)
     vis = prefix_count(points_line(state, rows, s, line))
     taken_ahead, taken_behind = prefix_count(~ahead), prefix_count(~behind)
-    V = state.tables.v[None].expand(len(pos), N)
-    P = pos[:, None].expand_as(V)
-    fwd = (V > P) & (range_count(vis, P + 1, V + 1) == 0) & (range_count(taken_ahead, P, V) == 0)
-    bwd = (V < P) & (range_count(vis, V, P) == 0) & (range_count(taken_behind, V, P) == 0)
+    V, P = state.tables.v[None], pos[:, None]
+    # no visited point in (pos, v] forwards, in [v, pos) backwards; no taken cell in between
+    fwd = (V > P) & (vis[:, 1:] == vis.gather(1, P + 1)) & same_count(taken_ahead, pos)
+    bwd = (V < P) & same_count(vis, pos) & same_count(taken_behind, pos)
     g = state.tables.gap
     if g > 1:
-        fwd &= (range_count(taken_ahead, V, (V + g).clamp_max(N)) == 0) | ~ahead
-        bwd &= (range_count(taken_behind, (V - g).clamp_min(0), V) == 0) | ~F.pad(behind, (1, 0))[:, :N]
+        fwd &= shifted_same(taken_ahead, g) | ~ahead
+        bwd &= shifted_same(taken_behind, -g) | ~F.pad(behind, (1, 0))[:, :N]
     return fwd, bwd
 
 
-def turns(state: DecodeState, rows: torch.Tensor, s: int):
+def turns(state: DecodeState, rows: torch.Tensor, s: int, lines=None):
     """(to the ahead side, to the behind side) (n, N): from an end position on the line, the
     next edge can leave towards the side that was ahead (its first cell free, its first point
-    unvisited) or the side that was behind."""
+    unvisited) or the side that was behind. `lines`: `sides` of the rows, where known."""
     line, _ = along(state, rows, s)
-    ahead, behind = sides(state, rows, s)
+    ahead, behind = lines or sides(state, rows, s)
     to_ahead = F.pad(ahead, (1, 0))[:, :N] & ~points_line(state, rows, s, line + s)
     to_behind = behind & ~points_line(state, rows, s, line - s)
     return to_ahead, to_behind
@@ -94,24 +94,26 @@ def turns(state: DecodeState, rows: torch.Tensor, s: int):
 def horizontal_targets(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
     """(n, x): where a horizontal edge from the previous vertex of `rows` may end: not left of
     the first vertex, at its x only above it, and with a vertical move (or the close) after."""
-    fwd, bwd = edge_ends(state, rows, HORIZONTAL)
+    lines = sides(state, rows, HORIZONTAL)
+    fwd, bwd = edge_ends(state, rows, HORIZONTAL, lines)
     p = state.path
     X = state.tables.v[None]
     at_first = X == p.first_x[rows, None]
-    ok = (fwd | bwd) & (X >= p.first_x[rows, None]) & ~(at_first & (p.prev_y[rows] <= p.first_y[rows])[:, None])
-    up, down = turns(state, rows, HORIZONTAL)
+    ok = (fwd | bwd) & (X >= p.first_x[rows, None]) & ~both(at_first, (p.prev_y[rows] <= p.first_y[rows])[:, None])
+    up, down = turns(state, rows, HORIZONTAL, lines)
     return ok & (up | down | at_first)
 
 
 def vertical_targets(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
     """(n, y): where a vertical edge may end: at the first vertex's x only above it, and with a
     horizontal move after (not left of the first vertex)."""
-    fwd, bwd = edge_ends(state, rows, VERTICAL)
+    lines = sides(state, rows, VERTICAL)
+    fwd, bwd = edge_ends(state, rows, VERTICAL, lines)
     p = state.path
     Y = state.tables.v[None]
-    ok = (fwd | bwd) & ~((p.prev_x[rows] == p.first_x[rows])[:, None] & (Y <= p.first_y[rows, None]))
-    left, right = turns(state, rows, VERTICAL)
-    return ok & (right | (left & (p.prev_x[rows] - 1 >= p.first_x[rows])[:, None]))
+    ok = (fwd | bwd) & ~both((p.prev_x[rows] == p.first_x[rows])[:, None], Y <= p.first_y[rows, None])
+    left, right = turns(state, rows, VERTICAL, lines)
+    return ok & (right | both(left, (p.prev_x[rows] - 1 >= p.first_x[rows])[:, None]))
 
 
 def repeats(state: DecodeState, rows: torch.Tensor, s: int) -> torch.Tensor:

@@ -19,7 +19,7 @@ import torch
 
 from ...metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M
 from ...plan import METRES_PER_UNIT
-from ..grid import N, prefix_count, range_count, short_runs_before
+from ..grid import N, prefix_count, same_count, short_runs_before
 from ..state import STEER_VERTICES, DecodeState
 from .path import HORIZONTAL, along, cells_line
 
@@ -33,8 +33,12 @@ def prefer(ok: torch.Tensor, better: torch.Tensor) -> torch.Tensor:
     >>> prefer(torch.tensor([[True, True], [True, False]]), torch.tensor([[False, True], [False, True]])).tolist()
     [[False, True], [True, False]]
     """
-    both = ok & better
-    return torch.where(both.any(1, keepdim=True), both, ok)
+    if ok.shape[1] < 64:                        # a few entries (room types): fewer calls win
+        both = ok & better
+        return torch.where(both.any(1, keepdim=True), both, ok)
+    # on the bytes: torch's boolean `where` and `any` over a row cost several times more
+    ok, both = ok.view(torch.uint8), ok.view(torch.uint8) & better.view(torch.uint8)
+    return (both | (ok & (both.amax(1, keepdim=True) ^ 1))).view(torch.bool)
 
 
 def narrow(la, lb, lnew, same_turn):
@@ -90,11 +94,10 @@ def sliver(state: DecodeState, rows, s: int) -> torch.Tensor:
     """(n, N): an edge of kind s to each position would run beside a wall 1 to gap - 1 cells off
     its outside (the behind side when moving +, the ahead side when moving -)."""
     line, pos = along(state, rows, s)
-    V = state.tables.v[None].expand(len(pos), N)
-    P = pos[:, None].expand_as(V)
+    V, P = state.tables.v[None], pos[:, None]
     out_fwd = prefix_count(_short_run(state, rows, s, line - (1 + s) // 2, -s))
     out_bwd = prefix_count(_short_run(state, rows, s, line - (1 - s) // 2, s))
-    return ((V > P) & (range_count(out_fwd, P, V) > 0)) | ((V < P) & (range_count(out_bwd, V, P) > 0))
+    return ((V > P) & ~same_count(out_fwd, pos)) | ((V < P) & ~same_count(out_bwd, pos))
 
 
 def sliver_starts(free: torch.Tensor, gap: int) -> torch.Tensor:
