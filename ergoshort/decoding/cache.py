@@ -67,13 +67,18 @@ class RowCache:
         4-D attention mask (B, 1, 1, columns in use) of the columns each row may see."""
         self.col = self.start + length - 1
         self.used = int(self.col.max()) + 1
+        B, H, W, _ = self.keys[0].shape
+        # the rows of a (B * H * W, D) view that the new keys and values go to, one per head
+        self.slots = ((self.ar[:, None] * H + torch.arange(H, device=self.col.device)[None]) * W
+                      + self.col[:, None]).reshape(-1)
         c = torch.arange(self.used, device=self.col.device)[None]
         return ((c >= self.start[:, None]) & (c <= self.col[:, None]))[:, None, None]
 
     def update(self, key_states, value_states, layer_idx, *args, **kw):
         k, v = self.keys[layer_idx], self.values[layer_idx]
-        k[self.ar, :, self.col] = key_states[:, :, 0]
-        v[self.ar, :, self.col] = value_states[:, :, 0]
+        D = k.shape[3]
+        k.view(-1, D).index_copy_(0, self.slots, key_states[:, :, 0].reshape(-1, D))
+        v.view(-1, D).index_copy_(0, self.slots, value_states[:, :, 0].reshape(-1, D))
         return k[:, :, :self.used], v[:, :, :self.used]
 
 
