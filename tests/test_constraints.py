@@ -729,3 +729,35 @@ def test_a_model_that_writes_overlapping_rooms_is_kept_valid():
     g = plan_geometry([got.plan])[0]
     assert g.valid and g.no_overlap
     assert got.plan.rooms[1] != bad.rooms[1]
+
+
+def test_the_grid_shortcuts_agree_with_their_plain_definitions():
+    """The counting and byte-wise shortcuts the path rules use, against what they stand for, on
+    random lines and masks."""
+    from ergoshort.decoding.grid import both, either, prefix_count, same_count, shifted_same, square_corners
+    rng = np.random.default_rng(5)
+    bad = torch.from_numpy(rng.random((6, 40)) < 0.2)
+    pc, at = prefix_count(bad), torch.from_numpy(rng.integers(0, 40, 6))
+    same = same_count(pc, at)
+    for i in range(6):
+        a = int(at[i])
+        for v in range(40):
+            assert bool(same[i, v]) == (not bad[i, min(a, v):max(a, v)].any()), (i, v)
+    for k in (3, -3, 1):
+        shifted = shifted_same(pc, k)
+        for i in range(6):
+            for v in range(40):
+                lo, hi = (v, v + k) if k > 0 else (v + k, v)
+                assert bool(shifted[i, v]) == (not bad[i, max(lo, 0):min(hi, 40)].any()), (k, i, v)
+    col, row = torch.from_numpy(rng.random((6, 1)) < 0.5), torch.from_numpy(rng.random((1, 40)) < 0.5)
+    assert torch.equal(both(col, bad), col & bad) and torch.equal(either(row, bad), row | bad)
+    cube = torch.from_numpy(rng.random((3, 9, 1)) < 0.5)
+    assert torch.equal(both(cube, row[:, None, :9]), cube & row[:, None, :9])
+    free = torch.from_numpy(rng.random((3, 12, 12)) < 0.8)
+    for w in (1, 2, 3, 5):
+        corners = square_corners(free, w)
+        for i in range(3):
+            for y in range(12):
+                for x in range(12):
+                    held = y + w <= 12 and x + w <= 12 and bool(free[i, y:y + w, x:x + w].all())
+                    assert bool(corners[i, y, x]) == held, (w, i, y, x)

@@ -101,8 +101,8 @@ class _Phase:
     def of(cls, state: DecodeState) -> "_Phase":
         p = state.path
         live, n_v = ~state.done, p.n_vertices
-        pick_x = live & p.in_room & p.next_is_x()
-        pick_y = live & p.in_room & ~p.next_is_x()
+        writing, next_x = live & p.in_room, p.next_is_x()
+        pick_x, pick_y = writing & next_x, writing & ~next_x
         odd, even = (n_v > 0) & (n_v % 2 == 1), (n_v > 0) & (n_v % 2 == 0)
         return cls(live, n_v, pick_x & (n_v == 0), pick_y & (n_v == 0), pick_x & odd, pick_x & even,
                    pick_y & odd, pick_y & even)
@@ -216,8 +216,11 @@ def _y_mask(state, prev_starts: dict, ph: _Phase, rect, vt) -> torch.Tensor:
     if ph.start_y.any():
         r = ph.start_y.nonzero().squeeze(1)
         cached = [prev_starts.get(row) for row in r.tolist()]
-        sp = torch.stack(cached) if all(c is not None for c in cached) else _starts(state, r, rect)
-        cy[r] = sp[torch.arange(len(r), device=cy.device), :, p.pending_x[r]]
+        xs = p.pending_x[r]
+        if all(c is not None for c in cached):      # the column at the chosen x of each, not the grids
+            cy[r] = torch.stack([c[:, x] for c, x in zip(cached, xs.tolist())])
+        else:
+            cy[r] = _starts(state, r, rect)[torch.arange(len(r), device=cy.device), :, xs]
     if ph.horiz_y.any():
         cy |= both(ph.horiz_y[:, None], v[None] == p.prev_y[:, None])
     if ph.vert_y.any():

@@ -291,8 +291,8 @@ def advance(state: DecodeState, tok: torch.Tensor, close_interior: dict) -> list
         state.close_room(r, close_interior[r])
     state.n_rooms += ends_seg.long()
     val = (tok - tk.COORD_BASE).clamp(0, N - 1)
-    x_step = is_coord & p.next_is_x()
-    y_step = is_coord & ~p.next_is_x()
+    next_x = p.next_is_x()
+    x_step, y_step = is_coord & next_x, is_coord & ~next_x
     p.pending_x = torch.where(x_step, val, p.pending_x)
     n_v = p.n_vertices
     first = y_step & (n_v == 0)
