@@ -244,3 +244,12 @@ def test_the_decoder_package_stays_in_small_pieces():
             if (isinstance(node, ast.FunctionDef) and size > 60) or (isinstance(node, ast.ClassDef) and size > 250):
                 long.append(f"{f.name}:{node.name} ({size} lines)")
     assert not long, f"split these: {long}"
+
+
+def test_the_decoders_reference_stays_a_reference():
+    """docs/decoding.md describes the rules as they are, in at most a third of the 5,479 words
+    it had when it told the history of versions (that history is the changelog's)."""
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "docs" / "decoding.md").read_text()
+    assert len(text.split()) <= 5479 // 3, "trim docs/decoding.md: move history to docs/changelog.md"
+    assert "version 2" not in text.lower() and "v2" not in text.split()
