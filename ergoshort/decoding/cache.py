@@ -67,7 +67,7 @@ class RowCache:
         4-D attention mask (B, 1, 1, columns in use) of the columns each row may see."""
         self.col = self.start + length - 1
         self.used = int(self.col.max()) + 1
-        B, H, W, _ = self.keys[0].shape
+        _, H, W, _ = self.keys[0].shape
         # the rows of a (B * H * W, D) view that the new keys and values go to, one per head
         self.slots = ((self.ar[:, None] * H + torch.arange(H, device=self.col.device)[None]) * W
                       + self.col[:, None]).reshape(-1)

@@ -200,9 +200,9 @@ def _x_mask(state, memo, ph: _Phase, rect, vt, budget, steer, top) -> torch.Tens
             raw[i] = rectangle.rectangle_width(state, row) & raw[i] if ph.n_v[row] == 1 else v == p.first_x[row]
         h = _allow_repeat(state, preferences.edge_preferences(state, r, raw, path.HORIZONTAL), r, ~rect[r], top,
                           path.HORIZONTAL)
-        at_first = v[None] == p.first_x[r, None]
-        prefer_close = both(steer[r][:, None], any_cell(h & at_first, 1)[:, None])
-        cx[r] = torch.where(prefer_close, h & at_first, h)
+        closing = h & (v[None] == p.first_x[r, None])
+        prefer_close = both(steer[r][:, None], any_cell(closing, 1)[:, None])
+        cx[r] = torch.where(prefer_close, closing, h)
     if ph.vert_x.any():
         cx |= both((ph.vert_x & any_cell(vt, 1) & budget)[:, None], v[None] == p.prev_x[:, None])
     return cx

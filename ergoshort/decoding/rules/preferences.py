@@ -34,11 +34,11 @@ def prefer(ok: torch.Tensor, better: torch.Tensor) -> torch.Tensor:
     [[False, True], [True, False]]
     """
     if ok.shape[1] < 64:                        # a few entries (room types): fewer calls win
-        both = ok & better
-        return torch.where(both.any(1, keepdim=True), both, ok)
+        kept = ok & better
+        return torch.where(kept.any(1, keepdim=True), kept, ok)
     # on the bytes: torch's boolean `where` and `any` over a row cost several times more
-    ok, both = ok.view(torch.uint8), ok.view(torch.uint8) & better.view(torch.uint8)
-    return (both | (ok & (both.amax(1, keepdim=True) ^ 1))).view(torch.bool)
+    ok, kept = ok.view(torch.uint8), ok.view(torch.uint8) & better.view(torch.uint8)
+    return (kept | (ok & (kept.amax(1, keepdim=True) ^ 1))).view(torch.bool)
 
 
 def narrow(la, lb, lnew, same_turn):
