@@ -2,8 +2,9 @@
 python benchmarks/constrained_profile.py [--model ce] [--n 64] [--threads 2]
 Runs greedy, then constrained under cProfile, on the first N real test prompts (one batch), and
 prints JSON: both wall times, their ratio, the model's forward steps, and the seconds spent in
-the model's forward passes, in writing the KV cache (`decoding.cache.RowCache.update`), in
-attention, in the decoder's masks (`decoding.masks.step_masks`) and in advancing its state.
+the model's steps (a token a row), in running new prompts through it with their fresh state, in
+writing the KV cache (`decoding.cache.RowCache.update`), in attention, in the decoder's masks
+(`decoding.masks.step_masks`) and in advancing its state.
 --samples K profiles best of K instead of constrained decoding."""
 import argparse
 import cProfile
@@ -44,6 +45,11 @@ def cumulative(file_part, name):
     return sum(v[3] for (f, _, n), v in stats.items() if file_part in f and n == name)
 
 
+def builtin(name_part):
+    """Own time of the C functions whose name holds `name_part` (cProfile names them by their method)."""
+    return sum(v[2] for (f, _, n), v in stats.items() if f == "~" and name_part in n)
+
+
 def calls(file_part, name):
     return sum(v[1] for (f, _, n), v in stats.items() if file_part in f and n == name)
 
@@ -54,9 +60,10 @@ print(json.dumps({
     "constrained_over_greedy_speed": round(greedy_s / constrained_s, 3),
     "samples": a.samples,
     "constrained_model_steps": calls("ergoshort/decoding/cache.py", "step"),
-    "model_forward_s": round(cumulative("ergoshort/model.py", "forward"), 2),
+    "model_steps_s": round(cumulative("ergoshort/decoding/cache.py", "step"), 2),
+    "prompts_through_model_s": round(cumulative("ergoshort/decoding/loop.py", "begin"), 2),
     "kv_cache_write_s": round(cumulative("ergoshort/decoding/cache.py", "update"), 2),
-    "attention_s": round(cumulative("sdpa_attention.py", "sdpa_attention_forward"), 2),
+    "attention_s": round(builtin("scaled_dot_product_attention"), 2),
     "masks_s": round(cumulative("ergoshort/decoding/masks.py", "step_masks"), 2),
     "advance_s": round(cumulative("ergoshort/decoding/state.py", "advance"), 2),
     "rollback_s": round(cumulative("ergoshort/decoding/backtrack.py", "rollback"), 2),
