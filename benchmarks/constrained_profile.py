@@ -3,7 +3,7 @@ python benchmarks/constrained_profile.py [--model ce] [--n 64] [--threads 2]
 Runs greedy, then constrained under cProfile, on the first N real test prompts (one batch), and
 prints JSON: both wall times, their ratio, the model's forward steps, and the seconds spent in
 the model's steps (a token a row), in running new prompts through it with their fresh state, in
-writing the KV cache (`decoding.cache.RowCache.update`), in attention, in the decoder's masks
+writing the KV cache (`decoding.cache.RowCache.write`), in attention, in the decoder's masks
 (`decoding.masks.step_masks`) and in advancing its state.
 --samples K profiles best of K instead of constrained decoding."""
 import argparse
@@ -62,7 +62,7 @@ print(json.dumps({
     "constrained_model_steps": calls("ergoshort/decoding/cache.py", "step"),
     "model_steps_s": round(cumulative("ergoshort/decoding/cache.py", "step"), 2),
     "prompts_through_model_s": round(cumulative("ergoshort/decoding/loop.py", "begin"), 2),
-    "kv_cache_write_s": round(cumulative("ergoshort/decoding/cache.py", "update"), 2),
+    "kv_cache_write_s": round(cumulative("ergoshort/decoding/cache.py", "write"), 2),
     "attention_s": round(builtin("scaled_dot_product_attention"), 2),
     "masks_s": round(cumulative("ergoshort/decoding/masks.py", "step_masks"), 2),
     "advance_s": round(cumulative("ergoshort/decoding/state.py", "advance"), 2),

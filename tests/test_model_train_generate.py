@@ -85,6 +85,65 @@ def test_the_row_cache_writes_a_retry_over_what_was_rolled_back():
         assert torch.allclose(last[i], ref, atol=1e-5)
 
 
+def test_the_row_cache_attends_by_length_groups_as_one_call_over_each_rows_columns_would():
+    from types import SimpleNamespace
+    import torch.nn.functional as F
+    from ergoshort.decoding.cache import RowCache
+    g = torch.Generator().manual_seed(0)
+    B, H, P, D, L = 32, 2, 6, 4, 2
+
+    def prefill(n):
+        start = torch.randint(0, 4, (n,), generator=g)
+        layers = [SimpleNamespace(keys=torch.randn(n, H, P, D, generator=g), values=torch.randn(n, H, P, D, generator=g))
+                  for _ in range(L)]
+        return SimpleNamespace(layers=layers), start
+
+    ref = [[torch.zeros(B, H, 80, D), torch.zeros(B, H, 80, D)] for _ in range(L)]    # each row's columns, unpadded
+
+    def remember(rows, pre, start):
+        for l, layer in enumerate(pre.layers):
+            for i, r in enumerate(rows.tolist()):
+                n = P - int(start[i])
+                ref[l][0][r, :, :n], ref[l][1][r, :, :n] = layer.keys[i, :, -n:], layer.values[i, :, -n:]
+
+    pre, start = prefill(B)
+    cache = RowCache(pre, start, 80)
+    remember(torch.arange(B), pre, start)
+    lengths = P - start
+    for t in range(40):
+        grow = torch.rand(B, generator=g) < 0.7                 # rows at their own pace
+        lengths = lengths + grow.long()
+        if t == 20:                                             # rows that roll back, and rows that start anew
+            lengths[:4] -= 3
+            new = torch.tensor([5, 9, 17])
+            pre, start = prefill(3)
+            cache.refill(new, pre, start)
+            remember(new, pre, start)
+            lengths[new] = P - start
+        cache.point(lengths)
+        for l in range(L):
+            k, v = torch.randn(B, H, 1, D, generator=g), torch.randn(B, H, 1, D, generator=g)
+            cache.write(k, v, l)
+            ref[l][0][torch.arange(B), :, lengths - 1] = k[:, :, 0]
+            ref[l][1][torch.arange(B), :, lengths - 1] = v[:, :, 0]
+    mask = cache.point(lengths + 1)
+    lengths = lengths + 1
+    assert cache.groups is not None and not cache.in_order     # grouped, sorted storage: the path under test
+    for l in range(L):
+        k, v = torch.randn(B, H, 1, D, generator=g), torch.randn(B, H, 1, D, generator=g)
+        cache.write(k, v, l)
+        ref[l][0][torch.arange(B), :, lengths - 1] = k[:, :, 0]
+        ref[l][1][torch.arange(B), :, lengths - 1] = v[:, :, 0]
+        q = torch.randn(B, H, 1, D, generator=g)
+        W = int(lengths.max())
+        own = (torch.arange(W)[None] < lengths[:, None])[:, None, None]
+        want = F.scaled_dot_product_attention(q, ref[l][0][:, :, :W], ref[l][1][:, :, :W], attn_mask=own)
+        assert torch.allclose(cache.attend(q, l, mask, None), want, atol=1e-6)
+        keys, _ = cache.update(k, v, l)                         # the library's view: batch order
+        for r in range(B):
+            assert torch.equal(keys[r, :, :lengths[r]], ref[l][0][r, :, :lengths[r]])
+
+
 def test_left_padded_batch_decodes_like_single_prompts():
     m = tiny()
     a = tk.encode_ids(l_shaped_plan(), rooms=False, eos=False)

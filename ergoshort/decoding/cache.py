@@ -29,10 +29,19 @@ def left_padded(prompts: list[list[int]], dev):
 
 
 class RowCache:
-    """Keys and values of B sequences in preallocated columns, written at a column of each row's
-    own (its sequence length, so a rolled-back row writes over the room it dropped): the cache
-    never grows or gets copied, and attention spans only the columns in use. A stand-in for the
-    library's cache with the one method GPT-2's attention calls (`update`)."""
+    """Keys and values of B sequences in preallocated columns, each row's from its first column
+    (prompts unpadded) and its next token at the column of its length, so that a rolled-back row
+    writes over the room it dropped: the cache never grows, and attention spans only the
+    columns in use. A stand-in for the library's cache with the one method GPT-2's attention
+    calls (`update`).
+
+    Attention reads every column up to the widest row's, so rows of very different lengths waste
+    most of its work on masked columns. Rows are therefore stored by length, longest first (row r
+    of the batch lives in storage row `phys[r]`; re-sorted after new prompts come in, the one time
+    the lengths scatter), and `attend` runs in `BLOCKS` groups of storage rows, each over its own
+    widest row's columns. Each row's arithmetic is the same whatever its group."""
+
+    BLOCKS = 4
 
     def __init__(self, prefill, start: torch.Tensor, width: int):
         layers = [(layer.keys, layer.values) for layer in prefill.layers]
@@ -40,46 +49,110 @@ class RowCache:
         self.keys = [k.new_zeros(B, H, width, D) for k, _ in layers]
         self.values = [v.new_zeros(B, H, width, D) for _, v in layers]
         for l, (k, v) in enumerate(layers):
-            self.keys[l][:, :, :P], self.values[l][:, :, :P] = k, v
-        self.start = start                          # first column of each row (left padding before it)
-        self.ar = torch.arange(B, device=start.device)
-        self.col = self.start.clone()
-        self.used = P
+            self.keys[l][:, :, :P], self.values[l][:, :, :P] = _unpadded(k, start), _unpadded(v, start)
+        self.phys = torch.arange(B, device=start.device)
+        self.col = torch.zeros_like(start)
+        self.used, self.unsorted, self.in_order = P, False, True
 
     def refill(self, rows: torch.Tensor, prefill, start: torch.Tensor) -> None:
-        """Rows that take up new prompts: their prompts' keys and values (a left-padded prefill
-        of just those prompts) in the first columns, their own start column."""
+        """Rows that take up new prompts: their prompts' keys and values (a prefill of just
+        those prompts, left-padded from column `start`) in the first columns."""
+        at = self.phys[rows]
         for l, layer in enumerate(prefill.layers):
             P = layer.keys.shape[2]
-            self.keys[l][rows, :, :P] = layer.keys
-            self.values[l][rows, :, :P] = layer.values
-        self.start[rows] = start
+            self.keys[l][at, :, :P] = _unpadded(layer.keys, start)
+            self.values[l][at, :, :P] = _unpadded(layer.values, start)
+        self.unsorted = True
 
     def keep_rows(self, rows: torch.Tensor) -> None:
         """Only `rows` stay, in their order (copies each layer's keys and values once)."""
-        self.keys = [k[rows] for k in self.keys]
-        self.values = [v[rows] for v in self.values]
-        self.start, self.col = self.start[rows], self.col[rows]
-        self.ar = torch.arange(len(rows), device=rows.device)
+        at = self.phys[rows]
+        self.keys = [k[at] for k in self.keys]
+        self.values = [v[at] for v in self.values]
+        self.col = self.col[rows]
+        self.phys = torch.arange(len(rows), device=rows.device)
+        self.in_order, self.unsorted = True, True
 
     def point(self, length: torch.Tensor) -> torch.Tensor:
-        """Before a step: each row's next token goes to column start + length - 1. Returns the
-        4-D attention mask (B, 1, 1, columns in use) of the columns each row may see."""
-        self.col = self.start + length - 1
+        """Before a step: each row's next token goes to column length - 1. Returns the 4-D
+        attention mask (B, 1, 1, columns in use) of the columns each row may see."""
+        self.col = length - 1
+        if self.unsorted:
+            self._sort()
         self.used = int(self.col.max()) + 1
         _, H, W, _ = self.keys[0].shape
         # the rows of a (B * H * W, D) view that the new keys and values go to, one per head
-        self.slots = ((self.ar[:, None] * H + torch.arange(H, device=self.col.device)[None]) * W
+        self.slots = ((self.phys[:, None] * H + torch.arange(H, device=self.col.device)[None]) * W
                       + self.col[:, None]).reshape(-1)
-        c = torch.arange(self.used, device=self.col.device)[None]
-        return ((c >= self.start[:, None]) & (c <= self.col[:, None]))[:, None, None]
+        self._blocks()
+        return (torch.arange(self.used, device=self.col.device)[None] <= self.col[:, None])[:, None, None]
 
-    def update(self, key_states, value_states, layer_idx, *args, **kw):
+    def _sort(self) -> None:
+        """Storage rows re-ordered by column, widest first (copies the columns in use once)."""
+        order = torch.argsort(self.col, descending=True, stable=True)      # batch rows, widest first
+        at, used = self.phys[order], int(self.col.max()) + 1
+        for l in range(len(self.keys)):
+            self.keys[l][:, :, :used] = self.keys[l][at, :, :used]
+            self.values[l][:, :, :used] = self.values[l][at, :, :used]
+        self.phys[order] = torch.arange(len(order), device=order.device)
+        self.unsorted = False
+        self.in_order = bool((order == torch.arange(len(order), device=order.device)).all())
+
+    def _blocks(self) -> None:
+        """The groups `attend` runs: (storage rows, batch rows in them, their mask), each over
+        the columns of its widest row; one group where the widths would not differ."""
+        B = len(self.col)
+        rows = torch.argsort(self.phys)                     # batch row in each storage row
+        n = max(1, min(self.BLOCKS, B // 8))
+        bounds = [B * i // n for i in range(n + 1)]
+        cols = self.col[rows]
+        widths = [int(cols[a:b].max()) + 1 for a, b in zip(bounds, bounds[1:])]
+        if len(set(widths)) == 1:
+            self.groups = None
+            return
+        self.groups = []
+        for (a, b), w in zip(zip(bounds, bounds[1:]), widths):
+            r = rows[a:b]
+            mask = (torch.arange(w, device=cols.device)[None] <= self.col[r, None])[:, None, None]
+            self.groups.append((slice(a, b), r, mask, w))
+
+    def write(self, key_states, value_states, layer_idx) -> None:
+        """The step's keys and values (B, H, 1, D) into each row's column."""
         k, v = self.keys[layer_idx], self.values[layer_idx]
         D = k.shape[3]
         k.view(-1, D).index_copy_(0, self.slots, key_states[:, :, 0].reshape(-1, D))
         v.view(-1, D).index_copy_(0, self.slots, value_states[:, :, 0].reshape(-1, D))
-        return k[:, :, :self.used], v[:, :, :self.used]
+
+    def update(self, key_states, value_states, layer_idx, *args, **kw):
+        """The library's call: write, then every row's keys and values in batch order."""
+        self.write(key_states, value_states, layer_idx)
+        k, v = self.keys[layer_idx], self.values[layer_idx]
+        if self.in_order:
+            return k[:, :, :self.used], v[:, :, :self.used]
+        return k[self.phys, :, :self.used], v[self.phys, :, :self.used]
+
+    def attend(self, q: torch.Tensor, layer_idx: int, mask: torch.Tensor, scale: float) -> torch.Tensor:
+        """Attention of the step's queries q (B, H, 1, D) over each row's columns in `layer_idx`
+        (after `update` wrote the step's keys and values)."""
+        k, v = self.keys[layer_idx], self.values[layer_idx]
+        if self.groups is None:
+            if self.in_order:
+                return F.scaled_dot_product_attention(q, k[:, :, :self.used], v[:, :, :self.used], attn_mask=mask,
+                                                      scale=scale)
+            return F.scaled_dot_product_attention(q, k[self.phys, :, :self.used], v[self.phys, :, :self.used],
+                                                  attn_mask=mask, scale=scale)
+        out = torch.empty_like(q)
+        for at, r, m, w in self.groups:
+            out[r] = F.scaled_dot_product_attention(q[r], k[at, :, :w], v[at, :, :w], attn_mask=m, scale=scale)
+        return out
+
+
+def _unpadded(kv: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
+    """Keys or values (B, H, P, D) of left-padded prompts, each row's moved to its first columns
+    (what follows its prompt is not read), so that a row's columns in use are its length."""
+    B, H, P, D = kv.shape
+    idx = (torch.arange(P, device=kv.device)[None] + start[:, None]).clamp_max(P - 1)
+    return kv.gather(2, idx[:, None, :, None].expand(B, H, P, D))
 
 
 def step(model, tok, run, mask, pos, cache):
@@ -114,8 +187,8 @@ def _gpt2_step(model, ids, xy, vertex, pos, mask, cache) -> torch.Tensor:
         x = F.layer_norm(h, (C,), blk.ln_1.weight, blk.ln_1.bias, blk.ln_1.eps)
         q, k, v = torch.addmm(a.c_attn.bias, x.view(B, C), a.c_attn.weight).view(B, 1, 3 * C).split(C, dim=2)
         heads = (B, 1, a.num_heads, a.head_dim)
-        k, v = cache.update(k.view(heads).transpose(1, 2), v.view(heads).transpose(1, 2), i)
-        o = F.scaled_dot_product_attention(q.view(heads).transpose(1, 2), k, v, attn_mask=mask, scale=a.scaling)
+        cache.write(k.view(heads).transpose(1, 2), v.view(heads).transpose(1, 2), i)
+        o = cache.attend(q.view(heads).transpose(1, 2), i, mask, a.scaling)
         h = torch.addmm(a.c_proj.bias, o.transpose(1, 2).reshape(B, C), a.c_proj.weight).view(B, 1, C) + h
         x = F.layer_norm(h, (C,), blk.ln_2.weight, blk.ln_2.bias, blk.ln_2.eps)
         m = torch.addmm(blk.mlp.c_fc.bias, x.view(B, C), blk.mlp.c_fc.weight)
