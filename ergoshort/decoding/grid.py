@@ -4,6 +4,7 @@ rules ask these questions; nothing here knows about rooms being written.
 """
 from __future__ import annotations
 
+import functools
 from typing import Sequence
 
 import numpy as np
@@ -89,6 +90,24 @@ def bounds(masks: torch.Tensor) -> tuple[slice, slice]:
     return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
 
 
+def regions(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """The 4-connected regions of a 2-D mask: (labels, how many), as `scipy.ndimage.label`
+    gives them, with its structuring element made once rather than at every call.
+
+    >>> m = np.zeros((3, 3), bool); m[0, 0] = m[2, 2] = m[1, 2] = True
+    >>> regions(m)[1]
+    2
+    """
+    from scipy import ndimage
+    return ndimage.label(mask, _cross())
+
+
+@functools.lru_cache(maxsize=1)
+def _cross() -> np.ndarray:
+    from scipy import ndimage
+    return ndimage.generate_binary_structure(2, 1)
+
+
 def largest_region(free: np.ndarray) -> np.ndarray:
     """The largest 4-connected region of `free` cells (the slivers elsewhere stay free).
 
@@ -96,8 +115,7 @@ def largest_region(free: np.ndarray) -> np.ndarray:
     >>> int(largest_region(f).sum())
     6
     """
-    from scipy import ndimage
-    labels, n = ndimage.label(free)
+    labels, n = regions(free)
     if n <= 1:
         return free
     return labels == 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
@@ -111,10 +129,9 @@ def large_regions(free: torch.Tensor, smallest: int) -> list[list[tuple[np.ndarr
     >>> [[(c is None, a) for c, a in r] for r in large_regions(m, 2)]
     [[(False, 8), (False, 8)], [(True, 1)]]
     """
-    from scipy import ndimage
     out = []
     for m in free.cpu().numpy():
-        labels, n = ndimage.label(m)
+        labels, n = regions(m)
         if n <= 1:
             out.append([(None, int(m.sum()))] if n else [])
             continue

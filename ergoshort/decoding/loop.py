@@ -218,8 +218,8 @@ class Decoder:
         rows, state = self.rows, self.state
         new_room = tk.is_room_type(tok)
         backtrack.advance_rows(state, self.memo, self.step, tok)
-        for i, t in enumerate(tok.tolist()):
-            if not rows.finished[i]:
+        for i, (t, finished) in enumerate(zip(tok.tolist(), rows.finished.tolist())):
+            if not finished:
                 rows.seqs[i].append(t)
         rows.lengths = rows.lengths + (~rows.finished).long()
         rows.finished = rows.finished | (tok == tk.EOS) | (rows.lengths >= self.max_len)

@@ -29,7 +29,7 @@ import torch
 from ... import tokens as tk
 from ...metrics import NARROW_PASSAGE_M, narrow_spaces
 from ...plan import METRES_PER_UNIT
-from ..grid import largest_square
+from ..grid import largest_square, regions
 from ..state import CLOSE, DecodeState
 from .last_room import needed_types, region_outline
 from .plausible import below_counts
@@ -117,7 +117,7 @@ def leftovers_beside(state: DecodeState, r: int, inside: np.ndarray, left: np.nd
 def _untakeable(inside: np.ndarray, left: np.ndarray, outside: np.ndarray, ok: torch.Tensor, tables) -> np.ndarray:
     """The regions of `left` beside `inside` that `takeable` refuses, on one window."""
     from scipy import ndimage
-    labels, _ = ndimage.label(left)
+    labels, _ = regions(left)
     touching = np.unique(labels[beside(inside) & left])
     boxes = ndimage.find_objects(labels)
     out = np.zeros_like(left)
@@ -195,10 +195,9 @@ def narrow_last_regions(state: DecodeState, free: torch.Tensor, counts: torch.Te
     largest first; none while the plan lacks a room (the last-room rules and the give-back are
     for that). A room beside such a region takes it (`grown_room_of`) rather than leave it free,
     where it can without a narrow space of its own."""
-    from scipy import ndimage
     if bool(needed_types(state.tables, counts).any()):
         return []
-    labels, n = ndimage.label(free.cpu().numpy())
+    labels, n = regions(free.cpu().numpy())
     out = []
     for k in range(1, n + 1):
         region = labels == k
