@@ -4,12 +4,15 @@ Prints one JSON line per model: the rows' iterations (rolled-back tokens include
 tokens of the sequences kept (prompts included); the tokens each policy discarded (a stuck room
 rolled back, a room grown into its leftovers, rooms given back); why stuck rooms were stuck (the
 model ends the room where it cannot close, nothing allowed, the most vertices); and, of the first
-kind, why the room could not close (the closing rule's first test it fails). A constrained run's
+kind, why the room could not close (the closing rule's first test it fails) and the types of the
+rooms ended under their minimum area; and each plan's iterations (median, 90th percentile,
+most). A constrained run's
 time follows its iterations, so this says what a rule that makes fewer rooms stick could save."""
 import argparse
 import collections
 import json
 
+import numpy as np
 import torch
 
 from ergoshort.decoding import loop
@@ -18,6 +21,7 @@ from ergoshort.decoding.rules import closing
 from ergoshort.generate import generate
 from ergoshort.model import load_model
 from ergoshort.paths import read_split
+from ergoshort.plan import RoomType
 
 
 def close_failure(state, r: int) -> str:
@@ -41,7 +45,8 @@ def close_failure(state, r: int) -> str:
 
 
 def measure(model, prompts) -> dict:
-    counts = {k: collections.Counter() for k in ("discarded", "stuck", "cannot_close")}
+    counts = {k: collections.Counter() for k in ("discarded", "stuck", "cannot_close", "too_small")}
+    per_plan = []
     iterations = kept = 0
     cause = {"now": None}
 
@@ -70,7 +75,10 @@ def measure(model, prompts) -> dict:
                 counts["stuck"]["most vertices"] += 1
             else:
                 counts["stuck"]["model ends it where it cannot close"] += 1
-                counts["cannot_close"][close_failure(self.state, r)] += 1
+                why = close_failure(self.state, r)
+                counts["cannot_close"][why] += 1
+                if why == "area under the type's minimum":
+                    counts["too_small"][RoomType(int(p.room_type[r])).label] += 1
         return stuck_plain(self, logits)
 
     def advance(self, tok, logits):
@@ -78,6 +86,7 @@ def measure(model, prompts) -> dict:
         for got in advance_plain(self, tok, logits):
             r = next(i for i, s in enumerate(self.rows.slot) if s == got[0] and bool(self.rows.harvested[i]))
             iterations += int(self.rows.it[r])
+            per_plan.append(int(self.rows.it[r]))
             kept += len(got[1])
             yield got
 
@@ -97,7 +106,10 @@ def measure(model, prompts) -> dict:
     share = lambda c: {k: {"n": v, "of_iterations_pct": round(100 * v / iterations, 1)} for k, v in c.items()}
     return {"iterations": iterations, "kept_tokens_with_prompts": kept,
             "discarded_tokens": share(counts["discarded"]), "stuck": dict(counts["stuck"]),
-            "cannot_close": dict(counts["cannot_close"].most_common())}
+            "cannot_close": dict(counts["cannot_close"].most_common()),
+            "too_small_by_type": dict(counts["too_small"].most_common()),
+            "iterations_per_plan": {"median": int(np.median(per_plan)), "p90": int(np.percentile(per_plan, 90)),
+                                    "most": max(per_plan)}}
 
 
 def main() -> None:
