@@ -96,7 +96,7 @@ def _plain_ids(model, prompts, sampled: bool, max_len: int, cfg: DecoderConfig, 
     logits = out.logits[:, -1]
     seqs = [list(p) for p in prompts]
     lengths = torch.tensor([len(p) for p in prompts], device=dev)
-    cache = RowCache(out.cache, ids.shape[1] - lengths, ids.shape[1] + max_len - int(lengths.min()))
+    cache = RowCache(out.cache, ids.shape[1] - lengths, max_len)
     finished = lengths >= max_len
     for it in range(max_len - int(lengths.min())):
         logits = logits.float()

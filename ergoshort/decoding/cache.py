@@ -44,15 +44,17 @@ class RowCache:
     BLOCKS = 4
 
     def __init__(self, prefill, start: torch.Tensor, width: int):
+        """`width`: the most tokens a row may hold (its prompt's, if longer)."""
         layers = [(layer.keys, layer.values) for layer in prefill.layers]
         B, H, P, D = layers[0][0].shape
+        width = max(width, P)
         self.keys = [k.new_zeros(B, H, width, D) for k, _ in layers]
         self.values = [v.new_zeros(B, H, width, D) for _, v in layers]
         for l, (k, v) in enumerate(layers):
             self.keys[l][:, :, :P], self.values[l][:, :, :P] = _unpadded(k, start), _unpadded(v, start)
-        self.phys = torch.arange(B, device=start.device)
+        self._stored_as(torch.arange(B, device=start.device))
         self.col = torch.zeros_like(start)
-        self.used, self.unsorted, self.in_order = P, False, True
+        self.used, self.unsorted = P, False
 
     def refill(self, rows: torch.Tensor, prefill, start: torch.Tensor) -> None:
         """Rows that take up new prompts: their prompts' keys and values (a prefill of just
@@ -70,16 +72,16 @@ class RowCache:
         self.keys = [k[at] for k in self.keys]
         self.values = [v[at] for v in self.values]
         self.col = self.col[rows]
-        self.phys = torch.arange(len(rows), device=rows.device)
-        self.in_order, self.unsorted = True, True
+        self._stored_as(torch.arange(len(rows), device=rows.device))
+        self.unsorted = True
 
     def point(self, length: torch.Tensor) -> torch.Tensor:
         """Before a step: each row's next token goes to column length - 1. Returns the 4-D
         attention mask (B, 1, 1, columns in use) of the columns each row may see."""
         self.col = length - 1
+        self.used = int(self.col.max()) + 1
         if self.unsorted:
             self._sort()
-        self.used = int(self.col.max()) + 1
         _, H, W, _ = self.keys[0].shape
         # the rows of a (B * H * W, D) view that the new keys and values go to, one per head
         self.slots = ((self.phys[:, None] * H + torch.arange(H, device=self.col.device)[None]) * W
@@ -90,19 +92,25 @@ class RowCache:
     def _sort(self) -> None:
         """Storage rows re-ordered by column, widest first (copies the columns in use once)."""
         order = torch.argsort(self.col, descending=True, stable=True)      # batch rows, widest first
-        at, used = self.phys[order], int(self.col.max()) + 1
+        at, used = self.phys[order], self.used
         for l in range(len(self.keys)):
             self.keys[l][:, :, :used] = self.keys[l][at, :, :used]
             self.values[l][:, :, :used] = self.values[l][at, :, :used]
-        self.phys[order] = torch.arange(len(order), device=order.device)
+        phys = torch.empty_like(self.phys)
+        phys[order] = torch.arange(len(order), device=order.device)
+        self._stored_as(phys)
         self.unsorted = False
-        self.in_order = bool((order == torch.arange(len(order), device=order.device)).all())
+
+    def _stored_as(self, phys: torch.Tensor) -> None:
+        """Batch row r lives in storage row phys[r] (and storage row j holds batch row
+        `by_storage[j]`)."""
+        self.phys, self.by_storage = phys, torch.argsort(phys)
+        self.in_order = bool((phys == torch.arange(len(phys), device=phys.device)).all())
 
     def _blocks(self) -> None:
         """The groups `attend` runs: (storage rows, batch rows in them, their mask), each over
         the columns of its widest row; one group where the widths would not differ."""
-        B = len(self.col)
-        rows = torch.argsort(self.phys)                     # batch row in each storage row
+        B, rows = len(self.col), self.by_storage
         n = max(1, min(self.BLOCKS, B // 8))
         bounds = [B * i // n for i in range(n + 1)]
         cols = self.col[rows]
@@ -126,6 +134,11 @@ class RowCache:
     def update(self, key_states, value_states, layer_idx, *args, **kw):
         """The library's call: write, then every row's keys and values in batch order."""
         self.write(key_states, value_states, layer_idx)
+        return self._in_batch_order(layer_idx)
+
+    def _in_batch_order(self, layer_idx: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """Layer `layer_idx`'s keys and values of the columns in use, row r of the batch at r
+        (a view where storage is in batch order, else a copy)."""
         k, v = self.keys[layer_idx], self.values[layer_idx]
         if self.in_order:
             return k[:, :, :self.used], v[:, :, :self.used]
@@ -134,13 +147,9 @@ class RowCache:
     def attend(self, q: torch.Tensor, layer_idx: int, mask: torch.Tensor, scale: float) -> torch.Tensor:
         """Attention of the step's queries q (B, H, 1, D) over each row's columns in `layer_idx`
         (after `update` wrote the step's keys and values)."""
-        k, v = self.keys[layer_idx], self.values[layer_idx]
         if self.groups is None:
-            if self.in_order:
-                return F.scaled_dot_product_attention(q, k[:, :, :self.used], v[:, :, :self.used], attn_mask=mask,
-                                                      scale=scale)
-            return F.scaled_dot_product_attention(q, k[self.phys, :, :self.used], v[self.phys, :, :self.used],
-                                                  attn_mask=mask, scale=scale)
+            return F.scaled_dot_product_attention(q, *self._in_batch_order(layer_idx), attn_mask=mask, scale=scale)
+        k, v = self.keys[layer_idx], self.values[layer_idx]
         out = torch.empty_like(q)
         for at, r, m, w in self.groups:
             out[r] = F.scaled_dot_product_attention(q[r], k[at, :, :w], v[at, :, :w], attn_mask=m, scale=scale)

@@ -111,8 +111,7 @@ class Decoder:
                          [[] for _ in range(W)], [None] * W, torch.zeros(W, dtype=torch.long, device=self.dev),
                          z(), z())
         self.memo = Memo()
-        widest = max(map(len, self.prompts)) - min(map(len, self.prompts))
-        self.cache = RowCache(out.cache, start, widest + self.max_len)
+        self.cache = RowCache(out.cache, start, max(self.max_len, max(map(len, self.prompts))))
         logits = out.logits[:, -1].float()
         while True:
             tok = self.choose(logits)
