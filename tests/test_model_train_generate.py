@@ -126,22 +126,32 @@ def test_the_row_cache_attends_by_length_groups_as_one_call_over_each_rows_colum
             cache.write(k, v, l)
             ref[l][0][torch.arange(B), :, lengths - 1] = k[:, :, 0]
             ref[l][1][torch.arange(B), :, lengths - 1] = v[:, :, 0]
-    mask = cache.point(lengths + 1)
+
+    def attends_as_each_row_alone(lengths):
+        cache.point(lengths)
+        B = len(lengths)
+        for l in range(L):
+            k, v = torch.randn(B, H, 1, D, generator=g), torch.randn(B, H, 1, D, generator=g)
+            cache.write(k, v, l)
+            ref[l][0][torch.arange(B), :, lengths - 1] = k[:, :, 0]
+            ref[l][1][torch.arange(B), :, lengths - 1] = v[:, :, 0]
+            q = torch.randn(B, H, 1, D, generator=g)
+            W = int(lengths.max())
+            own = (torch.arange(W)[None] < lengths[:, None])[:, None, None]
+            want = F.scaled_dot_product_attention(q, ref[l][0][:B, :, :W], ref[l][1][:B, :, :W], attn_mask=own)
+            assert torch.allclose(cache.attend(q, l, None), want, atol=1e-6)
+            keys, _ = cache.update(k, v, l)                     # the library's view: batch order
+            for r in range(B):
+                assert torch.equal(keys[r, :, :lengths[r]], ref[l][0][r, :, :lengths[r]])
+
     lengths = lengths + 1
-    assert cache.groups is not None and not cache.in_order     # grouped, sorted storage: the path under test
-    for l in range(L):
-        k, v = torch.randn(B, H, 1, D, generator=g), torch.randn(B, H, 1, D, generator=g)
-        cache.write(k, v, l)
-        ref[l][0][torch.arange(B), :, lengths - 1] = k[:, :, 0]
-        ref[l][1][torch.arange(B), :, lengths - 1] = v[:, :, 0]
-        q = torch.randn(B, H, 1, D, generator=g)
-        W = int(lengths.max())
-        own = (torch.arange(W)[None] < lengths[:, None])[:, None, None]
-        want = F.scaled_dot_product_attention(q, ref[l][0][:, :, :W], ref[l][1][:, :, :W], attn_mask=own)
-        assert torch.allclose(cache.attend(q, l, mask, None), want, atol=1e-6)
-        keys, _ = cache.update(k, v, l)                         # the library's view: batch order
-        for r in range(B):
-            assert torch.equal(keys[r, :, :lengths[r]], ref[l][0][r, :, :lengths[r]])
+    attends_as_each_row_alone(lengths)
+    assert len(cache.groups) > 1 and not cache.in_order       # grouped, sorted storage
+    keep = torch.tensor([3, 0, 7, 12, 5, 30, 21, 9, 1, 18])     # a batch too small to group
+    cache.keep_rows(keep)
+    ref = [[side[keep] for side in layer] for layer in ref]
+    attends_as_each_row_alone(lengths[keep] + 1)
+    assert len(cache.groups) == 1 and not cache.in_order      # one group over storage as sorted
 
 
 def test_left_padded_batch_decodes_like_single_prompts():

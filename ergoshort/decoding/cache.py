@@ -86,8 +86,9 @@ class RowCache:
         # the rows of a (B * H * W, D) view that the new keys and values go to, one per head
         self.slots = ((self.phys[:, None] * H + torch.arange(H, device=self.col.device)[None]) * W
                       + self.col[:, None]).reshape(-1)
-        self._blocks()
-        return (torch.arange(self.used, device=self.col.device)[None] <= self.col[:, None])[:, None, None]
+        mask = (torch.arange(self.used, device=self.col.device)[None] <= self.col[:, None])[:, None, None]
+        self._blocks(mask)
+        return mask
 
     def _sort(self) -> None:
         """Storage rows re-ordered by column, widest first (copies the columns in use once)."""
@@ -107,22 +108,27 @@ class RowCache:
         self.phys, self.by_storage = phys, torch.argsort(phys)
         self.in_order = bool((phys == torch.arange(len(phys), device=phys.device)).all())
 
-    def _blocks(self) -> None:
+    def _blocks(self, mask: torch.Tensor) -> None:
         """The groups `attend` runs: (storage rows, batch rows in them, their mask), each over
-        the columns of its widest row; one group where the widths would not differ."""
+        the columns of its widest row; one group where the widths would not differ, and none
+        (attention over the batch as stored, under `mask`) where storage is also in batch order."""
         B, rows = len(self.col), self.by_storage
         n = max(1, min(self.BLOCKS, B // 8))
         bounds = [B * i // n for i in range(n + 1)]
         cols = self.col[rows]
         widths = [int(cols[a:b].max()) + 1 for a, b in zip(bounds, bounds[1:])]
         if len(set(widths)) == 1:
-            self.groups = None
-            return
+            if self.in_order:
+                self.groups, self.additive = None, _additive(mask, self.keys[0].dtype)
+                return
+            # one group still reads storage in place: gathering the rows into batch order
+            # would copy every key and value in use, at each layer
+            bounds, widths = [0, B], [self.used]
         self.groups = []
         for (a, b), w in zip(zip(bounds, bounds[1:]), widths):
             r = rows[a:b]
             mask = (torch.arange(w, device=cols.device)[None] <= self.col[r, None])[:, None, None]
-            self.groups.append((slice(a, b), r, mask, w))
+            self.groups.append((slice(a, b), r, _additive(mask, self.keys[0].dtype), w))
 
     def write(self, key_states, value_states, layer_idx) -> None:
         """The step's keys and values (B, H, 1, D) into each row's column."""
@@ -144,16 +150,23 @@ class RowCache:
             return k[:, :, :self.used], v[:, :, :self.used]
         return k[self.phys, :, :self.used], v[self.phys, :, :self.used]
 
-    def attend(self, q: torch.Tensor, layer_idx: int, mask: torch.Tensor, scale: float) -> torch.Tensor:
+    def attend(self, q: torch.Tensor, layer_idx: int, scale: float) -> torch.Tensor:
         """Attention of the step's queries q (B, H, 1, D) over each row's columns in `layer_idx`
-        (after `update` wrote the step's keys and values)."""
+        (after `write` put the step's keys and values in), as `point` masked them."""
         if self.groups is None:
-            return F.scaled_dot_product_attention(q, *self._in_batch_order(layer_idx), attn_mask=mask, scale=scale)
+            return F.scaled_dot_product_attention(q, *self._in_batch_order(layer_idx), attn_mask=self.additive,
+                                                  scale=scale)
         k, v = self.keys[layer_idx], self.values[layer_idx]
         out = torch.empty_like(q)
         for at, r, m, w in self.groups:
             out[r] = F.scaled_dot_product_attention(q[r], k[at, :, :w], v[at, :, :w], attn_mask=m, scale=scale)
         return out
+
+
+def _additive(mask: torch.Tensor, dtype) -> torch.Tensor:
+    """A boolean attention mask as the additive one (0 or -inf) that attention would make of it
+    at every call: made once a step, it is shared by the layers (the same arithmetic)."""
+    return torch.zeros(mask.shape, dtype=dtype, device=mask.device).masked_fill_(~mask, float("-inf"))
 
 
 def _unpadded(kv: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
@@ -172,7 +185,7 @@ def step(model, tok, run, mask, pos, cache):
     nxy, nvx = tk.next_indices(run)
     pos = pos[:, None].clamp_max(model.config.n_positions - 1)
     if _plain_gpt2(model):
-        return cache, _gpt2_step(model, tok[:, None], nxy[:, None], nvx[:, None], pos, mask, cache)
+        return cache, _gpt2_step(model, tok[:, None], nxy[:, None], nvx[:, None], pos, cache)
     out = model(input_ids=tok[:, None], xy_ids=nxy[:, None], vertex_ids=nvx[:, None], attention_mask=mask,
                 position_ids=pos, cache=cache, use_cache=True)
     return out.cache, out.logits[:, -1]
@@ -185,7 +198,7 @@ def _plain_gpt2(model) -> bool:
             and not getattr(c, "scale_attn_by_inverse_layer_idx", False))
 
 
-def _gpt2_step(model, ids, xy, vertex, pos, mask, cache) -> torch.Tensor:
+def _gpt2_step(model, ids, xy, vertex, pos, cache) -> torch.Tensor:
     """GPT-2's forward for one new token per row (`transformers`' GPT2Block, unrolled), with
     the keys and values written through `cache.update`."""
     tr = model.transformer
@@ -197,7 +210,7 @@ def _gpt2_step(model, ids, xy, vertex, pos, mask, cache) -> torch.Tensor:
         q, k, v = torch.addmm(a.c_attn.bias, x.view(B, C), a.c_attn.weight).view(B, 1, 3 * C).split(C, dim=2)
         heads = (B, 1, a.num_heads, a.head_dim)
         cache.write(k.view(heads).transpose(1, 2), v.view(heads).transpose(1, 2), i)
-        o = cache.attend(q.view(heads).transpose(1, 2), i, mask, a.scaling)
+        o = cache.attend(q.view(heads).transpose(1, 2), i, a.scaling)
         h = torch.addmm(a.c_proj.bias, o.transpose(1, 2).reshape(B, C), a.c_proj.weight).view(B, 1, C) + h
         x = F.layer_norm(h, (C,), blk.ln_2.weight, blk.ln_2.bias, blk.ln_2.eps)
         m = torch.addmm(blk.mlp.c_fc.bias, x.view(B, C), blk.mlp.c_fc.weight)
