@@ -54,7 +54,7 @@ def _append(seqs, tok, lengths, finished, max_len):
     return lengths, finished | (tok == tk.EOS) | (lengths >= max_len)
 
 
-@torch.no_grad()
+@torch.inference_mode()
 def generate_ids(model, prompts: list[list[int]], decoding: str = "greedy", max_len: int = tk.CONTEXT_LENGTH,
                  seed: int = 0, boundaries: list | None = None, stats: dict | None = None,
                  kept: list | None = None, width: int | None = None, config: DecoderConfig | None = None,
@@ -318,10 +318,11 @@ def _checked_decoding(prompts, decoding: str, batch_size: int, samples: int, sel
 
 
 def _without_grad(it: Iterator) -> Iterator:
-    """The items of generator `it`, each worked out without autograd (the caller's own code
+    """The items of generator `it`, each worked out in inference mode (no autograd, and less
+    of torch's bookkeeping on each of the decoder's many small operations; the caller's own code
     between them keeps its grad mode)."""
     while True:
-        with torch.no_grad():
+        with torch.inference_mode():
             got = next(it, None)
         if got is None:
             return
