@@ -9,8 +9,8 @@ python benchmarks/generate_speed.py [--before ../before] [--models ce,ergo] [--n
 (`git worktree add ../before <commit>` makes the other checkout.) With greedy and constrained both
 asked for and --before, constrained decoding now is also timed against greedy decoding before,
 the two back to back in each round: per model, the median ratio and its range. --workers N
-decodes this code's runs in N processes of one thread each (`generate(workers=N)`); the other
-checkout's run as it is."""
+decodes this code's runs in N processes of one thread each (`generate(workers=N)`), and the
+other checkout's too where it has them (`ergoshort/shards.py`); else the other runs as it is."""
 import argparse
 import hashlib
 import json
@@ -51,12 +51,17 @@ def worker(a) -> None:
                       "draws_per_plan": round(len(rolled) / len(prompts), 2)}))
 
 
+def workers(tree: Path, a) -> int:
+    """The processes a checkout's runs use: --workers where it has them."""
+    return a.workers if (tree / "ergoshort" / "shards.py").exists() else 1
+
+
 def timed(tree: Path, a, model: str, decoding: str) -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": str(a.threads)}
     cmd = [sys.executable, str(HERE / "benchmarks" / "generate_speed.py"), "--worker", "--model", model,
            "--decoding", decoding, "--data", str(Path(a.data).resolve()), "--n", str(a.n), "--batch", str(a.batch),
            "--samples", str(a.samples), "--threads", str(a.threads),
-           "--workers", str(a.workers if tree == HERE else 1)]
+           "--workers", str(workers(tree, a))]
     out = subprocess.run(cmd, env=env, cwd=tree, capture_output=True, text=True)
     if out.returncode:
         sys.exit(f"error: {tree}: {model} {decoding}: {out.stderr.strip().splitlines()[-1]}")
@@ -85,7 +90,7 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=8)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=1)
-    ap.add_argument("--workers", type=int, default=1, help="processes for this code's runs")
+    ap.add_argument("--workers", type=int, default=1, help="processes for each run of a checkout that has them")
     ap.add_argument("--only", default="", help="comma-separated subset of greedy,constrained,best_of_N")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--model", help=argparse.SUPPRESS)
@@ -98,6 +103,8 @@ def main() -> None:
     if a.only:
         runs = {k: v for k, v in runs.items() if k in a.only.split(",")}
     res: dict = {"prompts": a.n, "batch": a.batch, "threads": a.threads, "rounds": a.rounds, "workers_now": a.workers}
+    if a.before:
+        res["workers_before"] = workers(trees["before"], a)
     for model in a.models.split(","):
         for name, decoding in runs.items():
             got: dict = {t: [] for t in trees}

@@ -6,7 +6,7 @@ import torch
 from ergoshort import tokens as tk
 from ergoshort.decoding import BEST_OF
 from ergoshort.decoding.best_of import Draws, select_best, unbeatable
-from ergoshort.decoding.loop import Decoder, InOrder, constrained_ids
+from ergoshort.decoding.loop import Decoder, Once, constrained_ids
 from ergoshort.decoding.sampling import draw_keys
 from ergoshort.plan import FloorPlan, FrontDoor, Generated, Room, RoomType
 from ergoshort.programme import Programme
@@ -83,7 +83,7 @@ def test_best_of_keeps_what_all_draws_would_give_with_fewer_draws(shipped):
 def test_a_decoder_stops_the_rows_whose_items_the_queue_no_longer_wants(shipped):
     from ergoshort.demo import demo_prompts
 
-    class DropsOne(InOrder):
+    class DropsOne(Once):
         asked = 0
 
         def unwanted(self):
@@ -96,9 +96,26 @@ def test_a_decoder_stops_the_rows_whose_items_the_queue_no_longer_wants(shipped)
             draw_keys(0, torch.arange(4)))
     with torch.no_grad():
         every = {i: seq for i, seq, _, _ in Decoder(*args).run()}
-        kept = {i: seq for i, seq, _, _ in Decoder(*args, queue=DropsOne(4)).run()}
+        kept = {i: seq for i, seq, _, _ in Decoder(*args, queue=DropsOne([4] * 4, 4)).run()}
     assert sorted(every) == [0, 1, 2, 3] and sorted(kept) == [0, 2, 3]
     assert all(kept[i] == every[i] for i in kept)
+
+
+def test_a_decoder_starts_the_largest_boundaries_first_and_writes_the_plans_it_would_in_order(shipped):
+    from ergoshort.decoding.config import CONSTRAINED
+    from ergoshort.demo import demo_prompts
+    prompts = demo_prompts()[:4]
+    ids = [tk.encode_ids(p, rooms=False, eos=False) for p in prompts]
+    bounds = [list(p.boundary) for p in prompts]
+    args = (shipped, ids, bounds, CONSTRAINED, False, tk.CONTEXT_LENGTH, draw_keys(0, torch.arange(4)))
+    dec = Decoder(*args, width=2)
+    with torch.no_grad():
+        ordered = {i: seq for i, seq, _, _ in dec.run()}
+        in_order = {i: seq for i, seq, _, _ in Decoder(*args, width=2, queue=Once([0] * 4, 4)).run()}
+    sizes = [len(b) for b in bounds]
+    assert len(set(sizes)) > 1                                  # the order differs from the prompts'
+    assert dec.queue.order == sorted(range(4), key=lambda i: -sizes[i])
+    assert ordered == in_order
 
 
 def test_a_prompt_with_no_plausible_draw_keeps_the_constrained_plan_where_that_one_is(shipped):

@@ -51,17 +51,29 @@ class Rows:
         self.run[r] = 0
 
 
-class InOrder:
-    """The queue of a decoding that writes every item once, in order."""
+class Once:
+    """The queue of a decoding that writes every item once. Items come a window at a time, in
+    order, and within a window those whose boundary has the most vertices first: they take the
+    most iterations, and a decoding's last steps wait for its slowest rows, so the slow ones
+    start early. The window bounds how long an item waits behind later ones (the records come
+    out in order). `sizes`: each item's boundary vertices.
 
-    def __init__(self, n: int):
-        self.n, self.nxt = n, 0
+    >>> q = Once([4, 8, 6, 10, 4], window=3)
+    >>> q.take(2), q.take(2), q.take(2), q.pending()
+    ([1, 2], [0, 3], [4], 0)
+    """
+
+    def __init__(self, sizes: list[int], window: int):
+        n = len(sizes)
+        self.order = [i for a in range(0, n, window)
+                      for i in sorted(range(a, min(a + window, n)), key=lambda i: -sizes[i])]
+        self.nxt = 0
 
     def pending(self) -> int:
-        return self.n - self.nxt
+        return len(self.order) - self.nxt
 
     def take(self, k: int) -> list[int]:
-        idx = list(range(self.nxt, min(self.nxt + k, self.n)))
+        idx = self.order[self.nxt:self.nxt + k]
         self.nxt += len(idx)
         return idx
 
@@ -73,7 +85,7 @@ class InOrder:
 class Decoder:
     """One constrained decoding of `prompts` (token ids ending with the door, or with kept rooms).
     `keys` (n,): each draw's key to its randomness (`sampling.draw_keys`). `queue` says which
-    items rows start next (`take`, `pending`; default `InOrder`, each once) and which rows in
+    items rows start next (`take`, `pending`; default `Once`, each once) and which rows in
     flight it no longer needs (`unwanted`): its owner may change it while `run` yields, as best
     of N does (`best_of.Draws`)."""
 
@@ -85,8 +97,8 @@ class Decoder:
         self.tables = Tables.build(config, self.dev)
         self.keys = keys.to(self.dev)
         self.cap = 3 * max_len                       # iterations a row may take, rolled-back tokens included
-        self.queue = queue or InOrder(len(prompts))
         self.width = width or len(prompts)
+        self.queue = queue or Once([len(b or ()) for b in boundaries], 2 * self.width)
 
     def begin(self, idx: list[int]):
         """The prompts `idx` through the model, and their fresh decoding state."""
