@@ -6,7 +6,8 @@ rolled back, a room grown into its leftovers, rooms given back); why stuck rooms
 model ends the room where it cannot close, nothing allowed, the most vertices); and, of the first
 kind, why the room could not close (the closing rule's first test it fails) and the types of the
 rooms ended under their minimum area; and each plan's iterations (median, 90th percentile,
-most). A constrained run's
+most, and their rank correlation with the boundary's vertices, the order the queue starts
+prompts in: `decoding.loop.Once`). A constrained run's
 time follows its iterations, so this says what a rule that makes fewer rooms stick could save."""
 import argparse
 import collections
@@ -46,7 +47,7 @@ def close_failure(state, r: int) -> str:
 
 def measure(model, prompts) -> dict:
     counts = {k: collections.Counter() for k in ("discarded", "stuck", "cannot_close", "too_small")}
-    per_plan = []
+    per_plan = {}                       # prompt index: the plan's iterations
     iterations = kept = 0
     cause = {"now": None}
 
@@ -86,7 +87,7 @@ def measure(model, prompts) -> dict:
         for got in advance_plain(self, tok, logits):
             r = next(i for i, s in enumerate(self.rows.slot) if s == got[0] and bool(self.rows.harvested[i]))
             iterations += int(self.rows.it[r])
-            per_plan.append(int(self.rows.it[r]))
+            per_plan[got[0]] = int(self.rows.it[r])
             kept += len(got[1])
             yield got
 
@@ -103,13 +104,22 @@ def measure(model, prompts) -> dict:
     finally:
         for (cls, name), fn in saved.items():
             setattr(cls, name, fn)
+    its = np.array([per_plan[i] for i in range(len(prompts))])
+    vertices = np.array([len(p.boundary) for p in prompts])
     share = lambda c: {k: {"n": v, "of_iterations_pct": round(100 * v / iterations, 1)} for k, v in c.items()}
     return {"iterations": iterations, "kept_tokens_with_prompts": kept,
             "discarded_tokens": share(counts["discarded"]), "stuck": dict(counts["stuck"]),
             "cannot_close": dict(counts["cannot_close"].most_common()),
             "too_small_by_type": dict(counts["too_small"].most_common()),
-            "iterations_per_plan": {"median": int(np.median(per_plan)), "p90": int(np.percentile(per_plan, 90)),
-                                    "most": max(per_plan)}}
+            "iterations_per_plan": {"median": int(np.median(its)), "p90": int(np.percentile(its, 90)),
+                                    "most": int(its.max()),
+                                    "rank_correlation_with_boundary_vertices": round(rank_correlation(its, vertices), 3)}}
+
+
+def rank_correlation(a: np.ndarray, b: np.ndarray) -> float:
+    """Spearman's: the correlation of the ranks (ties ranked in order, enough for a hint)."""
+    rank = lambda x: np.argsort(np.argsort(x, kind="stable"), kind="stable")
+    return float(np.corrcoef(rank(a), rank(b))[0, 1])
 
 
 def main() -> None:
