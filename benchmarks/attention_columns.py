@@ -56,8 +56,8 @@ def main() -> None:
     steps = []
     blocks = getattr(cache.RowCache, "_blocks", None)
 
-    def logged(self):
-        blocks(self)
+    def logged(self, *args):                 # the cache's own arguments, whatever its version
+        blocks(self, *args)
         steps.append((self.col[torch.argsort(self.phys)] + 1).numpy().copy())
 
     cache.F = type("F", (), {"scaled_dot_product_attention": staticmethod(counted),

@@ -124,11 +124,8 @@ class RowCache:
             # one group still reads storage in place: gathering the rows into batch order
             # would copy every key and value in use, at each layer
             bounds, widths = [0, B], [self.used]
-        self.groups = []
-        for (a, b), w in zip(zip(bounds, bounds[1:]), widths):
-            r = rows[a:b]
-            mask = (torch.arange(w, device=cols.device)[None] <= self.col[r, None])[:, None, None]
-            self.groups.append((slice(a, b), r, _additive(mask, self.keys[0].dtype), w))
+        self.groups = [(slice(a, b), rows[a:b], _additive(mask[rows[a:b], ..., :w], self.keys[0].dtype), w)
+                       for (a, b), w in zip(zip(bounds, bounds[1:]), widths)]
 
     def write(self, key_states, value_states, layer_idx) -> None:
         """The step's keys and values (B, H, 1, D) into each row's column."""
