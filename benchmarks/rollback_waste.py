@@ -16,7 +16,7 @@ import json
 import numpy as np
 import torch
 
-from ergoshort.decoding import loop
+from ergoshort.decoding import loop, stages
 from ergoshort.decoding.grid import any_cell, holds_squares
 from ergoshort.decoding.rules import closing
 from ergoshort.generate import generate
@@ -51,36 +51,37 @@ def measure(model, prompts) -> dict:
     iterations = kept = 0
     cause = {"now": None}
 
-    def tagged(name, method):
-        def run(self, *args):
-            cause["now"] = name
-            try:
-                return method(self, *args)
-            finally:
-                cause["now"] = None
-        return run
+    causes = {"RolledBack": "stuck room rolled back", "Regrown": "room grown into its leftovers",
+              "GivenBack": "rooms given back"}
 
-    def rewind(self, r, rooms, logits):
+    def rewind_tagged(self, ins, view):
+        cause["now"] = causes[type(ins.then).__name__]
+        try:
+            return decoder_rewind(self, ins, view)
+        finally:
+            cause["now"] = None
+
+    def rewind(self, r, rooms, logits, step):
         before = len(self.seqs[r])
-        rewind_plain(self, r, rooms, logits)
+        rewind_plain(self, r, rooms, logits, step)
         counts["discarded"][cause["now"]] += before - len(self.seqs[r])
 
-    def roll_back_stuck(self, logits):
-        st, p = self.step, self.state.path
+    def stuck_rows(view):
+        st, p, state = view.step, view.state.path, view.state
         for r in st.stuck.nonzero().squeeze(1).tolist():
             if not bool(p.in_room[r]):
                 counts["stuck"]["between rooms"] += 1
             elif not bool(st.ok[r].any()):
                 counts["stuck"]["nothing allowed"] += 1
-            elif int(p.n_vertices[r]) >= self.state.tables.config.max_vertices:
+            elif int(p.n_vertices[r]) >= state.tables.config.max_vertices:
                 counts["stuck"]["most vertices"] += 1
             else:
                 counts["stuck"]["model ends it where it cannot close"] += 1
-                why = close_failure(self.state, r)
+                why = close_failure(state, r)
                 counts["cannot_close"][why] += 1
                 if why == "area under the type's minimum":
                     counts["too_small"][RoomType(int(p.room_type[r])).label] += 1
-        return stuck_plain(self, logits)
+        return stages.stuck_rows(view)
 
     def advance(self, tok, logits):
         nonlocal iterations, kept
@@ -92,13 +93,11 @@ def measure(model, prompts) -> dict:
             yield got
 
     D, R = loop.Decoder, loop.Rows
-    rewind_plain, stuck_plain, advance_plain = R.rewind, D.roll_back_stuck, D.advance
-    saved = {(R, "rewind"): R.rewind, (D, "advance"): D.advance, (D, "roll_back_stuck"): D.roll_back_stuck,
-             (D, "grow"): D.grow, (D, "give_back"): D.give_back}
-    R.rewind, D.advance = rewind, advance
-    D.roll_back_stuck = tagged("stuck room rolled back", roll_back_stuck)
-    D.grow = tagged("room grown into its leftovers", D.grow)
-    D.give_back = tagged("rooms given back", D.give_back)
+    rewind_plain, decoder_rewind, advance_plain = R.rewind, D.rewind, D.advance
+    saved = {(R, "rewind"): R.rewind, (D, "advance"): D.advance, (D, "rewind"): D.rewind,
+             (loop, "STAGES"): loop.STAGES}
+    R.rewind, D.advance, D.rewind = rewind, advance, rewind_tagged
+    loop.STAGES = tuple(stuck_rows if s is stages.stuck_rows else s for s in loop.STAGES)
     try:
         generate(model, prompts, decoding="constrained", batch_size=64, progress=False)
     finally:

@@ -104,7 +104,7 @@ def test_a_room_keeps_a_place_for_an_always_there_room_until_the_plan_has_one():
 def test_a_row_down_to_its_last_iterations_ends_instead_of_retrying():
     def stuck_with(iterations_left):
         s = written(room(3, 10, 10, 30, 10), last_try=False, backtrack=3)
-        backtrack.wind_down(s.state, torch.tensor([iterations_left]))
+        backtrack.wind_down(s.state, backtrack.late_rows(s.state, torch.tensor([iterations_left])))
         return s.rollback(ROW).tolist(), int(s.state.retry.backtrack_left[0])
     reserve = backtrack.last_rooms_reserve(DecoderConfig())
     assert stuck_with(reserve + 1) == ([True], 3)

@@ -143,12 +143,12 @@ def test_the_last_region_becomes_the_last_room():
     ok, _ = s.allowed(LEFT)
     eos = torch.tensor([tk.EOS])
     logits = torch.zeros(1, tk.VOCAB_SIZE)
-    tok = backtrack.last_rooms(s.state, s.step, eos, logits, LEFT)
+    tok = s.last_rooms(eos, logits, LEFT)
     assert int(tok[0]) == tk.room_token(RoomType.LIVING)      # the lacking always-there type
     while int(tok[0]) != tk.EOS:
         s.update(tok)
         ok, stuck = s.allowed(LEFT)
-        backtrack.force_rooms(s.state, s.step)
+        s.force_rooms()
         assert s.step.ok[0].sum() == 1 and not s.step.stuck[0]
         tok = s.step.ok[0].nonzero()[0]
     assert s.closable[0]
@@ -160,7 +160,7 @@ def test_a_last_region_no_room_can_take_is_left_and_the_plan_ends():
     only_a_kitchen = limits({t: int(t == RoomType.KITCHEN) for t in RoomType}, always=())
     s = written(room(RoomType.KITCHEN, 0, 0, 100, 0, 100, 60, 0, 60), only_a_kitchen)
     s.allowed(LEFT)
-    tok = backtrack.last_rooms(s.state, s.step, torch.tensor([tk.EOS]), torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    tok = s.last_rooms(torch.tensor([tk.EOS]), torch.zeros(1, tk.VOCAB_SIZE), LEFT)
     assert int(tok[0]) == tk.EOS and not s.state.retry.forced[0]
 
 

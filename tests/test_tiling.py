@@ -5,7 +5,6 @@ import numpy as np
 import torch
 
 from ergoshort import tokens as tk
-from ergoshort.decoding import backtrack
 from ergoshort.decoding.rules import tiling
 from ergoshort.decoding.state import CLOSE, CLOSE_LAST
 from ergoshort.plan import RoomType
@@ -23,7 +22,7 @@ def write_forced(s, first: int, ends_with: int):
     for _ in range(2 * 40 + 2):                   # a room's tokens: at most 40 vertices
         s.update(tok)
         s.allowed(LEFT)
-        backtrack.force_rooms(s.state, s.step)
+        s.force_rooms()
         assert not s.step.stuck[0]
         if s.state.retry.forced[0] == [ends_with]:
             assert s.closable[0] and not s.step.ok[0, tk.COORD_BASE:].any()   # it closes here
@@ -38,7 +37,7 @@ def test_a_closing_room_takes_the_strip_it_would_leave_beside_the_wall():
     s = written(kitchen_on_top + room(RoomType.LIVING, 0, 0, 96, 0, 96, 50, 0, 50))   # 4 cells short of the wall
     s.allowed(LEFT)
     assert s.closable[0]
-    grown = backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT)
+    grown = s.grow_rooms(EOS, LEFT)
     assert grown == {0: (tk.room_token(RoomType.LIVING), 1)}
     outline = [tk.COORD_BASE + c for c in (0, 0, 100, 0, 100, 50, 0, 50)]
     assert s.state.retry.forced[0] == [tk.room_token(RoomType.LIVING)] + outline + [CLOSE]
@@ -55,7 +54,7 @@ def test_a_room_grown_into_a_strip_no_room_can_take_may_pass_its_types_largest_a
                            largest=("living",))                       # the living room at its largest
     s.allowed(LEFT)
     assert s.closable[0]
-    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {0: (tk.room_token(RoomType.LIVING), 1)}
+    assert s.grow_rooms(EOS, LEFT) == {0: (tk.room_token(RoomType.LIVING), 1)}
 
 
 def test_a_strip_the_closing_room_cannot_take_goes_to_the_room_before_it():
@@ -63,8 +62,8 @@ def test_a_strip_the_closing_room_cannot_take_goes_to_the_room_before_it():
     living = room(RoomType.LIVING, 50, 0, 100, 0, 100, 100, 50, 100)         # with the strip: a narrow arm
     s = written(kitchen + living)
     s.allowed(LEFT)
-    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {}   # no sequence: nothing before it grows
-    grown = backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT, lambda r: [kitchen, living])
+    assert s.grow_rooms(EOS, LEFT) == {}   # no sequence: nothing before it grows
+    grown = s.grow_rooms(EOS, LEFT, lambda r: [kitchen, living])
     assert grown == {0: (tk.room_token(RoomType.KITCHEN), 2)}
     outline = [tk.COORD_BASE + c for c in (0, 0, 50, 0, 50, 100, 0, 100)]
     assert s.state.retry.forced[0] == [tk.room_token(RoomType.KITCHEN)] + outline + living + [CLOSE]
@@ -79,14 +78,14 @@ def test_a_room_written_again_that_can_no_longer_close_where_its_outline_ends_is
     s = written(room(RoomType.KITCHEN, 0, 0, 50, 0, 50, 40))             # two vertices: it cannot close
     s.state.retry.forced[0] = [tk.room_token(RoomType.LIVING)]           # the next room's type would close it
     s.allowed(LEFT)
-    backtrack.force_rooms(s.state, s.step)
+    s.force_rooms()
     assert s.step.stuck[0] and not s.state.retry.forced[0]
 
 
 def test_a_region_a_room_could_take_is_left_for_one():
     s = written(room(RoomType.LIVING, 0, 0, 100, 0, 100, 50, 0, 50))      # leaves a 100 x 50 region
     s.allowed(LEFT)
-    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {}
+    assert s.grow_rooms(EOS, LEFT) == {}
     assert not s.state.retry.forced[0] and s.state.path.in_room[0]
 
 
@@ -96,7 +95,7 @@ def test_the_plans_last_room_grows_into_a_strip_left_beside_it():
     s.state.path.leave(torch.tensor([0]))            # the bathroom, not begun, goes: the plan ends
     s.allowed(LEFT)
     assert int(s.state.free[0, :50].sum()) == 4 * 50     # the strip the living room left
-    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {0: (tk.room_token(RoomType.LIVING), 1)}
+    assert s.grow_rooms(EOS, LEFT) == {0: (tk.room_token(RoomType.LIVING), 1)}
     assert int(s.state.counts[0, RoomType.LIVING]) == 0            # given back, to be written grown
     write_forced(s, tk.room_token(RoomType.LIVING), CLOSE)
     s.update(EOS)
@@ -108,10 +107,10 @@ def test_every_region_a_room_can_take_becomes_one_before_the_plan_ends():
               + room(RoomType.KITCHEN, 40, 40, 100, 40, 100, 60, 40, 60))
     s = written(across)                                      # two regions, below and above
     s.allowed(LEFT)
-    tok = backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    tok = s.last_rooms(EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
     assert int(tok[0]) == tk.room_token(RoomType.LIVING)
     write_forced(s, int(tok[0]), CLOSE_LAST)
-    tok = backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    tok = s.last_rooms(EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
     assert tk.is_room_type(tok)[0]                           # the other region, as the next room
     write_forced(s, int(tok[0]), CLOSE_LAST)
     s.update(EOS)
@@ -195,7 +194,7 @@ def test_a_last_region_two_lacking_rooms_need_gives_one_a_corner_rectangle_and_t
     written_types = []
     for _ in range(3):
         s.allowed(LEFT)
-        tok = backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+        tok = s.last_rooms(EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
         written_types.append(RoomType(int(tok[0]) - tk.ROOM_BASE))
         xy = [v - tk.COORD_BASE for v in s.state.retry.forced[0][1:-1]]
         write_forced(s, int(tok[0]), CLOSE_LAST)
@@ -218,7 +217,7 @@ def test_a_last_region_is_not_forced_on_a_room_whose_close_would_take_a_kept_pla
     s.allowed(LEFT)
     s.state.free[0, :, 20:] = False
     s.state.free[0, :60, 20:70] = True                      # room for one of the two, not for both
-    tok = backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    tok = s.last_rooms(EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
     assert int(tok[0]) == tk.EOS and not s.state.retry.forced[0]
 
 
@@ -227,10 +226,10 @@ def test_a_row_down_to_its_last_iterations_writes_its_region_instead_of_starting
                 + room(RoomType.MASTER, 50, 70, 100, 70, 100, 100, 50, 100))
     s.allowed(LEFT)
     study = torch.tensor([tk.room_token(RoomType.STUDY)])
-    args = (s.state, s.step, study, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
-    assert int(backtrack.last_rooms(*args, late=torch.tensor([False]))[0]) == tk.room_token(RoomType.STUDY)
+    args = (study, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    assert int(s.last_rooms(*args, late=torch.tensor([False]))[0]) == tk.room_token(RoomType.STUDY)
     assert not s.state.retry.forced[0]
-    assert int(backtrack.last_rooms(*args, late=torch.tensor([True]))[0]) == tk.room_token(RoomType.LIVING)
+    assert int(s.last_rooms(*args, late=torch.tensor([True]))[0]) == tk.room_token(RoomType.LIVING)
     write_forced(s, tk.room_token(RoomType.LIVING), CLOSE_LAST)
     s.update(EOS)
     assert not s.state.free.any()
@@ -244,7 +243,7 @@ def test_before_any_room_is_given_back_only_a_plan_lacking_no_required_room_writ
                                     + room(RoomType.MASTER, 50, 40, 100, 40, 100, 100, 50, 100))
     for s, written_now in ((ends_without_living, True), (ends_without_bathroom, False)):
         s.allowed(LEFT)
-        tok = backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT, lacking=False)
+        tok = s.last_rooms(EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT, lacking=False)
         assert (int(tok[0]) != tk.EOS) == written_now and bool(s.state.retry.forced[0]) == written_now
 
 
@@ -253,9 +252,9 @@ def test_before_any_room_is_given_back_a_region_with_a_narrow_space_is_left_to_t
                 + room(RoomType.MASTER, 60, 70, 100, 70, 100, 100, 60, 100)
                 + room(RoomType.SECOND, 0, 70, 50, 70, 50, 100, 0, 100))    # a 0.7 m slot between the bedrooms
     s.allowed(LEFT)
-    args = (s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
-    assert int(backtrack.last_rooms(*args, lacking=False)[0]) == tk.EOS
-    assert int(backtrack.last_rooms(*args)[0]) == tk.room_token(RoomType.LIVING)    # at the very end, it is taken
+    args = (EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)
+    assert int(s.last_rooms(*args, lacking=False)[0]) == tk.EOS
+    assert int(s.last_rooms(*args)[0]) == tk.room_token(RoomType.LIVING)    # at the very end, it is taken
 
 
 
@@ -270,9 +269,9 @@ def test_a_region_a_last_room_would_take_only_with_a_narrow_space_goes_to_the_ro
     s = written(NARROW_L + kitchen)
     s.allowed(LEFT)
     rooms = [NARROW_L[:9], NARROW_L[9:18], NARROW_L[18:], kitchen]
-    assert backtrack.last_rooms(s.state, s.step, EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)[0] == tk.EOS
-    assert backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT) == {}   # no sequence: nothing before it grows
-    grown = backtrack.grow_rooms(s.state, s.memo, s.step, EOS, LEFT, lambda r: rooms)
+    assert s.last_rooms(EOS, torch.zeros(1, tk.VOCAB_SIZE), LEFT)[0] == tk.EOS
+    assert s.grow_rooms(EOS, LEFT) == {}   # no sequence: nothing before it grows
+    grown = s.grow_rooms(EOS, LEFT, lambda r: rooms)
     assert grown == {0: (tk.room_token(RoomType.MASTER), 2)}            # the master room, and the kitchen again
     outline = [tk.COORD_BASE + c for c in (50, 50, 100, 50, 100, 100, 50, 100)]
     assert s.state.retry.forced[0] == [tk.room_token(RoomType.MASTER)] + outline + kitchen + [CLOSE]

@@ -5,10 +5,11 @@ grid        pure, batched free-space geometry on the 256 grid
 state       the decoding state as data, and `advance`
 rules/      one module per rule family: path, closing, capacity, programme, preferences, rectangle
 masks       the rules combined per phase of the grammar (writes no state)
-backtrack   the retry and give-back policy (the only writer of the retry memory)
+backtrack   the retry and give-back policy: its decisions, and what it keeps once a row went back
+stages      the stage contract: each rule a stage returning instructions, in one declared order
 sampling    argmax, or a draw at a temperature with top-p
 cache       prompts into a batch, the rewinding KV cache
-loop        the decoding loop, with rollback and row refill
+loop        the decoding loop: applies the stages' instructions (the only place that rewinds), refill
 processor   a transformers `LogitsProcessor` for plain constrained greedy / sampling
 stepper     `PlanState`: the decoder stepped by hand
 """

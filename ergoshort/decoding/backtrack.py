@@ -29,6 +29,8 @@ plan that would end lacking a required or an always-there room. The only writer 
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 
 from .. import tokens as tk
@@ -77,35 +79,44 @@ def last_rooms_reserve(config) -> int:
     return 2 * (2 * config.max_vertices + 2)
 
 
-def wind_down(state: DecodeState, iterations_left: torch.Tensor) -> torch.Tensor:
-    """Rows down to their last iterations (`last_rooms_reserve`) make no more rollbacks and
-    give no more rooms back, so that a plan that spent its iterations on retries still ends with
-    its free region written as its last room, not cut off where it stood. Returns those rows (B,)."""
-    late = iterations_left <= last_rooms_reserve(state.tables.config)
+def late_rows(state: DecodeState, iterations_left: torch.Tensor) -> torch.Tensor:
+    """(B,) rows down to their last iterations (`last_rooms_reserve`): they make no more
+    rollbacks and give no more rooms back (`wind_down`), so that a plan that spent its
+    iterations on retries still ends with its free region written as its last room."""
+    return iterations_left <= last_rooms_reserve(state.tables.config)
+
+
+def wind_down(state: DecodeState, late: torch.Tensor) -> None:
     state.retry.retries_left[late] = 0
     state.retry.backtrack_left[late] = 0
-    return late
 
 
-def force_rooms(state: DecodeState, step: StepMasks) -> None:
+@dataclass
+class Forced:
+    """What rows writing rooms of the tiling rules may do next (`forced_tokens`)."""
+    only: dict                      # {row: the one token allowed}
+    close: list                     # rows whose forced outline ends here: the room closes
+    stuck: list                     # rows whose room cannot close where its outline ends
+
+
+def forced_tokens(state: DecodeState, step: StepMasks) -> Forced:
     """Rows writing rooms of the tiling rules (a grown room and those written again after it, a
     last region): the next of their tokens is the one allowed; where the last outline ends, the
     room closes (a type or EOS, as the masks allow). A room that cannot close where its forced
-    outline ends is stuck, like any room."""
+    outline ends is stuck, like any room (and its forced tokens go)."""
+    out = Forced({}, [], [])
     for r, forced in enumerate(state.retry.forced):
         if not forced:
             continue
         close = forced[0] in (CLOSE, CLOSE_LAST)
         ends_room = close or (bool(tk.is_room_type(forced[0])) and bool(state.path.in_room[r]))
         if ends_room and not bool(step.closable[r]):
-            forced.clear()
-            step.stuck[r] = True
+            out.stuck.append(r)
         elif close:
-            step.ok[r, tk.COORD_BASE:] = False
+            out.close.append(r)
         else:
-            step.ok[r] = False
-            step.ok[r, forced[0]] = True
-            step.stuck[r] = False
+            out.only[r] = forced[0]
+    return out
 
 
 def forced_room(state: DecodeState, r: int) -> bool:
@@ -114,14 +125,14 @@ def forced_room(state: DecodeState, r: int) -> bool:
     return bool(forced) and forced[0] not in (CLOSE, CLOSE_LAST)
 
 
-def grow_rooms(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Tensor,
-               remaining: torch.Tensor, written=None) -> dict[int, tuple[int, int]]:
+def grown_rooms(state: DecodeState, step: StepMasks, tok: torch.Tensor, remaining: torch.Tensor,
+                written=None) -> dict[int, tuple[int, list]]:
     """Rows whose chosen token closes their room, or ends the plan after it, where that room
     leaves leftovers beside it that no room can take drop the room and write it again, grown
     (`tiling.grown_outline`); where it cannot take them, a room before it grows into them
     (`tiling.grown_neighbour`; `written(r)`: the tokens of each room in row r's sequence, None:
-    none does). Returns {row: (its first forced token, rooms written again, the one closing
-    counted)}; the rest is forced in the steps that follow."""
+    none does). Returns {row: (rooms it goes back, the one closing counted; the tokens written
+    from there, forced in the steps that follow)}. Reads the state, writes none of it."""
     if not state.tables.config.tile:
         return {}
     ends = (tk.is_room_type(tok) | (tok == tk.EOS)) & ~state.done
@@ -134,18 +145,19 @@ def grow_rooms(state: DecodeState, memo: Memo, step: StepMasks, tok: torch.Tenso
         if closing:
             rooms.append((step.close_interior[r], int(state.path.room_type[r])))
         found = _grown(state, r, rooms, closing, written, int(remaining[r]), bool(tok[r] == tk.EOS))
-        if found is None:
-            continue
-        i, tokens = found
-        if closing:
-            leave_room(state, memo, step, torch.tensor([r], device=state.free.device))
-        if len(state.history[r]) > i:
-            state.drop_rooms(r, len(state.history[r]) - i)
-            memo.free_changed(r)
-        state.retry.forced[r] = tokens
-        state.retry.rolled_back[r] += 1             # the room is written again: a rollback of sorts
-        out[r] = (tokens[0], len(rooms) - i)
+        if found is not None:
+            out[r] = (len(rooms) - found[0], found[1])
     return out
+
+
+@dataclass
+class Regrown:
+    """After `rows` went back to write a room again, grown: a rollback of sorts."""
+    rows: list
+
+    def apply(self, state: DecodeState, memo: Memo) -> None:
+        for r in self.rows:
+            state.retry.rolled_back[r] += 1
 
 
 def _grown(state: DecodeState, r: int, rooms: list, closing: bool, written, remaining: int, ending: bool):
@@ -176,21 +188,21 @@ def _grown(state: DecodeState, r: int, rooms: list, closing: bool, written, rema
 
 
 def last_rooms(state: DecodeState, step: StepMasks, tok: torch.Tensor, logits: torch.Tensor,
-               remaining: torch.Tensor, late: torch.Tensor | None = None, lacking: bool = True) -> torch.Tensor:
-    """Rows about to end (EOS), and `late` rows (`wind_down`) about to start a room, whose free
+               remaining: torch.Tensor, late: torch.Tensor | None = None, lacking: bool = True) -> dict[int, list]:
+    """Rows about to end (EOS), and `late` rows (`late_rows`) about to start a room, whose free
     cells, the room they close now taken, are one region a plausible room takes write it as their
-    last room: their token becomes its type, the rest is forced in the steps that follow
-    (`force_rooms`). A late row's new room would spend the iterations its last region needs.
+    last room: {row: its tokens}, the first replacing the chosen token, the rest forced in the
+    steps that follow. A late row's new room would spend the iterations its last region needs.
     `lacking` False leaves out the rows whose plan lacks a required room, and regions with a
     narrow space: the give-back, which comes between the two calls, lets the model write those; a
     living room it lacks is the last region's to take, before any room is given back for it."""
     if not state.tables.config.last_region:
-        return tok
+        return {}
     ending = tok == tk.EOS
     if late is not None:
         ending = ending | (late & tk.is_room_type(tok))
-    ending = (ending & ~state.done).nonzero().squeeze(1).tolist()
-    for r in ending:
+    out = {}
+    for r in (ending & ~state.done).nonzero().squeeze(1).tolist():
         if forced_room(state, r):
             continue
         free, counts = state.free[r], state.counts[r].clone()
@@ -203,51 +215,83 @@ def last_rooms(state: DecodeState, step: StepMasks, tok: torch.Tensor, logits: t
             continue
         tokens = last_room_tokens(state, r, free, logits[r], counts, int(remaining[r]), clean=not lacking)
         if tokens:
-            tok = tok.clone()
-            tok[r] = tokens[0]
-            state.retry.forced[r] = tokens
-    return tok
+            out[r] = tokens
+    return out
 
 
-def leave_room(state: DecodeState, memo: Memo, step: StepMasks, rows: torch.Tensor) -> None:
-    state.path.leave(rows)
-    for r in rows.tolist():
-        state.retry.forced[r] = []
-    step.leave(rows)
-    for r in rows.tolist():
-        memo.starts.pop(r, None)
+@dataclass
+class RolledBack:
+    """What a rollback of `rows` (stuck in their rooms) decided while they were still in them;
+    `apply`, once they left, writes it into the retry memory."""
+    rows: torch.Tensor
+    started: torch.Tensor           # the rows that had written a start point, and that point
+    first_x: torch.Tensor
+    first_y: torch.Tensor
+    keep: torch.Tensor              # retried with the same type
+    lacking_room: torch.Tensor
+    was_rectangle: torch.Tensor
+
+    @classmethod
+    def of(cls, state: DecodeState, rows: torch.Tensor) -> "RolledBack":
+        p, retry = state.path, state.retry
+        started = rows[p.n_coord[rows] >= 2]
+        lacking_room = writing_lacking(state, rows)
+        t = p.room_type[rows]
+        keep = keeps_type(state, rows) & (retry.kept_tries[rows, t] < KEEP_TRIES)
+        return cls(rows, started, p.first_x[started], p.first_y[started], keep, lacking_room,
+                   retry.rectangle[rows] & lacking_room)
+
+    def apply(self, state: DecodeState, memo: Memo) -> None:
+        """The start point and its near neighbours forbidden, the type banned or its retry
+        counted, a retry spent; a row out of retries that can give no rooms back may have its
+        last try (the lacking room first, as a rectangle)."""
+        rows, retry, t = self.rows, state.retry, state.path.room_type[self.rows]
+        s, fx, fy = self.started, self.first_x, self.first_y
+        for d in FORBIDDEN_OFFSETS:
+            retry.forbidden[s, (fy + d).clamp(0, N - 1), fx] = True
+            retry.forbidden[s, fy, (fx + d).clamp(0, N - 1)] = True
+        retry.kept_tries[rows[self.keep], t[self.keep]] += 1
+        ban = rows[~self.keep]
+        retry.rolled_back[rows] += 1
+        retry.rectangle[rows] |= retry.lacking_first[rows] & self.lacking_room
+        retry.banned[ban, state.path.room_type[ban]] = True
+        retry.retries_left[rows] -= 1
+        last = (retry.retries_left[rows] < 0) & ~self.was_rectangle & (retry.backtrack_left[rows] == 0) \
+            & state.tables.config.last_try
+        if bool(last.any()):
+            lacking = lacking_types(state.counts[rows], state.tables) & fits(state, memo, rows)
+            last &= lacking.any(1)
+            retry.rectangle[rows[last]] = retry.lacking_first[rows[last]] = True
+            retry.retries_left[rows[last]] = 0
+
+
+def may_go_on(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
+    """(n,) rolled-back rows that may go on: a retry left, or the last try."""
+    return state.retry.retries_left[rows] >= 0
 
 
 def rollback(state: DecodeState, memo: Memo, step: StepMasks, rows: torch.Tensor) -> torch.Tensor:
-    """Drop the room being written in `rows` and forbid its start. Returns, per row, whether it
-    may go on (a retry left, or the last try)."""
+    """Drop the room being written in `rows` (by hand: the stepper's way; the loop goes through
+    its stages) and forbid its start. Returns, per row, whether it may go on."""
     if rows.numel() == 0:
         return torch.zeros(0, dtype=torch.bool, device=state.free.device)
-    p, retry = state.path, state.retry
-    started = rows[p.n_coord[rows] >= 2]
-    for d in FORBIDDEN_OFFSETS:
-        retry.forbidden[started, (p.first_y[started] + d).clamp(0, N - 1), p.first_x[started]] = True
-        retry.forbidden[started, p.first_y[started], (p.first_x[started] + d).clamp(0, N - 1)] = True
-    lacking_room = writing_lacking(state, rows)
-    t = p.room_type[rows]
-    keep = keeps_type(state, rows) & (retry.kept_tries[rows, t] < KEEP_TRIES)
-    retry.kept_tries[rows[keep], t[keep]] += 1
-    ban = rows[~keep]
-    was_rectangle = retry.rectangle[rows] & lacking_room
-    leave_room(state, memo, step, rows)
-    retry.rolled_back[rows] += 1
-    retry.rectangle[rows] |= retry.lacking_first[rows] & lacking_room
-    retry.banned[ban, p.room_type[ban]] = True
-    retry.retries_left[rows] -= 1
-    left = retry.retries_left[rows] >= 0
-    last = ~left & ~was_rectangle & (retry.backtrack_left[rows] == 0) & state.tables.config.last_try
-    if bool(last.any()):
-        lacking = lacking_types(state.counts[rows], state.tables) & fits(state, memo, rows)
-        last &= lacking.any(1)
-        retry.rectangle[rows[last]] = retry.lacking_first[rows[last]] = True
-        retry.retries_left[rows[last]] = 0
-        left |= last
-    return left
+    note = RolledBack.of(state, rows)
+    for r in rows.tolist():
+        rewind(state, memo, step, r, 1)
+    note.apply(state, memo)
+    return may_go_on(state, rows)
+
+
+def rewind(state: DecodeState, memo: Memo, step: StepMasks, r: int, rooms: int) -> None:
+    """Row r's decoding state back to before its last `rooms` rooms (the one being written
+    counts), with what the memo and the step's masks knew of them."""
+    in_room = bool(state.path.in_room[r])
+    closed = state.rewind(r, rooms)
+    if in_room:
+        step.leave(torch.tensor([r], device=state.free.device))
+        memo.starts.pop(r, None)
+    if closed:
+        memo.free_changed(r)
 
 
 def score(state: DecodeState, step: StepMasks, r: int) -> tuple[int, int, int]:
@@ -310,39 +354,68 @@ def _freeing_depth(state: DecodeState, r: int, current: int, groups: torch.Tenso
     return 0
 
 
+@dataclass
+class GivenBack:
+    """What giving rooms back decided for `rows` before they went back; `apply`, once they
+    went back, writes it into the retry memory."""
+    rows: list
+    depth: list
+    best: list                      # this plan, as it would end, is the row's best so far ...
+    scores: list                    # ... by this score
+    points: list                    # where each goes back to
+    last: list                      # the type of the last room each gives back
+
+    @classmethod
+    def of(cls, state: DecodeState, step: StepMasks, rows: list[int]) -> "GivenBack":
+        """For `rows`, about to end (EOS) lacking a required or an always-there room, that give
+        rooms back (`give_back_depth` > 0)."""
+        note = cls([], [], [], [], [], [])
+        for r in rows:
+            d = give_back_depth(state, r)
+            if d == 0:
+                continue
+            now = score(state, step, r)
+            in_room = bool(state.path.in_room[r])
+            note.rows.append(r)
+            note.depth.append(d)
+            note.scores.append(now)
+            note.best.append(now > state.retry.best_kept[r])
+            note.points.append(state.point(r, d - int(in_room)))
+            note.last.append(int(state.path.room_type[r]) if in_room else state.history[r][-1][1])
+        return note
+
+    def apply(self, state: DecodeState, memo: Memo) -> None:
+        """The point gone back to is not gone back to again; the row writes its lacking rooms
+        first (the last room given back later, not next: a greedy decoder would write it again,
+        the same, where another lacking type can come first), with a retry for them."""
+        retry = state.retry
+        for r, d, best, now, point, last in zip(self.rows, self.depth, self.best, self.scores, self.points, self.last):
+            if best:
+                retry.best_kept[r] = now
+            retry.tried[r].add(point)
+            retry.banned[r] = False
+            retry.given_type[r] = False
+            lacking = lacking_types(state.counts[r][None], state.tables)[0]
+            if lacking.sum() > int(lacking[last]):
+                retry.given_type[r, last] = True
+            retry.lacking_first[r] = True
+            retry.rectangle[r] = False
+            retry.retries_left[r] = max(int(retry.retries_left[r]), RETRIES_ON_GIVE_BACK)
+            retry.backtrack_left[r] -= d
+            retry.given_back[r] += d
+
+
 def give_back(state: DecodeState, memo: Memo, step: StepMasks, rows: torch.Tensor):
     """Rows about to end (EOS) that would lack a required or an always-there room give their last
-    rooms back.
+    rooms back (by hand: the stepper's way; the loop goes through its stages).
     Returns (rooms given back per row, rows whose plan as it would have ended is their best so
     far: the caller keeps it)."""
     dev = state.free.device
-    depth = torch.tensor([give_back_depth(state, r) for r in rows.tolist()], dtype=torch.long, device=dev)
-    best = torch.zeros(len(rows), dtype=torch.bool, device=dev)
-    retry = state.retry
-    for i, (r, d) in enumerate(zip(rows.tolist(), depth.tolist())):
-        if d == 0:
-            continue
-        now = score(state, step, r)
-        if now > retry.best_kept[r]:
-            retry.best_kept[r], best[i] = now, True
-        in_room = bool(state.path.in_room[r])
-        last = int(state.path.room_type[r]) if in_room else state.history[r][-1][1]
-        closed = d - int(in_room)
-        retry.tried[r].add(state.point(r, closed))
-        if in_room:
-            leave_room(state, memo, step, torch.tensor([r], device=dev))
-        memo.free_changed(r)
-        state.drop_rooms(r, closed)
-        # the last room given back comes later, not next (a greedy decoder would write it
-        # again, the same), where another lacking type can come first
-        retry.banned[r] = False
-        retry.given_type[r] = False
-        lacking = lacking_types(state.counts[r][None], state.tables)[0]
-        if lacking.sum() > int(lacking[last]):
-            retry.given_type[r, last] = True
-        retry.lacking_first[r] = True
-        retry.rectangle[r] = False
-        retry.retries_left[r] = max(int(retry.retries_left[r]), RETRIES_ON_GIVE_BACK)
-        retry.backtrack_left[r] -= d
-        retry.given_back[r] += d
-    return depth, best
+    note = GivenBack.of(state, step, rows.tolist())
+    for r, d in zip(note.rows, note.depth):
+        rewind(state, memo, step, r, d)
+    note.apply(state, memo)
+    depth = dict(zip(note.rows, note.depth))
+    best = dict(zip(note.rows, note.best))
+    return (torch.tensor([depth.get(r, 0) for r in rows.tolist()], dtype=torch.long, device=dev),
+            torch.tensor([best.get(r, False) for r in rows.tolist()], dtype=torch.bool, device=dev))

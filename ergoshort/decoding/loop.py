@@ -1,6 +1,6 @@
-"""The constrained decoding loop. Each step reads as: masks (`masks.step_masks`), the policy for
-stuck rows (`backtrack.rollback`), the sampler, the policy for plans about to end lacking a room
-(`backtrack.give_back`), advance (state, sequences, cache). At most `width` rows are in flight:
+"""The constrained decoding loop. Each step runs the stages (`stages.STAGES`: the rules' masks,
+the retry policy, the sampler, the tiling rules' and the give-back's edits) and applies what they
+return, then advances (state, sequences, cache). At most `width` rows are in flight:
 when rows finish, the next prompts take their places (their prompts run through the model, their
 state starts afresh, their cache rows are written over), so that a batch does not wait, mostly
 empty, for its slowest plan.
@@ -16,15 +16,20 @@ from .. import tokens as tk
 from . import backtrack
 from .cache import RowCache, left_padded, step
 from .config import DecoderConfig
-from .masks import between_rooms, step_masks
+from .masks import between_rooms
 from .rules.capacity import Memo
 from .sampling import choose, uniform
+from .stages import STAGES, Draw, Rewind, View, apply_to_state
 from .state import CLOSE_LAST, DecodeState, Tables, rows_kept
 
 
 @dataclass
 class Rows:
-    """The sequences side of the rows in flight."""
+    """The rows in flight, and the one owner of what a rewind must restore: each row's decoding
+    state (`state`), what was worked out from it (`memo`), its sequence and the logits that
+    chose each of its rooms."""
+    state: DecodeState
+    memo: Memo
     slot: list                      # the prompt each row is decoding
     seqs: list                      # its token ids so far
     lengths: torch.Tensor
@@ -34,21 +39,39 @@ class Rows:
     it: torch.Tensor                # iterations of each row, discarded tokens included
     finished: torch.Tensor
     harvested: torch.Tensor         # finished, and its plan collected
+    max_len: int = tk.CONTEXT_LENGTH
+    cap: int = 3 * tk.CONTEXT_LENGTH    # iterations a row may take, rolled-back tokens included
+
+    def left(self) -> torch.Tensor:
+        """(B,) tokens each row may still write."""
+        return torch.minimum(self.max_len - self.lengths, self.iterations_left())
+
+    def iterations_left(self) -> torch.Tensor:
+        return self.cap - self.it
 
     def rooms_written(self, r: int) -> list[list[int]]:
         """The tokens of each room in row r's sequence (the one being written: so far)."""
         starts = [length for length, _ in self.marks[r]] + [len(self.seqs[r])]
         return [self.seqs[r][a:b] for a, b in zip(starts, starts[1:])]
 
-    def rewind(self, r: int, rooms: int, logits: torch.Tensor) -> None:
+    def rewind(self, r: int, rooms: int, logits: torch.Tensor, step) -> None:
         """Row r back to before its last `rooms` rooms (the one being written counts): its
-        sequence, length and next-token logits as they were when the first of them was chosen."""
+        decoding state (`backtrack.rewind`), its sequence, length and next-token logits as they
+        were when the first of them was chosen (its cache columns get written over)."""
+        backtrack.rewind(self.state, self.memo, step, r, rooms)
         for _ in range(rooms):
             length, chose = self.marks[r].pop()
         self.seqs[r] = self.seqs[r][:length]
         self.lengths[r] = length
         logits[r] = chose
         self.run[r] = 0
+
+    def keep_rows(self, keep: torch.Tensor) -> "Rows":
+        """Rows `keep` alone, in their order."""
+        kept = rows_kept(self, keep)
+        kept.state = self.state.keep_rows(keep)
+        self.memo.keep_rows(keep.tolist())
+        return kept
 
 
 class Once:
@@ -99,6 +122,7 @@ class Decoder:
         self.cap = 3 * max_len                       # iterations a row may take, rolled-back tokens included
         self.width = width or len(prompts)
         self.queue = queue or Once([len(b or ()) for b in boundaries], 2 * self.width)
+        self.stages = STAGES
 
     def begin(self, idx: list[int]):
         """The prompts `idx` through the model, and their fresh decoding state."""
@@ -117,12 +141,11 @@ class Decoder:
         if not first:
             return
         W = len(first)
-        self.state, out, start, run, lengths = self.begin(first)
+        state, out, start, run, lengths = self.begin(first)
         z = lambda: torch.zeros(W, dtype=torch.bool, device=self.dev)
-        self.rows = Rows(first, [list(self.prompts[i]) for i in first], lengths, run,
+        self.rows = Rows(state, Memo(), first, [list(self.prompts[i]) for i in first], lengths, run,
                          [[] for _ in range(W)], [None] * W, torch.zeros(W, dtype=torch.long, device=self.dev),
-                         z(), z())
-        self.memo = Memo()
+                         z(), z(), self.max_len, self.cap)
         self.cache = RowCache(out.cache, start, max(self.max_len, max(map(len, self.prompts))))
         logits = out.logits[:, -1].float()
         while True:
@@ -139,80 +162,63 @@ class Decoder:
             logits = raw.float()
             self.refill(logits)
 
+    @property
+    def state(self) -> DecodeState:
+        return self.rows.state
+
+    @property
+    def memo(self) -> Memo:
+        return self.rows.memo
+
     def left(self) -> torch.Tensor:
-        return torch.minimum(self.max_len - self.rows.lengths, self.cap - self.rows.it)
+        return self.rows.left()
 
     def choose(self, logits: torch.Tensor) -> torch.Tensor:
-        """The next token of every row: masks, the stuck rows' rollback, the sampler, and the
-        give-back of plans about to end lacking a required or an always-there room."""
-        late = backtrack.wind_down(self.state, self.cap - self.rows.it)
-        self.step = step_masks(self.state, self.memo, self.left(), logits.argmax(-1))
-        backtrack.force_rooms(self.state, self.step)
-        if bool(self.step.stuck.any()):
-            self.roll_back_stuck(logits)
-        masked = logits.masked_fill(~self.step.ok, float("-inf"))
-        tok = self.draw(masked, torch.arange(len(masked), device=self.dev), 0)
-        tok = torch.where(self.rows.finished, torch.full_like(tok, tk.PAD), tok)
-        tok = self.grow(tok, logits)
-        tok = backtrack.last_rooms(self.state, self.step, tok, logits, self.left(), late, lacking=False)
-        if self.config.backtrack:
-            tok = self.give_back(tok, logits)
-        return backtrack.last_rooms(self.state, self.step, tok, logits, self.left(), late)
+        """The next token of every row: the stages in their order, each one's instructions
+        applied before the next one runs."""
+        view = View(self.rows, logits, self.left)
+        for stage in self.stages:
+            for ins in stage(view):
+                self.apply(ins, view)
+        self.step = view.step
+        return view.tok
 
-    def roll_back_stuck(self, logits: torch.Tensor) -> None:
-        """Stuck rows in a room drop it and stand between rooms; a row out of retries, or stuck
-        between rooms, ends its plan here."""
-        st, ok = self.step, self.step.ok
-        rows = st.stuck.nonzero().squeeze(1)
-        in_room = rows[self.state.path.in_room[rows]]
-        go_on = torch.ones(len(rows), dtype=torch.bool, device=self.dev)
-        stuck_again = st.stuck.clone()
-        if in_room.numel():
-            keep = backtrack.rollback(self.state, self.memo, st, in_room)
-            for r, k in zip(in_room.tolist(), keep.tolist()):
-                self.rows.rewind(r, 1, logits)          # its cache columns get written over
-                go_on[(rows == r).nonzero().squeeze(1)] = k
-            ok[in_room] = between_rooms(self.state, self.memo, in_room, self.left(), logits[in_room].argmax(-1))
-            stuck_again[in_room] = ~ok[in_room].any(1)
-        give_up = rows[~go_on | stuck_again[rows]]
-        ok[give_up] = False
-        ok[give_up, tk.EOS] = True
+    def apply(self, ins, view: View) -> None:
+        """One stage's instruction (`stages`): the only place that edits masks and tokens and
+        rewinds rows."""
+        if apply_to_state(ins, view):
+            return
+        if isinstance(ins, Draw):
+            masked = view.logits.masked_fill(~view.step.ok, float("-inf"))
+            tok = self.draw(masked, torch.arange(len(masked), device=self.dev), 0)
+            view.tok = torch.where(self.rows.finished, torch.full_like(tok, tk.PAD), tok)
+        elif isinstance(ins, Rewind):
+            self.rewind(ins, view)
+        else:
+            raise TypeError(f"not a stage instruction: {ins!r}")
 
-    def grow(self, tok: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
-        """Rows whose room would close leaving leftovers no room can take write it again, grown
-        into them, or a room before it does (`backtrack.grow_rooms`): back to the start of the
-        room that grows, then its forced tokens."""
-        grown = backtrack.grow_rooms(self.state, self.memo, self.step, tok, self.left(), self.rows.rooms_written)
-        if not grown:
-            return tok
-        tok = tok.clone()
-        for r, (first, rooms) in grown.items():
-            self.rows.rewind(r, rooms, logits)
-            tok[r] = first
-        return tok
-
-    def give_back(self, tok: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
-        """Rows whose plan would end (EOS) lacking a required or an always-there room give rooms
-        back and choose again; a plan as it would have ended is kept where it is the row's best
-        so far."""
-        ending = (tok == tk.EOS).nonzero().squeeze(1)
-        ending = ending[[self.state.retry.forced[r][:1] != [CLOSE_LAST]
-                         for r in ending.tolist()]]   # a last region ends as written
-        if ending.numel() == 0:
-            return tok
-        depth, best = backtrack.give_back(self.state, self.memo, self.step, ending)
-        for r in ending[best].tolist():
-            self.rows.kept_plan[r] = self.rows.seqs[r] + [tk.EOS]
-        back = ending[depth > 0]
-        if back.numel() == 0:
-            return tok
-        for r, d in zip(back.tolist(), depth[depth > 0].tolist()):
-            self.rows.rewind(r, d, logits)
-        ok = between_rooms(self.state, self.memo, back, self.left(), logits[back].argmax(-1))
-        masked = logits[back].masked_fill(~ok, float("-inf"))
-        tok = tok.clone()
-        tok[back] = self.draw(masked, back, 1)
-        return tok
+    def rewind(self, ins: Rewind, view: View) -> None:
+        """Rows back by their rooms; the policy's note of it; then, with `after`, their masks as
+        rows between rooms, and with "draw" their tokens drawn again (a second choice in the
+        iteration)."""
+        rows = self.rows
+        for r in ins.keep:
+            rows.kept_plan[r] = rows.seqs[r] + [tk.EOS]
+        for r, d in ins.rooms.items():
+            rows.rewind(r, d, view.logits, view.step)
+        if ins.then is not None:
+            ins.then.apply(self.state, self.memo)
+        view.rewound += list(ins.rooms)
+        if ins.after is None:
+            return
+        back = torch.tensor(list(ins.rooms), device=self.dev)
+        ok = between_rooms(self.state, self.memo, back, self.left(), view.logits[back].argmax(-1))
+        if ins.after == "mask":
+            view.step.ok[back] = ok
+            return
+        masked = view.logits[back].masked_fill(~ok, float("-inf"))
+        view.tok = view.tok.clone()
+        view.tok[back] = self.draw(masked, back, 1)
 
     def draw(self, masked: torch.Tensor, rows: torch.Tensor, salt: int) -> torch.Tensor:
         """The tokens of `rows` from their masked logits; a sampled draw's number comes from
@@ -267,10 +273,8 @@ class Decoder:
         if self.queue.pending() or n == 0 or n > len(live) // 2:
             return tok
         keep = live.nonzero().squeeze(1)
-        self.state = self.state.keep_rows(keep)
-        self.rows = rows_kept(self.rows, keep)
+        self.rows = self.rows.keep_rows(keep)
         self.cache.keep_rows(keep)
-        self.memo.keep_rows(keep.tolist())
         return tok[keep]
 
     def refill(self, logits: torch.Tensor) -> None:

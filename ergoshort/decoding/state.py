@@ -272,6 +272,17 @@ class DecodeState:
             self.counts[r, t] -= 1
             self.n_rooms[r] -= 1
 
+    def rewind(self, r: int, rooms: int) -> int:
+        """Row r back to before its last `rooms` rooms (the one being written counts): the room
+        being written is dropped (and the tiling rules' tokens still to come for it), then the
+        closed ones. Returns the closed rooms dropped."""
+        in_room = bool(self.path.in_room[r])
+        if in_room:
+            self.path.leave(torch.tensor([r], device=self.free.device))
+            self.retry.forced[r] = []
+        self.drop_rooms(r, rooms - in_room)
+        return rooms - in_room
+
     def point(self, r: int, j: int) -> int:
         """Where row r stands with its last j closed rooms dropped: the serial of the last room
         kept (-1: none), which names everything before it too."""
