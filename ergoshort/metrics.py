@@ -24,6 +24,7 @@ import numpy as np
 import shapely
 
 from .ergonomics import check_protocol, ergonomic_costs
+from .livability import livability
 from .plan import METRES_PER_UNIT, FloorPlan, Generated, RoomType, read_generated, without_collinear
 
 DEFAULT_PROTOCOL = "paper"   # Table 1 is there to be set beside the paper's: computed as its code does
@@ -157,6 +158,12 @@ class Table:
     three_bathrooms_pct: float = math.nan      # of valid plans: 3 or more bathrooms
     master_per_plan: float = math.nan
     small_rooms_pct: float = math.nan      # of the rooms of valid plans: under `plausible.SMALL_ROOM_M2`
+    door_in_circulation_pct: float = math.nan      # of valid plans: the front door opens into circulation (`livability`)
+    private_reached_pct: float = math.nan          # of their bedrooms, kitchens, bathrooms: border circulation
+    private_reached_ensuite_pct: float = math.nan  # ... an en-suite through its bedroom counted as reached
+    all_reachable_pct: float = math.nan            # of valid plans: every room reachable from the door's room
+    habitable_outside_pct: float = math.nan        # of their habitable rooms: a window's wall on the outline
+    bedrooms_per_plan: float = math.nan
     protocol: str = DEFAULT_PROTOCOL
 
     def as_dict(self) -> dict:
@@ -192,6 +199,7 @@ def evaluate(plans: Sequence[FloorPlan | None], protocol: str = DEFAULT_PROTOCOL
         no_narrow_pct=_pct(sum(not any(narrow_spaces(r.polygon) for r in p.rooms) for p in valid), len(valid)),
         required_rooms_pct=_pct(sum(has_required_rooms(p) for p in valid), len(valid)),
         **plausibility(valid),
+        **livability(valid),
         protocol=protocol,
     )
 
@@ -246,7 +254,13 @@ ROWS = [("parsability", "Parsability [%]"), ("validity", "Validity [%]"), ("full
 
 
 EXTRA_ROWS = [("no_narrow_pct", "No narrow spaces [%]"), ("required_rooms_pct", "Required rooms [%]"),
-              ("plausible_pct", "Plausible programme [%]"), ("small_rooms_pct", "Rooms under 1 m² [%]")]
+              ("plausible_pct", "Plausible programme [%]"), ("small_rooms_pct", "Rooms under 1 m² [%]"),
+              ("door_in_circulation_pct", "Front door into circulation [%]"),
+              ("private_reached_pct", "Private rooms off circulation [%]"),
+              ("private_reached_ensuite_pct", "... en-suites through their bedroom [%]"),
+              ("all_reachable_pct", "Every room reachable [%]"),
+              ("habitable_outside_pct", "Habitable rooms with a window wall [%]"),
+              ("bedrooms_per_plan", "Bedrooms per plan")]
 
 
 def format_table(tables: dict[str, Table], fmt: str = "text") -> str:
@@ -263,7 +277,7 @@ def format_table(tables: dict[str, Table], fmt: str = "text") -> str:
         for n in names:
             v = getattr(tables[n], key)
             vals.append("-" if isinstance(v, float) and math.isnan(v) else
-                        (f"{v:.3f}" if key in ("ergonomic_cost_m", "master_per_plan") else f"{v:.2f}" if key == "small_rooms_pct" else f"{v:.1f}" if isinstance(v, float) else str(v)))
+                        (f"{v:.3f}" if key in ("ergonomic_cost_m", "master_per_plan") else f"{v:.2f}" if key == "bedrooms_per_plan" else f"{v:.2f}" if key == "small_rooms_pct" else f"{v:.1f}" if isinstance(v, float) else str(v)))
         body.append([label] + vals)
     if fmt == "markdown":
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]

@@ -264,3 +264,20 @@ __all__ = ["PARSE_ERRORS", "PAD", "BOS", "EOS", "BOUNDARY", "DOOR", "ROOM_BASE",
            "Encoded", "ParseError", "PlanError", "encode", "encode_ids", "decode", "try_decode",
            "indices", "next_indices", "coordinate_runs", "room_token", "coord_token", "token_name", "is_coord",
            "is_room_type", "is_segment_start", "segment_length", "sequence_length", "CONTEXT_LENGTH", "DOOR_TOKENS"]
+
+
+def prompt_door(ids) -> tuple[tuple[int, int], tuple[int, int]] | None:
+    """The front door ((x1, y1), (x2, y2)) a prompt's ids give (the four coordinates after
+    DOOR), None where it has none.
+
+    >>> prompt_door([BOS, DOOR, COORD_BASE + 1, COORD_BASE + 2, COORD_BASE + 3, COORD_BASE + 2])
+    ((1, 2), (3, 2))
+    """
+    ids = list(ids)
+    if DOOR not in ids:
+        return None
+    at = ids.index(DOOR)
+    xy = [t - COORD_BASE for t in ids[at + 1:at + 5]]
+    if len(xy) < 4 or min(xy) < 0:
+        return None
+    return (xy[0], xy[1]), (xy[2], xy[3])

@@ -6,6 +6,10 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 os.environ.setdefault("MPLBACKEND", "Agg")
+# The golden record of the decoders (golden_decoding.py) holds for one set of CPU kernels: the
+# tests pin torch to AVX2's (what the record was written with), so that an AVX-512 machine adds
+# in the same order and the record is checked there too, not skipped.
+os.environ.setdefault("ATEN_CPU_CAPABILITY", "avx2")
 # Under pytest-xdist each worker is a process: torch's default of a thread per core in every
 # worker, and in the CLI subprocesses tests start, oversubscribes the cores, and OpenMP's waiting
 # threads then slow everything many times over (a best-of-N test: 5.6 s alone, 158 s beside

@@ -7,7 +7,9 @@ that alters plans on purpose regenerates the record in the same commit and says 
     python tests/golden_decoding.py --vouch    # compare; where identical, add this machine to the record's
 
 The record lists the machines (torch build, CPU kernels) it was checked on: the test runs there and
-skips elsewhere, since other kernels may add in another order.
+skips elsewhere, since other kernels may add in another order. The tests pin torch's kernels to
+AVX2's (`ATEN_CPU_CAPABILITY=avx2`, tests/conftest.py), so any x86 machine with AVX2, AVX-512
+ones included, checks the record; run this script with the same setting.
 
 Prompts: the demo outlines (the project's own), plans from nothing, and the first real plans of
 the suite's own RPLAN sample (`conftest.real_plans`; skipped without RPLAN). Only a short hash of
@@ -105,6 +107,8 @@ def _real_plans():
 
 
 if __name__ == "__main__":
+    import os
+    os.environ.setdefault("ATEN_CPU_CAPABILITY", "avx2")        # as the tests pin it (conftest)
     import torch
     torch.set_num_threads(1)            # as each pytest-xdist worker runs (conftest)
     got = record(_real_plans())

@@ -360,3 +360,26 @@ def shifted_same(prefix: torch.Tensor, k: int) -> torch.Tensor:
 
 def prefix_count(bad: torch.Tensor) -> torch.Tensor:
     return F.pad(bad.long().cumsum(1), (1, 0))
+
+
+def door_cells(door, inside: np.ndarray, depth: int) -> np.ndarray:
+    """(y, x) cells of `inside` within `depth` cells of the front door `door` ((x1, y1),
+    (x2, y2), on the boundary), across its width: the place just inside the door. A door off
+    the grid's axes, or `depth` 0, has none.
+
+    >>> inside = boundary_cells([(0, 0), (10, 0), (10, 10), (0, 10)])
+    >>> cells = door_cells(((2, 0), (5, 0)), inside, 2)
+    >>> int(cells.sum()), bool(cells[1, 4]), bool(cells[2, 4])
+    (6, True, False)
+    """
+    out = np.zeros((N, N), bool)
+    if door is None or depth <= 0:
+        return out
+    (x1, y1), (x2, y2) = door
+    if y1 == y2:
+        a, b = sorted((x1, x2))
+        out[max(y1 - depth, 0):y1 + depth, a:b] = True
+    elif x1 == x2:
+        a, b = sorted((y1, y2))
+        out[a:b, max(x1 - depth, 0):x1 + depth] = True
+    return out & inside

@@ -128,7 +128,8 @@ class Decoder:
         """The prompts `idx` through the model, and their fresh decoding state."""
         ids, mask, xy, vx, pos, run = left_padded([self.prompts[i] for i in idx], self.dev)
         state = DecodeState.start([self.boundaries[i] for i in idx], self.config, self.dev,
-                                  [self.kept[i] for i in idx] if self.kept else None, self.tables)
+                                  [self.kept[i] for i in idx] if self.kept else None, self.tables,
+                                  [tk.prompt_door(self.prompts[i]) for i in idx])
         out = self.model(input_ids=ids, xy_ids=xy, vertex_ids=vx, attention_mask=mask, position_ids=pos,
                          use_cache=True)
         lens = torch.tensor([len(self.prompts[i]) for i in idx], device=self.dev)

@@ -29,6 +29,7 @@ import torch
 from .. import tokens as tk
 from . import backtrack
 from .masks import StepMasks, step_masks
+from .rules import front_door as front_door_rule
 from .state import CLOSE_LAST
 
 
@@ -177,6 +178,19 @@ def grow(v: View) -> list:
             Force({r: tokens for r, (_, tokens) in grown.items()})]
 
 
+def front_door(v: View) -> list:
+    """A room that would be the front door's room, of a type the door may not open into, is
+    written again as a circulation room, or rolled back where none fits (`rules/front_door.py`)."""
+    again, back = front_door_rule.door_rooms(v.state, v.step, v.tok, v.rows.rooms_written)
+    out = []
+    if again:
+        out += [Rewind({r: 1 for r in again}, backtrack.Regrown(list(again))), Force(again)]
+    if back:
+        rows = torch.tensor(back, device=v.logits.device)
+        out.append(Rewind({r: 1 for r in back}, backtrack.RolledBack.of(v.state, rows), "draw"))
+    return out
+
+
 def last_rooms_clean(v: View) -> list:
     """The last region as a last room, where the plan lacks nothing and it has no narrow space
     (before the give-back, which lets the model write the others)."""
@@ -245,6 +259,7 @@ STAGES: tuple[Stage, ...] = (
     stuck_rows,
     end_stuck,
     sample,
+    front_door,
     grow,
     last_rooms_clean,
     give_back,

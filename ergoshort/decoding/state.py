@@ -17,11 +17,12 @@ import numpy as np
 import torch
 
 from .. import tokens as tk
+from ..livability import CIRCULATION
 from ..metrics import REQUIRED
 from ..plan import METRES_PER_UNIT, RoomType
 from ..plausible import SMALL_ROOM_M2
 from .config import DecoderConfig
-from .grid import N, between, boundary_cells
+from .grid import N, between, boundary_cells, door_cells
 
 T = len(RoomType)
 # 90th percentile of real rooms' vertex counts is 10: past this many, a room closes when it can
@@ -54,6 +55,7 @@ class Tables:
     usual: torch.Tensor             # (T,) types most plans have (a master room): a stuck one keeps its type
     outside: torch.Tensor           # (T,) types that lie on the outline
     rare: torch.Tensor              # (T,) types that are never the decoder's fallback
+    circulation: torch.Tensor       # (T,) types the front door may open into (`livability.CIRCULATION`)
 
     @classmethod
     def build(cls, config: DecoderConfig, device) -> "Tables":
@@ -78,6 +80,8 @@ class Tables:
         if sizes.max_area:
             capped = [int(t) for t in config.capped_types()]
             max_area[capped] = torch.tensor(sizes.max_area, device=device)[capped]
+        circulation = torch.zeros(T, dtype=torch.bool, device=device)
+        circulation[[int(t) for t in CIRCULATION]] = True
         return cls(config, min_area, torch.tensor(sizes.min_width, device=device), max_area,
                    torch.tensor(sizes.typical_area(), device=device).maximum(min_area),
                    torch.tensor(prog.minimum, device=device),
@@ -87,7 +91,7 @@ class Tables:
                                 device=device),
                    torch.arange(len(groups), device=device) < len(minimums), hub,
                    sizes.smallest_width if config.gap is None else config.gap, torch.arange(N, device=device),
-                   **plausible)
+                   **plausible, circulation=circulation)
 
     @property
     def has_minimum(self) -> bool:
@@ -214,15 +218,20 @@ class DecodeState:
     history: list                   # per row, (interior, type, serial) of each room closed so far
     path: RoomPath
     retry: RetryMemory
+    door: torch.Tensor              # (B, y, x) the cells just inside the front door (none: not known)
     serial: int = 0                 # one counter for the batch: room serials stay unique
 
     @classmethod
     def start(cls, boundaries: list, config: DecoderConfig, device, kept: list | None = None,
-              tables: Tables | None = None) -> "DecodeState":
-        """B plans after their prompt (boundary + door, and with `kept` their kept rooms)."""
+              tables: Tables | None = None, doors: list | None = None) -> "DecodeState":
+        """B plans after their prompt (boundary + door, and with `kept` their kept rooms);
+        `doors`: each prompt's front door ((x1, y1), (x2, y2)), None: not known."""
         B = len(boundaries)
         tables = tables or Tables.build(config, device)
-        free = torch.from_numpy(np.stack([boundary_cells(b) for b in boundaries])).to(device)
+        inside = [boundary_cells(b) for b in boundaries]
+        free = torch.from_numpy(np.stack(inside)).to(device)
+        doors = doors or [None] * B
+        door = torch.from_numpy(np.stack([door_cells(d, c, 1) for d, c in zip(doors, inside)])).to(device)
         outside = ~free
         area = free.flatten(1).sum(1)
         counts = torch.zeros(B, T, dtype=torch.long, device=device)
@@ -233,7 +242,8 @@ class DecodeState:
                 counts[r, int(t)] += 1
             n_rooms[r] = len(rooms or ())
         return cls(tables, free, outside, area, counts, n_rooms, torch.zeros(B, dtype=torch.bool, device=device),
-                   [[] for _ in range(B)], RoomPath.empty(B, device), RetryMemory.fresh(B, config, device))
+                   [[] for _ in range(B)], RoomPath.empty(B, device), RetryMemory.fresh(B, config, device),
+                   door)
 
     @property
     def B(self) -> int:
@@ -242,7 +252,7 @@ class DecodeState:
     def replace_rows(self, rows: torch.Tensor, fresh: "DecodeState") -> None:
         """Start `rows` over as the rows of `fresh` (new prompts under the same configuration): a
         decoder that keeps its batch full hands a finished row's place to the next prompt."""
-        for name in ("free", "outside", "area", "counts", "n_rooms", "done"):
+        for name in ("free", "outside", "area", "counts", "n_rooms", "done", "door"):
             getattr(self, name)[rows] = getattr(fresh, name)
         for i, r in enumerate(rows.tolist()):
             self.history[r] = fresh.history[i]
@@ -323,11 +333,11 @@ def advance(state: DecodeState, tok: torch.Tensor, close_interior: dict) -> list
     p.prev_x = torch.where(y_step, p.pending_x, p.prev_x)
     p.prev_y = torch.where(y_step, val, p.prev_y)
     p.n_coord = torch.where(is_coord, p.n_coord + 1, torch.where(is_room, 0, p.n_coord))
+    p.room_type = torch.where(is_room, tok - tk.ROOM_BASE, p.room_type)
     if is_room.any():
         sr = is_room.nonzero().squeeze(1)
         p.visited[sr] = False
         p.winding[sr] = 0
-    p.room_type = torch.where(is_room, tok - tk.ROOM_BASE, p.room_type)
     p.in_room = (p.in_room | is_room) & ~(tok == tk.EOS)
     state.done |= (tok == tk.EOS) | (tok == tk.PAD)
     return closed

@@ -20,9 +20,9 @@ class PlanState:
     Decoder settings as keywords (`DecoderConfig`'s fields) or as `config`."""
 
     def __init__(self, boundaries: list, device, sizes=None, config: DecoderConfig | None = None,
-                 kept: list | None = None, **settings):
+                 kept: list | None = None, doors: list | None = None, **settings):
         self.config = (config or DecoderConfig()).replace(**settings, **({"sizes": sizes} if sizes else {}))
-        self.state = DecodeState.start(boundaries, self.config, device, kept)
+        self.state = DecodeState.start(boundaries, self.config, device, kept, doors=doors)
         self.memo = Memo()
         self.step: StepMasks | None = None
 
