@@ -7,6 +7,7 @@ import sys
 
 from .guard import (UsageError, bounded, check_output, device, input_file, non_negative_int, positive_float,
                     positive_int, probability, run_command, same_path, seed, Parser)
+from .safefile import LinkError, copy_regular, open_append, private_folder
 
 MAX_SAMPLES = 64          # best of N: beyond this, draws add cost and no plan worth the wait
 MAX_BATCH = 4096
@@ -382,7 +383,13 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
                          f"{next(model.parameters()).device}; use --device cpu or --workers 1")
     settings = outfile.settings(a, "complete" if keep_rooms else "generate", resolve(a.run))
     ids = [p.id for p in prompts] if prompts is not None else [f"scratch-{i}" for i in range(a.n)]
-    with open(a.out, "a", encoding="utf-8") as f:
+    if os.path.islink(a.out) and getattr(a, "force", False) and not a.resume:
+        os.unlink(a.out)                # --force replaces the link with a file, never writes through it
+    try:
+        f = open_append(a.out)
+    except LinkError as e:
+        raise UsageError(str(e)) from None
+    with f:
         outfile.lock(f, a.out)
         done = written_ids(a.out) if a.resume else set()
         outfile.check_resume(a.out, settings, done, ids)
@@ -559,12 +566,15 @@ def _export(a) -> int:
             raise UsageError(f"{dest}: is the model being exported")
     model = load_model(src)
     extra = json.loads((src / "ergoshort.json").read_text()) if (src / "ergoshort.json").exists() else {}
-    tmp = paths.PRETRAINED / f".{a.name}.tmp"
-    if tmp.exists():
-        shutil.rmtree(tmp)             # our own leftover from a killed export
+    paths.PRETRAINED.mkdir(parents=True, exist_ok=True)
+    tmp = private_folder(paths.PRETRAINED, a.name)     # nobody else's: no link can be planted there
     save_model(model, tmp, extra=extra, half=True)
-    if (run / "metrics.jsonl").exists():
-        shutil.copy(run / "metrics.jsonl", tmp / "metrics.jsonl")
+    if os.path.lexists(run / "metrics.jsonl"):
+        try:
+            copy_regular(run / "metrics.jsonl", tmp / "metrics.jsonl")
+        except LinkError as e:
+            shutil.rmtree(tmp)
+            raise UsageError(str(e)) from None
     (tmp / "generation_config.json").unlink(missing_ok=True)
     if dest.exists():
         shutil.rmtree(dest)

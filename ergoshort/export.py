@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 from .plan import GRID, METRES_PER_UNIT, FloorPlan, RoomType, atomic_write, read_generated
+from .safefile import write_via
 
 FORMATS = ("svg", "geojson", "dxf", "ifc")
 SUFFIX = {"svg": ".svg", "geojson": ".geojson", "dxf": ".dxf", "ifc": ".ifc"}
@@ -377,10 +378,8 @@ def export_plans(plans: Iterable[FloorPlan], out: str | Path, fmt: str, scale: f
     refuse_existing(paths, force)
     Path(out).mkdir(parents=True, exist_ok=True)
     for plan, target in zip(plans, paths):
-        if fmt in ("dxf", "ifc"):   # the libraries write the file themselves: write beside, then rename
-            tmp = target.with_name(f".{target.name}.tmp")
-            WRITERS[fmt](plan, tmp, frame)
-            tmp.replace(target)
+        if fmt in ("dxf", "ifc"):   # the libraries write the file themselves: in a private folder, then renamed
+            write_via(target, lambda tmp, plan=plan: WRITERS[fmt](plan, tmp, frame))
         else:
             WRITERS[fmt](plan, target, frame)
     return paths

@@ -14,10 +14,11 @@ import argparse
 import json
 import math
 import os
-import stat
 import sys
 import zipfile
 from pathlib import Path
+
+from .safefile import special_kind  # noqa: F401  (re-exported: the CLI's checks use it)
 
 
 class UsageError(ValueError):
@@ -165,19 +166,6 @@ def same_path(a, b) -> bool:
         return False
 
 
-def special_kind(p) -> str | None:
-    """"character device", "block device", "FIFO" or "socket" where `p` is one (through links), else None."""
-    try:
-        mode = os.stat(p).st_mode
-    except OSError:
-        return None
-    for test, name in ((stat.S_ISCHR, "character device"), (stat.S_ISBLK, "block device"),
-                       (stat.S_ISFIFO, "FIFO"), (stat.S_ISSOCK, "socket")):
-        if test(mode):
-            return name
-    return None
-
-
 def has_content(p: Path) -> bool:
     if p.is_dir():
         return any(p.iterdir())
@@ -190,6 +178,11 @@ def check_output(path, force: bool = False, inputs=(), what: str = "output", fol
     FIFO or a socket is refused as a file unless `force` (then it is written into, never replaced:
     `plan.atomic_write`), and always as a `folder`."""
     p = Path(path)
+    if p.is_symlink() and not folder:
+        if not force:
+            raise UsageError(f"{p}: is a symbolic link; --force replaces the link with a file (never writing "
+                             "through it)")
+        return p
     kind = special_kind(p)
     if kind and (folder or not force):
         hint = "" if folder else "; --force writes into it"

@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import json
 import os
-import stat
-import tempfile
 from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
 from typing import Iterable, Iterator
+
+from .safefile import atomic_write  # noqa: F401  (the writer of every output; re-exported here)
 
 GRID = 256                      # coordinates are integers in 0..GRID-1
 METRES_PER_UNIT = 18.0 / GRID   # RPLAN: 256 grid units span 18 m
@@ -460,42 +460,6 @@ def read_jsonl(path: str | os.PathLike, skip_errors: bool = False, errors: list 
         if errors is not None:
             errors.append(err)
     return plans
-
-
-def atomic_write(path: str | os.PathLike, chunks: Iterable[str | bytes]) -> Path:
-    """Write chunks (text or bytes) to a temp file beside `path`, then rename: readers never see
-    half a file. The file gets the mode a plain `open` would give it (the umask's, or the mode
-    of the file it replaces). A device, a FIFO or a socket is written into, never replaced
-    (commands refuse one unless --force: `guard.check_output`)."""
-    from .guard import special_kind
-    path = Path(path)
-    if special_kind(path):
-        with open(path, "wb") as f:
-            for c in chunks:
-                f.write(c.encode("utf-8") if isinstance(c, str) else c)
-        return path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            for c in chunks:
-                f.write(c.encode("utf-8") if isinstance(c, str) else c)
-        os.chmod(tmp, _mode_for(path))
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
-def _mode_for(path: Path) -> int:
-    try:
-        return stat.S_IMODE(os.stat(path).st_mode)
-    except OSError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return 0o666 & ~umask
 
 
 def write_jsonl(path: str | os.PathLike, plans: Iterable[FloorPlan | Generated | dict]) -> Path:
