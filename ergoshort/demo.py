@@ -89,15 +89,21 @@ def export_demo_plans(gen: dict, out) -> None:
 
 
 def checks(plan) -> str:
-    """A plan's checks in a few words: valid or not, the share of the boundary covered, the cost."""
+    """A plan's checks in a few words: valid or not, the share of the boundary covered, the
+    cost (valid plans only), where the front door opens, and any check of livability it fails."""
     from .ergonomics import ergonomic_cost
+    from .livability import access
     from .metrics import plan_geometry
     g = plan_geometry([plan])[0]
-    if not g.valid:
-        state = "invalid geometry"
-    else:
-        state = f"{'valid' if g.no_overlap else 'overlapping'}, {100 * g.coverage:.0f}% covered"
-    return f"{state}\ncost {ergonomic_cost(plan).total:.2f} m"
+    if not g.valid or not g.no_overlap:
+        return ("invalid geometry" if not g.valid else "overlapping rooms") + "\ncost not measured"
+    a = access(plan)
+    door = a.door_room.label.lower() if a.door_room is not None else "no room"
+    fails = ([] if a.door_in_circulation else ["door into a private room"]) \
+        + ([f"{a.private - a.private_reached_with_ensuite} off circulation"] if a.private_reached_with_ensuite < a.private
+           else []) + ([] if a.reachable else ["a room unreached"])
+    return (f"{100 * g.coverage:.0f}% covered, cost {ergonomic_cost(plan).total:.2f} m\n"
+            + (f"door: {door}" if not fails else "; ".join(fails)))
 
 
 def _demo_figure(columns: list, model_names: list, per_row: int = 5):
@@ -105,7 +111,7 @@ def _demo_figure(columns: list, model_names: list, per_row: int = 5):
     the left, the prompt above; a room-type legend below. About as tall as wide."""
     import matplotlib.pyplot as plt
 
-    from .draw import add_legend, draw_plan
+    from .draw import add_legend, draw_access, draw_plan
     bands = [columns[k:k + per_row] for k in range(0, len(columns), per_row)]
     rows = len(bands) * len(model_names)
     fig, axes = plt.subplots(rows, per_row, figsize=(2.2 * per_row, 2.3 * rows + 0.5), squeeze=False)
@@ -125,7 +131,11 @@ def _demo_figure(columns: list, model_names: list, per_row: int = 5):
                     continue
                 plan = rec.plan
                 drawn.append(plan)
-                draw_plan(plan, ax, title=head + checks(plan))
+                title = head + checks(plan)
+                if "not measured" in title:
+                    draw_plan(plan, ax, title=title)
+                else:
+                    draw_access(plan, ax, title=title)      # rooms joined where a door fits
                 ax.title.set_fontsize(7)
     add_legend(fig, drawn, bottom=0.05)
     return fig

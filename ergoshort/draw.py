@@ -186,3 +186,39 @@ def draw_rule_graph(ax, title: str = "desired proximities"):
     ax.axis("off")
     ax.set_title(title, fontsize=9)
     return ax
+
+
+def draw_access(plan: FloorPlan, ax=None, title: str | None = None):
+    """The plan with its access graph over it (`livability.access_graph`): a line between two
+    rooms joined by a wall a door fits in, a ring on the front door's room (green: circulation,
+    red: a private room); private rooms that
+    border no circulation (en-suites aside) ringed in red."""
+    ax = draw_plan(plan, ax, title=title)
+    overlay_access(plan, ax)
+    return ax
+
+
+def overlay_access(plan: FloorPlan, ax) -> None:
+    """`draw_access`'s marks on an axis the plan is drawn on."""
+    from shapely.geometry import Polygon
+
+    from .livability import BEDROOMS, CIRCULATION, PRIVATE, access_graph, front_door_room
+    graph = access_graph(plan)
+    centre = [Polygon(r.polygon).representative_point() for r in plan.rooms]
+    types = [r.type for r in plan.rooms]
+    for i, near in graph.items():
+        for j in near:
+            if i < j:
+                ax.plot([centre[i].x, centre[j].x], [centre[i].y, centre[j].y], color="#222222", linewidth=0.8,
+                        alpha=0.7)
+    circ = {i for i, t in enumerate(types) if t in CIRCULATION}
+    for i, t in enumerate(types):
+        reached = bool(graph[i] & circ) or (t == RoomType.BATHROOM and any(
+            types[j] in BEDROOMS and graph[j] & circ for j in graph[i]))
+        bad = t in PRIVATE and not reached
+        ax.plot(centre[i].x, centre[i].y, "o", markersize=5 if bad else 3, markerfacecolor="white" if bad else "#222222",
+                markeredgecolor="#c0392b" if bad else "#222222", markeredgewidth=1.5 if bad else 0.5)
+    door = front_door_room(plan)
+    if door is not None:
+        ax.plot(centre[door].x, centre[door].y, "o", markersize=9, markerfacecolor="none",
+                markeredgecolor="#1e8449" if types[door] in CIRCULATION else "#c0392b", markeredgewidth=1.5)

@@ -146,7 +146,7 @@ def to_svg(plan: FloorPlan, frame: Frame = Frame()) -> str:
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{_fmt(w / k * 10)}mm" height="{_fmt(h / k * 10)}mm" '
            f'viewBox="{_fmt(x0)} {_fmt(y0)} {_fmt(w)} {_fmt(h)}" data-units="{frame.unit}" '
            f'data-scale-m="{_fmt(scale)}">',
-           f"<title>{escape(plan.id or 'plan')}</title>",
+           f"<title>{escape(xml_text(plan.id) or 'plan')}</title>",
            f'<g id="rooms" stroke="#444444" stroke-width="{_fmt(0.04 * k)}" font-family="sans-serif" '
            f'font-size="{_fmt(0.32 * k)}" text-anchor="middle">']
     polys = plan.room_polygons()
@@ -327,6 +327,17 @@ def safe_name(plan_id: str, fallback: str) -> str:
     """
     stem = re.sub(r"[^A-Za-z0-9._-]", "_", plan_id).strip("._")
     return stem or fallback
+
+
+def xml_text(text: str) -> str:
+    """`text` without the characters XML 1.0 cannot hold (NUL, ESC and the other C0 controls but
+    tab and newlines, lone surrogates), so that an id from any source makes well-formed XML.
+
+    >>> xml_text("a" + chr(0) + "b" + chr(27) + "c" + chr(9) + "d")
+    'abc\\td'
+    """
+    return "".join(c for c in text if c in "\t\n\r" or (" " <= c <= "\ud7ff") or ("\ue000" <= c <= "\ufffd")
+                   or c >= "\U00010000")
 
 
 WRITERS: dict[str, Callable] = {

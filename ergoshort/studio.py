@@ -56,13 +56,23 @@ def checks(plan: FloorPlan | None) -> dict:
     from .plausible import PlausibleProgramme, describe, problems
     if plan is None:
         return {"parsed": False}
+    from .livability import access
     g = plan_geometry([plan])[0]
-    cost = ergonomic_cost(plan).total if g.valid else math.nan
-    return {"parsed": True, "valid": g.valid, "fully covered": g.fully_covered, "no overlap": g.no_overlap,
-            "covered share": g.coverage, "ergonomic cost m": cost, "perfect": cost == 0,
-            "no narrow spaces": not any(narrow_spaces(r.polygon) for r in plan.rooms),
-            "required rooms": has_required_rooms(plan),
-            "plausible": describe(problems(plan, PlausibleProgramme.load()))}
+    measured = g.valid and g.no_overlap              # cost and livability of a plan with overlaps mean nothing
+    cost = ergonomic_cost(plan).total if measured else math.nan
+    out = {"parsed": True, "valid": g.valid, "fully covered": g.fully_covered, "no overlap": g.no_overlap,
+           "covered share": g.coverage, "ergonomic cost m": cost,
+           "perfect": (cost == 0) if measured else "not measured: overlaps" if g.valid else "not measured",
+           "no narrow spaces": not any(narrow_spaces(r.polygon) for r in plan.rooms),
+           "required rooms": has_required_rooms(plan),
+           "plausible": describe(problems(plan, PlausibleProgramme.load()))}
+    if measured:
+        a = access(plan)
+        door = a.door_room.label.lower() if a.door_room is not None else "no room"
+        out["front door opens into"] = door if a.door_in_circulation else f"{door} (a private room: not livable)"
+        out["private rooms off circulation"] = f"{a.private_reached_with_ensuite} of {a.private}"
+        out["every room reachable"] = a.reachable
+    return out
 
 
 @dataclass
@@ -138,7 +148,7 @@ class Studio:
         """The plan with its explanation, and its checks as a side table."""
         import matplotlib.pyplot as plt
 
-        from .draw import add_legend, draw_plan
+        from .draw import add_legend, draw_plan, overlay_access
         from .explain import draw_explanation, explain
         if self.fit is None:
             fig, (ax, side) = plt.subplots(1, 2, figsize=(11.5, 5.6), gridspec_kw={"width_ratios": [1.5, 1]})
@@ -157,6 +167,8 @@ class Studio:
         else:
             e = explain(self.plan)
             draw_explanation(self.plan, ax, title=self.prompt.id, explanation=e)
+            if checks(self.plan).get("no overlap"):
+                overlay_access(self.plan, ax)
             number_edges(ax, self.plan.boundary)
             mark_locked(ax, self.plan.rooms[:self.locked])
             # a long check (`plausible: no (...)`) wraps under itself rather than off the panel

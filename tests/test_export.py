@@ -159,3 +159,12 @@ def test_real_plans_round_trip(real_plans, tmp_path):
             got = READERS[fmt](f)
             assert [g[0] for g in got] == [w[0] for w in expected(plan)]
             assert all(close(g[1], w[1]) and close(g[2], w[1]) for g, w in zip(got, expected(plan)))
+
+
+def test_an_id_with_control_characters_still_makes_well_formed_svg():
+    from dataclasses import replace
+
+    from ergoshort.export import to_svg
+    plan = replace(l_shaped_plan("x"), id="flat\x00\x1b[31m 7")
+    root = ET.fromstring(to_svg(plan, Frame(METRES_PER_UNIT)))
+    assert root.find("{http://www.w3.org/2000/svg}title").text == "flat[31m 7"

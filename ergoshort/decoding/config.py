@@ -52,6 +52,7 @@ class DecoderConfig:
     largest: tuple[str, ...] | bool = ()   # types whose rooms close no larger than their largest area (True: all)
     plausible_fallback: bool = False   # best of N: a prompt with no plausible draw gets a constrained decoding too
     plausible_programme: PlausibleProgramme | None = None   # None: the shipped `plausible.json`
+    front_door: bool = True         # the front door opens into circulation (`rules/front_door.py`)
 
     def replace(self, **changes) -> "DecoderConfig":
         names = {f.name for f in dataclasses.fields(self)}

@@ -56,7 +56,7 @@ def door_rooms(state: DecodeState, step, tok: torch.Tensor, written) -> tuple[di
     door may not open into: ({row: the room's tokens again, as a circulation type that fits,
     then its close}, [rows to roll the room back: no such type fits]). `written(r)`: the
     tokens of each room in row r's sequence (None: no sequence, nothing is written again)."""
-    if written is None or not bool(state.door.any()):
+    if written is None or not state.tables.config.front_door or not bool(state.door.any()):
         return {}, []
     ends = (tk.is_room_type(tok) | (tok == tk.EOS)) & state.path.in_room & ~state.done
     again, back = {}, []
