@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
@@ -79,6 +80,8 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
     chunks = [items[i:i + chunk] for i in range(0, len(items), chunk)]
     results = []
     bar = tqdm(total=len(items), desc="vectorising", unit="plan", disable=not progress)
+    # no more processes than cores, nor than chunks of work to give them
+    workers = max(1, min(workers, os.cpu_count() or 1, len(chunks)))
     if workers > 1:
         with ProcessPoolExecutor(workers, initializer=_init, initargs=(source,)) as pool:
             for res in pool.map(partial(_convert_chunk, drop_imperfect=drop_imperfect), chunks):

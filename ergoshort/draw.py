@@ -101,6 +101,8 @@ FIGURE_FORMATS = ("png", "svg", "pdf")
 def figure_targets(path: str | Path) -> list[Path]:
     """The files `save_figure` writes for `path` (no suffix: PNG and SVG); a suffix matplotlib
     should not guess at is a ValueError naming it."""
+    if not str(path).strip() or not Path(path).name:
+        raise ValueError(f"{str(path)!r}: a figure needs a file name (e.g. plan.png)")
     path = Path(path)
     if not path.suffix:
         return [path.with_suffix(".png"), path.with_suffix(".svg")]

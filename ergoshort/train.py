@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import signal
 import time
@@ -276,9 +277,18 @@ def _optimizer(model, cfg: TrainConfig) -> torch.optim.AdamW:
                               {"params": no_decay, "weight_decay": 0.0}], lr=cfg.lr, betas=(0.9, 0.95))
 
 
+def finite_or_null(rec: dict) -> dict:
+    """`rec` with its non-finite numbers (NaN, inf) as None.
+
+    >>> finite_or_null({"loss": float("nan"), "step": 3, "lr": float("inf")})
+    {'loss': None, 'step': 3, 'lr': None}
+    """
+    return {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in rec.items()}
+
+
 def _emit(log, rec: dict, callbacks) -> None:
     """One record to the run's log, pushed to disk, and to the callbacks."""
-    log.write(json.dumps(rec) + "\n")
+    log.write(json.dumps(finite_or_null(rec)) + "\n")      # JSON has no NaN: a diverged loss reads as null
     log.flush()
     for c in callbacks or []:
         c.on_log(rec)

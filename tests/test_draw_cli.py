@@ -42,3 +42,10 @@ def test_the_legend_names_uncovered_space_only_where_a_plan_leaves_some():
         labels = [t.get_text() for t in fig.legends[0].get_texts()]
         assert ("not covered by a room" in labels) == named
         plt.close(fig)
+
+
+def test_an_empty_figure_name_is_one_clear_line(tmp_path):
+    src = write_jsonl(tmp_path / "p.jsonl", [l_shaped_plan("x")])
+    r = subprocess.run([sys.executable, "-m", "ergoshort", "draw", str(src), "--out", ""], capture_output=True,
+                       text=True)
+    assert r.returncode == 2 and r.stderr.strip().splitlines() == ["error: '': a figure needs a file name (e.g. plan.png)"]

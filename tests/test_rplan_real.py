@@ -32,3 +32,19 @@ def test_real_plans_tile_exactly_and_round_trip_through_tokens(real_plans):
         assert tk.decode(tk.encode_ids(p), p.id) == p.replace(extra={})
         assert len(tk.encode_ids(p)) <= tk.CONTEXT_LENGTH
         assert Polygon(p.boundary).exterior.distance(p.door_segment()) == 0
+
+
+@pytest.mark.rplan
+def test_preparing_two_plans_forks_no_forty_workers(rplan_zip, tmp_path, monkeypatch):
+    """Workers are capped by the cores and by the chunks of work there are to hand out."""
+    import data_prep.pipeline as pipeline
+    made = []
+
+    class Pool:
+        def __init__(self, workers, **kw):
+            made.append(workers)
+            raise RuntimeError("a pool was made")
+
+    monkeypatch.setattr(pipeline, "ProcessPoolExecutor", Pool)
+    pipeline.prepare(rplan_zip, tmp_path / "d", limit=2, workers=40, progress=False)
+    assert made == [] and (tmp_path / "d" / "manifest.json").exists()
