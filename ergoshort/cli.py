@@ -394,6 +394,8 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
         done = written_ids(a.out) if a.resume else set()
         outfile.check_resume(a.out, settings, done, ids)
         if done:
+            outfile.check_prompts_unchanged(a.out, prompts)
+        if done:
             print(f"resuming {a.out}: {len(done)} plans already written", file=sys.stderr)
         else:
             f.truncate(0)

@@ -75,3 +75,22 @@ def check_resume(path, s: dict, done: set[str], ids: list[str]) -> None:
     if stray:
         raise UsageError(f"{path}: holds {len(stray)} plans whose ids are not among the prompts "
                          f"(first: {stray[0]!r}); --resume needs the same prompts")
+
+
+def check_prompts_unchanged(path, prompts) -> None:
+    """Each plan `--resume` keeps was decoded from the prompt of its id as it is now: the same
+    boundary and front door (a prompts file edited between the runs would else mix plans of two
+    outlines under one id)."""
+    from .plan import read_generated
+    from .tokens import encode_ids
+    prompt_ids = lambda p: encode_ids(p, rooms=False, eos=False)  # noqa: E731  (the boundary and door, as decoded)
+    if prompts is None:
+        return
+    by_id = {p.id: p for p in prompts}
+    for rec in read_generated(path):
+        want = by_id.get(rec.id)
+        if rec.plan is None or want is None:
+            continue
+        if prompt_ids(rec.plan) != prompt_ids(want):
+            raise UsageError(f"{path}: the plan of {rec.id!r} was decoded from another boundary or front door than "
+                             "the prompt of that id now; --resume needs the same prompts (--force starts again)")

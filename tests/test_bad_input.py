@@ -583,6 +583,12 @@ def test_resume_continues_only_with_the_settings_and_prompts_that_made_the_file(
     other = write_jsonl(tmp_path / "other.jsonl", [l_shaped_plan("z")])
     fails(ergoshort_main, _gen(other, out, "--decoding", "sample", "--seed", "3", "--resume"), capsys,
           out, "not among the prompts")
+    moved = [p if p["id"] != "p0" else {**p, "door": [[100, 47], [110, 47]]}
+             for p in map(json.loads, prompts.read_text().splitlines())]      # p0's door moved since
+    edited = tmp_path / "edited.jsonl"
+    edited.write_text("".join(json.dumps(p) + "\n" for p in moved))
+    fails(ergoshort_main, _gen(edited, out, "--decoding", "sample", "--seed", "3", "--resume"), capsys,
+          out, "another boundary or front door")
     assert out.read_bytes() == before
     assert ergoshort_main(_gen(prompts, out, "--decoding", "sample", "--seed", "3", "--resume")) == 0
     assert sorted(written_ids(out)) == [f"p{i}" for i in range(6)]
