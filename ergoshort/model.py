@@ -143,6 +143,9 @@ def load_model(name_or_path: str | Path, device: str = "cpu", dtype=torch.float3
                               f"expected {PlanGPTConfig.model_type!r})")
     if not (p / "model.safetensors").exists():
         raise CheckpointError(f"{p}: model.safetensors is missing")
+    problem = config_problem(cfg)
+    if problem:
+        raise CheckpointError(f"{p}/config.json: {problem}")
     from transformers.utils import logging as hf_logging
     hf_logging.disable_progress_bar()
     level = hf_logging.get_verbosity()
@@ -171,6 +174,41 @@ def load_model(name_or_path: str | Path, device: str = "cpu", dtype=torch.float3
         raise CheckpointError(f"{p}: {len(bad)} weights hold NaN or infinite values ({', '.join(bad[:3])}"
                               f"{', ...' if len(bad) > 3 else ''}); the run that wrote them diverged")
     return model.to(device).eval()
+
+
+# the most parameters a model folder may ask for: far above any model of this project's (the
+# paper-scale preset is a few million), far below what would exhaust a machine's memory
+MAX_PARAMETERS = 2_000_000_000
+
+
+def config_problem(cfg: dict) -> str | None:
+    """Why a model folder's config cannot be a plan model of this project, checked before any
+    weight is allocated (None: it can): the grammar's vocabularies and context, sizes that are
+    whole and positive, heads that divide the width, and a parameter count within bounds.
+
+    >>> config_problem({"vocab_size": 100, "n_positions": 320, "n_embd": 128, "n_layer": 4, "n_head": 4})
+    'vocab_size is 100; the plan grammar has 274 tokens'
+    >>> config_problem({"vocab_size": 274, "n_positions": 320, "n_embd": 128, "n_layer": 4000, "n_head": 4})
+    'n_layer 4000 is more than 256'
+    """
+    want = {"vocab_size": tk.VOCAB_SIZE}
+    for key, value in want.items():
+        if cfg.get(key) != value:
+            return f"{key} is {cfg.get(key)!r}; the plan grammar has {value} tokens"
+    sizes = {"n_positions": (tk.CONTEXT_LENGTH, 1 << 16), "n_embd": (1, 1 << 16), "n_layer": (1, 256),
+             "n_head": (1, 1 << 12), "n_xy": (3, 3), "n_vertex": (tk.CONTEXT_LENGTH // 2 + 2, 1 << 16)}
+    for key, (lo, hi) in sizes.items():
+        v = cfg.get(key, lo if key in ("n_xy", "n_vertex") else None)
+        if isinstance(v, bool) or not isinstance(v, int):
+            return f"{key} must be a whole number, got {v!r}"
+        if not lo <= v <= hi:
+            return f"{key} {v} is {'less than ' + str(lo) if v < lo else 'more than ' + str(hi)}"
+    if cfg["n_embd"] % cfg["n_head"]:
+        return f"n_embd {cfg['n_embd']} is not a multiple of n_head {cfg['n_head']}"
+    params = 12 * cfg["n_layer"] * cfg["n_embd"] ** 2 + (tk.VOCAB_SIZE + cfg["n_positions"]) * cfg["n_embd"]
+    if params > MAX_PARAMETERS:
+        return f"asks for about {params / 1e6:,.0f} million parameters, more than {MAX_PARAMETERS / 1e6:,.0f} million"
+    return None
 
 
 def _first_line(e: Exception, n: int = 200) -> str:

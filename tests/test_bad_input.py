@@ -198,6 +198,19 @@ def test_strict_loading(tmp_path, capsys):
     assert not (tmp_path / "g.jsonl").exists()
 
 
+def test_a_config_no_plan_model_can_have_is_refused_before_any_weight_is_allocated(tmp_path, monkeypatch):
+    d = save_model(load_model("ce"), tmp_path / "m")
+    cfg = json.loads((d / "config.json").read_text())
+    import ergoshort.model as m
+    monkeypatch.setattr(m.PlanGPT, "from_pretrained", lambda *a, **k: pytest.fail("weights were allocated"))
+    for change, words in (({"vocab_size": 100}, "vocab_size is 100"), ({"n_xy": 1}, "n_xy 1"),
+                          ({"n_layer": 4000}, "n_layer 4000"), ({"n_embd": 65536, "n_head": 1}, "million parameters"),
+                          ({"n_head": 5}, "multiple of n_head"), ({"n_layer": "4"}, "whole number")):
+        (d / "config.json").write_text(json.dumps({**cfg, **change}))
+        with pytest.raises(CheckpointError, match=words):
+            load_model(d)
+
+
 # --- arguments and inputs ----------------------------------------------------------------
 
 @pytest.mark.parametrize("args,names", [
