@@ -148,6 +148,10 @@ def check_config(cfg: TrainConfig) -> None:
     if m.n_positions < tk.CONTEXT_LENGTH:
         raise UsageError(f"setting model.n_positions={m.n_positions}: must be at least the context length "
                          f"{tk.CONTEXT_LENGTH}")
+    from .model import config_problem
+    problem = config_problem(m.hf_config().to_dict())      # the same bounds a model folder is held to
+    if problem:
+        raise UsageError(f"settings model.*: {problem}")
     if not 0 <= m.dropout < 1:
         raise UsageError(f"setting model.dropout={m.dropout}: must be in [0, 1)")
     from .paths import split_file

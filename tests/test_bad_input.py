@@ -175,6 +175,7 @@ def test_a_bad_setting_writes_nothing_and_the_corrected_rerun_works(smoke_data, 
     fails(ergoshort_main, base + ["--set", "lr=abc"], capsys, "lr", "abc")
     fails(ergoshort_main, base + ["--set", "objective=mse"], capsys, "objective")
     fails(ergoshort_main, base + ["--set", "nolr"], capsys, "nolr")
+    fails(ergoshort_main, base + ["--set", "model.n_embd=65536", "model.n_head=1"], capsys, "million parameters")
     assert not out.exists()
     rc, _ = run(ergoshort_main, base + ["--set", "max_steps=4"], capsys)
     assert rc == 0 and (out / "checkpoint" / "COMPLETE").exists()
