@@ -408,7 +408,12 @@ def read_ifc(path, layer=None) -> Outline:
     door = None
     if doors:
         at = placement.get_local_placement(doors[0].ObjectPlacement)[:2, 3]
-        width = doors[0].OverallWidth or MIN_WIDTH_FALLBACK_M / unit_m
+        width = doors[0].OverallWidth
+        if width is None:
+            width = MIN_WIDTH_FALLBACK_M / unit_m
+        elif not (isinstance(width, (int, float)) and math.isfinite(width) and width * unit_m > 0.3):
+            raise OutlineError(f"IfcDoor {doors[0].Name or doors[0].GlobalId!s}: OverallWidth {width!r} is not a "
+                               "door's width (a positive length over 0.3 m); give --door EDGE:OFFSET:WIDTH")
         door = _door_along(ring, (float(at[0]), float(at[1])), float(width))
     unit = _unit_for(unit_m)
     return Outline(tuple(ring), door, unit, unit_m,

@@ -146,7 +146,7 @@ def test_svg_with_a_scale_and_a_transform(tmp_path):
                    ).hausdorff_distance(src) < SNAP_M
 
 
-def ifc_with_spaces(path, unit_prefix="MILLI", k=0.001):
+def ifc_with_spaces(path, unit_prefix="MILLI", k=0.001, door_width_m=1.0):
     """An IFC4 storey of IfcSpaces (no footprint) that tile the L, rotated and far away, in mm."""
     import importlib
 
@@ -173,7 +173,7 @@ def ifc_with_spaces(path, unit_prefix="MILLI", k=0.001):
             m, context=body, profile=profile, depth=2.6 / k))
         api.aggregate.assign_object(m, products=[space], relating_object=storey)
     door = api.root.create_entity(m, ifc_class="IfcDoor", name="front door")
-    door.OverallWidth = 1.0 / k
+    door.OverallWidth = door_width_m / k
     matrix = np.eye(4)
     matrix[:2, 3] = placed([(3.5, 0)], k=k)[0]
     api.geometry.edit_object_placement(m, product=door, matrix=matrix, is_si=False)
@@ -187,6 +187,13 @@ def test_ifc_made_with_ifcopenshell_from_its_spaces(tmp_path):
     assert outline.unit == "mm" and "IfcSpaces" in outline.source
     fitted = fit(outline)
     assert back_in_file(fitted).hausdorff_distance(source_polygon(0.001)) < SNAP_M / 0.001
+
+
+def test_an_ifc_door_of_no_real_width_is_refused_in_one_line(tmp_path):
+    for width in (-5.0, 0.0, 0.1):
+        ifc_with_spaces(tmp_path / "w.ifc", door_width_m=width)
+        with pytest.raises(OutlineError, match="OverallWidth"):
+            read_outline(tmp_path / "w.ifc")
 
 
 def test_size_outside_rplans_range_is_a_warning():
