@@ -411,9 +411,9 @@ def read_ifc(path, layer=None) -> Outline:
         width = doors[0].OverallWidth
         if width is None:
             width = MIN_WIDTH_FALLBACK_M / unit_m
-        elif not (isinstance(width, (int, float)) and math.isfinite(width) and width * unit_m > 0.3):
+        elif not (isinstance(width, (int, float)) and math.isfinite(width) and width > 0):
             raise OutlineError(f"IfcDoor {doors[0].Name or doors[0].GlobalId!s}: OverallWidth {width!r} is not a "
-                               "door's width (a positive length over 0.3 m); give --door EDGE:OFFSET:WIDTH")
+                               "door's width (a positive length); give --door EDGE:OFFSET:WIDTH")
         door = _door_along(ring, (float(at[0]), float(at[1])), float(width))
     unit = _unit_for(unit_m)
     return Outline(tuple(ring), door, unit, unit_m,

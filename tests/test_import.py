@@ -190,7 +190,7 @@ def test_ifc_made_with_ifcopenshell_from_its_spaces(tmp_path):
 
 
 def test_an_ifc_door_of_no_real_width_is_refused_in_one_line(tmp_path):
-    for width in (-5.0, 0.0, 0.1):
+    for width in (-5.0, 0.0):
         ifc_with_spaces(tmp_path / "w.ifc", door_width_m=width)
         with pytest.raises(OutlineError, match="OverallWidth"):
             read_outline(tmp_path / "w.ifc")
