@@ -37,8 +37,11 @@ def parse_vertices(text: str) -> tuple:
 
 
 def door_on_edge(boundary, edge: int, width: int = DOOR_WIDTH) -> FrontDoor:
-    """A front door of `width` units centred on boundary edge `edge` (vertex edge -> edge + 1)."""
-    (x0, y0), (x1, y1) = boundary[edge % len(boundary)], boundary[(edge + 1) % len(boundary)]
+    """A front door of `width` units centred on boundary edge `edge` (vertex edge -> edge + 1);
+    an edge the outline does not have is a ValueError naming its edges."""
+    if not 0 <= edge < len(boundary):
+        raise ValueError(f"door edge {edge}: the outline has edges 0 to {len(boundary) - 1}")
+    (x0, y0), (x1, y1) = boundary[edge], boundary[(edge + 1) % len(boundary)]
     length = abs(x1 - x0) + abs(y1 - y0)
     w = min(width, length)
     t0 = (length - w) // 2

@@ -11,6 +11,8 @@ def test_vertices_and_doors():
     d = door_on_edge(b, 0)
     assert d.a == (113, 40) and d.b == (127, 40)                 # 14 units centred on the top edge
     assert door_on_edge(((0, 0), (10, 0), (10, 10), (0, 10)), 1).points == ((10, 0), (10, 10))   # short edge: all of it
+    with pytest.raises(ValueError, match="door edge 4: the outline has edges 0 to 3"):
+        door_on_edge(((0, 0), (10, 0), (10, 10), (0, 10)), 4)          # no silent wrap to edge 0
     for bad, words in (("40,40; 200,40", "at least 4"), ("40,40; 300,40; 1,1; 2,2", "0..255"), ("a,b; 1,1; 2,2; 3,3", "whole")):
         with pytest.raises(ValueError, match=words):
             parse_vertices(bad)
