@@ -241,15 +241,16 @@ TYPED = "typed vertices"
 
 
 def _controls(studio: Studio, outlines: dict, model, decoding, samples, programme, seed) -> dict:
-    """The prompt and decoding controls, by name."""
+    """The prompt and decoding controls, by name. Each wide field has its own layout: one shared
+    with the vertices box, which is hidden for a chosen outline, hid the programme field too."""
     import ipywidgets as w
-    style, wide = {"description_width": "120px"}, w.Layout(width="420px")
+    style, wide = {"description_width": "120px"}, lambda: w.Layout(width="420px")
     names = list(outlines)
     return {
         "outline": w.Dropdown(options=names + [TYPED], description="boundary", style=style,
                               value=next((k for k, p in outlines.items() if p.id == studio.prompt.id), names[0])),
         "vertices": w.Text(value="40,40; 200,40; 200,160; 40,160", description="vertices x,y;", style=style,
-                           layout=wide),
+                           layout=wide()),
         "door": w.BoundedIntText(value=0, min=0, max=64, description="door on edge", style=style,
                                  tooltip="the boundary edge (numbered in the figure) whose middle gets the front door; "
                                          "0 keeps a chosen outline's own door"),
@@ -258,7 +259,7 @@ def _controls(studio: Studio, outlines: dict, model, decoding, samples, programm
                                description="decoding", style=style),
         "samples": w.BoundedIntText(value=samples, min=1, max=32, description="best of N", style=style),
         "programme": w.Text(value=programme, placeholder="bathroom=2,second>=1,balcony<=1", description="programme",
-                            style=style, layout=wide),
+                            style=style, layout=wide()),
         "seed": w.BoundedIntText(value=seed, min=0, max=10 ** 6, description="seed", style=style),
     }
 
@@ -266,13 +267,13 @@ def _controls(studio: Studio, outlines: dict, model, decoding, samples, programm
 def _upload_controls() -> tuple:
     """The file upload and the two fields its fitting reads."""
     import ipywidgets as w
-    style, wide = {"description_width": "120px"}, w.Layout(width="420px")
+    style, wide = {"description_width": "120px"}, lambda: w.Layout(width="420px")
     upload = w.FileUpload(accept=".dxf,.geojson,.json,.svg,.ifc", multiple=False, description="your outline",
                           layout=w.Layout(width="200px"))
     fields = {"door spec": w.Text(value="", placeholder="EDGE:OFFSET[:WIDTH] m, blank: the file's door",
-                                  description="door (drawing)", style=style, layout=wide),
+                                  description="door (drawing)", style=style, layout=wide()),
               "svg scale": w.Text(value="", placeholder="metres per SVG user unit", description="SVG scale",
-                                  style=style, layout=wide)}
+                                  style=style, layout=wide())}
     return upload, fields
 
 
@@ -334,8 +335,12 @@ class StudioPanel:
         if on:
             self.status.value = f"<i>{what}...</i>"
 
-    def show_vertices(self, _=None):
+    def show_vertices(self, change=None):
+        """The vertices box for typed vertices only; a new outline starts from its own door (an
+        edge number belongs to the outline it was typed for)."""
         self.ui["vertices"].layout.display = None if self.ui["outline"].value == TYPED else "none"
+        if change is not None:
+            self.ui["door"].value = 0
 
     def run(self, keep=None):
         ui, studio = self.ui, self.studio

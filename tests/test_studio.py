@@ -63,3 +63,12 @@ def test_an_outline_from_a_drawing_is_fitted_and_exported_in_its_frame(tmp_path)
         again = studio.use_upload("../evil name.dxf", f.read(), folder=tmp_path / "up")
     assert again.prompt.boundary == studio.prompt.boundary and studio.plan is None
     assert (tmp_path / "up" / "evil_name.dxf").is_file()
+
+
+def test_the_programme_field_stays_visible_when_the_vertices_box_is_hidden():
+    pytest.importorskip("ipywidgets")
+    from ergoshort.studio import _controls
+    prompts = {p.id: p for p in demo_prompts()}
+    ui = _controls(Studio(demo_prompts()[0]), prompts, "ergo", "constrained", 1, "", 0)
+    ui["vertices"].layout.display = "none"          # what a chosen outline does to the vertices box
+    assert ui["programme"].layout.display != "none"
