@@ -77,23 +77,7 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
         items = items[:limit]
     if not items:
         raise SourceError(f"{source_path}: holds no plans (no PNG members / records)")
-    chunks = [items[i:i + chunk] for i in range(0, len(items), chunk)]
-    results = []
-    bar = tqdm(total=len(items), desc="vectorising", unit="plan", disable=not progress)
-    # no more processes than cores, nor than chunks of work to give them
-    workers = max(1, min(workers, os.cpu_count() or 1, len(chunks)))
-    if workers > 1:
-        with ProcessPoolExecutor(workers, initializer=_init, initargs=(source,)) as pool:
-            for res in pool.map(partial(_convert_chunk, drop_imperfect=drop_imperfect), chunks):
-                results += res
-                bar.update(len(res))
-    else:
-        _init(source)
-        for c in chunks:
-            res = _convert_chunk(c, drop_imperfect)
-            results += res
-            bar.update(len(res))
-    bar.close()
+    results, workers = _convert_all(source, items, workers, chunk, progress, drop_imperfect)
 
     dropped, examples, imperfect = Counter(), {}, Counter()
     splits = {name: [] for name, _ in SPLITS}
@@ -129,6 +113,28 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
     }
     atomic_write(out / "manifest.json", [json.dumps(manifest, indent=2) + "\n"])
     return manifest
+
+
+def _convert_all(source, items: list, workers: int, chunk: int, progress: bool, drop_imperfect: bool):
+    """(every item converted, in order; the worker processes used): no more processes than
+    cores, nor than chunks of work to give them."""
+    chunks = [items[i:i + chunk] for i in range(0, len(items), chunk)]
+    results = []
+    bar = tqdm(total=len(items), desc="vectorising", unit="plan", disable=not progress)
+    workers = max(1, min(workers, os.cpu_count() or 1, len(chunks)))
+    if workers > 1:
+        with ProcessPoolExecutor(workers, initializer=_init, initargs=(source,)) as pool:
+            for res in pool.map(partial(_convert_chunk, drop_imperfect=drop_imperfect), chunks):
+                results += res
+                bar.update(len(res))
+    else:
+        _init(source)
+        for c in chunks:
+            res = _convert_chunk(c, drop_imperfect)
+            results += res
+            bar.update(len(res))
+    bar.close()
+    return results, workers
 
 
 def convert_sample(split: str = "test", limit: int | None = None, workdir: str | Path | None = None):

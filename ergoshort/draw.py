@@ -204,7 +204,7 @@ def overlay_access(plan: FloorPlan, ax) -> None:
     """`draw_access`'s marks on an axis the plan is drawn on."""
     from shapely.geometry import Polygon
 
-    from .livability import BEDROOMS, CIRCULATION, PRIVATE, access_graph, front_door_room
+    from .livability import CIRCULATION, access_graph, front_door_room, private_access
     graph = access_graph(plan)
     centre = [Polygon(r.polygon).representative_point() for r in plan.rooms]
     types = [r.type for r in plan.rooms]
@@ -213,11 +213,9 @@ def overlay_access(plan: FloorPlan, ax) -> None:
             if i < j:
                 ax.plot([centre[i].x, centre[j].x], [centre[i].y, centre[j].y], color="#222222", linewidth=0.8,
                         alpha=0.7)
-    circ = {i for i, t in enumerate(types) if t in CIRCULATION}
-    for i, t in enumerate(types):
-        reached = bool(graph[i] & circ) or (t == RoomType.BATHROOM and any(
-            types[j] in BEDROOMS and graph[j] & circ for j in graph[i]))
-        bad = t in PRIVATE and not reached
+    private, reached, ensuite = private_access(types, graph)
+    for i in range(len(types)):
+        bad = i in private and i not in reached | ensuite
         ax.plot(centre[i].x, centre[i].y, "o", markersize=5 if bad else 3, markerfacecolor="white" if bad else "#222222",
                 markeredgecolor="#c0392b" if bad else "#222222", markeredgewidth=1.5 if bad else 0.5)
     door = front_door_room(plan)

@@ -84,15 +84,22 @@ class Access:
         return self.private_reached + self.ensuite
 
 
-def access(plan: FloorPlan) -> Access:
-    """The livability checks of one (valid) plan."""
-    graph = access_graph(plan)
-    types = [r.type for r in plan.rooms]
+def private_access(types: Sequence[RoomType], graph: dict[int, set[int]]) -> tuple[list, set, set]:
+    """(the private rooms, those that border circulation, the en-suites: bathrooms reached only
+    through a bedroom that does), as room indices of `types` on the access graph `graph`."""
     circ = {i for i, t in enumerate(types) if t in CIRCULATION}
     private = [i for i, t in enumerate(types) if t in PRIVATE]
     reached = {i for i in private if graph[i] & circ}
     ensuite = {i for i in private if i not in reached and types[i] == RoomType.BATHROOM
                and any(types[j] in BEDROOMS and j in reached for j in graph[i])}
+    return private, reached, ensuite
+
+
+def access(plan: FloorPlan) -> Access:
+    """The livability checks of one (valid) plan."""
+    graph = access_graph(plan)
+    types = [r.type for r in plan.rooms]
+    private, reached, ensuite = private_access(types, graph)
     door = front_door_room(plan)
     seen = set() if door is None else _reach(graph, door)
     outline = shapely.Polygon(plan.boundary).exterior

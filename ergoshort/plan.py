@@ -406,7 +406,7 @@ def iter_records(path: str | os.PathLike, settings: bool = False) -> Iterator[tu
     settings record (unless `settings`). A device or a FIFO, and a line longer than
     MAX_LINE_BYTES, are PlanErrors: neither is a plans file, and reading one could take all
     memory or never end."""
-    from .guard import special_kind
+    from .safefile import special_kind
     kind = special_kind(path)
     if kind:
         raise PlanError(f"{path}: is a {kind}, not a plans file")

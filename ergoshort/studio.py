@@ -169,14 +169,15 @@ class Studio:
             side.text(0, 1, "\n".join(report), va="top", fontsize=8, family="monospace")
         else:
             e = explain(self.plan)
+            found = self.checks()
             draw_explanation(self.plan, ax, title=self.prompt.id, explanation=e)
-            if checks(self.plan).get("no overlap"):
+            if found.get("no overlap"):
                 overlay_access(self.plan, ax)
             number_edges(ax, self.plan.boundary)
             mark_locked(ax, self.plan.rooms[:self.locked])
             # a long check (`plausible: no (...)`) wraps under itself rather than off the panel
             rows = [textwrap.fill(f"{k:>17}: {_fmt(v)}", 60, subsequent_indent=" " * 19)
-                    for k, v in self.checks().items() if k != "parsed"]
+                    for k, v in found.items() if k != "parsed"]
             rows = report + rows + ["", "explanation"] + e.lines()[1:]
             side.text(0, 1, "\n".join(rows), va="top", fontsize=8, family="monospace")
         add_legend(fig, [self.plan or self.prompt], bottom=0.08)
