@@ -108,6 +108,37 @@ class Fit:
 
 # --- steps ---------------------------------------------------------------------------------
 
+MAX_COORDINATE = 1e12    # no drawing's unit puts a flat this far out (a UTM northing in mm is ~1e10)
+
+
+def point(p, what: str = "outline") -> tuple[float, float]:
+    """(x, y) of a vertex as read from a file: two real numbers, finite and of a drawing's size.
+
+    >>> point(("1", 2.5))
+    Traceback (most recent call last):
+    ...
+    ergoshort.fitting.OutlineError: outline: vertex ('1', 2.5) is not two numbers
+    """
+    ok = isinstance(p, (tuple, list)) and len(p) >= 2 and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in p[:2])
+    if not ok:
+        raise OutlineError(f"{what}: vertex {_short(p)} is not two numbers")
+    try:
+        x, y = float(p[0]), float(p[1])
+    except OverflowError:
+        x = y = math.inf
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise OutlineError(f"{what}: vertex {_short(p)} is not a finite number")
+    if max(abs(x), abs(y)) > MAX_COORDINATE:
+        raise OutlineError(f"{what}: vertex ({x:.3g}, {y:.3g}) is beyond any drawing's extent ({MAX_COORDINATE:g})")
+    return x, y
+
+
+def _short(v, limit: int = 60) -> str:
+    text = repr(tuple(v) if isinstance(v, list) else v)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def clean_ring(ring, what: str = "outline") -> list[tuple[float, float]]:
     """Finite points, a repeated closing vertex and repeated neighbours dropped; at least 4 left.
 
@@ -116,9 +147,7 @@ def clean_ring(ring, what: str = "outline") -> list[tuple[float, float]]:
     """
     pts = []
     for p in ring:
-        x, y = float(p[0]), float(p[1])
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise OutlineError(f"{what}: vertex ({p[0]}, {p[1]}) is not a finite number")
+        x, y = point(p, what)
         if not pts or (x, y) != pts[-1]:
             pts.append((x, y))
     while len(pts) > 1 and pts[0] == pts[-1]:
@@ -270,7 +299,9 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
     if door_pts is None:
         raise OutlineError("no front door: draw it as a LINE on a layer named DOOR (a LineString in GeoJSON, "
                            "a <line id=\"door\"> in SVG, an IfcDoor), or give --door EDGE:OFFSET[:WIDTH]")
-    door_m = [(x * k, y * k) for x, y in door_pts]
+    if len(door_pts) < 2:
+        raise OutlineError(f"the door has {len(door_pts)} point(s); a door is a line (two points) or a box")
+    door_m = [(x * k, y * k) for x, y in (point(p, "door") for p in door_pts)]
     door_m = rotate(door_m, -angle, pivot) if angle else door_m
     front, door_step = place_door(boundary, [place(p) for p in door_m], s, tolerance_m)
     steps.append(door_step)

@@ -48,7 +48,11 @@ def message(e: BaseException) -> str:
         text = "input nested too deeply to read"
     else:
         text = str(e) or type(e).__name__
-    return " ".join(text.split())
+    text = " ".join(text.split())
+    return text if len(text) <= MAX_MESSAGE else text[:MAX_MESSAGE - 3] + "..."
+
+
+MAX_MESSAGE = 400     # a line a terminal shows whole; a longer one quotes a value that is its own error
 
 
 def run_command(fn, args) -> int:

@@ -14,12 +14,15 @@ import re
 from pathlib import Path
 
 from .export import UNITS_M, ExportError, _need
-from .fitting import Outline, OutlineError
+from .fitting import Outline, OutlineError, point
 
 BOUNDARY_NAMES = re.compile(r"boundary|outline|footprint|umriss|contour", re.I)
 DOOR_NAMES = re.compile(r"door|entr", re.I)
 SUFFIXES = {".dxf": "dxf", ".geojson": "geojson", ".json": "geojson", ".svg": "svg", ".ifc": "ifc"}
 MAX_FILE_BYTES = 64 << 20        # an apartment outline is kB; a larger file is not one
+MAX_BLOCK_ENTITIES = 10_000      # a door block draws tens; nested inserts multiply without bound
+# what a parser of a malformed file raises from inside its own code (a value of the wrong type)
+MALFORMED = (ValueError, TypeError, KeyError, IndexError, AttributeError, OverflowError)
 
 
 def read_outline(path, layer: str | None = None, scale: float | None = None) -> Outline:
@@ -86,11 +89,13 @@ def read_dxf(path, layer=None) -> Outline:
     """A closed LWPOLYLINE / POLYLINE (on `layer`, else on a layer named like BOUNDARY, else the
     only one); the door as a LINE or a block INSERT on a layer named like DOOR."""
     ezdxf = _need("ezdxf", "DXF")
+    import logging
+    logging.getLogger("ezdxf").addHandler(logging.NullHandler())   # its notes on the file are not our error line
     try:
         doc = ezdxf.readfile(str(path))
-    except (OSError, ezdxf.DXFError) as e:
-        raise OutlineError(f"not a readable DXF file ({e})") from None
-    msp = doc.modelspace()
+        msp = doc.modelspace()
+    except (OSError, ezdxf.DXFError, *MALFORMED) as e:      # ezdxf parses values as it reads
+        raise OutlineError(f"not a readable DXF file ({type(e).__name__}: {e})") from None
     rings = [(e.dxf.layer, ring) for e in msp.query("LWPOLYLINE POLYLINE") if (ring := _dxf_ring(e)) is not None]
     layers = sorted({name for name, _ in rings})
     if layer is not None:
@@ -101,7 +106,8 @@ def read_dxf(path, layer=None) -> Outline:
         named = [r for name, r in rings if BOUNDARY_NAMES.search(name)]
         ring = _one(named or [r for _, r in rings], "closed polyline" + (" on a BOUNDARY layer" if named else ""),
                     f"choose one with --layer (layers: {', '.join(layers) or 'none'})")
-    code = int(doc.header.get("$INSUNITS", 0))
+    code = doc.header.get("$INSUNITS", 0)
+    code = code if isinstance(code, int) else -1
     notes = []
     if code == 0:
         unit = "m"
@@ -143,11 +149,29 @@ def _dxf_door(msp):
     if lines:
         return ((lines[0].dxf.start[0], lines[0].dxf.start[1]), (lines[0].dxf.end[0], lines[0].dxf.end[1]))
     from ezdxf import bbox
-    box = bbox.extents(inserts[0].virtual_entities())
+    box = bbox.extents(_block_entities(inserts[0]))
     if not box.has_data:
         raise OutlineError(f"the door block {inserts[0].dxf.name!r} draws nothing")
     (x0, y0, _), (x1, y1, _) = box.extmin, box.extmax
     return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+
+
+def _block_entities(insert, depth: int = 0, seen=None) -> list:
+    """What a block insert draws, nested inserts expanded, at most MAX_BLOCK_ENTITIES of them."""
+    seen = [0] if seen is None else seen
+    if depth > 8:
+        raise OutlineError(f"the door block {insert.dxf.name!r} nests blocks more than 8 deep")
+    out = []
+    for e in insert.virtual_entities():
+        seen[0] += 1
+        if seen[0] > MAX_BLOCK_ENTITIES:
+            raise OutlineError(f"the door block {insert.dxf.name!r} draws over {MAX_BLOCK_ENTITIES} entities "
+                               "(nested inserts): a door is a few lines")
+        if e.dxftype() == "INSERT":
+            out += _block_entities(e, depth + 1, seen)
+        else:
+            out.append(e)
+    return out
 
 
 # --- GeoJSON -----------------------------------------------------------------------------------
@@ -160,7 +184,7 @@ def read_geojson(path, layer=None) -> Outline:
     except (OSError, UnicodeDecodeError, ValueError) as e:
         raise OutlineError(f"not a readable GeoJSON file ({e})") from None
     feats = _features(data)
-    polys = [f for f in feats if (f.get("geometry") or {}).get("type") in ("Polygon", "MultiPolygon")]
+    polys = [f for f in feats if _geometry(f).get("type") in ("Polygon", "MultiPolygon")]
     if layer is not None:
         polys = [f for f in polys if layer in (str(f.get("id")), *map(str, _names(f)))]
         how = "--layer matches a feature's id, or its properties' kind, name or layer"
@@ -169,22 +193,20 @@ def read_geojson(path, layer=None) -> Outline:
         polys = named or polys
         how = "choose one with --layer (a feature's id or name)"
     feat = _one(polys, "polygon feature", how)
-    ring = _geojson_ring(feat["geometry"])
+    ring = _geojson_ring(_geometry(feat))
     crs = json.dumps(data.get("crs", "")) if isinstance(data, dict) else ""
     if "CRS84" in crs or "4326" in crs or _looks_like_degrees(ring):
         raise OutlineError("the coordinates are longitude and latitude (WGS 84): reproject to a metric CRS "
                            "(a UTM zone or a national grid) first")
-    lines = [f for f in feats if (f.get("geometry") or {}).get("type") == "LineString"]
+    lines = [f for f in feats if _geometry(f).get("type") == "LineString"]
     doors = [f for f in lines if any(DOOR_NAMES.search(str(n)) for n in _names(f))] or lines
     if len(doors) > 1:
         raise OutlineError(f"{len(doors)} LineString features could be the door: mark one with properties "
                            "kind 'door', or give --door EDGE:OFFSET")
-    door = tuple(tuple(map(float, p[:2])) for p in doors[0]["geometry"]["coordinates"]) if doors else None
-    if door is not None and len(door) < 2:
-        raise OutlineError("the door LineString has fewer than 2 points")
+    door = _door_points(_geometry(doors[0]).get("coordinates")) if doors else None
     unit = data.get("units", "m") if isinstance(data, dict) else "m"
-    if unit not in UNITS_M:
-        raise OutlineError(f"units {unit!r}: use m, cm, mm, in or ft")
+    if not isinstance(unit, str) or unit not in UNITS_M:
+        raise OutlineError(f"units {str(unit)[:40]!r}: use m, cm, mm, in or ft")
     return Outline(tuple(ring), door, unit, UNITS_M[unit], f"GeoJSON feature {feat.get('id', '')!s}".rstrip())
 
 
@@ -201,9 +223,23 @@ def _features(data):
     return [{"type": "Feature", "geometry": data, "properties": {}}]
 
 
+def _geometry(feat) -> dict:
+    """A feature's geometry object; a geometry of the wrong type is no geometry."""
+    geom = feat.get("geometry")
+    return geom if isinstance(geom, dict) else {}
+
+
 def _names(feat):
-    props = feat.get("properties") or {}
+    props = feat.get("properties")
+    props = props if isinstance(props, dict) else {}
     return [props[k] for k in ("kind", "name", "layer") if k in props] + [feat.get("id", "")]
+
+
+def _door_points(coords):
+    """A door LineString's points as read (`fitting.point` checks each), at least two."""
+    if not isinstance(coords, list) or len(coords) < 2:
+        raise OutlineError("the door LineString's coordinates are not a list of at least 2 [x, y] points")
+    return tuple(tuple(p) if isinstance(p, list) else p for p in coords)
 
 
 def _geojson_ring(geom):
@@ -218,10 +254,9 @@ def _geojson_ring(geom):
         raise OutlineError("the polygon has no rings")
     if len(coords) != 1:
         raise OutlineError(f"the polygon has {len(coords) - 1} hole(s): an outline without holes is needed")
-    try:
-        return [(float(p[0]), float(p[1])) for p in coords[0]]
-    except (TypeError, IndexError, ValueError):
-        raise OutlineError("the polygon's coordinates are not a list of [x, y] points") from None
+    if not isinstance(coords[0], list):
+        raise OutlineError("the polygon's coordinates are not a list of [x, y] points")
+    return [point(p, "the polygon") for p in coords[0]]
 
 
 def _looks_like_degrees(ring):
@@ -334,6 +369,8 @@ def _path_points(d):
         elif cmd in "Vv":
             y, i = (y if rel else 0) + float(tokens[i]), i + 1
         else:
+            if i + 1 >= len(tokens) or tokens[i + 1].isalpha():
+                raise OutlineError(f"the path's {cmd!r} command has an x without its y")
             dx, dy = float(tokens[i]), float(tokens[i + 1])
             x, y, i = (x + dx, y + dy, i + 2) if rel else (dx, dy, i + 2)
             cmd = {"M": "L", "m": "l"}.get(cmd, cmd)
@@ -348,10 +385,21 @@ def _transform_of(el, parents):
     while node is not None:              # a list applies right to left; a parent's applies after
         local = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
         for name, args in re.findall(r"(\w+)\s*\(([^)]*)\)", node.get("transform", "")):
-            local = _compose(local, _svg_matrix(name, [float(v) for v in re.split(r"[\s,]+", args.strip()) if v]))
+            local = _compose(local, _svg_matrix(name, [_transform_number(v, name) for v in
+                                                       re.split(r"[\s,]+", args.strip()) if v]))
         m = _compose(local, m)
         node = parents.get(node)
     return m
+
+
+def _transform_number(text: str, name: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v):
+        raise OutlineError(f"transform {name}(...) has {text[:20]!r}, not a finite number")
+    return v
 
 
 def _svg_matrix(name, v):
@@ -396,8 +444,8 @@ def read_ifc(path, layer=None) -> Outline:
         storeys = [s for s in storeys if (s.Name or "") == layer]
     storey = _one(storeys, "building storey" if layer is None else f"storey named {layer!r}",
                   "choose one with --layer (a storey's name)")
-    unit_m = units.calculate_unit_scale(model)
-    ring, how = _ifc_footprint(storey, placement)
+    unit_m = _ifc_read(lambda: float(units.calculate_unit_scale(model)), "the project's units (IfcUnitAssignment)")
+    ring, how = _ifc_read(lambda: _ifc_footprint(storey, placement), f"storey {storey.Name or ''!s}: the FootPrint")
     if ring is None:
         ring, how = _ifc_spaces(model, storey), "the union of its IfcSpaces"
     doors = model.by_type("IfcDoor")
@@ -407,7 +455,8 @@ def read_ifc(path, layer=None) -> Outline:
         raise OutlineError(f"{len(doors)} IfcDoors: name the front door 'front door', or give --door EDGE:OFFSET")
     door = None
     if doors:
-        at = placement.get_local_placement(doors[0].ObjectPlacement)[:2, 3]
+        at = _ifc_read(lambda: placement.get_local_placement(doors[0].ObjectPlacement)[:2, 3],
+                       f"IfcDoor {doors[0].Name or doors[0].GlobalId!s}: the placement")
         width = doors[0].OverallWidth
         if width is None:
             width = MIN_WIDTH_FALLBACK_M / unit_m
@@ -430,11 +479,20 @@ def _ifc_footprint(storey, placement):
             for item in r.Items:
                 if item.is_a("IfcPolyline"):
                     m = placement.get_local_placement(storey.ObjectPlacement) if storey.ObjectPlacement else None
-                    pts = [tuple(p.Coordinates[:2]) for p in item.Points]
+                    pts = [point(p.Coordinates, "the FootPrint") for p in item.Points]
                     if m is not None:
                         pts = [(m[0, 0] * x + m[0, 1] * y + m[0, 3], m[1, 0] * x + m[1, 1] * y + m[1, 3]) for x, y in pts]
                     return [(float(x), float(y)) for x, y in pts], "its FootPrint"
     return None, ""
+
+
+def _ifc_read(read, what: str):
+    """`read()`, with what a malformed entity makes ifcopenshell's helpers raise (a missing or
+    wrong-typed reference, a point of one coordinate) as one line naming `what`."""
+    try:
+        return read()
+    except MALFORMED as e:
+        raise OutlineError(f"{what} is malformed ({type(e).__name__}: {e})") from None
 
 
 def _ifc_spaces(model, storey):

@@ -99,9 +99,14 @@ class Studio:
     def use_file(self, path, **fit_kw):
         """Fit the outline of `path` and make it the prompt (the plan is cleared)."""
         from .design import fit_file
-        self.fit = fit_file(path, **fit_kw)
-        self.prompt, self.plan, self.error, self.locked = self.fit.prompt, None, None, 0
-        return self.fit
+        fitted = fit_file(path, **fit_kw)
+        self.use_prompt(fitted.prompt, fitted)
+        return fitted
+
+    def use_prompt(self, prompt: FloorPlan, fit=None) -> None:
+        """Make `prompt` the outline; the plan of the one before goes with it (it is not this
+        outline's, and an export would name it after the new one)."""
+        self.prompt, self.fit, self.plan, self.error, self.locked = prompt, fit, None, None, 0
 
     def use_upload(self, name: str, content: bytes, folder: str | Path | None = None, **fit_kw):
         """The same for a file's bytes (an ipywidgets FileUpload), kept in `folder` (default
@@ -319,11 +324,12 @@ class StudioPanel:
         if src in self.uploaded:
             self.fit_upload(src)
             return
-        self.studio.fit = None
         b = parse_vertices(self.ui["vertices"].value) if src == TYPED else self.outlines[src].boundary
         edge = self.ui["door"].value
         door = self.outlines[src].door if src != TYPED and edge == 0 else door_on_edge(b, edge)
-        self.studio.prompt = FloorPlan(b, door, (), src.replace(" ", "-"))
+        prompt = FloorPlan(b, door, (), src.replace(" ", "-"))
+        if prompt != self.studio.prompt or self.studio.fit is not None:
+            self.studio.use_prompt(prompt)
 
     def refresh_lock(self):
         rooms = self.studio.plan.rooms if self.studio.plan is not None else ()
@@ -354,8 +360,10 @@ class StudioPanel:
             self.status.value = (f"<b>unparsable</b>: {studio.error}" if studio.plan is None
                                  else rooms_html(studio.plan, keep)
                                  + (f"<br><b>{studio.error}</b>" if studio.error else ""))
-        except ValueError as e:
-            self.status.value = f"<b>error</b>: {e}"
+        except Exception as e:    # a callback's error belongs in the status line, not in the log
+            self.status.value = f"<b>error</b>: {_one_line(e)}"
+            if keep is None:      # the figure shows no plan that is not the prompt's
+                studio.plan, studio.locked = None, 0
         finally:
             self.busy(False)
         self.refresh_lock()
@@ -367,7 +375,7 @@ class StudioPanel:
             frame = " in the drawing's frame" if self.studio.fit is not None else ""
             self.status.value = f"exported {len(files)} files to {self.export_dir}{frame}"
         except Exception as e:   # a missing export library, no plan yet
-            self.status.value = f"<b>export failed</b>: {e}"
+            self.status.value = f"<b>export failed</b>: {_one_line(e)}"
 
     def fit_upload(self, src):
         scale = self.fit_ui["svg scale"].value.strip()
@@ -380,13 +388,28 @@ class StudioPanel:
             return
         f = change["new"][0]
         key = f"uploaded: {f['name']}"
+        earlier = self.uploaded.get(key)
         self.uploaded[key] = (f["name"], bytes(f["content"]))
+        try:
+            self.fit_upload(key)
+        except Exception as e:      # a refused drawing changes nothing but the status line
+            if earlier is None:
+                del self.uploaded[key]
+            else:
+                self.uploaded[key] = earlier
+            self.status.value = f"<b>outline refused</b>: {_one_line(e)}"
+            return
         outline = self.ui["outline"]
         outline.options = [o for o in outline.options if o not in self.uploaded] + list(self.uploaded)
-        try:
-            outline.value = key
-            self.fit_upload(key)
-            self.status.value = "<pre style='font-size: 10px'>" + self.studio.fit.report() + "</pre>"
-        except ValueError as e:      # OutlineError and a bad SVG scale: one line, the reason
-            self.status.value = f"<b>outline refused</b>: {e}"
+        outline.value = key
+        self.status.value = "<pre style='font-size: 10px'>" + self.studio.fit.report() + "</pre>"
         self.handle.update(self.render())
+
+
+def _one_line(e: BaseException) -> str:
+    """An error as the CLI prints it: one line; an unexpected one with its type."""
+    import html
+
+    from .guard import known_errors, message
+    text = message(e) if isinstance(e, (ValueError, *known_errors())) else f"{type(e).__name__}: {message(e)}"
+    return html.escape(text)

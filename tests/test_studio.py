@@ -72,3 +72,67 @@ def test_the_programme_field_stays_visible_when_the_vertices_box_is_hidden():
     ui = _controls(Studio(demo_prompts()[0]), prompts, "ergo", "constrained", 1, "", 0)
     ui["vertices"].layout.display = "none"          # what a chosen outline does to the vertices box
     assert ui["programme"].layout.display != "none"
+
+
+class _Handle:
+    """Stands in for the notebook's display handle: keeps the last figure drawn."""
+    figure = None
+
+    def update(self, fig):
+        self.figure = fig
+
+
+BAD_UPLOADS = {
+    "geometry-a-list.geojson": b'{"type": "Feature", "geometry": [1, 2], "properties": {}}',
+    "units-a-list.geojson": b'{"type": "Polygon", "units": ["m"], "coordinates": [[[0,0],[9,0],[9,8],[0,8]]]}',
+    "nan-door.svg": (b'<svg xmlns="http://www.w3.org/2000/svg" data-units="m"><polygon id="boundary" '
+                     b'points="0,0 9,0 9,8 0,8"/><line id="door" x1="nan" y1="0" x2="1" y2="0"/></svg>'),
+    "dangling-path.svg": b'<svg xmlns="http://www.w3.org/2000/svg" data-units="m"><path d="M0,0 L10"/></svg>',
+    "strings.geojson": b'{"type": "Polygon", "coordinates": [[["0","0"],["9","0"],["9","8"],["0","8"]]]}',
+}
+
+
+def _panel(tmp_path):
+    pytest.importorskip("ipywidgets")
+    from ergoshort.studio import TYPED, StudioPanel
+    prompts = {p.id: p for p in demo_prompts()}
+    panel = StudioPanel(Studio(demo_prompts()[0]), prompts, tmp_path / "exports", "ce", "constrained", 1, "", 0)
+    panel.handle = _Handle()
+    return panel, TYPED
+
+
+def test_every_bad_upload_changes_only_the_status_line(tmp_path):
+    """Each refused drawing leaves the prompt, the plan, the outline choice and the buttons as
+    they were, says why in one line, and a later Generate works."""
+    panel, _ = _panel(tmp_path)
+    panel.run()
+    before = (panel.studio.prompt, panel.studio.plan, panel.ui["outline"].value, list(panel.ui["outline"].options))
+    assert before[1] is not None
+    for name, content in BAD_UPLOADS.items():
+        panel.on_upload({"new": [{"name": name, "content": content}]})
+        status = panel.status.value
+        assert status.startswith("<b>outline refused</b>") and "\n" not in status, (name, status)
+        assert "Error:" not in status, (name, status)          # a reason, not an exception's type
+        now = (panel.studio.prompt, panel.studio.plan, panel.ui["outline"].value, list(panel.ui["outline"].options))
+        assert now == before, name
+        assert not any(b.disabled for b in panel.buttons)
+    panel.run()
+    assert panel.studio.plan is not None and "error" not in panel.status.value
+
+
+def test_a_bad_typed_outline_clears_the_plan_and_names_the_reason(tmp_path):
+    """Typed vertices that make no outline: the status says why, the figure shows no plan (the
+    old one is not this outline's), and Export refuses rather than writing it under a new name."""
+    panel, typed = _panel(tmp_path)
+    panel.run()
+    assert panel.studio.plan is not None
+    panel.ui["outline"].value = typed
+    panel.ui["vertices"].value = "0,0; 0,0; 0,0; 0,0"
+    panel.run()
+    assert panel.status.value.startswith("<b>error</b>") and panel.studio.plan is None
+    assert "unparsable" not in panel.handle.figure.axes[0].get_title()
+    panel.export(None)
+    assert panel.status.value.startswith("<b>export failed</b>") and not (tmp_path / "exports").exists()
+    panel.ui["vertices"].value = "40,40; 200,40; 200,160; 40,160"
+    panel.run()
+    assert panel.studio.plan is not None and panel.studio.prompt.id == "typed-vertices"
