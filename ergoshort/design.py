@@ -103,6 +103,18 @@ def figure(fitted: Fit, records: list):
     return fig
 
 
+MAX_EDGE_LABELS = 120     # a drawing's walls; a traced or curved outline has thousands of edges
+
+
+def labelled_edges(edges) -> list[int]:
+    """The edges whose numbers are drawn: all of them, or the longest MAX_EDGE_LABELS (a front
+    door is on a wall, not on a 2 cm facet), in order."""
+    if len(edges) <= MAX_EDGE_LABELS:
+        return list(range(len(edges)))
+    length = [abs(x1 - x0) + abs(y1 - y0) for (x0, y0), (x1, y1) in edges]
+    return sorted(sorted(range(len(edges)), key=lambda i: -length[i])[:MAX_EDGE_LABELS])
+
+
 def draw_fit(fitted: Fit, ax):
     """The outline as read (metres, y up, grey) and the snapped grid outline mapped back onto it
     (black), the door in red, edges numbered as --door counts them."""
@@ -116,7 +128,9 @@ def draw_fit(fitted: Fit, ax):
     ax.add_patch(MplPolygon(back, closed=True, fill=False, edgecolor="black", linewidth=1))
     (ax_, ay), (bx, by) = (tuple(v * k for v in fitted.frame.point(p)) for p in fitted.prompt.door.points)
     ax.plot([ax_, bx], [ay, by], color=DOOR_COLOR, linewidth=4, solid_capstyle="butt")
-    for i, ((x0, y0), (x1, y1)) in enumerate(zip(src, src[1:] + src[:1])):
+    edges = list(zip(src, src[1:] + src[:1]))
+    for i in labelled_edges(edges):
+        (x0, y0), (x1, y1) = edges[i]
         ax.text((x0 + x1) / 2, (y0 + y1) / 2, str(i), fontsize=7, ha="center", va="center", color="#444444",
                 bbox={"boxstyle": "circle,pad=0.15", "fc": "white", "ec": "#888888", "lw": 0.5})
     xs, ys = [p[0] for p in src + back], [p[1] for p in src + back]

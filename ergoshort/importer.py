@@ -156,19 +156,19 @@ def _dxf_door(msp):
     return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
 
 
-def _block_entities(insert, depth: int = 0, seen=None) -> list:
+def _block_entities(insert, depth: int = 0, seen=None, name=None) -> list:
     """What a block insert draws, nested inserts expanded, at most MAX_BLOCK_ENTITIES of them."""
-    seen = [0] if seen is None else seen
+    seen, name = [0] if seen is None else seen, name or insert.dxf.name
     if depth > 8:
-        raise OutlineError(f"the door block {insert.dxf.name!r} nests blocks more than 8 deep")
+        raise OutlineError(f"the door block {name!r} nests blocks more than 8 deep")
     out = []
     for e in insert.virtual_entities():
         seen[0] += 1
         if seen[0] > MAX_BLOCK_ENTITIES:
-            raise OutlineError(f"the door block {insert.dxf.name!r} draws over {MAX_BLOCK_ENTITIES} entities "
+            raise OutlineError(f"the door block {name!r} draws over {MAX_BLOCK_ENTITIES} entities "
                                "(nested inserts): a door is a few lines")
         if e.dxftype() == "INSERT":
-            out += _block_entities(e, depth + 1, seen)
+            out += _block_entities(e, depth + 1, seen, name)
         else:
             out.append(e)
     return out

@@ -116,6 +116,8 @@ def make_config(preset: str, overrides: dict[str, str] | None = None, **fixed) -
 CHOICES = {"device": ("auto", "cpu", "cuda"), "objective": ("ce", "ergo"), "schedule": ("linear", "cyclic"), "augmentation": ("random", "fixed", "none"),
            "mixed_precision": ("no", "bf16", "fp16")}
 POSITIVE = ("batch_size", "max_steps", "eval_every", "eval_plans", "ckpt_every", "log_every", "cycles", "lr")
+# above these no run trains: Adam's steps overflow float32, or the weights decay to nothing in a step
+AT_MOST = {"lr": 1.0, "lr_min": 1.0, "weight_decay": 1.0, "batch_size": 65_536}
 
 
 def check_config(cfg: TrainConfig) -> None:
@@ -139,6 +141,12 @@ def check_config(cfg: TrainConfig) -> None:
                 "budget_minutes"):
         if getattr(cfg, key) < 0:
             raise UsageError(f"setting {key}={getattr(cfg, key)!r}: must not be negative")
+    for key, hi in AT_MOST.items():
+        if getattr(cfg, key) > hi:
+            raise UsageError(f"setting {key}={getattr(cfg, key)!r}: must be at most {hi:g}")
+    cores = os.cpu_count() or 1
+    if cfg.threads > cores:
+        raise UsageError(f"setting threads={cfg.threads}: this machine has {cores} cores")
     m = cfg.model
     for key in ("n_layer", "n_head", "n_embd", "n_positions"):
         if not getattr(m, key) > 0:
@@ -202,9 +210,12 @@ def validate(model: PlanGPT, objective, batches: list[dict], device) -> dict:
 def _save_checkpoint(run: Path, model, optimizer, step: int, cfg: TrainConfig):
     ck = run / "checkpoint"
     tmp = run / "checkpoint.tmp"
-    if tmp.exists():
+    if tmp.is_symlink() or tmp.is_file():      # never written through: a link is the link's own
+        tmp.unlink()
+    elif tmp.exists():
         import shutil
         shutil.rmtree(tmp)
+    tmp.mkdir()
     save_model(model, tmp)
     torch.save({"optimizer": optimizer.state_dict(), "step": step}, tmp / "state.pt")
     (tmp / "COMPLETE").write_text(str(step))
@@ -213,6 +224,17 @@ def _save_checkpoint(run: Path, model, optimizer, step: int, cfg: TrainConfig):
         shutil.rmtree(ck)
     os.replace(tmp, ck)
     save_model(model, run / "model", extra={"train_config": asdict(cfg), "step": step})
+
+
+def weights_finite(model) -> bool:
+    """Every weight a finite number: weights that are not are never saved as a model."""
+    return all(bool(torch.isfinite(p).all()) for p in model.parameters())
+
+
+def _nothing_saved(run: Path) -> str:
+    ck = run / "checkpoint" / "COMPLETE"
+    last = f"the checkpoint of step {ck.read_text().strip()} is the last" if ck.is_file() else "no checkpoint was"
+    return f"the weights are no longer finite, so they were not saved ({last} saved)"
 
 
 def _save_on_main(acc, run: Path, model, optimizer, step: int, cfg: TrainConfig) -> None:
@@ -325,8 +347,7 @@ def _optimizer_step(acc, model, opt, objective, b: dict, grad_clip: float, step:
         logits = model(**b).logits
     out = objective(logits.float(), b["input_ids"])
     if not torch.isfinite(out.loss.detach()).all():
-        raise Diverged(f"the training loss is {float(out.loss.detach()):g} at step {step + 1}; the last finite weights "
-                       "are saved (lower lr, or check the data)")
+        raise Diverged(f"the training loss is {float(out.loss.detach()):g} at step {step + 1}")
     opt.zero_grad(set_to_none=True)
     acc.backward(out.loss)
     if grad_clip:
@@ -355,6 +376,8 @@ def _data(cfg: TrainConfig):
     """(training plans, their batches, the validation batches: encoded once, reused every eval)."""
     from .paths import read_split
     train_plans = read_split("train", cfg.data, limit=cfg.limit_train or None)
+    if cfg.batch_size > len(train_plans):
+        raise UsageError(f"setting batch_size={cfg.batch_size}: more than the {len(train_plans)} training plans")
     val_plans = read_split("valid", cfg.data, limit=cfg.eval_plans)
     val_batches = [collate([np.asarray(tk.encode_ids(p), np.int64) for p in val_plans[i:i + cfg.batch_size]])
                    for i in range(0, len(val_plans), cfg.batch_size)]
@@ -419,7 +442,7 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
     t0 = time.time()
     timed = bool(cfg.budget_minutes)
     bar = _progress_bar(cfg, start, progress and acc.is_main_process)
-    step = start
+    step, diverged = start, None
     model.train()
     try:
         while step < cfg.max_steps and not stop["now"]:
@@ -452,11 +475,18 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
             # own validation, so that runs of different lengths compare on their last weights
             _emit(log, {"step": step, **validate(acc.unwrap_model(model), objective, val_batches, acc.device)},
                   callbacks)
+    except Diverged as e:
+        diverged = e
     finally:
         bar.close()
-        _save_on_main(acc, run, model, opt, step, cfg)
+        saved = weights_finite(model)
+        if saved:
+            _save_on_main(acc, run, model, opt, step, cfg)
         _write_weight_digest(acc, model, step)
         _close_log(log, step, t0, old_handler)
+    if diverged is not None:
+        raise Diverged(f"{diverged}; " + ("the last finite weights are saved" if saved else _nothing_saved(run))
+                       + " (lower lr, or check the data)")
     if stop["now"] and callable(old_handler):
         old_handler(signal.SIGTERM, None)   # saved: now the caller's own stop (reproduce: every stage)
     return run

@@ -506,6 +506,16 @@ def test_settings_must_be_finite(smoke_data, tmp_path, capsys):
     assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.parametrize("setting,words", [
+    ("lr=1e300", ["lr", "at most 1"]), ("weight_decay=1e300", ["weight_decay", "at most 1"]),
+    ("batch_size=100000", ["batch_size", "at most"]), ("threads=100000", ["threads", "cores"]),
+    ("batch_size=1000", ["batch_size", "training plans"]),
+])
+def test_settings_no_run_can_train_with_are_refused_before_it_starts(setting, words, smoke_data, tmp_path, capsys):
+    base = ["train", "--preset", "smoke", "--data", str(smoke_data), "--out", str(tmp_path / "run")]
+    fails(ergoshort_main, base + ["--set", setting], capsys, *words)
+
+
 def test_a_diverging_run_stops_naming_the_step_and_keeps_finite_weights(smoke_data, tmp_path, monkeypatch):
     import torch
 
@@ -529,6 +539,32 @@ def test_a_diverging_run_stops_naming_the_step_and_keeps_finite_weights(smoke_da
         train_module.train(cfg, progress=False)
     model = load_model(tmp_path / "run")           # what the run saved when it stopped
     assert all(torch.isfinite(w).all() for w in model.state_dict().values())
+
+
+def test_weights_that_turned_non_finite_are_not_saved(smoke_data, tmp_path, monkeypatch):
+    """An optimizer step that leaves NaN weights (what weight decay far too high did): the run
+    stops at the next step's loss, saves nothing after its last checkpoint, and says so."""
+    import torch
+
+    from ergoshort import train as train_module
+    real_step = torch.optim.AdamW.step
+    calls = {"n": 0}
+
+    def poisoned(self, *a, **k):
+        out = real_step(self, *a, **k)
+        calls["n"] += 1
+        if calls["n"] == 3:
+            with torch.no_grad():
+                self.param_groups[0]["params"][0].fill_(float("nan"))
+        return out
+    monkeypatch.setattr(torch.optim.AdamW, "step", poisoned)
+    cfg = train_module.make_config("smoke", {"max_steps": "6", "ckpt_every": "2"}, data=str(smoke_data),
+                                   out=str(tmp_path / "run"))
+    with pytest.raises(train_module.Diverged, match="not saved .the checkpoint of step 2 is the last saved"):
+        train_module.train(cfg, progress=False)
+    for folder in ("model", "checkpoint"):
+        model = load_model(tmp_path / "run" / folder)
+        assert all(torch.isfinite(w).all() for w in model.state_dict().values()), folder
 
 
 def test_a_model_with_nan_weights_refuses_to_load(tmp_path, capsys):

@@ -336,3 +336,50 @@ def test_a_non_finite_coordinate_is_refused(tmp_path, capsys):
     (tmp_path / "inf.geojson").write_text('{"type": "Polygon", "coordinates": [[[1e999, 0], [1, 0], [1, 1], [0, 1]]]}')
     assert main(["design", str(tmp_path / "inf.geojson"), "--out", str(tmp_path / "o")]) == 2
     assert "not a finite number" in capsys.readouterr().err
+
+
+def test_an_outline_of_thousands_of_vertices_labels_only_its_longest_edges(tmp_path):
+    """A traced outline (each wall cut into 2,000 collinear pieces) fits like its rectangle, and
+    its fit figure numbers at most MAX_EDGE_LABELS edges, the walls among them."""
+    import matplotlib.pyplot as plt
+
+    from ergoshort.design import MAX_EDGE_LABELS, draw_fit, fit_file
+    n = 2000
+    ring = ([(i * 10 / n, 0) for i in range(n)] + [(10, i * 8 / n) for i in range(n)]
+            + [(10 - i * 10 / n, 8) for i in range(n)] + [(0, 8 - i * 8 / n) for i in range(n)])
+    ring[n // 2] = (5, -0.5)        # a 0.5 m notch: two edges far longer than the facets
+    src = tmp_path / "traced.geojson"
+    src.write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {"kind": "boundary"}, "geometry": {"type": "Polygon", "coordinates": [ring]}},
+        {"type": "Feature", "properties": {"kind": "door"}, "geometry": {"type": "LineString",
+                                                                          "coordinates": [[3, 8], [4, 8]]}}]}))
+    fitted = fit_file(src, tolerance_m=0.6)
+    fig, ax = plt.subplots()
+    draw_fit(fitted, ax)
+    labels = [int(t.get_text()) for t in ax.texts]
+    plt.close(fig)
+    assert 0 < len(labels) <= MAX_EDGE_LABELS < len(ring) / 20
+    assert {n // 2 - 1, n // 2} <= set(labels)          # the two long edges of the detour are numbered
+
+
+def test_a_door_block_of_nested_inserts_is_refused_quickly(tmp_path, capsys):
+    """8 levels of blocks each inserting the next 10 times (10**8 lines expanded): refused by the
+    count of what it draws, in one line, before any expansion runs away."""
+    import time
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.M
+    leaf = doc.blocks.new("L0")
+    leaf.add_line((0, 0), (1, 0))
+    for level in range(1, 9):
+        block = doc.blocks.new(f"L{level}")
+        for k in range(10):
+            block.add_blockref(f"L{level - 1}", (k * 0.01, 0))
+    msp = doc.modelspace()
+    msp.add_lwpolyline([(0, 0), (10, 0), (10, 8), (0, 8)], close=True)
+    msp.add_blockref("L8", (3, 0), dxfattribs={"layer": "DOOR"})
+    doc.saveas(tmp_path / "nested.dxf")
+    t = time.perf_counter()
+    assert main(["design", str(tmp_path / "nested.dxf"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "door block 'L8'" in err[0] and "entities" in err[0]
+    assert time.perf_counter() - t < 30 and not (tmp_path / "o").exists()
