@@ -72,6 +72,7 @@ def _evaluate_args(p):
 
 def _evaluate(a) -> int:
     from .metrics import evaluate, format_table, load_for_evaluation
+    from .outfile import unfinished
     from .realism import format_realism
     if a.json and a.json != "-":
         check_output(a.json, a.force, inputs=a.plans)
@@ -80,8 +81,11 @@ def _evaluate(a) -> int:
     for path, label in zip(a.plans, _labels(a.plans)):
         problems: list[str] = []
         plans = load_for_evaluation(path, problems, a.protocol)
+        short = unfinished(path, len(plans))
         if not plans:
-            raise UsageError(f"{path}: holds no plans to evaluate")
+            raise UsageError(short or f"{path}: holds no plans to evaluate")
+        if short:
+            print(f"warning: {short}", file=sys.stderr)
         for p in problems[:10]:
             print(f"warning: {p} (counted as unparsable)", file=sys.stderr)
         if len(problems) > 10:
@@ -383,6 +387,7 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
                          f"{next(model.parameters()).device}; use --device cpu or --workers 1")
     settings = outfile.settings(a, "complete" if keep_rooms else "generate", resolve(a.run))
     ids = [p.id for p in prompts] if prompts is not None else [f"scratch-{i}" for i in range(a.n)]
+    settings["prompts"] = len(ids)
     if os.path.islink(a.out) and getattr(a, "force", False) and not a.resume:
         os.unlink(a.out)                # --force replaces the link with a file, never writes through it
     try:
@@ -400,6 +405,7 @@ def _decode_to_file(a, prompts, keep_rooms: bool = False) -> int:
         else:
             f.truncate(0)
             f.write(outfile.header(settings))
+            f.flush()           # a run stopped before its first batch leaves a file that says what it was
         n, ok, stats = _write_batches(a, f, model, prompts, done, keep_rooms)
     rolled = stats.get("rolled_back")
     extra = f", {sum(rolled) / len(rolled):.2f} rooms rolled back per drawn plan" if rolled else ""
@@ -467,6 +473,9 @@ def _percentile(text: str) -> float:
     return v
 
 
+MIN_ROOM_SIZE_PLANS = 300     # a percentile per room type, and some types are in one plan in ten
+
+
 def _room_sizes_args(p):
     p.add_argument("--data", default="data/rplan", help="prepared folder with train.jsonl")
     p.add_argument("--limit", type=positive_int, default=2000, help="training plans sampled (seeded)")
@@ -490,6 +499,10 @@ def _room_sizes(a) -> int:
     plans = read_jsonl(train)
     if not plans:
         raise UsageError(f"{train}: holds no plans")
+    used = min(len(plans), a.limit)
+    if used < MIN_ROOM_SIZE_PLANS and not a.force:
+        raise UsageError(f"{train}: {used} plans are too few to learn the decoder's room sizes from (its 1st "
+                         f"percentiles need at least {MIN_ROOM_SIZE_PLANS}); --force learns them anyway")
     random.Random(0).shuffle(plans)
     sizes = learn_room_sizes(plans[: a.limit], a.percentile)
     atomic_write(out, [json.dumps(sizes.to_dict(), indent=2) + "\n"])

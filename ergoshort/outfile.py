@@ -4,8 +4,9 @@ mixes decodings.
 
 The first line of the file is `{"ergoshort_settings": {...}}` (docs/formats.md): the command,
 the model's weights' digest, the decoding and its options, the seed, the batch size (recorded,
-not compared: no plan depends on it), the decoder's rule set and the sampler's version. Readers
-of plans skip it (`plan.iter_records`).
+not compared: no plan depends on it), the decoder's rule set, a digest of its room sizes, the
+sampler's version and how many prompts the run was asked for (an unfinished file says so when it
+is evaluated). Readers of plans skip it (`plan.iter_records`).
 """
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ from .plan import SETTINGS_KEY, read_settings
 # may differ where its weights do not, and the batch size changes no plan (`decoding.sampling`)
 COMPARED = ("command", "weights_sha256", "decoding", "samples", "select", "programme", "programme_draws",
             "reserve", "keep_always", "required_first", "backtrack", "temperature", "top_p", "seed", "keep", "n", "rules",
-            "sampler")
+            "room_sizes", "sampler")
 
 
 def weights_digest(model_dir: str | Path) -> str:
@@ -42,8 +43,25 @@ def settings(a, command: str, model_dir: Path) -> dict:
          "reserve": a.reserve, "keep_always": a.keep_always, "required_first": a.required_first, "backtrack": a.backtrack,
          "temperature": a.temperature, "top_p": a.top_p, "seed": a.seed, "batch_size": a.batch_size,
          "keep": getattr(a, "keep", None), "n": None if getattr(a, "prompts", True) else a.n,
-         "rules": RULESET_VERSION, "sampler": SAMPLER_VERSION}
+         "rules": RULESET_VERSION, "room_sizes": room_sizes_digest(), "sampler": SAMPLER_VERSION}
     return json.loads(json.dumps(s))      # as it reads back
+
+
+def room_sizes_digest() -> str:
+    """The decoder's room-size rules as they are now (`room-sizes` rewrites them): two files
+    decoded under different sizes hold plans of two rule sets."""
+    from .room_sizes import RoomSizes
+    text = json.dumps(RoomSizes.load().to_dict(), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def unfinished(path, n_plans: int) -> str | None:
+    """Why a file holds fewer plans than its run was asked for (a killed run), or None."""
+    asked = (read_settings(path) or {}).get("prompts")
+    if isinstance(asked, int) and n_plans < asked:
+        return (f"{path}: holds {n_plans} of the {asked} plans its run was asked for (stopped early?); "
+                "generate --resume finishes it")
+    return None
 
 
 def header(s: dict) -> str:

@@ -388,6 +388,14 @@ def splits(tmp_path):
     return d
 
 
+def test_room_sizes_are_not_learned_from_a_handful_of_plans_without_force(splits, tmp_path, capsys):
+    out = tmp_path / "sizes.json"
+    fails(ergoshort_main, ["room-sizes", "--data", str(splits), "--out", str(out)], capsys, "12 plans", "--force")
+    assert not out.exists()
+    rc, _ = run(ergoshort_main, ["room-sizes", "--data", str(splits), "--out", str(out), "--force"], capsys)
+    assert rc == 0 and json.loads(out.read_text())["min_area"]
+
+
 # every command's output option: (command line with {out}, the node's name)
 OUTPUTS = [
     (["evaluate", "{p}", "--json", "{out}"], "m.json"),
@@ -646,6 +654,34 @@ def test_resume_continues_only_with_the_settings_and_prompts_that_made_the_file(
     old.write_text("".join(line + "\n" for line in out.read_text().splitlines()[1:3]))
     fails(ergoshort_main, _gen(prompts, old, "--decoding", "sample", "--seed", "3", "--resume"), capsys,
           old, "records no settings")
+
+
+def test_resume_refuses_a_file_decoded_under_other_room_sizes(prompts, tmp_path, capsys, monkeypatch):
+    """`room-sizes` rewrote the decoder's rules between the runs: the kept plans are of the old
+    rules, so the file is not continued."""
+    from dataclasses import replace
+
+    from ergoshort.room_sizes import RoomSizes
+    out = tmp_path / "g.jsonl"
+    assert ergoshort_main(_gen(prompts, out, "--decoding", "constrained", "--limit", "2")) == 0
+    shipped = RoomSizes.load()
+    relearned = replace(shipped, min_area=[a + 1 for a in shipped.min_area])
+    monkeypatch.setattr(RoomSizes, "load", classmethod(lambda cls, path=None: relearned))
+    fails(ergoshort_main, _gen(prompts, out, "--decoding", "constrained", "--resume"), capsys, out, "room_sizes")
+
+
+def test_a_file_a_run_left_unfinished_says_so_when_evaluated(prompts, tmp_path, capsys):
+    out = tmp_path / "g.jsonl"
+    assert ergoshort_main(_gen(prompts, out, "--limit", "4")) == 0
+    lines = out.read_text().splitlines(keepends=True)
+    out.write_text("".join(lines[:3]))                 # the header and 2 of 4 plans: a killed run
+    rc, err = run(ergoshort_main, ["evaluate", str(out)], capsys)
+    assert rc == 0 and f"warning: {out}: holds 2 of the 4 plans" in err
+    out.write_text(lines[0])                           # stopped before its first batch
+    fails(ergoshort_main, ["evaluate", str(out)], capsys, out, "holds 0 of the 4 plans")
+    out.write_text("".join(lines))
+    rc, err = run(ergoshort_main, ["evaluate", str(out)], capsys)
+    assert rc == 0 and "warning" not in err
 
 
 def test_a_second_writer_on_one_file_is_refused(prompts, tmp_path, capsys):
