@@ -69,6 +69,11 @@ def _check(folder: str) -> int:
         out[split] = {"plans": len(plans), "valid_pct": 100 * sum(g.valid for g in geo) / n,
                       "exact_tiling_pct": 100 * sum(g.valid and g.fully_covered and g.no_overlap for g in geo) / n,
                       "imperfect_no_kitchen": sum(p.extra.get("imperfect") == "no_kitchen" for p in plans)}
+    from .pipeline import mixed_files
+    mixed = mixed_files(Path(folder))
+    if mixed:
+        raise UsageError(f"{folder}: {', '.join(mixed)} not the file(s) its manifest.json was written with "
+                         "(splits of two runs mixed?); prepare it again with --force")
     print(json.dumps(out, indent=2))
     return 0
 

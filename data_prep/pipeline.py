@@ -77,6 +77,8 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
         items = items[:limit]
     if not items:
         raise SourceError(f"{source_path}: holds no plans (no PNG members / records)")
+    out = Path(out)
+    check_targets(out)
     results, workers = _convert_all(source, items, workers, chunk, progress, drop_imperfect)
 
     dropped, examples, imperfect = Counter(), {}, Counter()
@@ -95,10 +97,8 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
         if "imperfect" in plan:
             imperfect[plan["imperfect"]] += 1
         splits[split_of(digest, seed)].append(json.dumps(plan, separators=(",", ":")) + "\n")
-    out = Path(out)
-    for name, lines in splits.items():
-        atomic_write(out / f"{name}.jsonl", lines)
-    atomic_write(out / "dropped.jsonl", drop_lines)
+    files = {f"{name}.jsonl": lines for name, lines in splits.items()}
+    files["dropped.jsonl"] = drop_lines
     kept = sum(len(v) for v in splits.values())
     kept_digests = Counter(d for _, d, p, _ in results if p is not None)
     manifest = {
@@ -110,9 +110,58 @@ def prepare(source_path: str | Path, out: str | Path, limit: int | None = None, 
         "duplicates_kept": sum(c - 1 for c in kept_digests.values()),
         "splits": {name: len(v) for name, v in splits.items()},
         "seconds": round(time.time() - t0, 1), "workers": workers,
+        "sha256": {name: _digest(lines) for name, lines in files.items()},
     }
-    atomic_write(out / "manifest.json", [json.dumps(manifest, indent=2) + "\n"])
+    files["manifest.json"] = [json.dumps(manifest, indent=2) + "\n"]
+    swap_in(out, files)
     return manifest
+
+
+def check_targets(out: Path) -> None:
+    """Before any work: each of the files prepare writes is absent or a file (a folder in its
+    place would stop the swap half way, a new train split beside an old test split)."""
+    for name in OUTPUTS:
+        target = out / name
+        if target.exists() and not target.is_symlink() and not target.is_file():
+            raise SourceError(f"{target}: is not a file; prepare writes its {len(OUTPUTS)} files in {out} "
+                              "(move it away first)")
+
+
+def swap_in(out: Path, files: dict) -> None:
+    """Every file written in full in a private folder inside `out`, then each renamed into place,
+    the manifest last: a failure while writing (a full disk) leaves the old splits whole."""
+    from ergoshort.safefile import private_folder
+    out.mkdir(parents=True, exist_ok=True)
+    stage = private_folder(out, "prepare")
+    try:
+        for name, lines in files.items():
+            atomic_write(stage / name, lines)
+        check_targets(out)
+        for name in files:
+            os.replace(stage / name, out / name)
+    finally:
+        for left in stage.iterdir():
+            left.unlink()
+        stage.rmdir()
+
+
+def _digest(lines) -> str:
+    h = hashlib.sha256()
+    for line in lines:
+        h.update(line.encode("utf-8"))
+    return h.hexdigest()[:16]
+
+
+def mixed_files(out: Path) -> list[str]:
+    """The files of a prepared folder that are not the ones its manifest was written with."""
+    manifest = out / "manifest.json"
+    want = json.loads(manifest.read_text()).get("sha256", {}) if manifest.is_file() else {}
+    bad = []
+    for name, digest in want.items():
+        with open(out / name, encoding="utf-8") as f:
+            if _digest(f) != digest:
+                bad.append(name)
+    return bad
 
 
 def _convert_all(source, items: list, workers: int, chunk: int, progress: bool, drop_imperfect: bool):

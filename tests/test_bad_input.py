@@ -117,6 +117,43 @@ def test_data_prep_check_on_empty_splits_and_on_a_missing_folder(tmp_path, capsy
     fails(data_prep_main, ["check", str(tmp_path / "nope")], capsys, "nope")
 
 
+def test_data_prep_swaps_its_files_in_whole_or_not_at_all(tmp_path, capsys):
+    """A folder where a split should be stops the swap before any file is replaced; a split
+    replaced by another run's is found by `check` from the manifest's digests."""
+    from data_prep.pipeline import _digest, swap_in
+    from data_prep.readers import SourceError
+    rng = random.Random(1)
+    lines = lambda tag: [json.dumps(guillotine_plan(rng, 4, f"{tag}{i}").to_dict()) + "\n" for i in range(3)]  # noqa: E731
+    first = {f"{s}.jsonl": lines(s) for s in ("train", "valid", "test")}
+    first["dropped.jsonl"] = []
+    first["manifest.json"] = [json.dumps({"sha256": {k: _digest(v) for k, v in first.items()}}) + "\n"]
+    out = tmp_path / "prepared"
+    swap_in(out, first)
+    rc, _ = run(data_prep_main, ["check", str(out)], capsys)
+    assert rc == 0
+    before = (out / "train.jsonl").read_bytes()
+    (out / "valid.jsonl").unlink()
+    (out / "valid.jsonl").mkdir()
+    second = {**first, "train.jsonl": lines("new")}
+    with pytest.raises(SourceError, match="valid.jsonl: is not a file"):
+        swap_in(out, second)
+    assert (out / "train.jsonl").read_bytes() == before and sorted(p.name for p in out.iterdir()) == sorted(first)
+    (out / "valid.jsonl").rmdir()
+    write_jsonl(out / "valid.jsonl", [guillotine_plan(rng, 4, "v")])
+    write_jsonl(out / "train.jsonl", [guillotine_plan(rng, 4, "t")])      # another run's train split
+    fails(data_prep_main, ["check", str(out)], capsys, "train.jsonl, valid.jsonl", "mixed")
+
+
+def test_data_prep_force_stops_before_converting_when_a_split_is_a_folder(rplan_zip, tmp_path, capsys):
+    out = tmp_path / "prepared"
+    out.mkdir()
+    (out / "train.jsonl").write_text("old\n")
+    (out / "valid.jsonl").mkdir()
+    fails(data_prep_main, ["rplan", "--source", str(rplan_zip), "--out", str(out), "--limit", "5", "--force"],
+          capsys, "valid.jsonl", "not a file")
+    assert (out / "train.jsonl").read_text() == "old\n"
+
+
 def _png(path, mode):
     from PIL import Image
     path.parent.mkdir(parents=True, exist_ok=True)
