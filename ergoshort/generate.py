@@ -227,7 +227,8 @@ class _Run:
         prompt's draws one after another and stops at one no later draw could beat
         (`best_of.Draws`): the plan kept is the one all N draws would give."""
         S = self.samples
-        records, items = _chunk_items([(pid, p) for _, pid, p in todo], self.keep_rooms, S)
+        records, items = _chunk_items([(pid, p) for _, pid, p in todo], self.keep_rooms, S, self.programme,
+                                      self.decoder_config().room_sizes())
         keys = draw_keys(self.seed, torch.tensor([todo[it[0]][0] * S + k % S for k, it in enumerate(items)],
                                                  dtype=torch.long))
         max_len, cfg = self.kw.get("max_len", tk.CONTEXT_LENGTH), self.decoder_config()
@@ -329,13 +330,32 @@ def _without_grad(it: Iterator) -> Iterator:
         yield got
 
 
-def _chunk_items(chunk, keep_rooms: bool, samples: int):
+def programme_problem(plan: FloorPlan, programme: Programme | None, sizes: RoomSizes,
+                      keep_rooms: bool = False) -> str | None:
+    """`programme_unmet: why` where the outline (less its kept rooms) cannot hold the
+    programme's rooms at all (`Programme.cannot_fit`), else None."""
+    if not programme:
+        return None
+    free = plan.boundary_polygon().area - (sum(p.area for p in plan.room_polygons()) if keep_rooms else 0)
+    tokens = tk.CONTEXT_LENGTH - len(tk.encode_ids(plan, rooms=keep_rooms, eos=False))
+    kept = [0] * len(programme.minimum)
+    for r in plan.rooms if keep_rooms else ():
+        kept[r.type] += 1
+    rest = Programme(tuple(max(0, lo - k) for lo, k in zip(programme.minimum, kept)), programme.maximum)
+    why = rest.cannot_fit(free, tokens, sizes.min_area, tk.segment_length(4))
+    return f"programme_unmet: {why} (found before decoding)" if why else None
+
+
+def _chunk_items(chunk, keep_rooms: bool, samples: int, programme: Programme | None = None,
+                 sizes: RoomSizes | None = None):
     """(error records of the prompts that cannot be decoded, by chunk index; per draw of the
     others: (chunk index, prompt ids, boundary, kept rooms))."""
     records: dict[int, Generated] = {}
     items = []
     for j, (pid, p) in enumerate(chunk):
         problem = prompt_problem(p, keep_rooms) if p is not None else None
+        if problem is None and p is not None and programme:
+            problem = programme_problem(p, programme, sizes or RoomSizes.load(), keep_rooms)
         if problem is not None:
             records[j] = Generated(pid, None, problem)
             continue
@@ -369,10 +389,16 @@ def _fall_back_to_constrained(model, records, item_of, chunk, select, programme,
         records[k] = select_best([records[k], tk.try_decode(seq, chunk[k][0])], select, programme)
 
 
+# A first draw short of the programme by more rooms than this is not drawn again: under real
+# flats' own programmes, first draws that fall short lack one to four rooms, and redraws find them
+REDRAW_MISSING = 4
+
+
 def _meet_programme(model, records, item_of, chunk, programme, draws, select, seed, places, kw) -> None:
     """Redraw the prompts whose plan ended short of the programme; refuse those still short.
     `places`: each chunk prompt's place in the run (the redraws' keys follow from it)."""
-    short = [j for j, r in records.items() if _short(r, programme)]
+    short = [j for j, r in records.items() if _short(r, programme)
+             and programme.missing([room.type for room in r.plan.rooms]) <= REDRAW_MISSING]
     if short and draws > 0:
         items = [item_of[j] for j in short for _ in range(draws)]
         extra = {"kept": [it[3] for it in items]} if items[0][3] is not None else {}
@@ -385,9 +411,12 @@ def _meet_programme(model, records, item_of, chunk, programme, draws, select, se
             if best.plan is not None and not _short(best, programme):
                 records[j] = best
     for j in [j for j, r in records.items() if _short(r, programme)]:
-        lacks = programme.shortfall([r.type for r in records[j].plan.rooms])
-        records[j] = Generated(chunk[j][0], None, f"programme_unmet: {lacks} (the decoder found no place for "
-                                                  f"the missing rooms in {1 + draws} draws)")
+        types = [r.type for r in records[j].plan.rooms]
+        how = (f"in {1 + draws} draws" if j in short else
+               f"for {programme.missing(types)} of them; not drawn again, as redraws move rooms rather than "
+               f"find space for more than {REDRAW_MISSING}")
+        records[j] = Generated(chunk[j][0], None, f"programme_unmet: {programme.shortfall(types)} (the decoder "
+                                                  f"found no place for the missing rooms {how})")
 
 
 def generate(model, prompts: Sequence[FloorPlan] | None = None, n: int = 0, decoding: str = "greedy",

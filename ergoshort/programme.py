@@ -95,6 +95,37 @@ class Programme:
     def __bool__(self) -> bool:
         return any(self.minimum) or any(h is not None for h in self.maximum)
 
+    def cannot_fit(self, free_cells: float, tokens_left: int, min_area, room_tokens: int) -> str:
+        """Why no plan can meet the programme where `free_cells` grid cells are free and
+        `tokens_left` tokens of context are left ("" when one may): its minimum rooms, each at
+        least its type's smallest plausible area (`min_area`, cells) and `room_tokens` tokens
+        (a rectangle's), must fit both. Found before decoding, where a draw would take seconds
+        to end short.
+
+        >>> Programme.parse("bathroom=20").cannot_fit(5000, 300, [400] * 13, 9)
+        'its rooms need at least 8000 grid cells (39.5 m²), the outline has 5000 (24.7 m²)'
+        """
+        from .plan import METRES_PER_UNIT
+        need = sum(lo * min_area[t] for t, lo in enumerate(self.minimum))
+        m2 = METRES_PER_UNIT ** 2
+        if need > free_cells:
+            return (f"its rooms need at least {need} grid cells ({need * m2:.1f} m²), the outline has "
+                    f"{free_cells:.0f} ({free_cells * m2:.1f} m²)")
+        rooms = sum(self.minimum)
+        if rooms * room_tokens + 1 > tokens_left:
+            return f"its {rooms} rooms need {rooms * room_tokens + 1} tokens, the context has {tokens_left} left"
+        return ""
+
+    def missing(self, types) -> int:
+        """How many rooms a plan with rooms of these types lacks, or has too many of.
+
+        >>> Programme.parse("bathroom=2,second>=1,balcony<=0").missing([RoomType.BALCONY])
+        4
+        """
+        counts = np.bincount([int(t) for t in types], minlength=len(RoomType))
+        return sum(max(0, lo - int(c)) + (max(0, int(c) - hi) if hi is not None else 0)
+                   for c, lo, hi in zip(counts, self.minimum, self.maximum))
+
     def satisfied_by(self, types) -> bool:
         """Does a plan with rooms of these types meet the programme?"""
         return not self.shortfall(types)

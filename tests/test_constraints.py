@@ -637,6 +637,30 @@ def test_a_plan_short_of_its_programme_is_drawn_again_or_refused():
     (r,) = generate(m, prompts[:1], decoding="constrained", progress=False, sizes=LOOSE, programme="living=20",
                     programme_draws=2)
     assert r.code == "programme_unmet" and "living" in r.error and "of 20" in r.error
+    assert "not drawn again" in r.error          # short by many rooms: redraws would not find them
+
+
+def test_a_programme_the_outline_cannot_hold_is_refused_before_decoding(monkeypatch):
+    """Twenty bathrooms of at least their smallest plausible area do not fit in a 5.6 x 5.6 m flat:
+    refused by area before any row is decoded; a programme that fits is decoded."""
+    from ergoshort.decoding import loop
+    from ergoshort.generate import programme_problem
+    from ergoshort.room_sizes import RoomSizes
+    torch.manual_seed(0)
+    m = build_model(MODEL_PRESETS["smoke"]).eval()
+    side = 80                                         # grid units: 5.6 m
+    small = FloorPlan(((40, 40), (40 + side, 40), (40 + side, 40 + side), (40, 40 + side)),
+                      FrontDoor((60, 40), (74, 40)), (), "small")
+    sizes = RoomSizes.load()
+    assert "grid cells" in programme_problem(small, Programme.parse("bathroom=20"), sizes)
+    assert programme_problem(small, Programme.parse("bathroom=1,kitchen=1"), sizes) is None
+    assert "tokens" in programme_problem(small, Programme.parse("storage=20,balcony=20,guest=20"), RoomSizes([1] * 13, [1] * 13))
+
+    def no_decoding(*a, **k):
+        raise AssertionError("decoded a prompt that was refused")
+    monkeypatch.setattr(loop.Decoder, "begin", no_decoding)
+    (r,) = generate(m, [small], decoding="constrained", progress=False, programme="bathroom=20")
+    assert r.code == "programme_unmet" and "found before decoding" in r.error and "m²" in r.error
 
 
 # --- lock and complete -----------------------------------------------------------------------
