@@ -41,7 +41,7 @@ def _rplan(a) -> int:
         raise UsageError(f"{out}: exists and is not a folder")
     if any(same_path(a.source, out / name) for name in OUTPUTS) or same_path(a.source, out):
         raise UsageError(f"{out}: the output would overwrite the source {a.source}")
-    check_output(out, a.force, what="output folder")
+    check_output(out, a.force, what="output folder", folder=True)
     others = sorted(p.name for p in out.iterdir() if p.name not in OUTPUTS) if out.is_dir() else []
     m = prepare(a.source, out, a.limit, a.workers, a.seed, drop_imperfect=a.drop_imperfect)
     if others:

@@ -756,7 +756,7 @@ def _reproduce(a) -> int:
     from .paths import SPLITS, split_file
     for split in SPLITS:
         split_file(split, a.data)
-    check_output(out, a.force, what="results folder")
+    check_output(out, a.force, what="results folder", folder=True)
     if out.exists() and a.force:
         if not (out / "results.json").exists() and any(out.iterdir()):
             raise UsageError(f"{out}: not a results folder of this command; not replacing it")

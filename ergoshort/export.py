@@ -15,6 +15,7 @@ See docs/export.md for what each file holds.
 from __future__ import annotations
 
 import json
+import os
 import re
 from dataclasses import dataclass
 from fractions import Fraction
@@ -371,10 +372,18 @@ def targets(plans: list[FloorPlan], out: str | Path, fmt: str) -> list[Path]:
 
 
 def refuse_existing(paths: list[Path], force: bool) -> None:
+    """Before anything is written: every name fits the file system, and none exists unless `force`."""
+    for t in paths:
+        if len(os.fsencode(t.name)) > MAX_NAME_BYTES:
+            raise ExportError(f"{t.name[:40]}...: a name of {len(os.fsencode(t.name))} bytes; file systems allow "
+                              f"{MAX_NAME_BYTES} (shorten the plan id or the drawing's name)")
     clash = [t for t in paths if t.exists()]
     if clash and not force:
         raise ExportError(f"{clash[0]} exists ({len(clash)} of {len(paths)} files would be replaced; "
                           f"--force replaces them)")
+
+
+MAX_NAME_BYTES = 255      # NAME_MAX on Linux, macOS and Windows file systems
 
 
 def export_plans(plans: Iterable[FloorPlan], out: str | Path, fmt: str, scale: float = METRES_PER_UNIT,

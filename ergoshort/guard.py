@@ -193,6 +193,8 @@ def check_output(path, force: bool = False, inputs=(), what: str = "output", fol
         raise UsageError(f"{p}: is a {kind}, not a {'folder' if folder else 'regular file'}{hint}")
     if folder and p.exists() and not p.is_dir():
         raise UsageError(f"{p}: exists and is not a folder (the {what} is a folder)")
+    if not folder and p.is_dir():
+        raise UsageError(f"{p}: is a folder; the {what} is a file (name one inside it)")
     for i in inputs:
         if i is not None and same_path(i, p):
             raise UsageError(f"{p}: the {what} is also an input; choose another path")

@@ -329,8 +329,17 @@ def _num(el, key):
         raise OutlineError(f"<{_tag(el)}> has {key}={el.get(key)!r}, not a number in user units") from None
 
 
+SVG_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
 def _pairs(text):
-    nums = [float(v) for v in re.findall(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?", text)]
+    """A points list: numbers separated by commas and white space, and nothing else (an SVG
+    renderer stops drawing at the first thing that is not a number)."""
+    words = [w for w in re.split(r"[\s,]+", text.strip()) if w]
+    bad = next((w for w in words if not SVG_NUMBER.fullmatch(w)), None)
+    if bad is not None:
+        raise OutlineError(f"a points list has {bad[:20]!r}, not a number in user units")
+    nums = [float(w) for w in words]
     if len(nums) % 2:
         raise OutlineError("a points list has an odd count of numbers")
     return list(zip(nums[::2], nums[1::2]))
@@ -342,6 +351,8 @@ def _svg_points(el):
         return _pairs(el.get("points", ""))
     if tag == "rect":
         x, y, w, h = (_num(el, k) for k in ("x", "y", "width", "height"))
+        if not (w > 0 and h > 0):
+            raise OutlineError(f"<rect> has width {w:g} and height {h:g}; both must be positive (SVG draws no rect otherwise)")
         return [(x, y), (x + w, y), (x + w, y + h), (x, y + h)]
     return _path_points(el.get("d", ""))
 

@@ -63,18 +63,30 @@ def atomic_write(path: str | os.PathLike, chunks: Iterable[str | bytes]) -> Path
                 f.write(c.encode("utf-8") if isinstance(c, str) else c)
         return path
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(path), dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             for c in chunks:
                 f.write(c.encode("utf-8") if isinstance(c, str) else c)
         os.chmod(tmp, _mode_for(path))
         os.replace(tmp, path)
+    except OSError as e:       # a full disk or a name too long: the error names the file, not the temp
+        _unlink_quietly(tmp)
+        raise OSError(e.errno, e.strerror, str(path)) from None
     except BaseException:
-        if os.path.lexists(tmp):
-            os.unlink(tmp)
+        _unlink_quietly(tmp)
         raise
     return path
+
+
+def _temp_prefix(path: Path) -> str:
+    """A temp name's start: short, so that a temp name fits wherever the final name does."""
+    return f".{path.name[:32]}."
+
+
+def _unlink_quietly(tmp) -> None:
+    if os.path.lexists(tmp):
+        os.unlink(tmp)
 
 
 def write_via(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:
@@ -83,14 +95,23 @@ def write_via(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:
     link there, never writing through it)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    folder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    folder = Path(tempfile.mkdtemp(prefix=_temp_prefix(path), dir=path.parent))
     try:
-        tmp = folder / path.name
-        write(tmp)
+        tmp = folder / f"out{path.suffix}"
+        try:
+            write(tmp)
+        except OSError as e:
+            raise OSError(e.errno, e.strerror, str(path)) from None
+        except Exception as e:     # a library's writer that fails on a full disk without saying so
+            raise OSError(errno.EIO, f"could not be written ({type(e).__name__}: {e}; is the disk full?)",
+                          str(path)) from None
         if tmp.is_symlink() or not tmp.is_file():
             raise LinkError(errno.EINVAL, f"{path}: the writer left no regular file")
         os.chmod(tmp, _mode_for(path))
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except OSError as e:
+            raise OSError(e.errno, e.strerror, str(path)) from None
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     return path

@@ -383,3 +383,21 @@ def test_a_door_block_of_nested_inserts_is_refused_quickly(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "door block 'L8'" in err[0] and "entities" in err[0]
     assert time.perf_counter() - t < 30 and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("points,words", [("nan,nan 1,0 1,1 0,1", "'nan'"), ("hello", "'hello'"),
+                                           ("0,0 10m,0 10,8 0,8", "'10m'")])
+def test_an_svg_points_list_holds_numbers_only(points, words, tmp_path, capsys):
+    src = tmp_path / "s.svg"
+    src.write_text(f"<svg xmlns='http://www.w3.org/2000/svg' data-units='m'><polygon id='boundary' points='{points}'/>"
+                   "<line id='door' x1='3' y1='0' x2='4' y2='0'/></svg>")
+    assert main(["design", str(src), "--out", str(tmp_path / "o")]) == 2
+    assert f"a points list has {words}, not a number" in capsys.readouterr().err
+
+
+def test_an_svg_rect_of_negative_width_is_refused(tmp_path, capsys):
+    src = tmp_path / "r.svg"
+    src.write_text("<svg xmlns='http://www.w3.org/2000/svg' data-units='m'><rect id='boundary' x='0' y='0' "
+                   "width='-10' height='8'/><line id='door' x1='-3' y1='0' x2='-4' y2='0'/></svg>")
+    assert main(["design", str(src), "--out", str(tmp_path / "o")]) == 2
+    assert "both must be positive" in capsys.readouterr().err

@@ -78,3 +78,50 @@ def test_generate_refuses_an_output_that_is_a_link_in_one_line(tmp_path):
     r = subprocess.run(cmd + ["--force"], capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert r.returncode == 0, r.stderr
     assert v.read_text() == "keep me" and out.is_file() and not out.is_symlink()
+
+
+def test_a_failed_write_names_the_file_and_leaves_no_temp(tmp_path):
+    """A full disk mid-write (simulated: the data source fails with ENOSPC, as `write` does), and
+    a library writer failing in its own words (ifcopenshell says "An unknown error occurred"):
+    the error names the target, not a temp file, and the folder holds only what was there."""
+    import errno
+
+    from ergoshort.safefile import write_via
+    (tmp_path / "keep.txt").write_text("mine")
+
+    def full_disk():
+        yield "a line\n"
+        raise OSError(errno.ENOSPC, "No space left on device")
+    with pytest.raises(OSError) as e:
+        atomic_write(tmp_path / "plans.jsonl", full_disk())
+    assert e.value.filename == str(tmp_path / "plans.jsonl") and e.value.errno == errno.ENOSPC
+
+    def library_writer(path):
+        path.write_bytes(b"")                   # what it leaves: a 0-byte file
+        raise RuntimeError("An unknown error occurred")
+    with pytest.raises(OSError, match="is the disk full") as e:
+        write_via(tmp_path / "plan.ifc", library_writer)
+    assert e.value.filename == str(tmp_path / "plan.ifc")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
+
+
+def test_a_name_too_long_for_the_file_system_is_refused_before_the_model_runs(tmp_path, capsys, monkeypatch):
+    """`design` names its outputs after the drawing: a 249-character name makes a 259-byte
+    `-fit.json`; refused, naming the limit, before any plan is decoded and with nothing written."""
+    from ergoshort import design as design_module
+    from ergoshort.cli import main
+    src = export_plans([l_shaped_plan("x" * 249)], tmp_path / "src", "svg")[0]
+    monkeypatch.setattr(design_module, "design", lambda *a, **k: pytest.fail("decoded before refusing"))
+    assert main(["design", str(src), "--out", str(tmp_path / "o")]) == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
+    assert len(err) == 1 and "bytes; file systems allow 255" in err[0] and not (tmp_path / "o").exists()
+
+
+def test_an_output_file_option_never_takes_a_folder(tmp_path, capsys):
+    from ergoshort.cli import main
+    prompts = write_jsonl(tmp_path / "p.jsonl", [l_shaped_plan("a")])
+    (tmp_path / "d").mkdir()
+    (tmp_path / "d" / "f").write_text("mine")
+    assert main(["generate", "ce", "--prompts", str(prompts), "--out", str(tmp_path / "d"), "--force"]) == 2
+    assert "is a folder; the output is a file" in capsys.readouterr().err
+    assert (tmp_path / "d" / "f").read_text() == "mine"
