@@ -124,6 +124,9 @@ def _realism_truth(a):
         return None
     if not a.prompts:
         raise UsageError("--realism compares with the real plans of the prompts: add --prompts FILE")
+    if a.fid_weights:            # before the graph edit distances, which take minutes
+        from .fid import load_network
+        load_network(a.fid_weights)
     truth = read_jsonl(a.prompts)
     if not truth:
         raise UsageError(f"{a.prompts}: holds no plans")
@@ -732,6 +735,11 @@ def _complete(a) -> int:
 register("complete", "keep some rooms of each plan and let the model write the rest", _complete_args, _complete)
 
 
+def _holds_a_line(path) -> bool:
+    with open(path, encoding="utf-8", errors="replace") as f:
+        return any(line.strip() for line in f)
+
+
 def _reproduce_args(p):
     p.add_argument("--preset", default="paper", help="smoke | cpu | paper")
     p.add_argument("--budget-minutes", type=bounded(float, 1, 7 * 24 * 60), required=True,
@@ -755,7 +763,9 @@ def _reproduce(a) -> int:
     out = Path(a.out)
     from .paths import SPLITS, split_file
     for split in SPLITS:
-        split_file(split, a.data)
+        if not _holds_a_line(split_file(split, a.data)):
+            raise UsageError(f"{split_file(split, a.data)}: holds no plans; reproduce trains on train, validates "
+                             "on valid and evaluates on test")
     check_output(out, a.force, what="results folder", folder=True)
     if out.exists() and a.force:
         if not (out / "results.json").exists() and any(out.iterdir()):

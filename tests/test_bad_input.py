@@ -433,6 +433,22 @@ def test_room_sizes_are_not_learned_from_a_handful_of_plans_without_force(splits
     assert rc == 0 and json.loads(out.read_text())["min_area"]
 
 
+def test_reproduce_refuses_an_empty_split_before_training(splits, tmp_path, capsys):
+    (splits / "test.jsonl").write_text("")
+    fails(ergoshort_main, ["reproduce", "--preset", "smoke", "--budget-minutes", "1", "--data", str(splits),
+                           "--out", str(tmp_path / "res")], capsys, "test.jsonl", "holds no plans")
+    assert not (tmp_path / "res").exists()
+
+
+def test_bad_fid_weights_are_refused_before_the_realism_work(prompts, tmp_path, capsys, monkeypatch):
+    from ergoshort import realism
+    monkeypatch.setattr(realism, "realism", lambda *a, **k: pytest.fail("realism ran before the weights were read"))
+    bad = tmp_path / "net.pt"
+    bad.write_bytes(b"not torchscript")
+    fails(ergoshort_main, ["evaluate", str(prompts), "--realism", "--prompts", str(prompts), "--fid-weights", str(bad)],
+          capsys, bad, "TorchScript")
+
+
 # every command's output option: (command line with {out}, the node's name)
 OUTPUTS = [
     (["evaluate", "{p}", "--json", "{out}"], "m.json"),
