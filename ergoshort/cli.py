@@ -7,7 +7,7 @@ import sys
 
 from .guard import (UsageError, bounded, check_output, device, input_file, non_negative_int, positive_float,
                     positive_int, probability, run_command, same_path, seed, Parser)
-from .safefile import LinkError, copy_regular, open_append, private_folder
+from .safefile import LinkError, copy_regular, open_append, private_folder, refuse_link_folder
 
 MAX_SAMPLES = 64          # best of N: beyond this, draws add cost and no plan worth the wait
 MAX_BATCH = 4096
@@ -626,6 +626,7 @@ def _export_plan(a) -> int:
     plans, skipped = read_plans_for_export(a.plans)
     outs = {fmt: Path(a.out) / fmt if a.format == "all" else Path(a.out)
             for fmt in (FORMATS if a.format == "all" else (a.format,))}
+    refuse_link_folder(a.out)
     for fmt, out in outs.items():   # refuse before writing anything
         if out.exists() and not out.is_dir():
             raise UsageError(f"{out}: exists and is not a folder")

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 from .plan import GRID, METRES_PER_UNIT, FloorPlan, RoomType, atomic_write, read_generated
-from .safefile import write_via
+from .safefile import refuse_link_folder, write_via
 
 FORMATS = ("svg", "geojson", "dxf", "ifc")
 SUFFIX = {"svg": ".svg", "geojson": ".geojson", "dxf": ".dxf", "ifc": ".ifc"}
@@ -372,7 +372,10 @@ def targets(plans: list[FloorPlan], out: str | Path, fmt: str) -> list[Path]:
 
 
 def refuse_existing(paths: list[Path], force: bool) -> None:
-    """Before anything is written: every name fits the file system, and none exists unless `force`."""
+    """Before anything is written: no folder it goes in is a link (files would land where the
+    link points), every name fits the file system, and none exists unless `force`."""
+    for folder in sorted({t.parent for t in paths}):
+        refuse_link_folder(folder)
     for t in paths:
         if len(os.fsencode(t.name)) > MAX_NAME_BYTES:
             raise ExportError(f"{t.name[:40]}...: a name of {len(os.fsencode(t.name))} bytes; file systems allow "

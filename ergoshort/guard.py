@@ -18,7 +18,7 @@ import sys
 import zipfile
 from pathlib import Path
 
-from .safefile import special_kind  # noqa: F401  (re-exported: the CLI's checks use it)
+from .safefile import refuse_link_folder, special_kind  # noqa: F401  (special_kind: re-exported for the CLI's checks)
 
 
 class UsageError(ValueError):
@@ -182,6 +182,8 @@ def check_output(path, force: bool = False, inputs=(), what: str = "output", fol
     FIFO or a socket is refused as a file unless `force` (then it is written into, never replaced:
     `plan.atomic_write`), and always as a `folder`."""
     p = Path(path)
+    if folder:
+        refuse_link_folder(p, what)
     if p.is_symlink() and not folder:
         if not force:
             raise UsageError(f"{p}: is a symbolic link; --force replaces the link with a file (never writing "

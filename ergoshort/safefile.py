@@ -25,6 +25,13 @@ class LinkError(OSError):
     """An output or an input to copy is a symbolic link (the message names it)."""
 
 
+def refuse_link_folder(folder, what: str = "output folder") -> None:
+    """An output folder is never reached through a link: the files would land where it points."""
+    if Path(folder).is_symlink():
+        raise LinkError(errno.ELOOP, f"{folder}: is a symbolic link; the {what} is never reached through one "
+                                     "(name the folder itself)")
+
+
 def special_kind(p) -> str | None:
     """"character device", "block device", "FIFO" or "socket" where `p` is one (through links), else None."""
     try:

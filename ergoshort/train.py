@@ -21,6 +21,7 @@ from tqdm.auto import tqdm
 
 from .data import PlanBatches, collate
 from .guard import UsageError, number
+from .safefile import refuse_link_folder
 from .loss import make_objective
 from .model import MODEL_PRESETS, ModelConfig, PlanGPT, build_model, n_parameters, save_model
 from .plan import atomic_write
@@ -273,6 +274,7 @@ def _load_checkpoint(run: Path, model, optimizer) -> int:
 def _run_folder(cfg: TrainConfig) -> Path:
     """The run folder, made or checked: a folder with saved steps resumes only the same run."""
     run = Path(cfg.out)
+    refuse_link_folder(run, "run folder")
     if run.exists() and not run.is_dir():
         raise UsageError(f"{run}: exists and is not a folder (--out is a run folder)")
     if run.is_dir():

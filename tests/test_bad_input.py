@@ -474,6 +474,29 @@ def test_no_output_option_replaces_a_device_or_a_fifo(args, name, kind, prompts,
     assert _still(node, kind)
 
 
+@pytest.mark.parametrize("force", [False, True])
+@pytest.mark.parametrize("args,name", OUTPUTS, ids=[a[0] for a, _ in OUTPUTS])
+def test_no_command_writes_through_a_link_at_its_output(args, name, force, prompts, splits, tmp_path, capsys):
+    """A link planted at the output's name, to a file or a folder outside: the victim is never
+    written (refused, or with --force the link itself replaced)."""
+    victim = tmp_path / "elsewhere"
+    victim.mkdir()
+    target = victim / "victim"
+    if "." in name:
+        target.write_text("victim's own")
+    else:
+        target.mkdir()
+    link = tmp_path / name
+    link.symlink_to(target)
+    fill = {"p": str(prompts), "d": str(splits), "out": str(link)}
+    run(ergoshort_main, [a.format(**fill) for a in args] + (["--force"] if force else []), capsys)
+    assert sorted(p.name for p in victim.iterdir()) == ["victim"]
+    if target.is_file():
+        assert target.read_text() == "victim's own"
+    else:
+        assert not any(target.iterdir()), name
+
+
 @pytest.mark.parametrize("kind", ["fifo", "device"])
 def test_data_prep_refuses_a_device_or_a_fifo_as_its_folder(kind, tmp_path, capsys):
     node = _node(tmp_path / "out", kind)
