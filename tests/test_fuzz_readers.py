@@ -89,3 +89,31 @@ def fit_file_ok(data: bytes, fmt: str, tmp_path) -> bool:
     path = tmp_path / f"seed.{fmt}"
     path.write_bytes(data)
     return fit_file(path).prompt is not None
+
+
+def test_the_studio_upload_takes_mutants_into_its_status_line(seeds, tmp_path, monkeypatch):
+    """The same mutants through the studio's upload callback: a refusal is a status line and
+    leaves the prompt as it was; no mutant raises out of the callback."""
+    pytest.importorskip("ipywidgets")
+    from ergoshort import paths
+    from ergoshort.studio import Studio, StudioPanel
+    monkeypatch.setattr(paths, "BUILD", tmp_path)          # the uploads' folder
+
+    class Handle:
+        def update(self, fig):
+            __import__("matplotlib.pyplot").pyplot.close(fig)
+    prompts = {p.id: p for p in demo_prompts()}
+    panel = StudioPanel(Studio(demo_prompts()[0]), prompts, tmp_path / "exports", "ce", "constrained", 1, "", 0)
+    panel.handle = Handle()
+    for fmt in MUTANTS:
+        for i in range(12):
+            rng = random.Random(1000 + i)
+            seed = rng.choice(seeds[fmt])
+            data = mutate_json(seed, rng) if fmt == "geojson" and i % 2 else mutate_bytes(seed, rng)
+            before = panel.studio.prompt
+            panel.on_upload({"new": [{"name": f"m{i}.{fmt}", "content": data}]})
+            status = panel.status.value
+            if status.startswith("<b>outline refused</b>"):
+                assert panel.studio.prompt == before and "\n" not in status, (fmt, i)
+            else:
+                assert panel.studio.fit is not None and panel.studio.prompt == panel.studio.fit.prompt, (fmt, i)

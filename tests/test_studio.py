@@ -92,19 +92,21 @@ BAD_UPLOADS = {
 }
 
 
-def _panel(tmp_path):
+def _panel(tmp_path, monkeypatch):
     pytest.importorskip("ipywidgets")
+    from ergoshort import paths
     from ergoshort.studio import TYPED, StudioPanel
+    monkeypatch.setattr(paths, "BUILD", tmp_path)          # the uploads' folder
     prompts = {p.id: p for p in demo_prompts()}
     panel = StudioPanel(Studio(demo_prompts()[0]), prompts, tmp_path / "exports", "ce", "constrained", 1, "", 0)
     panel.handle = _Handle()
     return panel, TYPED
 
 
-def test_every_bad_upload_changes_only_the_status_line(tmp_path):
+def test_every_bad_upload_changes_only_the_status_line(tmp_path, monkeypatch):
     """Each refused drawing leaves the prompt, the plan, the outline choice and the buttons as
     they were, says why in one line, and a later Generate works."""
-    panel, _ = _panel(tmp_path)
+    panel, _ = _panel(tmp_path, monkeypatch)
     panel.run()
     before = (panel.studio.prompt, panel.studio.plan, panel.ui["outline"].value, list(panel.ui["outline"].options))
     assert before[1] is not None
@@ -120,10 +122,10 @@ def test_every_bad_upload_changes_only_the_status_line(tmp_path):
     assert panel.studio.plan is not None and "error" not in panel.status.value
 
 
-def test_a_bad_typed_outline_clears_the_plan_and_names_the_reason(tmp_path):
+def test_a_bad_typed_outline_clears_the_plan_and_names_the_reason(tmp_path, monkeypatch):
     """Typed vertices that make no outline: the status says why, the figure shows no plan (the
     old one is not this outline's), and Export refuses rather than writing it under a new name."""
-    panel, typed = _panel(tmp_path)
+    panel, typed = _panel(tmp_path, monkeypatch)
     panel.run()
     assert panel.studio.plan is not None
     panel.ui["outline"].value = typed
