@@ -42,13 +42,13 @@ def room(t, *xy):
 
 def test_a_horizontal_edge_stops_at_an_earlier_room_and_never_left_of_the_start():
     s = written(room(2, 50, 0, 100, 0, 100, 40, 50, 40) + room(0, 10, 0))   # a kitchen at x 50..100
-    ends = path.horizontal_targets(s.state, ROW)[0].nonzero().flatten().tolist()
+    ends = path.edge_targets(s.state, ROW, path.HORIZONTAL)[0].nonzero().flatten().tolist()
     assert max(ends) == 50 and min(ends) > 10       # up to the kitchen's wall, right of the start
 
 
 def test_a_vertical_edge_runs_along_free_cells_only_and_is_the_same_rule_on_the_other_axis():
     s = written(room(2, 0, 60, 40, 60, 40, 100, 0, 100) + room(0, 0, 0, 40, 0))   # a kitchen on top
-    ends = path.vertical_targets(s.state, ROW)[0].nonzero().flatten().tolist()
+    ends = path.edge_targets(s.state, ROW, path.VERTICAL)[0].nonzero().flatten().tolist()
     assert max(ends) == 60 and 0 not in ends         # up to the kitchen's floor; not back down
     fwd, bwd = path.edge_ends(s.state, ROW, path.VERTICAL)
     assert not bwd.any() and fwd[0, 60] and not fwd[0, 61]

@@ -159,13 +159,18 @@ def _vertical_ends(state, ph: _Phase, rect, top) -> torch.Tensor:
     if not (ph.vert_x | ph.vert_y).any():
         return vt
     r = (ph.vert_x | ph.vert_y).nonzero().squeeze(1)
-    raw = path.vertical_targets(state, r)
-    for i in rect[r].nonzero().squeeze(1).tolist():          # a rectangle: its height, then closed
-        row = int(r[i])
-        raw[i] &= rectangle.rectangle_height(state, row) if ph.n_v[row] == 2 else False
-    ends = preferences.edge_preferences(state, r, raw, path.VERTICAL)
-    vt[r] = _allow_repeat(state, ends, r, ph.vert_y[r] & ~rect[r], top, path.VERTICAL)
+    vt[r] = _edge_ends(state, r, path.VERTICAL, rect, top, ph.vert_y[r] & ~rect[r])
     return vt
+
+
+def _edge_ends(state, rows, s: int, rect, top, repeat) -> torch.Tensor:
+    """(n, N): where an edge of kind s from `rows` may end: the path rules, a rectangle's side
+    for rows in rectangle mode, the soft rules, and an edge of no length where `repeat` (n,)
+    and the model writes one (`_allow_repeat`)."""
+    raw = path.edge_targets(state, rows, s)
+    for i in rect[rows].nonzero().squeeze(1).tolist():
+        raw[i] = rectangle.rectangle_end(state, int(rows[i]), s, raw[i])
+    return _allow_repeat(state, preferences.edge_preferences(state, rows, raw, s), rows, repeat, top, s)
 
 
 def _allow_repeat(state, ends, rows, want, top, s) -> torch.Tensor:
@@ -194,12 +199,7 @@ def _x_mask(state, memo, ph: _Phase, rect, vt, budget, steer, top) -> torch.Tens
         memo.starts = {row: sp[i] for i, row in enumerate(r.tolist())}   # for the y that follows
     if ph.horiz_x.any():
         r = (ph.horiz_x & budget).nonzero().squeeze(1)
-        raw = path.horizontal_targets(state, r)
-        for i in rect[r].nonzero().squeeze(1).tolist():
-            row = int(r[i])   # a rectangle: its width, then back to the start
-            raw[i] = rectangle.rectangle_width(state, row) & raw[i] if ph.n_v[row] == 1 else v == p.first_x[row]
-        h = _allow_repeat(state, preferences.edge_preferences(state, r, raw, path.HORIZONTAL), r, ~rect[r], top,
-                          path.HORIZONTAL)
+        h = _edge_ends(state, r, path.HORIZONTAL, rect, top, ~rect[r])
         closing = h & (v[None] == p.first_x[r, None])
         prefer_close = both(steer[r][:, None], any_cell(closing, 1)[:, None])
         cx[r] = torch.where(prefer_close, closing, h)

@@ -354,10 +354,12 @@ def _trace_edges(p: RoomPath, rows: torch.Tensor, val: torch.Tensor, v: torch.Te
     lo_y, hi_y = torch.minimum(oy, ny), torch.maximum(oy, ny)
     lo_x, hi_x = torch.minimum(ox, nx), torch.maximum(ox, nx)
     vrows, hrows = vertical.nonzero().squeeze(1), (~vertical).nonzero().squeeze(1)
-    if vrows.numel():
-        p.visited[rows[vrows], :, nx[vrows]] |= between(lo_y, hi_y + 1, v)[vrows]
-        for r, x, lo, hi, up in zip(rows[vrows].tolist(), nx[vrows].tolist(), lo_y[vrows].tolist(),
-                                    hi_y[vrows].tolist(), (ny[vrows] > oy[vrows]).tolist()):
-            p.winding[r, lo:hi, :x] += 1 if up else -1      # the cells left of the edge
-    if hrows.numel():
-        p.visited[rows[hrows], ny[hrows], :] |= between(lo_x, hi_x + 1, v)[hrows]
+    # one marking for both kinds: a vertical edge's points are a row of the transposed grid
+    for kind, grid, line, lo, hi in ((vrows, p.visited.transpose(1, 2), nx, lo_y, hi_y),
+                                     (hrows, p.visited, ny, lo_x, hi_x)):
+        if kind.numel():
+            grid[rows[kind], line[kind]] |= between(lo, hi + 1, v)[kind]
+    # the interior is the winding of the vertical edges alone (a horizontal edge crosses no row)
+    for r, x, lo, hi, up in zip(rows[vrows].tolist(), nx[vrows].tolist(), lo_y[vrows].tolist(),
+                                hi_y[vrows].tolist(), (ny[vrows] > oy[vrows]).tolist()):
+        p.winding[r, lo:hi, :x] += 1 if up else -1      # the cells left of the edge

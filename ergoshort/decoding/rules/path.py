@@ -91,40 +91,40 @@ def turns(state: DecodeState, rows: torch.Tensor, s: int, lines=None):
     return to_ahead, to_behind
 
 
-def horizontal_targets(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
-    """(n, x): where a horizontal edge from the previous vertex of `rows` may end: not left of
-    the first vertex, at its x only above it, and with a vertical move (or the close) after."""
-    lines = sides(state, rows, HORIZONTAL)
-    fwd, bwd = edge_ends(state, rows, HORIZONTAL, lines)
-    p = state.path
-    X = state.tables.v[None]
-    at_first = X == p.first_x[rows, None]
-    ok = (fwd | bwd) & (X >= p.first_x[rows, None]) & ~both(at_first, (p.prev_y[rows] <= p.first_y[rows])[:, None])
-    up, down = turns(state, rows, HORIZONTAL, lines)
-    return ok & (up | down | at_first)
+def end_points(state: DecodeState, rows: torch.Tensor, s: int):
+    """(x, y), each (n, N) or (n, 1): the point at each end position of an edge of kind s."""
+    line, _ = along(state, rows, s)
+    V = state.tables.v[None]
+    return (V, line[:, None]) if s == HORIZONTAL else (line[:, None], V)
 
 
-def vertical_targets(state: DecodeState, rows: torch.Tensor) -> torch.Tensor:
-    """(n, y): where a vertical edge may end: at the first vertex's x only above it, and with a
-    horizontal move after (not left of the first vertex)."""
-    lines = sides(state, rows, VERTICAL)
-    fwd, bwd = edge_ends(state, rows, VERTICAL, lines)
-    p = state.path
-    Y = state.tables.v[None]
-    ok = (fwd | bwd) & ~both((p.prev_x[rows] == p.first_x[rows])[:, None], Y <= p.first_y[rows, None])
-    left, right = turns(state, rows, VERTICAL, lines)
-    return ok & (right | both(left, (p.prev_x[rows] - 1 >= p.first_x[rows])[:, None]))
+def edge_targets(state: DecodeState, rows: torch.Tensor, s: int) -> torch.Tensor:
+    """(n, N): where an edge of kind s from the previous vertex of `rows` may end: a free run
+    (`edge_ends`) to a point after the first vertex (x, then y: it stays the canonical start),
+    from which the next edge can leave (`turns`). Of the directions it may leave in, only -x can
+    fall before the first vertex, so a turn that way needs a step left of the first x; and at the
+    first vertex's x a horizontal edge is followed by the close, whatever the turns."""
+    lines = sides(state, rows, s)
+    fwd, bwd = edge_ends(state, rows, s, lines)
+    x, y = end_points(state, rows, s)
+    fx, fy = state.path.first_x[rows, None], state.path.first_y[rows, None]
+    after_first = (x > fx) | ((x == fx) & (y > fy))
+    to_ahead, to_behind = turns(state, rows, s, lines)
+    if s == HORIZONTAL:            # ahead is up, behind down: x stays, so both stay after the first
+        go_on = to_ahead | to_behind | (x == fx)
+    else:                          # ahead is left (-x), behind right
+        go_on = to_behind | (to_ahead & (x - 1 >= fx))
+    return (fwd | bwd) & after_first & go_on
 
 
 def repeats(state: DecodeState, rows: torch.Tensor, s: int) -> torch.Tensor:
     """(n,) rows whose next edge, of kind s, may have no length: not the first edge, and the
     edge of the other kind after it has somewhere to end. Standing still leaves the path and
     the free cells as they are, so that edge's targets are the other kind's targets now."""
-    other = vertical_targets if s == HORIZONTAL else horizontal_targets
     ok = state.path.n_vertices[rows] >= (3 if s == HORIZONTAL else 2)
     if ok.any():
         sel = ok.nonzero().squeeze(1)
-        ok[sel] = other(state, rows[sel]).any(1)
+        ok[sel] = edge_targets(state, rows[sel], -s).any(1)
     return ok
 
 

@@ -21,7 +21,7 @@ from ...metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M
 from ...plan import METRES_PER_UNIT
 from ..grid import N, prefix_count, same_count, short_runs_before
 from ..state import STEER_VERTICES, DecodeState
-from .path import HORIZONTAL, along, cells_line
+from .path import VERTICAL, along, cells_line, end_points
 
 NARROW_EDGE = NARROW_PASSAGE_M / METRES_PER_UNIT     # an edge shorter than this ...
 NARROW_DEPTH = NARROW_DEPTH_M / METRES_PER_UNIT      # ... between two edges longer than this
@@ -58,24 +58,21 @@ def narrow_after(state: DecodeState, rows, nx, ny) -> torch.Tensor:
                                                        nx.abs() + ny.abs(), same_turn)
 
 
-def narrow_horizontal(state: DecodeState, rows) -> torch.Tensor:
-    """(n, x): a horizontal edge to x would make the edge before it a narrow space, or, at the
-    first vertex's x, itself or the closing edge (the closing edge, a left turn, follows, then
-    the first edge)."""
+def narrow_edges(state: DecodeState, rows, s: int) -> torch.Tensor:
+    """(n, N): an edge of kind s to each position would make the edge before it a narrow space;
+    a horizontal edge to the first vertex's x also makes the closing edge after it (a left
+    turn) or itself one, between the edges on either side (the close, then the first edge)."""
     p = state.path
-    X = state.tables.v[None]
-    dx = X - p.prev_x[rows, None]
+    x, y = end_points(state, rows, s)
+    dx, dy = x - p.prev_x[rows, None], y - p.prev_y[rows, None]
+    out = narrow_after(state, rows, *torch.broadcast_tensors(dx, dy))
+    if s == VERTICAL:
+        return out
     ay = (p.prev_y[rows] - p.back_y[rows])[:, None]
     close = p.prev_y[rows, None] - p.first_y[rows, None]
     wrap = narrow(dx.abs(), ay.abs(), close, ay > 0) | \
-        narrow(close, dx.abs(), p.first_edge[rows, None], torch.ones_like(X, dtype=torch.bool))
-    return narrow_after(state, rows, dx, torch.zeros_like(dx)) | ((X == p.first_x[rows, None]) & wrap)
-
-
-def narrow_vertical(state: DecodeState, rows) -> torch.Tensor:
-    """(n, y): a vertical edge to y would make the edge before it a narrow space."""
-    dy = state.tables.v[None] - state.path.prev_y[rows, None]
-    return narrow_after(state, rows, torch.zeros_like(dy), dy)
+        narrow(close, dx.abs(), p.first_edge[rows, None], torch.ones_like(x, dtype=torch.bool))
+    return out | ((x == p.first_x[rows, None]) & wrap)
 
 
 def _short_run(state: DecodeState, rows, s: int, start, step: int) -> torch.Tensor:
@@ -120,7 +117,7 @@ def steer(state: DecodeState, wants_end, remaining) -> torch.Tensor:
 
 def edge_preferences(state: DecodeState, rows, raw: torch.Tensor, s: int) -> torch.Tensor:
     """The soft rules on edge ends `raw` (n, N) of kind s: no narrow space, then no sliver."""
-    out = prefer(raw, ~(narrow_horizontal(state, rows) if s == HORIZONTAL else narrow_vertical(state, rows)))
+    out = prefer(raw, ~narrow_edges(state, rows, s))
     if state.tables.config.avoid_slivers:
         out = prefer(out, ~sliver(state, rows, s))
     return out

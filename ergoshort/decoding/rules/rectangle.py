@@ -36,6 +36,16 @@ def rectangle_starts(state: DecodeState, r: int) -> torch.Tensor:
     return rectangle_corners(free_above(state.free[r][None]), width, area)[0]
 
 
+def rectangle_end(state: DecodeState, r: int, s: int, raw: torch.Tensor) -> torch.Tensor:
+    """(N,): where row r's edge of kind s (+1 horizontal, -1 vertical) may end in rectangle
+    mode, of the path's `raw` ends: the width, then the height, then back to the start's x;
+    a rectangle has no other edges."""
+    n_v = int(state.path.n_vertices[r])
+    if s > 0:
+        return rectangle_width(state, r) & raw if n_v == 1 else state.tables.v == state.path.first_x[r]
+    return rectangle_height(state, r) & raw if n_v == 2 else torch.zeros_like(raw)
+
+
 def rectangle_width(state: DecodeState, r: int) -> torch.Tensor:
     """(N,): the second vertex's x of such a rectangle from row r's start."""
     width, area = _size(state, r)
