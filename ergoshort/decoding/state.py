@@ -129,6 +129,14 @@ def _rows_of(obj, rows: torch.Tensor, fresh) -> None:
                 mine[r] = theirs[i]
 
 
+def _box(cells: np.ndarray) -> np.ndarray:
+    """y0, y1, x0, x1 of the true cells of `cells` (0, 0, 0, 0: none)."""
+    ys, xs = np.nonzero(cells)
+    if not len(ys):
+        return np.zeros(4, np.int64)
+    return np.array([ys.min(), ys.max() + 1, xs.min(), xs.max() + 1], np.int64)
+
+
 def rows_kept(obj, rows: torch.Tensor):
     """Dataclass `obj` with only the rows `rows`, in their order, of each per-row field (a
     tensor or a list; other fields are shared)."""
@@ -219,6 +227,7 @@ class DecodeState:
     path: RoomPath
     retry: RetryMemory
     door: torch.Tensor              # (B, y, x) the cells just inside the front door (none: not known)
+    door_box: torch.Tensor          # (B, 4) y0, y1, x0, x1: the box holding them (empty: none)
     serial: int = 0                 # one counter for the batch: room serials stay unique
 
     @classmethod
@@ -231,7 +240,8 @@ class DecodeState:
         inside = [boundary_cells(b) for b in boundaries]
         free = torch.from_numpy(np.stack(inside)).to(device)
         doors = doors or [None] * B
-        door = torch.from_numpy(np.stack([door_cells(d, c, 1) for d, c in zip(doors, inside)])).to(device)
+        cells = np.stack([door_cells(d, c, 1) for d, c in zip(doors, inside)])
+        door, box = torch.from_numpy(cells).to(device), torch.from_numpy(np.stack([_box(c) for c in cells])).to(device)
         outside = ~free
         area = free.flatten(1).sum(1)
         counts = torch.zeros(B, T, dtype=torch.long, device=device)
@@ -243,7 +253,7 @@ class DecodeState:
             n_rooms[r] = len(rooms or ())
         return cls(tables, free, outside, area, counts, n_rooms, torch.zeros(B, dtype=torch.bool, device=device),
                    [[] for _ in range(B)], RoomPath.empty(B, device), RetryMemory.fresh(B, config, device),
-                   door)
+                   door, box)
 
     @property
     def B(self) -> int:
@@ -252,7 +262,7 @@ class DecodeState:
     def replace_rows(self, rows: torch.Tensor, fresh: "DecodeState") -> None:
         """Start `rows` over as the rows of `fresh` (new prompts under the same configuration): a
         decoder that keeps its batch full hands a finished row's place to the next prompt."""
-        for name in ("free", "outside", "area", "counts", "n_rooms", "done", "door"):
+        for name in ("free", "outside", "area", "counts", "n_rooms", "done", "door", "door_box"):
             getattr(self, name)[rows] = getattr(fresh, name)
         for i, r in enumerate(rows.tolist()):
             self.history[r] = fresh.history[i]

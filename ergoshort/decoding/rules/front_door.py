@@ -25,12 +25,16 @@ ORDER = (RoomType.LIVING, RoomType.DINING, RoomType.ENTRANCE)
 
 def takes_the_door(state: DecodeState, r: int, interior: torch.Tensor) -> bool:
     """Row r's room of `interior`, closing now, would be the front door's room."""
-    door = state.door[r]
-    mine = int((interior & door).sum())
+    y0, y1, x0, x1 = state.door_box[r].tolist()       # a few cells: the counts are worked out there
+    if y1 <= y0:
+        return False
+    box = (slice(y0, y1), slice(x0, x1))
+    door = state.door[r][box]
+    mine = int((interior[box] & door).sum())
     if mine == 0:
         return False
-    left = int((state.free[r] & ~interior & door).sum())
-    before = max((int((cells & door).sum()) for cells, _, _ in state.history[r]), default=0)
+    left = int((state.free[r][box] & ~interior[box] & door).sum())
+    before = max((int((cells[box] & door).sum()) for cells, _, _ in state.history[r]), default=0)
     return mine >= before and mine >= left
 
 
@@ -56,7 +60,7 @@ def door_rooms(state: DecodeState, step, tok: torch.Tensor, written) -> tuple[di
     door may not open into: ({row: the room's tokens again, as a circulation type that fits,
     then its close}, [rows to roll the room back: no such type fits]). `written(r)`: the
     tokens of each room in row r's sequence (None: no sequence, nothing is written again)."""
-    if written is None or not state.tables.config.front_door or not bool(state.door.any()):
+    if written is None or not state.tables.config.front_door:
         return {}, []
     ends = (tk.is_room_type(tok) | (tok == tk.EOS)) & state.path.in_room & ~state.done
     again, back = {}, []
