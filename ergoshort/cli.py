@@ -430,11 +430,10 @@ def auto_workers(n: int, samples: int, on_cpu: bool) -> int:
     >>> auto_workers(10, 8, True), auto_workers(4007, 8, False)
     (1, 1)
     """
-    from .shards import forks
+    from .shards import cores, forks
     if not on_cpu or n * max(samples, 1) < AUTO_WORKERS_ROWS * (1 if forks(on_cpu) else 4):
         return 1
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return max(1, min(cores, MAX_WORKERS))
+    return max(1, min(cores(), MAX_WORKERS))
 
 
 def _write_batches(a, f, model, prompts, done, keep_rooms):

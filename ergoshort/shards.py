@@ -8,6 +8,7 @@ that decodes a prompt does not choose its plan.
 """
 from __future__ import annotations
 
+import os
 import sys
 from typing import Iterator
 
@@ -15,12 +16,18 @@ import torch
 import torch.multiprocessing as mp
 
 
+def cores() -> int:
+    """The CPU cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
 def sharded(run, todo: list, workers: int, method: str) -> Iterator[list]:
     """The batches `getattr(run, method)(todo)` yields (a `generate._Run` and its prompts), from
-    `workers` processes. `run.counts` gathers every worker's counts."""
+    `workers` processes, no more than the cores and the batches. `run.counts` gathers every
+    worker's counts."""
     per = run.per_batch
     chunks = [todo[i:i + per] for i in range(0, len(todo), per)]
-    workers = max(1, min(workers, len(chunks)))
+    workers = max(1, min(workers, len(chunks), cores()))
     on_cpu = all(p.device.type == "cpu" for p in run.model.parameters())
     ctx = mp.get_context("fork" if forks(on_cpu) else "spawn")
     outs = [ctx.Queue() for _ in range(workers)]

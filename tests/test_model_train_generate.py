@@ -185,6 +185,29 @@ def test_worker_processes_write_the_plans_one_process_writes(decoding):
     assert draw(workers=2) == draw()                   # two processes (ergoshort.shards) take turns
 
 
+def test_worker_processes_are_no_more_than_the_cores(monkeypatch):
+    """`workers=8` on a machine of 2 cores starts 2 processes (and the same plans)."""
+    from ergoshort import shards
+    real = shards.mp.get_context("fork")
+
+    class Counting:
+        started = 0
+
+        def Queue(self):
+            return real.Queue()
+
+        def Process(self, *a, **k):
+            Counting.started += 1
+            return real.Process(*a, **k)
+    monkeypatch.setattr(shards.mp, "get_context", lambda method: Counting())
+    monkeypatch.setattr(shards, "cores", lambda: 2)
+    rng = random.Random(4)
+    prompts = [guillotine_plan(rng, 4, c) for c in "abcdef"]
+    draw = lambda **kw: [r.to_dict() for r in generate(tiny(), prompts, decoding="sample", seed=2, batch_size=1,  # noqa: E731
+                                                        progress=False, max_len=80, **kw)]
+    assert draw(workers=8) == draw() and Counting.started == 2
+
+
 def test_different_seeds_give_different_plans_in_every_batch(monkeypatch):
     monkeypatch.setattr(tk, "try_decode", lambda s, pid: Generated(pid, None, "raw: draw", tuple(s)))   # the raw draws
     prompts = [l_shaped_plan(c) for c in "abc"]
