@@ -103,7 +103,7 @@ class Programme:
         to end short.
 
         >>> Programme.parse("bathroom=20").cannot_fit(5000, 300, [400] * 13, 9)
-        'its rooms need at least 8000 grid cells (39.5 m²), the outline has 5000 (24.7 m²)'
+        'its rooms need at least 8000 grid cells (39.6 m²), the outline has 5000 (24.7 m²)'
         """
         from .plan import METRES_PER_UNIT
         need = sum(lo * min_area[t] for t, lo in enumerate(self.minimum))
