@@ -248,8 +248,8 @@ def test_the_decoder_package_stays_in_small_pieces():
 
 def test_the_decoders_reference_stays_a_reference():
     """docs/decoding.md describes the rules as they are, in at most a third of the 5,479 words
-    it had when it told the history of versions (that history is the changelog's)."""
+    it had when it told the history of versions (that history is in git; release notes: docs/changelog.md)."""
     from pathlib import Path
     text = (Path(__file__).resolve().parents[1] / "docs" / "decoding.md").read_text()
-    assert len(text.split()) <= 5479 // 3, "trim docs/decoding.md: move history to docs/changelog.md"
+    assert len(text.split()) <= 5479 // 3, "trim docs/decoding.md: what changed belongs in docs/changelog.md and git history"
     assert "version 2" not in text.lower() and "v2" not in text.split()
