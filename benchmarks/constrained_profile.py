@@ -4,7 +4,8 @@ Runs greedy, then constrained under cProfile, on the first N real test prompts (
 prints JSON: both wall times, their ratio, the model's forward steps, and the seconds spent in
 the model's steps (a token a row), in running new prompts through it with their fresh state, in
 writing the KV cache (`decoding.cache.RowCache.write`), in attention, in the decoder's masks
-(`decoding.masks.step_masks`) and in advancing its state.
+(`decoding.masks.step_masks`), in advancing its state, in rewinds, and in each stage of
+`decoding.stages.STAGES`.
 --samples K profiles best of K instead of constrained decoding."""
 import argparse
 import cProfile
@@ -14,6 +15,7 @@ import time
 
 import torch
 
+from ergoshort.decoding.stages import STAGES
 from ergoshort.generate import generate
 from ergoshort.model import load_model
 from ergoshort.paths import read_split
@@ -65,9 +67,11 @@ print(json.dumps({
     "kv_cache_write_s": round(cumulative("ergoshort/decoding/cache.py", "write"), 2),
     "attention_s": round(builtin("scaled_dot_product_attention"), 2),
     "masks_s": round(cumulative("ergoshort/decoding/masks.py", "step_masks"), 2),
-    "advance_s": round(cumulative("ergoshort/decoding/state.py", "advance"), 2),
-    "rollback_s": round(cumulative("ergoshort/decoding/backtrack.py", "rollback"), 2),
-    "give_back_s": round(cumulative("ergoshort/decoding/backtrack.py", "give_back"), 2),
+    "advance_s": round(cumulative("ergoshort/decoding/backtrack.py", "advance_rows"), 2),
+    "rewinds_s": round(cumulative("ergoshort/decoding/loop.py", "rewind"), 2),
+    # each stage of the decoder's list, its own work and the instructions it returns
+    "stages_s": {stage.__name__: round(cumulative("ergoshort/decoding/stages.py", stage.__name__), 2)
+                 for stage in STAGES},
 }))
 if a.top:
     own = sorted(stats.items(), key=lambda kv: -kv[1][2])[:a.top]
