@@ -96,10 +96,13 @@ def draw_explanation(plan: FloorPlan, ax=None, title: str | None = None, explana
     from .draw import draw_plan
     e = explanation or explain(plan)
     ax = draw_plan(plan, ax, title=title)
-    for i, poly in enumerate(plan.room_polygons()):      # room indices, as the table names them
+    for i, poly in enumerate(plan.room_polygons()):      # room indices as the table names them, names, areas
         c = poly.representative_point()
         if not c.is_empty:
-            ax.text(c.x, c.y, str(i), fontsize=6, ha="center", va="center", color="#333333")
+            name = RoomType(plan.rooms[i].type).label.replace(" room", "")
+            ax.text(c.x, c.y, f"{i} {name}\n{poly.area * METRES_PER_UNIT ** 2:.1f} m²", fontsize=5.5,
+                    ha="center", va="top", color="#222222", linespacing=1.1,
+                    bbox=dict(facecolor="white", alpha=0.6, lw=0, pad=0.4))
     for p in e.pairs:
         (x0, y0), (x1, y1) = p.points
         col = TERM_COLOURS[p.term]

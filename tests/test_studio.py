@@ -138,3 +138,13 @@ def test_a_bad_typed_outline_clears_the_plan_and_names_the_reason(tmp_path, monk
     panel.ui["vertices"].value = "40,40; 200,40; 200,160; 40,160"
     panel.run()
     assert panel.studio.plan is not None and panel.studio.prompt.id == "typed-vertices"
+
+
+def test_the_figure_names_each_room_with_its_area():
+    from ergoshort.plan import METRES_PER_UNIT
+    studio = Studio(demo_prompts()[1])
+    plan = studio.generate("ce", "constrained")
+    texts = {t.get_text() for t in studio.figure().axes[0].texts}
+    for i, (room, poly) in enumerate(zip(plan.rooms, plan.room_polygons())):
+        name = room.type.label.replace(" room", "")
+        assert f"{i} {name}\n{poly.area * METRES_PER_UNIT ** 2:.1f} m²" in texts, (i, name)
