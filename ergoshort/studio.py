@@ -87,6 +87,7 @@ class Studio:
     _models: dict = field(default_factory=dict)
     fit: object = None           # a fitting.Fit when the outline came from a drawing
     locked: int = 0              # the plan's first rooms, kept from the plan before
+    before: tuple | None = None  # after a lock: (the plan before, the indices of its rooms kept)
 
     @classmethod
     def from_file(cls, path, **fit_kw) -> "Studio":
@@ -106,7 +107,7 @@ class Studio:
     def use_prompt(self, prompt: FloorPlan, fit=None) -> None:
         """Make `prompt` the outline; the plan of the one before goes with it (it is not this
         outline's, and an export would name it after the new one)."""
-        self.prompt, self.fit, self.plan, self.error, self.locked = prompt, fit, None, None, 0
+        self.prompt, self.fit, self.plan, self.error, self.locked, self.before = prompt, fit, None, None, 0, None
 
     def use_upload(self, name: str, content: bytes, folder: str | Path | None = None, **fit_kw):
         """The same for a file's bytes (an ipywidgets FileUpload), kept in `folder` (default
@@ -144,8 +145,10 @@ class Studio:
             keep_rooms = True
         rec = generate(self.model(model), [prompt], decoding=decoding, samples=samples, seed=seed,
                        progress=False, keep_rooms=keep_rooms, programme=programme or None)[0]
+        previous = self.plan
         self.error, self.plan = rec.error, rec.plan
         self.locked = len(set(keep)) if keep and self.plan is not None else 0
+        self.before = (previous, sorted(set(keep))) if self.locked else None
         self.history.append((model, decoding, samples, programme, seed, keep, self.plan))
         return self.plan
 
@@ -158,12 +161,17 @@ class Studio:
 
         from .draw import add_legend, draw_plan, overlay_access
         from .explain import draw_explanation, explain
-        if self.fit is None:
-            fig, (ax, side) = plt.subplots(1, 2, figsize=(11.5, 5.6), gridspec_kw={"width_ratios": [1.5, 1]})
-        else:
+        panels = ["fit"] * (self.fit is not None) + ["before"] * (self.before is not None) + ["plan", "side"]
+        widths = {"fit": 1, "before": 1, "plan": 1.5, "side": 1}
+        fig, axes = plt.subplots(1, len(panels), figsize=(11.5 + 3.25 * (len(panels) - 2), 5.6),
+                                 gridspec_kw={"width_ratios": [widths[p] for p in panels]})
+        axes = dict(zip(panels, axes))
+        ax, side = axes["plan"], axes["side"]
+        if self.fit is not None:
             from .design import draw_fit
-            fig, (src, ax, side) = plt.subplots(1, 3, figsize=(14, 5.2), gridspec_kw={"width_ratios": [1, 1.5, 1]})
-            draw_fit(self.fit, src)
+            draw_fit(self.fit, axes["fit"])
+        if self.before is not None:
+            self.draw_before(axes["before"])
         side.axis("off")
         report = ([textwrap.fill(line, 60, subsequent_indent="  ") for line in self.fit.report().splitlines()] + [""]
                   if self.fit is not None else [])
@@ -175,7 +183,7 @@ class Studio:
         else:
             e = explain(self.plan)
             found = self.checks()
-            draw_explanation(self.plan, ax, title=self.prompt.id, explanation=e)
+            draw_explanation(self.plan, ax, title=("after: " if self.before else "") + self.prompt.id, explanation=e)
             if found.get("no overlap"):
                 overlay_access(self.plan, ax)
             number_edges(ax, self.plan.boundary)
@@ -189,6 +197,17 @@ class Studio:
         for a in fig.axes[:-1]:
             a.title.set_fontsize(10)
         return fig
+
+    def draw_before(self, ax) -> None:
+        """The plan a lock started from, its kept rooms hatched and numbered as they were: the
+        new plan lists them first, as 0, 1, ..."""
+        from .draw import draw_plan
+        plan, kept = self.before
+        draw_plan(plan, ax, labels=True, title="before: rooms " + ", ".join(map(str, kept)) + " locked")
+        mark_locked(ax, [plan.rooms[i] for i in kept])
+        for new, old in enumerate(kept):
+            c = plan.room_polygons()[old].representative_point()
+            ax.text(c.x, c.y, f"\n\n{old} -> {new}", fontsize=6, ha="center", va="top", color="#222222")
 
     def export(self, out: str | Path, formats=("svg", "geojson", "dxf", "ifc")) -> list[Path]:
         """The plan in each format under out/<format>/; an outline from a drawing is written in

@@ -26,8 +26,13 @@ def test_generate_lock_and_regenerate_keep_the_locked_rooms():
     again = studio.generate("ce", "constrained", seed=1, keep=locked)
     assert again.rooms[:2] == tuple(plan.rooms[i] for i in locked)
     assert studio.locked == 2 and "(locked, was 2)" in rooms_html(again, locked).splitlines()[1]
-    hatched = [p for p in studio.figure().axes[0].patches if p.get_hatch() == "///"]
-    assert len(hatched) == 2
+    fig = studio.figure()           # before | after | checks: the kept rooms hatched in both
+    before, after = fig.axes[0], fig.axes[1]
+    assert before.get_title().startswith("before: rooms 0, 2 locked")
+    for ax, rooms in ((before, [plan.rooms[i] for i in locked]), (after, again.rooms[:2])):
+        hatched = [tuple(map(tuple, p.get_xy()[:-1])) for p in ax.patches if p.get_hatch() == "///"]
+        assert hatched == [tuple(map(tuple, r.polygon)) for r in rooms]
+    assert {"\n\n0 -> 0", "\n\n2 -> 1"} <= {t.get_text() for t in before.texts}
     assert checks(again)["valid"] and checks(again)["no overlap"]
     assert checks(None) == {"parsed": False}
 
