@@ -392,7 +392,8 @@ class StudioPanel:
         try:
             files = self.studio.export(self.export_dir)
             frame = " in the drawing's frame" if self.studio.fit is not None else ""
-            self.status.value = f"exported {len(files)} files to {self.export_dir}{frame}"
+            self.status.value = (f"exported {len(files)} files to {self.export_dir}{frame}; download: "
+                                 + " ".join(download_link(f) for f in files))
         except Exception as e:   # a missing export library, no plan yet
             self.status.value = f"<b>export failed</b>: {_one_line(e)}"
 
@@ -423,6 +424,23 @@ class StudioPanel:
         outline.value = key
         self.status.value = "<pre style='font-size: 10px'>" + self.studio.fit.report() + "</pre>"
         self.handle.update(self.render())
+
+
+MAX_LINK_BYTES = 4 << 20      # a plan's files are kB; a link carries the file itself
+
+
+def download_link(path: Path) -> str:
+    """An HTML link that downloads `path` from the page itself (the file inside the link): the
+    exports lie outside the folder JupyterLab serves, and a notebook read elsewhere has no server."""
+    import base64
+    import html
+    import mimetypes
+    data = Path(path).read_bytes()
+    name = html.escape(Path(path).name)
+    if len(data) > MAX_LINK_BYTES:
+        return f"{name} (too large to link: {len(data) >> 20} MiB, in the folder)"
+    kind = mimetypes.guess_type(str(path))[0] or "application/octet-stream"
+    return f'<a download="{name}" href="data:{kind};base64,{base64.b64encode(data).decode()}">{name}</a>'
 
 
 def _one_line(e: BaseException) -> str:

@@ -153,3 +153,20 @@ def test_the_figure_names_each_room_with_its_area():
     for i, (room, poly) in enumerate(zip(plan.rooms, plan.room_polygons())):
         name = room.type.label.replace(" room", "")
         assert f"{i} {name}\n{poly.area * METRES_PER_UNIT ** 2:.1f} m²" in texts, (i, name)
+
+
+def test_export_links_carry_the_files_themselves(tmp_path, monkeypatch):
+    """The export's status line links each exported file for download, the file's bytes inside
+    the link (the export folder lies outside JupyterLab's root)."""
+    import base64
+    import re
+    pytest.importorskip("ezdxf", reason="the export extra (ezdxf) is not installed")
+    panel, _ = _panel(tmp_path, monkeypatch)
+    panel.run()
+    panel.export(None)
+    links = re.findall(r'<a download="([^"]+)" href="data:[^;]+;base64,([^"]+)">', panel.status.value)
+    exported = sorted((tmp_path / "exports").rglob("*.*"))
+    assert len(links) == len(exported) == 4
+    for name, data in links:
+        (path,) = [p for p in exported if p.name == name]
+        assert base64.b64decode(data) == path.read_bytes()

@@ -298,6 +298,14 @@ def main() -> int:
         far = boundary_distance(exported, ring)
         if not far < 0.05:
             fail(f"the exported plan's boundary lies {far:.3f} m from the uploaded outline", driver)
+        # the status line links each file for download, the file inside the link
+        import base64
+        links = {a.get_attribute("download"): a.get_attribute("href")
+                 for a in driver.find_elements(By.CSS_SELECTOR, "a[download]")}
+        href = links.get("upload_flat.dxf") or ""
+        if not href.startswith("data:") or base64.b64decode(href.split(",", 1)[1]) != exported.read_bytes():
+            fail(f"no download link in the export's status line carries the exported DXF (links: {sorted(links)})",
+                 driver)
         print(f"notebook 08: uploaded a DXF rotated by 30 degrees, generated, exported; the exported boundary lies "
               f"within {far * 100:.1f} cm of the drawn outline")
 
