@@ -227,6 +227,37 @@ def _save_checkpoint(run: Path, model, optimizer, step: int, cfg: TrainConfig):
     save_model(model, run / "model", extra={"train_config": asdict(cfg), "step": step})
 
 
+def _processes(cfg: TrainConfig, acc) -> tuple[int, int]:
+    """(processes, this one's rank); each takes its share of the global batch."""
+    world = acc.num_processes
+    if cfg.batch_size % world:
+        raise UsageError(f"setting batch_size={cfg.batch_size}: must be a multiple of the {world} processes")
+    return world, acc.process_index
+
+
+def _set_rate(cfg: TrainConfig, opt, step: int, t0: float, acc, log) -> float | None:
+    """The schedule's rate for this step, set on the optimizer; None once the time budget is
+    spent (logged)."""
+    progress = _budget_used(cfg, t0, acc)
+    if progress is not None and progress >= 1.0:
+        log.write(json.dumps({"event": "budget_spent", "step": step}) + "\n")
+        return None
+    lr = lr_at(cfg, step, progress)
+    for g in opt.param_groups:
+        g["lr"] = lr
+    return lr
+
+
+def _save_last(acc, run: Path, model, opt, step: int, cfg: TrainConfig) -> bool:
+    """The run's last weights saved where they are finite (True), else nothing; then the
+    multi-process digest."""
+    saved = weights_finite(model)
+    if saved:
+        _save_on_main(acc, run, model, opt, step, cfg)
+    _write_weight_digest(acc, model, step)
+    return saved
+
+
 def weights_finite(model) -> bool:
     """Every weight a finite number: weights that are not are never saved as a model."""
     return all(bool(torch.isfinite(p).all()) for p in model.parameters())
@@ -435,31 +466,24 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
     opt = _optimizer(model, cfg)
     start = _load_checkpoint(run, model, opt)
     model, opt = acc.prepare(model, opt)
-    world, rank = acc.num_processes, acc.process_index
-    if cfg.batch_size % world:
-        raise UsageError(f"setting batch_size={cfg.batch_size}: must be a multiple of the {world} processes")
+    world, rank = _processes(cfg, acc)
     objective = make_objective(cfg.objective, cfg.beta, cfg.sigma, cfg.gamma)
     log = _open_log(acc, run, start, model, len(train_plans))
     stop, old_handler = _stop_on_sigterm()
     t0 = time.time()
-    timed = bool(cfg.budget_minutes)
     bar = _progress_bar(cfg, start, progress and acc.is_main_process)
     step, diverged = start, None
     model.train()
     try:
         while step < cfg.max_steps and not stop["now"]:
-            progress = _budget_used(cfg, t0, acc)
-            if progress is not None and progress >= 1.0:
-                log.write(json.dumps({"event": "budget_spent", "step": step}) + "\n")
+            lr = _set_rate(cfg, opt, step, t0, acc, log)
+            if lr is None:
                 break
-            lr = lr_at(cfg, step, progress)
-            for g in opt.param_groups:
-                g["lr"] = lr      # the schedule's rate for this step
             # the global batch is the same as one process's; each process takes its share of it
             b = {k: v[rank::world].to(acc.device) for k, v in batches.batch(step).items()}
             out = _optimizer_step(acc, model, opt, objective, b, cfg.grad_clip, step)
             step += 1
-            bar.update(min(int(time.time() - t0), bar.total) - bar.n if timed else 1)
+            bar.update(min(int(time.time() - t0), bar.total) - bar.n if cfg.budget_minutes else 1)
             if step % cfg.log_every == 0 or step == cfg.max_steps:
                 rec = {"step": step, "lr": lr, "elapsed_s": round(time.time() - t0, 1), **out.logs()}
                 bar.set_postfix(step=step, ce=f"{rec['ce']:.3f}", le=f"{rec['le']:.2f}")
@@ -481,10 +505,7 @@ def train(cfg: TrainConfig, callbacks: list[Callback] | None = None, progress: b
         diverged = e
     finally:
         bar.close()
-        saved = weights_finite(model)
-        if saved:
-            _save_on_main(acc, run, model, opt, step, cfg)
-        _write_weight_digest(acc, model, step)
+        saved = _save_last(acc, run, model, opt, step, cfg)
         _close_log(log, step, t0, old_handler)
     if diverged is not None:
         raise Diverged(f"{diverged}; " + ("the last finite weights are saved" if saved else _nothing_saved(run))
