@@ -73,59 +73,76 @@ def plot_loss_state(plan: FloorPlan, room: int = 0, dx: int = 0, dy: int = 0, be
     p = moved(plan, room, dx, dy)
     le, terms, grads = vertex_gradients(p, beta)
     fig, axes = plt.subplots(1, 3, figsize=(12, 4.2), gridspec_kw={"width_ratios": [1.6, 1, 1]})
-    hits = overlaps(p, room)
-    clash = ("\noverlaps " + ", ".join(f"room {k} ({a:.1f} m²)" for k, a in hits)) if hits else ""
-    draw_plan(p, axes[0], title=f"room {room} ({p.rooms[room].type.label}) moved by ({dx}, {dy}) grid units{clash}")
-    if hits:
-        axes[0].title.set_color("#B22222")
-        polys = p.room_polygons()
-        for k, _ in hits:
-            shared = polys[room].intersection(polys[k])
-            for part in getattr(shared, "geoms", [shared]):
-                if part.geom_type == "Polygon":
-                    axes[0].fill(*part.exterior.xy, facecolor="none", edgecolor="#B22222", hatch="xxx", linewidth=1.2)
-    xs = [x for x, _ in plan.boundary]
-    ys = [y for _, y in plan.boundary]
-    axes[0].set_xlim(min(xs) - 45, max(xs) + 45)          # room for a room moved up to 40 units
-    axes[0].set_ylim(max(ys) + 45, min(ys) - 45)
-    scale = auto_arrow_scale(p, grads) if arrow_scale is None else arrow_scale
-    for r, g in zip(p.rooms, grads):
-        for (x, y), (gx, gy) in zip(r.polygon, g):
-            length = math.hypot(gx, gy) * scale
-            if length > 0.5:
-                axes[0].arrow(x, y, -gx * scale, -gy * scale, head_width=min(4.0, 0.3 * length),
-                              color="black", length_includes_head=True, alpha=0.8)
-    applies = [not math.isnan(terms[n]) for n in TERM_NAMES]
-    n_apply = max(sum(applies), 1)
-    shares = [terms[n] / n_apply if a else 0.0 for n, a in zip(TERM_NAMES, applies)]
-    bars = axes[1].bar(TERM_NAMES, shares, color=[TERM_COLOURS[n] if a else "#FFFFFF" for n, a in zip(TERM_NAMES, applies)],
-                       edgecolor=["none" if a else "#999999" for a in applies], hatch=None)
-    for bar, a in zip(bars, applies):
-        if not a:
-            axes[1].text(bar.get_x() + bar.get_width() / 2, 0.5, "does not\napply", ha="center", va="bottom",
-                         fontsize=7, color="#777777")
-    axes[1].set_ylim(0, max(40.0, 1.15 * max(shares)))
-    axes[1].set_ylabel("share of L_E (grid units)")
-    alpha = 0.0 if math.isnan(le) else min(max(le / gamma, 0.0), 1.0)
-    le_txt = "no rule applies" if math.isnan(le) else f"L_E = {le:.2f} ({le * METRES_PER_UNIT:.2f} m) = sum of bars"
-    axes[1].set_title(f"{le_txt}\nalpha = clamp(L_E / gamma, 0, 1) = {alpha:.2f}", fontsize=8)
-    axes[1].tick_params(axis="x", labelsize=7)
-    v = np.arange(256)
-    logit = -0.5 * ((v - 120) / 2.0) ** 2 + np.log(0.6)
-    logit = np.logaddexp(logit, -0.5 * ((v - 126) / 2.0) ** 2 + np.log(0.4))
-    w = np.exp(logit - (v - 120) ** 2 / (2 * sigma ** 2))
-    vbar = float((w * v).sum() / w.sum())
-    axes[2].plot(v[100:146], np.exp(logit[100:146]), label="P(v), a toy distribution")
-    axes[2].axvline(vbar, color="k", linestyle="--", label=f"v-bar = {vbar:.2f}")
-    axes[2].set_ylim(0, 0.7)
-    axes[2].set_xlabel("coordinate v (grid units)")
-    axes[2].set_title(f"v-bar with sigma = {sigma:g} grid units", fontsize=9)
-    axes[2].legend(fontsize=7, loc="upper right")
+    hits = _moved_room_panel(axes[0], plan, p, room, (dx, dy), grads, arrow_scale)
+    _shares_panel(axes[1], le, terms, gamma)
+    _vbar_panel(axes[2], sigma)
     extra = [Patch(facecolor="none", edgecolor="#B22222", hatch="xxx", label="overlap")] if hits else []
     fig.legend(handles=legend_handles(sorted({r.type for r in p.rooms})) + extra, loc="lower center", ncol=9,
                fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
     return fig
+
+
+def _moved_room_panel(ax, plan: FloorPlan, p: FloorPlan, room: int, by, grads, arrow_scale) -> list:
+    """The plan `p` (`plan` with `room` moved `by`), overlaps hatched red, -dL_E/dvertex as
+    arrows, on axes fixed to `plan`'s; returns the overlaps."""
+    hits = overlaps(p, room)
+    clash = ("\noverlaps " + ", ".join(f"room {k} ({a:.1f} m²)" for k, a in hits)) if hits else ""
+    draw_plan(p, ax, title=f"room {room} ({p.rooms[room].type.label}) moved by ({by[0]}, {by[1]}) grid units{clash}")
+    if hits:
+        ax.title.set_color("#B22222")
+        polys = p.room_polygons()
+        for k, _ in hits:
+            shared = polys[room].intersection(polys[k])
+            for part in getattr(shared, "geoms", [shared]):
+                if part.geom_type == "Polygon":
+                    ax.fill(*part.exterior.xy, facecolor="none", edgecolor="#B22222", hatch="xxx", linewidth=1.2)
+    xs = [x for x, _ in plan.boundary]
+    ys = [y for _, y in plan.boundary]
+    ax.set_xlim(min(xs) - 45, max(xs) + 45)          # room for a room moved up to 40 units
+    ax.set_ylim(max(ys) + 45, min(ys) - 45)
+    scale = auto_arrow_scale(p, grads) if arrow_scale is None else arrow_scale
+    for r, g in zip(p.rooms, grads):
+        for (x, y), (gx, gy) in zip(r.polygon, g):
+            length = math.hypot(gx, gy) * scale
+            if length > 0.5:
+                ax.arrow(x, y, -gx * scale, -gy * scale, head_width=min(4.0, 0.3 * length),
+                         color="black", length_includes_head=True, alpha=0.8)
+    return hits
+
+
+def _shares_panel(ax, le: float, terms: dict, gamma: float) -> None:
+    """Each rule's share of L_E as a bar (those that do not apply marked), and alpha."""
+    applies = [not math.isnan(terms[n]) for n in TERM_NAMES]
+    n_apply = max(sum(applies), 1)
+    shares = [terms[n] / n_apply if a else 0.0 for n, a in zip(TERM_NAMES, applies)]
+    bars = ax.bar(TERM_NAMES, shares, color=[TERM_COLOURS[n] if a else "#FFFFFF" for n, a in zip(TERM_NAMES, applies)],
+                  edgecolor=["none" if a else "#999999" for a in applies], hatch=None)
+    for bar, a in zip(bars, applies):
+        if not a:
+            ax.text(bar.get_x() + bar.get_width() / 2, 0.5, "does not\napply", ha="center", va="bottom",
+                    fontsize=7, color="#777777")
+    ax.set_ylim(0, max(40.0, 1.15 * max(shares)))
+    ax.set_ylabel("share of L_E (grid units)")
+    alpha = 0.0 if math.isnan(le) else min(max(le / gamma, 0.0), 1.0)
+    le_txt = "no rule applies" if math.isnan(le) else f"L_E = {le:.2f} ({le * METRES_PER_UNIT:.2f} m) = sum of bars"
+    ax.set_title(f"{le_txt}\nalpha = clamp(L_E / gamma, 0, 1) = {alpha:.2f}", fontsize=8)
+    ax.tick_params(axis="x", labelsize=7)
+
+
+def _vbar_panel(ax, sigma: float) -> None:
+    """v-bar of a toy two-peaked coordinate distribution under window sigma."""
+    v = np.arange(256)
+    logit = -0.5 * ((v - 120) / 2.0) ** 2 + np.log(0.6)
+    logit = np.logaddexp(logit, -0.5 * ((v - 126) / 2.0) ** 2 + np.log(0.4))
+    w = np.exp(logit - (v - 120) ** 2 / (2 * sigma ** 2))
+    vbar = float((w * v).sum() / w.sum())
+    ax.plot(v[100:146], np.exp(logit[100:146]), label="P(v), a toy distribution")
+    ax.axvline(vbar, color="k", linestyle="--", label=f"v-bar = {vbar:.2f}")
+    ax.set_ylim(0, 0.7)
+    ax.set_xlabel("coordinate v (grid units)")
+    ax.set_title(f"v-bar with sigma = {sigma:g} grid units", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
 
 
 def loss_explorer(plan: FloorPlan, room: int = 0, beta: float = 10.0, sigma: float = 1.0, gamma: float = 30.0):
