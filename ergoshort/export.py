@@ -263,10 +263,19 @@ def to_ifc(plan: FloorPlan, path: str | Path, frame: Frame = Frame(),
     api = ifcopenshell.api
     if frame.unit not in IFC_PREFIX:      # IFC's SI units: a foot or inch frame is written in metres
         frame = metric(frame)
-    f, scale = frame, frame.scale
+    f = frame
     m = ifcopenshell.file(schema="IFC4")
+    storey, body = _ifc_storey(m, api, plan, f)
+    _ifc_spaces(m, api, plan, f, body, storey, storey_height)
+    _ifc_door(m, api, plan, f, storey)
+    m.write(str(path))
+
+
+def _ifc_storey(m, api, plan: FloorPlan, f: Frame):
+    """Project (with its units), site, building and storey, the boundary as the storey's
+    FootPrint; (the storey, the body context for the spaces)."""
     project = api.root.create_entity(m, ifc_class="IfcProject", name=plan.id or "ergoshort plan")
-    api.unit.assign_unit(m, units=[api.unit.add_si_unit(m, unit_type="LENGTHUNIT", prefix=IFC_PREFIX[frame.unit]),
+    api.unit.assign_unit(m, units=[api.unit.add_si_unit(m, unit_type="LENGTHUNIT", prefix=IFC_PREFIX[f.unit]),
                                    *(api.unit.add_si_unit(m, unit_type=u) for u in ("AREAUNIT", "VOLUMEUNIT"))])
     model = api.context.add_context(m, context_type="Model")
     body = api.context.add_context(m, context_type="Model", context_identifier="Body",
@@ -286,6 +295,11 @@ def to_ifc(plan: FloorPlan, path: str | Path, frame: Frame = Frame(),
     curve = m.createIfcPolyline([m.createIfcCartesianPoint(p) for p in ring + ring[:1]])
     api.geometry.assign_representation(m, product=storey, representation=m.createIfcShapeRepresentation(
         footprint, "FootPrint", "Curve2D", [curve]))
+    return storey, body
+
+
+def _ifc_spaces(m, api, plan: FloorPlan, f: Frame, body, storey, storey_height: float) -> None:
+    """An IfcSpace per room, extruded to the storey height, with its floor areas."""
     spaces = []
     for i, (room, poly) in enumerate(zip(plan.rooms, plan.room_polygons())):
         t = RoomType(room.type)
@@ -298,22 +312,25 @@ def to_ifc(plan: FloorPlan, path: str | Path, frame: Frame = Frame(),
         api.geometry.assign_representation(m, product=space, representation=api.geometry.add_profile_representation(
             m, context=body, profile=profile, depth=f.length(storey_height)))
         qto = api.pset.add_qto(m, product=space, name="Qto_SpaceBaseQuantities")
-        area = poly.area * scale * scale
+        area = poly.area * f.scale * f.scale
         api.pset.edit_qto(m, qto=qto, properties={"NetFloorArea": area, "GrossFloorArea": area,
                                                   "Height": f.length(storey_height)})
         spaces.append(space)
     if spaces:
         api.aggregate.assign_object(m, products=spaces, relating_object=storey)
+
+
+def _ifc_door(m, api, plan: FloorPlan, f: Frame, storey) -> None:
+    """The front door: an IfcDoor of its width, placed at its middle, in the storey."""
+    import numpy as np
     door = api.root.create_entity(m, ifc_class="IfcDoor", name="front door")
     (ax, ay), (bx, by) = [f.point(p) for p in plan.door.points]
-    door.OverallWidth = f.length(plan.door_segment().length * scale)
+    door.OverallWidth = f.length(plan.door_segment().length * f.scale)
     door.OverallHeight = f.length(DOOR_HEIGHT_M)
-    import numpy as np
     matrix = np.eye(4)
     matrix[:3, 3] = [(ax + bx) / 2, (ay + by) / 2, 0.0]
     api.geometry.edit_object_placement(m, product=door, matrix=matrix, is_si=False)   # file units
     api.spatial.assign_container(m, products=[door], relating_structure=storey)
-    m.write(str(path))
 
 
 # --- files -----------------------------------------------------------------------------------
