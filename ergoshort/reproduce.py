@@ -94,10 +94,7 @@ def reproduce(preset: str, budget_minutes: float, out: str | Path, data: str | P
 def _run(report: dict, preset, budget: float, out: Path, data, device, eval_limit, batch_size,
          calibration_steps, overrides, progress) -> None:
     """The stages, filling `report` as each ends (so that a stop keeps what was done)."""
-    from .generate import generate
-    from .metrics import evaluate, format_table, write_table_json
-    from .experiment import as_plans
-    from .model import load_model
+    from .metrics import format_table, write_table_json
     from .plan import atomic_write
     from .train import check_config, make_config, train
     t_start = time.monotonic()
@@ -125,26 +122,11 @@ def _run(report: dict, preset, budget: float, out: Path, data, device, eval_limi
         t = time.perf_counter()
         report["stage"] = f"training {objective}"
         train(cfg, progress=progress)
-        seconds = time.perf_counter() - t
-        log = [json.loads(line) for line in (runs / objective / "metrics.jsonl").read_text().splitlines()]
-        done = max(r["step"] for r in log if "step" in r)
-        val = [r for r in log if "val_ce" in r]
-        tokens = _tokens_per_step(cfg, data)
-        report["models"][objective] = {
-            "steps": done, "seconds": round(seconds, 1), "epochs": round(done * cfg.batch_size / n_train, 3),
-            "steps_per_s": round(done / seconds, 3), "tokens_per_s": round(done * tokens / seconds),
-            "last_validation": {k: round(v, 4) for k, v in val[-1].items()} if val else None,
-            "config": asdict(cfg)}
-    # evaluation on the test split, greedy (the paper's protocol) and constrained
+        report["models"][objective] = _model_report(cfg, runs / objective, time.perf_counter() - t, data, n_train)
     report["stage"] = "evaluation"
     test = read_split("test", data, limit=eval_limit)
-    tables, t = {}, time.perf_counter()
-    for objective in OBJECTIVES:
-        model = load_model(runs / objective, device="cuda" if _cuda(device) else "cpu")
-        for decoding in ("greedy", "constrained"):
-            recs = generate(model, test, decoding=decoding, batch_size=batch_size, progress=progress)
-            tables[f"{'Baseline' if objective == 'ce' else 'Ours'}, {decoding}"] = evaluate(as_plans(recs))
-    tables["RPLAN"] = evaluate(test)
+    t = time.perf_counter()
+    tables = _evaluate_both(runs, test, device, batch_size, progress)
     report["evaluation"] = {"prompts": len(test), "seconds": round(time.perf_counter() - t, 1), "batch_size": batch_size}
     report["total_minutes"] = round((time.monotonic() - t_start) / 60, 2)
     report["stage"] = "done"
@@ -153,6 +135,35 @@ def _run(report: dict, preset, budget: float, out: Path, data, device, eval_limi
     atomic_write(out / "table1.md", [format_table(tables, "markdown") +
                                      f"\n\n{len(test)} test prompts; preset {preset}, {reached}, in a "
                                      f"{budget / 60:g}-minute budget on {device}.\n"])
+
+
+def _model_report(cfg, run: Path, seconds: float, data, n_train: int) -> dict:
+    """What one model's training reached, from its metrics log."""
+    log = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+    done = max(r["step"] for r in log if "step" in r)
+    val = [r for r in log if "val_ce" in r]
+    tokens = _tokens_per_step(cfg, data)
+    return {"steps": done, "seconds": round(seconds, 1), "epochs": round(done * cfg.batch_size / n_train, 3),
+            "steps_per_s": round(done / seconds, 3), "tokens_per_s": round(done * tokens / seconds),
+            "last_validation": {k: round(v, 4) for k, v in val[-1].items()} if val else None,
+            "config": asdict(cfg)}
+
+
+def _evaluate_both(runs: Path, test, device, batch_size: int, progress: bool) -> dict:
+    """Table 1's columns: both models on the test split, greedy (the paper's protocol) and
+    constrained, beside the real plans."""
+    from .experiment import as_plans
+    from .generate import generate
+    from .metrics import evaluate
+    from .model import load_model
+    tables = {}
+    for objective in OBJECTIVES:
+        model = load_model(runs / objective, device="cuda" if _cuda(device) else "cpu")
+        for decoding in ("greedy", "constrained"):
+            recs = generate(model, test, decoding=decoding, batch_size=batch_size, progress=progress)
+            tables[f"{'Baseline' if objective == 'ce' else 'Ours'}, {decoding}"] = evaluate(as_plans(recs))
+    tables["RPLAN"] = evaluate(test)
+    return tables
 
 
 def _scratch(cfg, folder: Path):
