@@ -188,6 +188,23 @@ def decode(ids: Sequence[int], plan_id: str = "", cut_off: bool = False) -> Floo
     >>> len(decode(seq[:-1] + [room_token(2)], cut_off=True).rooms)
     1
     """
+    seq, end = _framed(ids, cut_off)
+    segments = _segments(seq, end)
+    boundary = _points(*segments[0])
+    door = _points(*segments[1])
+    rooms = tuple(Room(RoomType(t - ROOM_BASE), _points(t, i, v)) for t, i, v in segments[2:])
+    if not rooms:
+        raise ParseError("no_rooms", "plan has no rooms", end)
+    plan = FloorPlan(boundary, FrontDoor(*door), rooms, plan_id)
+    problems = plan.problems()
+    if problems:  # unreachable by construction; kept so decode never raises anything else
+        raise ParseError("invalid_plan", "; ".join(problems))
+    return plan
+
+
+def _framed(ids: Sequence[int], cut_off: bool) -> tuple[list[int], int]:
+    """(the sequence without trailing PAD, the index of its EOS), where it runs BOS ... EOS over
+    known tokens; with `cut_off`, a sequence without EOS ends where it stops (`decode`)."""
     seq = _unpadded(ids)
     if cut_off and seq and EOS not in seq:
         if len(seq) > 1 and ROOM_BASE <= seq[-1] < COORD_BASE:
@@ -205,8 +222,13 @@ def decode(ids: Sequence[int], plan_id: str = "", cut_off: bool = False) -> Floo
     end = seq.index(EOS)
     if end != len(seq) - 1:
         raise ParseError("after_eos", f"{token_name(seq[end + 1])} after EOS", end + 1)
+    return seq, end
 
-    segments: list[tuple[int, int, list[int]]] = []   # (type token, position, coordinate values)
+
+def _segments(seq: list[int], end: int) -> list[tuple[int, int, list[int]]]:
+    """(type token, position, coordinate values) of each segment between BOS and EOS: the
+    boundary first, the front door second, then rooms."""
+    segments: list[tuple[int, int, list[int]]] = []
     for i in range(1, end):
         t = seq[i]
         if COORD_BASE <= t:
@@ -217,7 +239,6 @@ def decode(ids: Sequence[int], plan_id: str = "", cut_off: bool = False) -> Floo
             segments.append((t, i, []))
         else:
             raise ParseError("misplaced_token", f"{token_name(t)} inside the sequence", i)
-
     if not segments or segments[0][0] != BOUNDARY:
         got = token_name(segments[0][0]) if segments else "EOS"
         raise ParseError("missing_boundary", f"expected BOUNDARY first, got {got}", 1)
@@ -228,28 +249,20 @@ def decode(ids: Sequence[int], plan_id: str = "", cut_off: bool = False) -> Floo
     for t, i, _ in segments[2:]:
         if t in (BOUNDARY, DOOR):
             raise ParseError("misplaced_token", f"second {token_name(t)} segment", i)
+    return segments
 
-    def points(t, i, vals):
-        name = "boundary" if t == BOUNDARY else "front door" if t == DOOR else f"room {token_name(t)}"
-        if len(vals) % 2:
-            raise ParseError("odd_coordinates", f"{name} has an odd number of coordinates ({len(vals)})", i)
-        pts = tuple(zip(vals[0::2], vals[1::2]))
-        if t == DOOR and len(pts) != 2:
-            raise ParseError("door_points", f"front door has {len(pts)} points, needs exactly 2", i)
-        if t != DOOR and len(pts) < 3:
-            raise ParseError("too_few_vertices", f"{name} has {len(pts)} vertices, needs at least 3", i)
-        return pts
 
-    boundary = points(*segments[0])
-    door = points(*segments[1])
-    rooms = tuple(Room(RoomType(t - ROOM_BASE), points(t, i, v)) for t, i, v in segments[2:])
-    if not rooms:
-        raise ParseError("no_rooms", "plan has no rooms", end)
-    plan = FloorPlan(boundary, FrontDoor(*door), rooms, plan_id)
-    problems = plan.problems()
-    if problems:  # unreachable by construction; kept so decode never raises anything else
-        raise ParseError("invalid_plan", "; ".join(problems))
-    return plan
+def _points(t: int, i: int, vals: list[int]) -> tuple:
+    """A segment's coordinates as points: pairs, two for the door, at least three otherwise."""
+    name = "boundary" if t == BOUNDARY else "front door" if t == DOOR else f"room {token_name(t)}"
+    if len(vals) % 2:
+        raise ParseError("odd_coordinates", f"{name} has an odd number of coordinates ({len(vals)})", i)
+    pts = tuple(zip(vals[0::2], vals[1::2]))
+    if t == DOOR and len(pts) != 2:
+        raise ParseError("door_points", f"front door has {len(pts)} points, needs exactly 2", i)
+    if t != DOOR and len(pts) < 3:
+        raise ParseError("too_few_vertices", f"{name} has {len(pts)} vertices, needs at least 3", i)
+    return pts
 
 
 def try_decode(ids: Sequence[int], plan_id: str = "") -> Generated:
