@@ -170,7 +170,8 @@ def _convert_all(source, items: list, workers: int, chunk: int, progress: bool, 
     chunks = [items[i:i + chunk] for i in range(0, len(items), chunk)]
     results = []
     bar = tqdm(total=len(items), desc="vectorising", unit="plan", disable=not progress)
-    workers = max(1, min(workers, os.cpu_count() or 1, len(chunks)))
+    from ergoshort.shards import cores
+    workers = max(1, min(workers, cores(), len(chunks)))
     if workers > 1:
         with ProcessPoolExecutor(workers, initializer=_init, initargs=(source,)) as pool:
             for res in pool.map(partial(_convert_chunk, drop_imperfect=drop_imperfect), chunks):

@@ -352,10 +352,11 @@ def _chunk_items(chunk, keep_rooms: bool, samples: int, programme: Programme | N
     others: (chunk index, prompt ids, boundary, kept rooms))."""
     records: dict[int, Generated] = {}
     items = []
+    sizes = sizes or (RoomSizes.load() if programme else None)       # read once a chunk
     for j, (pid, p) in enumerate(chunk):
         problem = prompt_problem(p, keep_rooms) if p is not None else None
         if problem is None and p is not None and programme:
-            problem = programme_problem(p, programme, sizes or RoomSizes.load(), keep_rooms)
+            problem = programme_problem(p, programme, sizes, keep_rooms)
         if problem is not None:
             records[j] = Generated(pid, None, problem)
             continue

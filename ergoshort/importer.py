@@ -359,7 +359,7 @@ def _svg_points(el):
 
 def _path_points(d):
     """The vertices of a path of straight segments (M, L, H, V, Z and their relative forms)."""
-    tokens = re.findall(r"[A-Za-z]|[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?", d)
+    tokens = re.findall(r"[A-Za-z]|" + SVG_NUMBER.pattern, d)
     pts, x, y, cmd, i, closed = [], 0.0, 0.0, None, 0, False
     while i < len(tokens):
         if tokens[i].isalpha():

@@ -145,7 +145,8 @@ def check_config(cfg: TrainConfig) -> None:
     for key, hi in AT_MOST.items():
         if getattr(cfg, key) > hi:
             raise UsageError(f"setting {key}={getattr(cfg, key)!r}: must be at most {hi:g}")
-    cores = os.cpu_count() or 1
+    from .shards import cores as usable_cores
+    cores = usable_cores()
     if cfg.threads > cores:
         raise UsageError(f"setting threads={cfg.threads}: this machine has {cores} cores")
     m = cfg.model
