@@ -8,7 +8,7 @@ cache key that names the plans it writes.
 >>> DecoderConfig().replace(backtracks=3)  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-ValueError: unknown decoder setting 'backtracks'; settings: backtrack, front_door, gap, keep_always, ...
+ValueError: unknown decoder setting 'backtracks'; settings: access, backtrack, front_door, gap, ...
 >>> CONSTRAINED.cache_key() == CONSTRAINED.replace().cache_key() != BEST_OF.cache_key()
 True
 """
@@ -53,6 +53,7 @@ class DecoderConfig:
     plausible_fallback: bool = False   # best of N: a prompt with no plausible draw gets a constrained decoding too
     plausible_programme: PlausibleProgramme | None = None   # None: the shipped `plausible.json`
     front_door: bool = True         # the front door opens into circulation (`rules/front_door.py`)
+    access: bool = True             # private rooms border circulation (`rules/access.py`)
 
     def replace(self, **changes) -> "DecoderConfig":
         names = {f.name for f in dataclasses.fields(self)}

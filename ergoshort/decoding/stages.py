@@ -29,6 +29,7 @@ import torch
 from .. import tokens as tk
 from . import backtrack
 from .masks import StepMasks, step_masks
+from .rules import access as access_rule
 from .rules import front_door as front_door_rule
 from .state import CLOSE_LAST
 
@@ -181,7 +182,17 @@ def grow(v: View) -> list:
 def front_door(v: View) -> list:
     """A room that would be the front door's room, of a type the door may not open into, is
     written again as a circulation room, or rolled back where none fits (`rules/front_door.py`)."""
-    again, back = front_door_rule.door_rooms(v.state, v.step, v.tok, v.rows.rooms_written)
+    return _written_again(v, *front_door_rule.door_rooms(v.state, v.step, v.tok, v.rows.rooms_written))
+
+
+def access(v: View) -> list:
+    """A closing room that leaves a bedroom, kitchen or bathroom with no way into circulation
+    is written again as a circulation room, or rolled back where none fits (`rules/access.py`)."""
+    return _written_again(v, *access_rule.access_rooms(v.state, v.step, v.tok, v.rows.rooms_written, set(v.rewound)))
+
+
+def _written_again(v: View, again: dict, back: list) -> list:
+    """Closing rooms written again as they are told ({row: tokens}), or rolled back (`back`)."""
     out = []
     if again:
         out += [Rewind({r: 1 for r in again}, backtrack.Regrown(list(again))), Force(again)]
@@ -260,6 +271,7 @@ STAGES: tuple[Stage, ...] = (
     end_stuck,
     sample,
     front_door,
+    access,
     grow,
     last_rooms_clean,
     give_back,

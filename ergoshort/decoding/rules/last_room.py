@@ -24,6 +24,7 @@ from ... import tokens as tk
 from ...metrics import narrow_spaces
 from ..grid import holds_rectangles, largest_region, largest_square
 from ..state import CLOSE_LAST, DecodeState, always_groups
+from . import access
 from .capacity import lacking_types, types_that_fit
 from .plausible import below_counts, borders
 from .preferences import prefer
@@ -88,6 +89,8 @@ def region_types(state: DecodeState, r: int, region: torch.Tensor, counts: torch
     ok = prefer(ok[None], (area <= t.max_area)[None])[0]      # a large region is a large room's
     if t.outside.any() and not bool(borders(region[None], state.outside[r][None])[0]):
         ok &= ~t.outside
+    if t.config.access:
+        ok = prefer(ok[None], access.region_types(state, r, region)[None])[0]
     return ok
 
 
