@@ -20,7 +20,7 @@ from synthetic import guillotine_plan, l_shaped_plan, rect
 LOOSE = RoomSizes([4] * 13, [2] * 13, "test")
 
 
-RULE_SET_8 = {"plausible": False, "last_region": False, "front_door": False}
+RULE_SET_8 = {"plausible": False, "last_region": False, "front_door": False, "access": False}
 
 
 def PlanState(*args, **settings):

@@ -98,3 +98,36 @@ def test_the_demo_outlines_front_doors_open_into_circulation_under_both_models()
     for name in ("ce", "ergo"):
         recs = generate(load_model(name), demo_prompts(), decoding="constrained", progress=False)
         assert all(r.plan is not None and access(r.plan).door_in_circulation for r in recs), name
+
+
+def test_a_last_room_that_leaves_bedrooms_with_no_way_in_is_written_again_as_circulation():
+    from ergoshort.decoding.rules.access import access_rooms, region_types, unreached
+    master = room(M, 0, 50, 50, 50, 50, 100, 0, 100)          # top left
+    bathroom = room(B, 50, 50, 100, 50, 100, 100, 50, 100)    # top right
+    kitchen = room(K, 0, 0, 100, 0, 100, 50, 0, 50)           # the bottom half: the last region
+    s = stepped(master + bathroom + kitchen, ((40, 0), (55, 0)))
+    assert s.closable[0]
+    written = lambda r: [master, bathroom, kitchen]            # noqa: E731
+    interior = s.step.close_interior[0]
+    assert [t for _, t in unreached(s.state, 0, interior, int(K), ending=True)] == [int(M), int(K)]   # the bathroom: en-suite
+    again, back = access_rooms(s.state, s.step, torch.tensor([tk.EOS]), written)
+    assert again == {0: [tk.room_token(L)] + kitchen[1:] + [CLOSE]} and back == []
+    # as a last region, the bottom half may only be circulation
+    assert torch.equal(region_types(s.state, 0, interior), s.state.tables.circulation)
+    # with the living room below them first, the same top rooms are reached: nothing to do
+    living = room(L, 0, 0, 100, 0, 100, 50, 0, 50)
+    s = stepped(living + master + bathroom, ((40, 0), (55, 0)))
+    written = lambda r: [living, master, bathroom]             # noqa: E731
+    assert access_rooms(s.state, s.step, torch.tensor([tk.EOS]), written) == ({}, [])
+
+
+def test_a_bedroom_keeps_a_way_in_only_beside_free_space_a_circulation_room_can_take():
+    from ergoshort.decoding.rules.circulation import Openings
+    master = room(M, 0, 0, 100, 0, 100, 90, 0, 90)            # leaves a 10-unit (0.7 m) strip above it
+    s = stepped(master, None)
+    cells = s.step.close_interior[0]
+    assert not Openings.after(s.state, 0, cells, int(M)).beside(cells)
+    master = room(M, 0, 0, 100, 0, 100, 40, 0, 40)            # leaves 60 units (4.2 m): a living room fits
+    s = stepped(master, None)
+    cells = s.step.close_interior[0]
+    assert Openings.after(s.state, 0, cells, int(M)).beside(cells)

@@ -26,7 +26,7 @@ from ..room_sizes import RoomSizes
 
 # The rule set's version: raised whenever a rule changes which plans a configuration writes, so
 # that cached generations (`experiment.generated`) made by other rules are not reused.
-RULESET_VERSION = 22
+RULESET_VERSION = 23
 
 
 @dataclass(frozen=True)

@@ -2,68 +2,29 @@
 dining room or entrance) with a door's width of wall (`livability.DOOR_M`), or is an en-suite
 bathroom beside a bedroom, as in nearly every real flat.
 
-The rule acts where a room closes. A private room that borders no circulation room must keep
-a door's width of wall on free cells, where a circulation room may still come; a room that
-would take the last of that wall from an earlier private room is the one to give it access.
-Either way the closing room, where it fails, is written again, the same outline, as a
-circulation type that fits it and is itself reached (`front_door.circulation_type`), so that
-the private rooms beside it open into it; the room it was meant to be is then lacking and is
-written elsewhere. Where no circulation type fits, it is rolled back like a stuck room while the
-row has retries left. A plan that ends counts no free cell as a promise.
+The rule acts where a room closes. A private room that borders no circulation room keeps a way
+in while it borders, with a door's width of wall, a free region that holds a circulation room
+the plan may still have (`circulation.Openings`). A closing room that leaves a private room
+(itself, or one beside it) with no way in, or a circulation room that uses up the last one the
+plan may have, is the one to fail: it is written again, the same outline, as a circulation
+type that fits it and is itself reached (`circulation.circulation_type`), so that the rooms
+beside it open into it, and the room it was meant to be is written elsewhere; where no
+circulation type fits, it is rolled back like a stuck room while the row has retries left. A
+plan that ends counts no free cell as a way in. A last region is typed to keep access
+(`region_types`).
 """
 from __future__ import annotations
 
-import math
-import weakref
-
-import numpy as np
 import torch
 
 from ... import tokens as tk
-from ...livability import BEDROOMS, DOOR_M, PRIVATE
-from ...plan import METRES_PER_UNIT, RoomType
+from ...livability import BEDROOMS, PRIVATE
+from ...plan import RoomType
 from ..state import CLOSE, CLOSE_LAST, DecodeState
-from ..grid import largest_square, regions
-from .front_door import circulation_type
-from .plausible import below_counts
+from .circulation import DOOR_CELLS, Openings, box, circulation_type, near, wall
 
-# the shared wall (unit cell edges) a door needs: what `livability.access_graph` counts as joined
-DOOR_CELLS = math.ceil(DOOR_M / METRES_PER_UNIT - 1e-6)
 _PRIVATE = frozenset(int(t) for t in PRIVATE)
 _BEDROOMS = frozenset(int(t) for t in BEDROOMS)
-# boxes of closed rooms' interiors, computed once a room: its tensor is never written after it
-# closes, and the weak reference tells a reused id from the room it was computed for
-_BOXES: dict[int, tuple] = {}
-
-
-def box(cells: torch.Tensor) -> tuple[int, int, int, int]:
-    """y0, y1, x0, x1 of a room's cells (a closed room's, cached)."""
-    hit = _BOXES.get(id(cells))
-    if hit is not None and hit[0]() is cells:
-        return hit[1]
-    a = cells.cpu().numpy()
-    rows, cols = a.any(1), a.any(0)
-    n = len(rows)
-    found = (int(rows.argmax()), n - int(rows[::-1].argmax()), int(cols.argmax()), n - int(cols[::-1].argmax()))
-    if len(_BOXES) > 50_000:
-        _BOXES.clear()
-    _BOXES[id(cells)] = (weakref.ref(cells), found)
-    return found
-
-
-def near(a: tuple, b: tuple) -> bool:
-    """Two boxes overlap or touch."""
-    return a[0] <= b[1] and b[0] <= a[1] and a[2] <= b[3] and b[2] <= a[3]
-
-
-def wall(cells: torch.Tensor, b: torch.Tensor) -> int:
-    """Unit edges between the cells of `cells` (a room) and those of `b`: their shared wall."""
-    y0, y1, x0, x1 = box(cells)
-    n = cells.shape[0]
-    win = (slice(max(y0 - 1, 0), min(y1 + 1, n)), slice(max(x0 - 1, 0), min(x1 + 1, n)))
-    a, o = cells[win].cpu().numpy(), b[win].cpu().numpy()
-    return int(np.count_nonzero(a[:, :-1] & o[:, 1:]) + np.count_nonzero(a[:, 1:] & o[:, :-1])
-               + np.count_nonzero(a[:-1] & o[1:]) + np.count_nonzero(a[1:] & o[:-1]))
 
 
 def _joined(p: tuple, q: tuple) -> bool:
@@ -76,63 +37,17 @@ def _reached(p: tuple, rooms: list, circulation: torch.Tensor) -> bool:
                and _joined(p, q) for q in rooms)
 
 
-class FreeWall:
-    """Where a circulation room may still come in row r once its closing room (of `interior`,
-    type t) is taken: free regions that hold the smallest circulation type the plan may still
-    have (its count limits), worked out when first asked."""
-
-    def __init__(self, state: DecodeState, r: int, interior: torch.Tensor, t: int):
-        self.state, self.r = state, r
-        self.free = state.free[r] & ~interior
-        counts = state.counts[r].clone()
-        counts[t] += 1
-        tables = state.tables
-        may = tables.circulation & below_counts(state, r, counts)
-        self.types = may.nonzero().squeeze(1).tolist()
-        self._labels = None
-
-    def regions(self):
-        if self._labels is None:
-            self._labels = regions(self.free.cpu().numpy())[0]
-        return self._labels
-
-    def opens(self, cells: torch.Tensor) -> bool:
-        """A circulation room may still come beside the room of `cells`: a free region it
-        borders with a door's width of wall holds one of the types the plan may still have."""
-        if not self.types or wall(cells, self.free) < DOOR_CELLS:
-            return False
-        t, labels = self.state.tables, self.regions()
-        n = cells.shape[0]
-        y0, y1, x0, x1 = box(cells)
-        win = (slice(max(y0 - 1, 0), min(y1 + 1, n)), slice(max(x0 - 1, 0), min(x1 + 1, n)))
-        a = cells[win].cpu().numpy()
-        beside = np.zeros_like(a)
-        beside[1:] |= a[:-1]
-        beside[:-1] |= a[1:]
-        beside[:, 1:] |= a[:, :-1]
-        beside[:, :-1] |= a[:, 1:]
-        found = np.bincount(labels[win][beside & ~a].ravel())
-        for label in np.nonzero(found >= DOOR_CELLS)[0]:
-            if label == 0:
-                continue
-            region = labels == label
-            area = int(region.sum())
-            if any(area >= int(t.min_area[c]) and largest_square(region) >= int(t.min_width[c]) for c in self.types):
-                return True
-        return False
-
-
 def unreached(state: DecodeState, r: int, interior: torch.Tensor, t: int, ending: bool) -> list[tuple]:
     """The private rooms row r's closing room (of `interior`, type t) leaves with no access: the
     room itself, or earlier ones beside it whose last way in it takes; none borders circulation,
-    and none borders free cells where a circulation room may still come (`FreeWall`; none
-    where the plan ends)."""
+    and none borders free cells where a circulation room may still come (`circulation.Openings`;
+    none where the plan ends)."""
     me = (interior, t)
     rooms = [(cells, rt) for cells, rt, _ in state.history[r]] + [me]
     circulation = state.tables.circulation
     mine = box(interior)
-    after = None if ending else FreeWall(state, r, interior, t)
-    out = []
+    after = None if ending else Openings.after(state, r, interior, t)
+    before, out = None, []
     # a circulation room may use up the last one the plan may have: it concerns every room
     uses_up = bool(circulation[t])
     for p in rooms:
@@ -140,20 +55,14 @@ def unreached(state: DecodeState, r: int, interior: torch.Tensor, t: int, ending
             continue
         if p is not me and not uses_up and (not near(box(p[0]), mine) or wall(p[0], interior) == 0):
             continue                    # not beside this room: not its doing
-        if _reached(p, rooms, circulation) or (after is not None and after.opens(p[0])):
+        if _reached(p, rooms, circulation) or (after is not None and after.beside(p[0])):
             continue
-        if p is not me and not _reached(p, rooms[:-1], circulation) and not _opened_before(state, r, p):
-            continue                    # it had no way in before this room either
+        if p is not me and not _reached(p, rooms[:-1], circulation):
+            before = before or Openings.now(state, r)
+            if not before.beside(p[0]):
+                continue                # it had no way in before this room either
         out.append(p)
     return out
-
-
-def _opened_before(state: DecodeState, r: int, p: tuple) -> bool:
-    """Room p had a way in before row r's closing room: a circulation room could come beside it."""
-    before = FreeWall.__new__(FreeWall)
-    before.state, before.r, before.free, before._labels = state, r, state.free[r], None
-    before.types = (state.tables.circulation & below_counts(state, r, state.counts[r])).nonzero().squeeze(1).tolist()
-    return before.opens(p[0])
 
 
 def _as_circulation(state: DecodeState, r: int, interior: torch.Tensor, lost: list[tuple]) -> RoomType | None:

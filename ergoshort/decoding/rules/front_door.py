@@ -16,43 +16,51 @@ import torch
 
 from ... import tokens as tk
 from ...plan import RoomType
-from ..grid import holds_squares
 from ..state import CLOSE, CLOSE_LAST, DecodeState
-from .plausible import below_counts
+from .circulation import Openings, circulation_type
 
-ORDER = (RoomType.LIVING, RoomType.DINING, RoomType.ENTRANCE)
+def _door_counts(state: DecodeState, r: int, interior: torch.Tensor):
+    """Row r's door cells (a few: the counts are worked out in their box) that the room of
+    `interior` takes, that it leaves free, and (type, cells) of the earlier room taking most;
+    None: no door known."""
+    y0, y1, x0, x1 = state.door_box[r].tolist()
+    if y1 <= y0:
+        return None
+    box = (slice(y0, y1), slice(x0, x1))
+    door = state.door[r][box]
+    mine = int((interior[box] & door).sum())
+    left = int((state.free[r][box] & ~interior[box] & door).sum())
+    before = max(((int((cells[box] & door).sum()), t) for cells, t, _ in state.history[r]), default=(0, -1))
+    return mine, left, before
 
 
 def takes_the_door(state: DecodeState, r: int, interior: torch.Tensor) -> bool:
     """Row r's room of `interior`, closing now, would be the front door's room."""
-    y0, y1, x0, x1 = state.door_box[r].tolist()       # a few cells: the counts are worked out there
-    if y1 <= y0:
+    found = _door_counts(state, r, interior)
+    if found is None:
         return False
-    box = (slice(y0, y1), slice(x0, x1))
-    door = state.door[r][box]
-    mine = int((interior[box] & door).sum())
-    if mine == 0:
-        return False
-    left = int((state.free[r][box] & ~interior[box] & door).sum())
-    before = max((int((cells[box] & door).sum()) for cells, _, _ in state.history[r]), default=0)
-    return mine >= before and mine >= left
+    mine, left, (before, _) = found
+    return mine > 0 and mine >= before and mine >= left
 
 
-def circulation_type(state: DecodeState, r: int, interior: torch.Tensor) -> RoomType | None:
-    """The circulation type row r's closing room of `interior` may be instead (None: none fits
-    its size or the plan's counts)."""
-    t = state.tables
-    counts = state.counts[r]
-    below = below_counts(state, r, counts)
-    area = int(interior.sum())
-    for c in ORDER:
-        if c == RoomType.LIVING and int(counts[c]) > 0:
-            continue
-        if not bool(below[c]) or not int(t.min_area[c]) <= area <= int(t.max_area[c]):
-            continue
-        if bool(holds_squares(interior[None], t.min_width[[int(c)]])[0]):
-            return c
-    return None
+def leaves_the_door(state: DecodeState, r: int, interior: torch.Tensor, t: int) -> bool:
+    """Row r's room of `interior` (type t), closing away from the door while no circulation room
+    holds the door, leaves the door's free cells where no circulation room may come any more
+    (`circulation.Openings`): a room of another type would take them."""
+    found = _door_counts(state, r, interior)
+    if found is None:
+        return False
+    mine, left, (before, t_before) = found
+    if mine >= max(before, left) or left <= before or (before and bool(state.tables.circulation[t_before])):
+        return False
+    return Openings.now(state, r).over(state.door[r]) and not Openings.after(state, r, interior, t).over(state.door[r])
+
+
+def region_types(state: DecodeState, r: int, region: torch.Tensor) -> torch.Tensor:
+    """(T,) the types a last room over `region` may be: circulation where it takes the door."""
+    if not state.tables.config.front_door or not takes_the_door(state, r, region):
+        return torch.ones_like(state.tables.circulation)
+    return state.tables.circulation
 
 
 def door_rooms(state: DecodeState, step, tok: torch.Tensor, written) -> tuple[dict[int, list], list[int]]:
@@ -67,10 +75,14 @@ def door_rooms(state: DecodeState, step, tok: torch.Tensor, written) -> tuple[di
     for r in ends.nonzero().squeeze(1).tolist():
         t = int(state.path.room_type[r])
         forced = state.retry.forced[r][:1]
-        if state.tables.circulation[t] or r not in step.close_interior or forced not in ([], [CLOSE], [CLOSE_LAST]):
+        if r not in step.close_interior or forced not in ([], [CLOSE], [CLOSE_LAST]):
             continue
         interior = step.close_interior[r]
         if not takes_the_door(state, r, interior):
+            if not forced and int(state.retry.retries_left[r]) > 0 and leaves_the_door(state, r, interior, t):
+                back.append(r)
+            continue
+        if state.tables.circulation[t]:
             continue
         c = circulation_type(state, r, interior)
         if c is not None:

@@ -24,7 +24,7 @@ from ... import tokens as tk
 from ...metrics import narrow_spaces
 from ..grid import holds_rectangles, largest_region, largest_square
 from ..state import CLOSE_LAST, DecodeState, always_groups
-from . import access
+from . import access, front_door
 from .capacity import lacking_types, types_that_fit
 from .plausible import below_counts, borders
 from .preferences import prefer
@@ -91,6 +91,7 @@ def region_types(state: DecodeState, r: int, region: torch.Tensor, counts: torch
         ok &= ~t.outside
     if t.config.access:
         ok = prefer(ok[None], access.region_types(state, r, region)[None])[0]
+    ok = prefer(ok[None], front_door.region_types(state, r, region)[None])[0]
     return ok
 
 
