@@ -83,6 +83,12 @@ class Access:
     def private_reached_with_ensuite(self) -> int:
         return self.private_reached + self.ensuite
 
+    @property
+    def failures(self) -> int:
+        """Checks failed: the front door into a private room, each private room with no way in
+        (an en-suite has one), some room that no one reaches from the front door's room."""
+        return (not self.door_in_circulation) + self.private - self.private_reached_with_ensuite + (not self.reachable)
+
 
 def private_access(types: Sequence[RoomType], graph: dict[int, set[int]]) -> tuple[list, set, set]:
     """(the private rooms, those that border circulation, the en-suites: bathrooms reached only

@@ -33,6 +33,14 @@ def test_only_a_plan_that_covers_all_costs_nothing_and_is_plausible_is_unbeatabl
     assert select_best([half, near, far, again]) is near and select_best([again, near]) is again
 
 
+def test_a_livable_plan_is_kept_before_one_whose_front_door_opens_into_the_bathroom():
+    # the door (x = 0, y 10..20) in the bathroom's half, then in the living room's
+    into_bathroom = plan(Room(RoomType.BATHROOM, rect(0, 0, 100, 50)), Room(RoomType.LIVING, rect(0, 50, 100, 100)))
+    into_living = plan(Room(RoomType.LIVING, rect(0, 0, 100, 50)), Room(RoomType.BATHROOM, rect(0, 50, 100, 100)))
+    assert select_best([into_bathroom, into_living]) is into_living
+    assert not unbeatable(into_bathroom)
+
+
 def test_a_prompts_next_draw_waits_for_its_last_and_spare_rows_draw_ahead():
     d = Draws(2, 3)
     assert d.take(1) == [0] and d.take(1) == [3] and d.pending() == 2

@@ -26,7 +26,9 @@ def ranked(records: Sequence[Generated], rule: str = "coverage-then-ergonomic",
            programme: Programme | None = None) -> list[Generated]:
     """The records best first. Valid plans come first: with a programme, those that meet it
     before those that do not; then the plausible ones (`ergoshort.plausible`) before the others;
-    within that, the largest covered share of the boundary, ties (within 1e-9) broken by the
+    then those failing the fewest livability checks (`livability.Access.failures`: a front door
+    into a private room, a private room with no way in, a room no one reaches); within that,
+    the largest covered share of the boundary, ties (within 1e-9) broken by the
     lower ergonomic cost (a plan with no cost counts as costlier than any with one), then by
     draw order. Then the invalid parsed plans, then the unparsed records, each in draw order."""
     return _in_order(records, _keys(records, rule, programme))
@@ -40,8 +42,8 @@ def _in_order(records: Sequence[Generated], keys: dict[int, tuple]) -> list[Gene
     return [records[i] for i in valid + rest]
 
 
-# the least key a plan can have: meets the programme, plausible, covers all, costs nothing
-BEST_KEY = (False, False, -1.0, 0.0)
+# the least key a plan can have: meets the programme, plausible, livable, covers all, costs nothing
+BEST_KEY = (False, False, 0, -1.0, 0.0)
 
 
 def unbeatable(record: Generated, rule: str = "coverage-then-ergonomic", programme: Programme | None = None) -> bool:
@@ -62,6 +64,7 @@ def _keys(records: Sequence[Generated], rule: str, programme: Programme | None,
     if rule not in SELECTIONS:
         raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {rule!r}")
     from ..ergonomics import ergonomic_costs
+    from ..livability import access
     from ..metrics import plan_geometry
     from ..plausible import PlausibleProgramme, problems
     parsed = [i for i, r in enumerate(records) if r.plan is not None]
@@ -73,7 +76,7 @@ def _keys(records: Sequence[Generated], rule: str, programme: Programme | None,
     for i in valid:
         plan, cost = records[i].plan, costs[i].total
         out[i] = (bool(programme) and not meets(plan, programme), any(problems(plan, learned).values()),
-                  -round(geo[i].coverage, 9), math.inf if math.isnan(cost) else cost)
+                  access(plan).failures, -round(geo[i].coverage, 9), math.inf if math.isnan(cost) else cost)
     return out
 
 
