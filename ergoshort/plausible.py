@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .livability import BEDROOMS
 from .plan import GRID, METRES_PER_UNIT, FloorPlan, RoomType
 
 T = len(RoomType)
@@ -32,6 +33,7 @@ OUTSIDE_SHARE = 0.999     # a type whose rooms touch the outline at least this o
 RARE_SHARE = 0.05         # a type in fewer real plans than this is rare
 USUAL_SHARE = 0.95        # a type in at least this share of real plans is usual
 NO_LIMIT = GRID * GRID     # a count no plan reaches (more rooms than cells)
+BEDROOM_TYPES = sorted(int(t) for t in BEDROOMS)
 SMALL_ROOM_M2 = 1.0       # a room under this is no room (a Table 1 row of its own)
 
 
@@ -51,7 +53,9 @@ def shared_wall(room, boundary) -> float:
 class PlausibleProgramme:
     """Learned per type: `always` (every plan has one), `maximum` per band of boundary area
     (band k holds areas in [edges[k-1], edges[k]) m2), `outside` (lies on the outline), `rare`,
-    `usual` (most plans have one; the always-there types where a file does not say)."""
+    `usual` (most plans have one; the always-there types where a file does not say), and per
+    band the median count of bedrooms (`bedrooms`: master, second, child, study, guest rooms),
+    what an outline of that size is expected to hold."""
     band_edges_m2: tuple[float, ...]
     maximum: tuple[tuple[int, ...], ...]
     always: tuple[bool, ...]
@@ -60,6 +64,7 @@ class PlausibleProgramme:
     source: str = "default"
     area_range_m2: tuple[float, ...] = ()      # 1st and 99th percentile of boundary area
     usual: tuple[bool, ...] = ()
+    bedrooms: tuple[int, ...] = ()             # per band; empty: not learned (an older file)
 
     def __post_init__(self):
         if not self.usual:
@@ -75,6 +80,10 @@ class PlausibleProgramme:
 
     def maximum_for(self, area: float) -> tuple[int, ...]:
         return self.maximum[self.band(area)]
+
+    def bedrooms_for(self, area: float) -> int | None:
+        """The median bedrooms of training plans of about `area` m2 (None: not learned)."""
+        return self.bedrooms[self.band(area)] if self.bedrooms else None
 
     def leaving(self, named: tuple[bool, ...]) -> "PlausibleProgramme":
         """This programme without a say over the `named` types (a user's room programme names
@@ -102,7 +111,8 @@ class PlausibleProgramme:
         return {"source": self.source, "band_edges_m2": list(self.band_edges_m2),
                 "maximum": [dict(zip(names, m)) for m in self.maximum],
                 "always": pick(self.always), "outside": pick(self.outside), "rare": pick(self.rare),
-                "usual": pick(self.usual), "area_range_m2": list(self.area_range_m2)}
+                "usual": pick(self.usual), "area_range_m2": list(self.area_range_m2),
+                "bedrooms": list(self.bedrooms)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "PlausibleProgramme":
@@ -112,7 +122,7 @@ class PlausibleProgramme:
                    tuple(tuple(int(m[n]) for n in names) for m in d["maximum"]),
                    flags("always"), flags("outside"), flags("rare"), str(d.get("source", "")),
                    tuple(float(v) for v in d.get("area_range_m2", ())),
-                   flags("usual") if "usual" in d else ())
+                   flags("usual") if "usual" in d else (), tuple(int(b) for b in d.get("bedrooms", ())))
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> "PlausibleProgramme":
@@ -125,7 +135,7 @@ class PlausibleProgramme:
 
 def learn_plausible(plans, bands: int = 5, percentile: float = 99.0, progress: bool = True) -> PlausibleProgramme:
     """The programme of `plans` (a training split): band edges at the quantiles of boundary area,
-    per band and type the `percentile` of the room count."""
+    per band and type the `percentile` of the room count, per band the median bedrooms."""
     from tqdm.auto import tqdm
     areas, counts, touch = [], [], np.zeros((T, 2))
     for p in tqdm(plans, desc="plausible programme", disable=not progress):
@@ -146,7 +156,8 @@ def learn_plausible(plans, bands: int = 5, percentile: float = 99.0, progress: b
                               tuple(bool(s < RARE_SHARE) for s in share),
                               f"{len(plans)} training plans: {bands} bands of area, percentile {percentile:g}",
                               tuple(round(float(v), 2) for v in np.percentile(areas, [1, 99])),
-                              tuple(bool(s >= USUAL_SHARE) for s in share))
+                              tuple(bool(s >= USUAL_SHARE) for s in share),
+                              tuple(int(np.median(counts[band == k][:, BEDROOM_TYPES].sum(1))) for k in range(bands)))
 
 
 CHECKS = ("always", "outside", "counts")

@@ -19,18 +19,27 @@ def plan(*rooms):
     return Generated("p", FloorPlan(B, DOOR, rooms, "p"))
 
 
+def unbeatable_flat():
+    """49 m2 with the 2 bedrooms plans of that size have (the shipped plausible programme's
+    median), livable, covered, costing nothing."""
+    L, M, S, Ba = RoomType.LIVING, RoomType.MASTER, RoomType.SECOND, RoomType.BATHROOM
+    return plan(Room(L, rect(0, 0, 100, 40)), Room(M, rect(0, 40, 40, 100)), Room(Ba, rect(40, 40, 60, 100)),
+                Room(S, rect(60, 40, 100, 100)))
+
+
 def test_only_a_plan_that_covers_all_costs_nothing_and_is_plausible_is_unbeatable():
-    near = plan(Room(RoomType.LIVING, rect(0, 0, 100, 50)), Room(RoomType.BATHROOM, rect(0, 50, 100, 100)))
-    half = plan(Room(RoomType.LIVING, rect(0, 0, 100, 50)))
-    far = plan(Room(RoomType.LIVING, rect(0, 0, 100, 40)), Room(RoomType.BALCONY, rect(0, 40, 100, 60)),
-               Room(RoomType.BATHROOM, rect(0, 60, 100, 100)))
-    no_living = plan(Room(RoomType.SECOND, rect(0, 0, 100, 50)), Room(RoomType.BATHROOM, rect(0, 50, 100, 100)))
+    L, M, S, B = RoomType.LIVING, RoomType.MASTER, RoomType.SECOND, RoomType.BATHROOM
+    near = unbeatable_flat()
+    one_bedroom = plan(Room(L, rect(0, 0, 100, 40)), Room(M, rect(0, 40, 60, 100)), Room(B, rect(60, 40, 100, 100)))
+    half = plan(Room(L, rect(0, 0, 100, 50)))
+    far = plan(Room(L, rect(0, 0, 100, 40)), Room(RoomType.BALCONY, rect(0, 40, 100, 60)), Room(B, rect(0, 60, 100, 100)))
+    no_living = plan(Room(S, rect(0, 0, 100, 50)), Room(B, rect(0, 50, 100, 100)))
     assert unbeatable(near)
-    assert not unbeatable(half) and not unbeatable(far) and not unbeatable(no_living)
+    assert not any(unbeatable(p) for p in (one_bedroom, half, far, no_living))
     assert not unbeatable(near, programme=Programme.parse("kitchen>=1"))
     # and it is what the selection keeps, whatever comes after it: a tie goes to the earlier draw
     again = plan(*near.plan.rooms)
-    assert select_best([half, near, far, again]) is near and select_best([again, near]) is again
+    assert select_best([half, one_bedroom, near, far, again]) is near and select_best([again, near]) is again
 
 
 def test_a_livable_plan_is_kept_before_one_whose_front_door_opens_into_the_bathroom():
@@ -50,7 +59,7 @@ def test_a_prompts_next_draw_waits_for_its_last_and_spare_rows_draw_ahead():
 
 
 def test_the_first_unbeatable_draw_settles_its_prompt_and_later_ones_are_dropped():
-    near = plan(Room(RoomType.LIVING, rect(0, 0, 100, 50)), Room(RoomType.BATHROOM, rect(0, 50, 100, 100)))
+    near = unbeatable_flat()
     half = plan(Room(RoomType.LIVING, rect(0, 0, 100, 50)))
     d = Draws(1, 4)
     d.take(4)
@@ -85,7 +94,10 @@ def test_best_of_keeps_what_all_draws_would_give_with_fewer_draws(shipped):
     want = [select_best(d) for d in drawn]
     assert [g.plan for g in got] == [w.plan for w in want]
     stopped = [next((k + 1 for k, d in enumerate(ds) if unbeatable(d)), S) for ds in drawn]
-    assert sum(stopped) <= len(stats["rolled_back"]) < len(ids)
+    # draws made: at least up to each prompt's first unbeatable one (an unbeatable draw also
+    # needs the bedrooms of its size, so on these outlines few settle early: the Draws tests
+    # above pin the early stop itself)
+    assert sum(stopped) <= len(stats["rolled_back"]) <= len(ids)
 
 
 def test_a_decoder_stops_the_rows_whose_items_the_queue_no_longer_wants(shipped):

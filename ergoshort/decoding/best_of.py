@@ -12,6 +12,15 @@ from ..programme import Programme
 SELECTIONS = ("coverage-then-ergonomic",)
 
 
+def bedrooms_off(plan: FloorPlan, learned) -> int:
+    """How many bedrooms `plan` has more or fewer than training plans of its size (their median,
+    `PlausibleProgramme.bedrooms_for`; 0 where not learned)."""
+    from ..livability import BEDROOMS
+    from ..plausible import area_m2
+    expected = learned.bedrooms_for(area_m2(plan.boundary))
+    return 0 if expected is None else abs(sum(r.type in BEDROOMS for r in plan.rooms) - expected)
+
+
 def meets(plan: FloorPlan, programme: Programme) -> bool:
     return programme.satisfied_by([r.type for r in plan.rooms])
 
@@ -28,9 +37,10 @@ def ranked(records: Sequence[Generated], rule: str = "coverage-then-ergonomic",
     before those that do not; then the plausible ones (`ergoshort.plausible`) before the others;
     then those failing the fewest livability checks (`livability.Access.failures`: a front door
     into a private room, a private room with no way in, a room no one reaches); within that,
-    the largest covered share of the boundary, ties (within 1e-9) broken by the
-    lower ergonomic cost (a plan with no cost counts as costlier than any with one), then by
-    draw order. Then the invalid parsed plans, then the unparsed records, each in draw order."""
+    the largest covered share of the boundary, ties (within 1e-9) broken by the bedrooms
+    nearest to those of training plans of its size (`bedrooms_off`: a plan never wins on cost
+    by dropping a room), then by the lower ergonomic cost (a plan with no cost counts as
+    costlier than any with one), then by draw order. Then the invalid parsed plans, then the unparsed records, each in draw order."""
     return _in_order(records, _keys(records, rule, programme))
 
 
@@ -42,8 +52,9 @@ def _in_order(records: Sequence[Generated], keys: dict[int, tuple]) -> list[Gene
     return [records[i] for i in valid + rest]
 
 
-# the least key a plan can have: meets the programme, plausible, livable, covers all, costs nothing
-BEST_KEY = (False, False, 0, -1.0, 0.0)
+# the least key a plan can have: meets the programme, plausible, livable, covers all, holds the
+# bedrooms plans of its size have, costs nothing
+BEST_KEY = (False, False, 0, -1.0, 0, 0.0)
 
 
 def unbeatable(record: Generated, rule: str = "coverage-then-ergonomic", programme: Programme | None = None) -> bool:
@@ -76,7 +87,7 @@ def _keys(records: Sequence[Generated], rule: str, programme: Programme | None,
     for i in valid:
         plan, cost = records[i].plan, costs[i].total
         out[i] = (bool(programme) and not meets(plan, programme), any(problems(plan, learned).values()),
-                  access(plan).failures, -round(geo[i].coverage, 9), math.inf if math.isnan(cost) else cost)
+                  access(plan).failures, -round(geo[i].coverage, 9), bedrooms_off(plan, learned), math.inf if math.isnan(cost) else cost)
     return out
 
 
