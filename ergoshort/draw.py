@@ -15,8 +15,10 @@ DOOR_COLOR = "#D62728"
 
 
 def draw_plan(plan: FloorPlan, ax=None, labels: bool = False, title: str | None = None,
-              legend: bool = False, walls: bool = True):
-    """Draw one plan on `ax` (a new figure if None), image orientation (y grows downwards)."""
+              legend: bool = False, walls: bool = True, doors: bool = True):
+    """Draw one plan on `ax` (a new figure if None), image orientation (y grows downwards);
+    with `walls` and `doors`, its interior doors (`doors.interior_doors`) as gaps in the walls
+    with their leaves swung open."""
     if ax is None:
         _, ax = plt.subplots(figsize=(3, 3))
     for r in plan.rooms:
@@ -29,6 +31,8 @@ def draw_plan(plan: FloorPlan, ax=None, labels: bool = False, title: str | None 
                 ax.text(c.x, c.y, RoomType(r.type).label, ha="center", va="center", fontsize=5)
     if len(plan.boundary) >= 2:
         ax.add_patch(MplPolygon(plan.boundary, closed=True, fill=False, edgecolor="black", linewidth=2.0))
+    if walls and doors and plan.rooms:
+        draw_doors(plan, ax)
     (x0, y0), (x1, y1) = plan.door.points
     ax.plot([x0, x1], [y0, y1], color=DOOR_COLOR, linewidth=4, solid_capstyle="butt")
     xs = [p[0] for p in plan.boundary] or [0, GRID]
@@ -44,6 +48,31 @@ def draw_plan(plan: FloorPlan, ax=None, labels: bool = False, title: str | None 
         ax.legend(handles=legend_handles(sorted({r.type for r in plan.rooms})), fontsize=5,
                   loc="upper left", bbox_to_anchor=(1, 1), frameon=False)
     return ax
+
+
+def draw_doors(plan: FloorPlan, ax) -> None:
+    """Each interior door as a gap in the wall, its leaf open into the room it serves and the
+    arc it swings through."""
+    import numpy as np
+    import shapely
+
+    from .doors import interior_doors
+    for d in interior_doors(plan):
+        (ax_, ay), (bx, by) = d.a, d.b
+        ax.plot([ax_, bx], [ay, by], color="white", linewidth=2.2, solid_capstyle="butt", zorder=3)
+        w = float(np.hypot(bx - ax_, by - ay))
+        nx, ny = -(by - ay) / w, (bx - ax_) / w
+        # the leaf opens into the room it serves, or the other where that one is too shallow
+        serves, other = (shapely.Polygon(plan.rooms[k].polygon).buffer(0.5) for k in (d.rooms[1], d.rooms[0]))
+        side = lambda room, s: room.contains(shapely.Point(ax_ + s * nx * w, ay + s * ny * w))   # noqa: E731
+        if not side(serves, 1) and (side(serves, -1) or side(other, -1)):
+            nx, ny = -nx, -ny
+        ax.plot([ax_, ax_ + nx * w], [ay, ay + ny * w], color="#444444", linewidth=0.6, zorder=4)
+        start = np.arctan2(by - ay, bx - ax_)
+        turn = np.arctan2(ny, nx) - start
+        turn = (turn + np.pi) % (2 * np.pi) - np.pi
+        t = start + np.linspace(0, turn, 12)
+        ax.plot(ax_ + w * np.cos(t), ay + w * np.sin(t), color="#444444", linewidth=0.4, zorder=4)
 
 
 def legend_handles(types: Sequence[RoomType] = tuple(RoomType)):

@@ -25,15 +25,19 @@ ORDER = (RoomType.LIVING, RoomType.DINING, RoomType.ENTRANCE)
 _BOXES: dict[int, tuple] = {}
 
 
+def _cells_box(a: np.ndarray) -> tuple[int, int, int, int]:
+    """y0, y1, x0, x1 of the true cells of `a` (some)."""
+    rows, cols = a.any(1), a.any(0)
+    return (int(rows.argmax()), len(rows) - int(rows[::-1].argmax()), int(cols.argmax()),
+            len(cols) - int(cols[::-1].argmax()))
+
+
 def box(cells: torch.Tensor) -> tuple[int, int, int, int]:
     """y0, y1, x0, x1 of a room's cells (a closed room's, cached)."""
     hit = _BOXES.get(id(cells))
     if hit is not None and hit[0]() is cells:
         return hit[1]
-    a = cells.cpu().numpy()
-    rows, cols = a.any(1), a.any(0)
-    n = len(rows)
-    found = (int(rows.argmax()), n - int(rows[::-1].argmax()), int(cols.argmax()), n - int(cols[::-1].argmax()))
+    found = _cells_box(cells.cpu().numpy())
     if len(_BOXES) > 50_000:
         _BOXES.clear()
     _BOXES[id(cells)] = (weakref.ref(cells), found)
@@ -102,8 +106,14 @@ class Openings:
         return cls(state, r, state.free[r], state.counts[r])
 
     def labels(self) -> np.ndarray:
+        """The free regions' labels (y, x), worked out on the free cells' box alone."""
         if self._labels is None:
-            self._labels = regions(self.free.cpu().numpy())[0]
+            free = self.free.cpu().numpy()
+            self._labels, self._win = np.zeros(free.shape, np.int32), (slice(0, 0), slice(0, 0))
+            if free.any():
+                y0, y1, x0, x1 = _cells_box(free)
+                self._win = (slice(y0, y1), slice(x0, x1))
+                self._labels[self._win] = regions(free[self._win])[0]
         return self._labels
 
     def beside(self, cells: torch.Tensor) -> bool:
@@ -130,7 +140,7 @@ class Openings:
 
     def _holds(self, label: int) -> bool:
         if label not in self._held:
-            region = self.labels() == label
+            region = self.labels()[self._win] == label
             area, t, cells = int(region.sum()), self.tables, torch.from_numpy(region)[None]
             self._held[label] = any(area >= int(t.min_area[c]) and bool(holds_square(cells, int(t.min_width[c]))[0])
                                     for c in self.types)

@@ -53,7 +53,7 @@ def leaves_the_door(state: DecodeState, r: int, interior: torch.Tensor, t: int) 
     mine, left, (before, t_before) = found
     if mine >= max(before, left) or left <= before or (before and bool(state.tables.circulation[t_before])):
         return False
-    return Openings.now(state, r).over(state.door[r]) and not Openings.after(state, r, interior, t).over(state.door[r])
+    return not Openings.after(state, r, interior, t).over(state.door[r]) and Openings.now(state, r).over(state.door[r])
 
 
 def region_types(state: DecodeState, r: int, region: torch.Tensor) -> torch.Tensor:
