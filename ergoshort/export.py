@@ -22,6 +22,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Callable, Iterable
 
+from .doors import interior_doors
 from .plan import GRID, METRES_PER_UNIT, FloorPlan, RoomType, atomic_write, read_generated
 from .safefile import refuse_link_folder, write_via
 
@@ -168,6 +169,12 @@ def to_svg(plan: FloorPlan, frame: Frame = Frame()) -> str:
     (ax, ay), (bx, by) = map(at, plan.door.points)
     out.append(f'<line id="door" x1="{_fmt(ax)}" y1="{_fmt(ay)}" x2="{_fmt(bx)}" '
                f'y2="{_fmt(by)}" stroke="{DOOR_COLOUR}" stroke-width="{_fmt(0.25 * k)}"/>')
+    out.append(f'<g id="interior-doors" stroke="#FFFFFF" stroke-width="{_fmt(0.1 * k)}">')
+    for d in interior_doors(plan):
+        (ax, ay), (bx, by) = at(d.a), at(d.b)
+        out.append(f'<line class="interior-door" data-rooms="{d.rooms[0]} {d.rooms[1]}" x1="{_fmt(ax)}" '
+                   f'y1="{_fmt(ay)}" x2="{_fmt(bx)}" y2="{_fmt(by)}"/>')
+    out.append("</g>")
     # Scale bar: 1 m ticks, as long as fits (at most 5 m), under the plan.
     n = max(1, min(5, int((w - 2 * pad) / k)))
     sx, sy = x0 + pad, y0 + h - 0.6 * k
@@ -183,7 +190,8 @@ def to_svg(plan: FloorPlan, frame: Frame = Frame()) -> str:
 # --- GeoJSON ---------------------------------------------------------------------------------
 
 def to_geojson(plan: FloorPlan, frame: Frame = Frame()) -> dict:
-    """A FeatureCollection: one Polygon per room, the boundary (Polygon) and the door (LineString)."""
+    """A FeatureCollection: one Polygon per room, the boundary (Polygon), the door (LineString)
+    and each interior door's opening (LineString, kind 'interior door', `doors.interior_doors`)."""
     f, scale = frame, frame.scale
     closed = lambda ring: [list(p) for p in ring] + [list(ring[0])]  # noqa: E731
     feats = []
@@ -199,6 +207,10 @@ def to_geojson(plan: FloorPlan, frame: Frame = Frame()) -> dict:
     feats.append({"type": "Feature", "id": "door",
                   "geometry": {"type": "LineString", "coordinates": [list(f.point(p)) for p in plan.door.points]},
                   "properties": {"kind": "door", "width_m": plan.door_segment().length * scale}})
+    for k, d in enumerate(interior_doors(plan)):
+        feats.append({"type": "Feature", "id": f"interior-door-{k}",
+                      "geometry": {"type": "LineString", "coordinates": [list(f.point(p)) for p in (d.a, d.b)]},
+                      "properties": {"kind": "interior door", "rooms": list(d.rooms), "width_m": d.width_m}})
     crs = LOCAL_CRS if frame.matrix is None else {"type": "name", "properties": {"name": "the source drawing's frame"}}
     return {"type": "FeatureCollection", "name": plan.id, "crs": crs, "units": frame.unit, "features": feats}
 
@@ -219,8 +231,8 @@ def layer_name(t: RoomType) -> str:
 
 def to_dxf(plan: FloorPlan, path: str | Path, frame: Frame = Frame()) -> None:
     """DXF R2010 in the frame's units (metres in the project's own frame): a layer per room type
-    (in its colour) with closed LWPOLYLINEs and TEXT labels, the boundary on BOUNDARY and the door
-    on DOOR."""
+    (in its colour) with closed LWPOLYLINEs and TEXT labels, the boundary on BOUNDARY, the door
+    on DOOR and the interior doors' openings (`doors.interior_doors`) on INTERIOR_DOORS."""
     ezdxf = _need("ezdxf", "DXF")
     from ezdxf.enums import TextEntityAlignment
     f, scale = frame, frame.scale
@@ -246,6 +258,8 @@ def to_dxf(plan: FloorPlan, path: str | Path, frame: Frame = Frame()) -> None:
                                                                   align=TextEntityAlignment.MIDDLE_CENTER)
     msp.add_lwpolyline(f.ring(plan.boundary), close=True, dxfattribs={"layer": layer("BOUNDARY", "#000000")})
     msp.add_line(*[f.point(p) for p in plan.door.points], dxfattribs={"layer": layer("DOOR", DOOR_COLOUR)})
+    for d in interior_doors(plan):
+        msp.add_line(f.point(d.a), f.point(d.b), dxfattribs={"layer": layer("INTERIOR_DOORS", "#444444")})
     doc.saveas(path)
 
 
@@ -255,8 +269,8 @@ def to_ifc(plan: FloorPlan, path: str | Path, frame: Frame = Frame(),
            storey_height: float = STOREY_HEIGHT_M) -> None:
     """IFC4 in metres (or the frame's millimetres or centimetres): project / site / building /
     storey; an IfcSpace per room (Name 'room i', LongName its type) extruded to `storey_height`,
-    with its net floor area in m2; an IfcDoor at the front door; the boundary as the storey's
-    FootPrint curve."""
+    with its net floor area in m2; an IfcDoor at the front door and one ('interior door: ...') at
+    each interior door (`doors.interior_doors`); the boundary as the storey's FootPrint curve."""
     ifcopenshell = _need("ifcopenshell", "IFC")
     for sub in ("root", "unit", "context", "aggregate", "profile", "geometry", "spatial", "pset"):
         _need(f"ifcopenshell.api.{sub}", "IFC")
@@ -321,16 +335,24 @@ def _ifc_spaces(m, api, plan: FloorPlan, f: Frame, body, storey, storey_height: 
 
 
 def _ifc_door(m, api, plan: FloorPlan, f: Frame, storey) -> None:
-    """The front door: an IfcDoor of its width, placed at its middle, in the storey."""
+    """The front door and the interior doors: each an IfcDoor of its width, placed at its
+    middle, in the storey."""
     import numpy as np
-    door = api.root.create_entity(m, ifc_class="IfcDoor", name="front door")
-    (ax, ay), (bx, by) = [f.point(p) for p in plan.door.points]
-    door.OverallWidth = f.length(plan.door_segment().length * f.scale)
-    door.OverallHeight = f.length(DOOR_HEIGHT_M)
-    matrix = np.eye(4)
-    matrix[:3, 3] = [(ax + bx) / 2, (ay + by) / 2, 0.0]
-    api.geometry.edit_object_placement(m, product=door, matrix=matrix, is_si=False)   # file units
-    api.spatial.assign_container(m, products=[door], relating_structure=storey)
+    openings = [("front door", plan.door.points)]
+    for d in interior_doors(plan):
+        names = [type_name(RoomType(plan.rooms[i].type)) for i in d.rooms]
+        openings.append((f"interior door: {names[1]} from {names[0]}", (d.a, d.b)))
+    doors = []
+    for name, points in openings:
+        door = api.root.create_entity(m, ifc_class="IfcDoor", name=name)
+        (ax, ay), (bx, by) = [f.point(p) for p in points]
+        door.OverallWidth = f.length(float(np.hypot(points[1][0] - points[0][0], points[1][1] - points[0][1])) * f.scale)
+        door.OverallHeight = f.length(DOOR_HEIGHT_M)
+        matrix = np.eye(4)
+        matrix[:3, 3] = [(ax + bx) / 2, (ay + by) / 2, 0.0]
+        api.geometry.edit_object_placement(m, product=door, matrix=matrix, is_si=False)   # file units
+        doors.append(door)
+    api.spatial.assign_container(m, products=doors, relating_structure=storey)
 
 
 # --- files -----------------------------------------------------------------------------------

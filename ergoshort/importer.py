@@ -18,6 +18,13 @@ from .fitting import Outline, OutlineError, point
 
 BOUNDARY_NAMES = re.compile(r"boundary|outline|footprint|umriss|contour", re.I)
 DOOR_NAMES = re.compile(r"door|entr", re.I)
+# a door named like this is one between rooms (the project's exports write them): not the front door
+INTERIOR_NAMES = re.compile(r"interior|internal|inner", re.I)
+
+
+def _front_door_name(text: str) -> bool:
+    """A name that may be the front door's: like a door, not like an interior one."""
+    return bool(DOOR_NAMES.search(text)) and not INTERIOR_NAMES.search(text)
 SUFFIXES = {".dxf": "dxf", ".geojson": "geojson", ".json": "geojson", ".svg": "svg", ".ifc": "ifc"}
 MAX_FILE_BYTES = 64 << 20        # an apartment outline is kB; a larger file is not one
 MAX_BLOCK_ENTITIES = 10_000      # a door block draws tens; nested inserts multiply without bound
@@ -139,8 +146,8 @@ def _dxf_ring(e):
 
 
 def _dxf_door(msp):
-    lines = [e for e in msp.query("LINE") if DOOR_NAMES.search(e.dxf.layer)]
-    inserts = [e for e in msp.query("INSERT") if DOOR_NAMES.search(e.dxf.layer) or DOOR_NAMES.search(e.dxf.name)]
+    lines = [e for e in msp.query("LINE") if _front_door_name(e.dxf.layer)]
+    inserts = [e for e in msp.query("INSERT") if _front_door_name(e.dxf.layer) or _front_door_name(e.dxf.name)]
     found = len(lines) + len(inserts)
     if found == 0:
         return None
@@ -198,7 +205,8 @@ def read_geojson(path, layer=None) -> Outline:
     if "CRS84" in crs or "4326" in crs or _looks_like_degrees(ring):
         raise OutlineError("the coordinates are longitude and latitude (WGS 84): reproject to a metric CRS "
                            "(a UTM zone or a national grid) first")
-    lines = [f for f in feats if _geometry(f).get("type") == "LineString"]
+    lines = [f for f in feats if _geometry(f).get("type") == "LineString"
+             and not any(INTERIOR_NAMES.search(str(n)) for n in _names(f))]
     doors = [f for f in lines if any(DOOR_NAMES.search(str(n)) for n in _names(f))] or lines
     if len(doors) > 1:
         raise OutlineError(f"{len(doors)} LineString features could be the door: mark one with properties "
@@ -291,7 +299,7 @@ def read_svg(path, layer=None, scale=None) -> Outline:
     transform = _transform_of(el, parents)
     ring = [_apply(transform, p) for p in _svg_points(el)]
     doors = [d for d in root.iter() if _tag(d) in ("line", "polyline")
-             and DOOR_NAMES.search(f"{d.get('id', '')} {d.get('class', '')}")]
+             and _front_door_name(f"{d.get('id', '')} {d.get('class', '')}")]
     if len(doors) > 1:
         raise OutlineError(f"{len(doors)} door lines: keep one with id 'door', or give --door EDGE:OFFSET")
     door = None
@@ -459,7 +467,7 @@ def read_ifc(path, layer=None) -> Outline:
     ring, how = _ifc_read(lambda: _ifc_footprint(storey, placement), f"storey {storey.Name or ''!s}: the FootPrint")
     if ring is None:
         ring, how = _ifc_spaces(model, storey), "the union of its IfcSpaces"
-    doors = model.by_type("IfcDoor")
+    doors = [d for d in model.by_type("IfcDoor") if not INTERIOR_NAMES.search(f"{d.Name or ''} {d.ObjectType or ''}")]
     front = [d for d in doors if re.search(r"front|entr|main", f"{d.Name or ''} {d.ObjectType or ''}", re.I)]
     doors = front or doors
     if len(doors) > 1:

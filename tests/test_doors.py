@@ -53,3 +53,27 @@ def test_a_plan_is_drawn_with_its_doors_as_gaps_in_the_walls():
     with_doors, without = draw_plan(plan), draw_plan(plan, doors=False)
     # each door: the gap, the leaf and its arc
     assert len(with_doors.lines) - len(without.lines) == 3 * len(interior_doors(plan))
+
+
+def test_every_export_carries_the_interior_doors_and_reads_back_with_its_front_door(tmp_path):
+    import json
+
+    import pytest
+    from ergoshort.export import export_plans
+    from ergoshort.importer import read_outline
+    plan = rect_plan(*FLAT, door=DOOR)
+    n = len(interior_doors(plan))
+    svg = export_plans([plan], tmp_path / "svg", "svg")[0].read_text()
+    assert svg.count('class="interior-door"') == n
+    geo = json.loads(export_plans([plan], tmp_path / "geojson", "geojson")[0].read_text())
+    assert sorted(f["properties"]["rooms"] for f in geo["features"] if f["properties"]["kind"] == "interior door") \
+        == sorted(list(d.rooms) for d in interior_doors(plan))
+    formats = ["svg", "geojson"]
+    if pytest.importorskip("ezdxf"):
+        import ezdxf
+        dxf = export_plans([plan], tmp_path / "dxf", "dxf")[0]
+        assert len(ezdxf.readfile(dxf).modelspace().query("LINE[layer=='INTERIOR_DOORS']")) == n
+        formats.append("dxf")
+    for fmt in formats:            # the front door is still the one the readers find
+        f = next((tmp_path / fmt).iterdir())
+        assert read_outline(f).door is not None

@@ -65,7 +65,9 @@ def read_ifc(path):
     assert m.schema == "IFC4"
     length = [u for u in m.by_type("IfcSIUnit") if u.UnitType == "LENGTHUNIT"]
     assert len(length) == 1 and length[0].Prefix is None  # metres, not millimetres
-    assert len(m.by_type("IfcBuildingStorey")) == 1 and len(m.by_type("IfcDoor")) == 1
+    assert len(m.by_type("IfcBuildingStorey")) == 1
+    names = [d.Name for d in m.by_type("IfcDoor")]      # the front door, then the interior doors
+    assert names[0] == "front door" and all(n.startswith("interior door: ") for n in names[1:])
     out = []
     for s in sorted(m.by_type("IfcSpace"), key=lambda s: int(s.Name.split()[-1])):
         solid = s.Representation.Representations[0].Items[0]
