@@ -39,13 +39,15 @@ class OutlineError(ValueError):
 class Outline:
     """A ring (file units, y up, no repeated closing vertex) and the door's two points if the file
     has one. `unit` names the file's unit and `unit_m` is its length in metres; `source` says
-    where the ring came from."""
+    where the ring came from. `door_problem`: why the file's door could not be read (several
+    candidates, say), said only where no door is given by hand: `--door` wins."""
     ring: tuple
     door: tuple | None = None
     unit: str = "m"
     unit_m: float = 1.0
     source: str = ""
     notes: tuple = ()
+    door_problem: str | None = None
 
 
 @dataclass(frozen=True)
@@ -296,6 +298,8 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
                  + (f", {len(grid_f) - len(boundary)} dropped" if len(boundary) < len(grid_f) else ""))
     frame = _frame(angle, pivot, tx, ty, s, k, outline.unit, kept)
     door_pts = door.points(ring_file, k) if door is not None else outline.door
+    if door is None and outline.door_problem:
+        raise OutlineError(outline.door_problem)
     if door_pts is None:
         raise OutlineError("no front door: draw it as a LINE on a layer named DOOR (a LineString in GeoJSON, "
                            "a <line id=\"door\"> in SVG, an IfcDoor), or give --door EDGE:OFFSET[:WIDTH]")

@@ -123,7 +123,8 @@ def read_dxf(path, layer=None) -> Outline:
         unit = DXF_UNIT_CODES[code]
     else:
         raise OutlineError(f"$INSUNITS {code} is not a unit for a floor plan (use m, cm, mm, in or ft)")
-    return Outline(tuple(ring), _dxf_door(msp), unit, UNITS_M[unit], f"DXF ({len(ring)} vertices)", tuple(notes))
+    door, problem = _door_or_problem(lambda: _dxf_door(msp))
+    return Outline(tuple(ring), door, unit, UNITS_M[unit], f"DXF ({len(ring)} vertices)", tuple(notes), problem)
 
 
 def _dxf_ring(e):
@@ -143,6 +144,16 @@ def _dxf_ring(e):
     if any(b for *_, b in (pts if closed else pts[:-1])):
         raise OutlineError(f"the polyline on layer {e.dxf.layer!r} has an arc (a bulge): straight edges only")
     return [(x, y) for x, y, _ in pts]
+
+
+def _door_or_problem(read):
+    """(door points, None) from `read()`, or (None, why not) where the file's door cannot be
+    read (several candidates, a malformed one): the outline is still read, and the problem is
+    said only where no door is given by hand (`Outline.door_problem`)."""
+    try:
+        return read(), None
+    except OutlineError as e:
+        return None, str(e)
 
 
 def _dxf_door(msp):
@@ -205,17 +216,24 @@ def read_geojson(path, layer=None) -> Outline:
     if "CRS84" in crs or "4326" in crs or _looks_like_degrees(ring):
         raise OutlineError("the coordinates are longitude and latitude (WGS 84): reproject to a metric CRS "
                            "(a UTM zone or a national grid) first")
+    door, problem = _door_or_problem(lambda: _geojson_door(feats))
+    unit = data.get("units", "m") if isinstance(data, dict) else "m"
+    if not isinstance(unit, str) or unit not in UNITS_M:
+        raise OutlineError(f"units {str(unit)[:40]!r}: use m, cm, mm, in or ft")
+    return Outline(tuple(ring), door, unit, UNITS_M[unit], f"GeoJSON feature {feat.get('id', '')!s}".rstrip(),
+                   door_problem=problem)
+
+
+def _geojson_door(feats):
+    """The door LineString feature's points: the one named like door, else the only LineString
+    (interior doors aside); None: none."""
     lines = [f for f in feats if _geometry(f).get("type") == "LineString"
              and not any(INTERIOR_NAMES.search(str(n)) for n in _names(f))]
     doors = [f for f in lines if any(DOOR_NAMES.search(str(n)) for n in _names(f))] or lines
     if len(doors) > 1:
         raise OutlineError(f"{len(doors)} LineString features could be the door: mark one with properties "
-                           "kind 'door', or give --door EDGE:OFFSET")
-    door = _door_points(_geometry(doors[0]).get("coordinates")) if doors else None
-    unit = data.get("units", "m") if isinstance(data, dict) else "m"
-    if not isinstance(unit, str) or unit not in UNITS_M:
-        raise OutlineError(f"units {str(unit)[:40]!r}: use m, cm, mm, in or ft")
-    return Outline(tuple(ring), door, unit, UNITS_M[unit], f"GeoJSON feature {feat.get('id', '')!s}".rstrip())
+                          "kind 'door', or give --door EDGE:OFFSET")
+    return _door_points(_geometry(doors[0]).get("coordinates")) if doors else None
 
 
 def _features(data):
@@ -298,20 +316,27 @@ def read_svg(path, layer=None, scale=None) -> Outline:
     el = _one(shapes, "polygon, rect or path", how)
     transform = _transform_of(el, parents)
     ring = [_apply(transform, p) for p in _svg_points(el)]
+    door, problem = _door_or_problem(lambda: _svg_door(root, parents))
+    unit, unit_m = _svg_unit(root, scale)
+    flip = lambda p: (p[0], -p[1])  # noqa: E731  SVG's y runs down
+    return Outline(tuple(map(flip, ring)), tuple(map(flip, door)) if door else None, unit, unit_m,
+                   f"SVG <{_tag(el)}" + (f" id={el.get('id')!r}" if el.get("id") else "") + ">",
+                   door_problem=problem)
+
+
+def _svg_door(root, parents):
+    """The door <line> or <polyline> (id or class like door, not like interior)'s points, its
+    transforms applied; None: none."""
     doors = [d for d in root.iter() if _tag(d) in ("line", "polyline")
              and _front_door_name(f"{d.get('id', '')} {d.get('class', '')}")]
     if len(doors) > 1:
         raise OutlineError(f"{len(doors)} door lines: keep one with id 'door', or give --door EDGE:OFFSET")
-    door = None
-    if doors:
-        d = doors[0]
-        pts = (((_num(d, "x1"), _num(d, "y1")), (_num(d, "x2"), _num(d, "y2"))) if _tag(d) == "line"
-               else _pairs(d.get("points", "")))
-        door = tuple(_apply(_transform_of(d, parents), p) for p in pts)
-    unit, unit_m = _svg_unit(root, scale)
-    flip = lambda p: (p[0], -p[1])  # noqa: E731  SVG's y runs down
-    return Outline(tuple(map(flip, ring)), tuple(map(flip, door)) if door else None, unit, unit_m,
-                   f"SVG <{_tag(el)}" + (f" id={el.get('id')!r}" if el.get("id") else "") + ">")
+    if not doors:
+        return None
+    d = doors[0]
+    pts = (((_num(d, "x1"), _num(d, "y1")), (_num(d, "x2"), _num(d, "y2"))) if _tag(d) == "line"
+           else _pairs(d.get("points", "")))
+    return tuple(_apply(_transform_of(d, parents), p) for p in pts)
 
 
 def _svg_unit(root, scale):
@@ -467,25 +492,32 @@ def read_ifc(path, layer=None) -> Outline:
     ring, how = _ifc_read(lambda: _ifc_footprint(storey, placement), f"storey {storey.Name or ''!s}: the FootPrint")
     if ring is None:
         ring, how = _ifc_spaces(model, storey), "the union of its IfcSpaces"
+    door, problem = _door_or_problem(lambda: _ifc_door(model, ring, placement, unit_m))
+    unit = _unit_for(unit_m)
+    return Outline(tuple(ring), door, unit, unit_m,
+                   f"IFC storey {storey.Name or ''!s} ({how})".replace("  ", " "), door_problem=problem)
+
+
+def _ifc_door(model, ring, placement, unit_m: float):
+    """The front IfcDoor (interior ones aside; one named like front, entrance or main where
+    there are several) as two points along the ring's nearest edge; None: none."""
     doors = [d for d in model.by_type("IfcDoor") if not INTERIOR_NAMES.search(f"{d.Name or ''} {d.ObjectType or ''}")]
     front = [d for d in doors if re.search(r"front|entr|main", f"{d.Name or ''} {d.ObjectType or ''}", re.I)]
     doors = front or doors
     if len(doors) > 1:
         raise OutlineError(f"{len(doors)} IfcDoors: name the front door 'front door', or give --door EDGE:OFFSET")
-    door = None
-    if doors:
-        at = _ifc_read(lambda: placement.get_local_placement(doors[0].ObjectPlacement)[:2, 3],
-                       f"IfcDoor {doors[0].Name or doors[0].GlobalId!s}: the placement")
-        width = doors[0].OverallWidth
-        if width is None:
-            width = MIN_WIDTH_FALLBACK_M / unit_m
-        elif not (isinstance(width, (int, float)) and math.isfinite(width) and width > 0):
-            raise OutlineError(f"IfcDoor {doors[0].Name or doors[0].GlobalId!s}: OverallWidth {width!r} is not a "
-                               "door's width (a positive length); give --door EDGE:OFFSET:WIDTH")
-        door = _door_along(ring, (float(at[0]), float(at[1])), float(width))
-    unit = _unit_for(unit_m)
-    return Outline(tuple(ring), door, unit, unit_m,
-                   f"IFC storey {storey.Name or ''!s} ({how})".replace("  ", " "))
+    if not doors:
+        return None
+    name = doors[0].Name or doors[0].GlobalId
+    at = _ifc_read(lambda: placement.get_local_placement(doors[0].ObjectPlacement)[:2, 3],
+                   f"IfcDoor {name!s}: the placement")
+    width = doors[0].OverallWidth
+    if width is None:
+        width = MIN_WIDTH_FALLBACK_M / unit_m
+    elif not (isinstance(width, (int, float)) and math.isfinite(width) and width > 0):
+        raise OutlineError(f"IfcDoor {name!s}: OverallWidth {width!r} is not a door's width (a positive "
+                          "length); give --door EDGE:OFFSET:WIDTH")
+    return _door_along(ring, (float(at[0]), float(at[1])), float(width))
 
 
 MIN_WIDTH_FALLBACK_M = 0.9      # an IfcDoor without OverallWidth: a common front-door width

@@ -189,11 +189,28 @@ def test_ifc_made_with_ifcopenshell_from_its_spaces(tmp_path):
     assert back_in_file(fitted).hausdorff_distance(source_polygon(0.001)) < SNAP_M / 0.001
 
 
-def test_an_ifc_door_of_no_real_width_is_refused_in_one_line(tmp_path):
+def test_an_ifc_door_of_no_real_width_is_refused_in_one_line_unless_the_door_is_given(tmp_path):
     for width in (-5.0, 0.0):
         ifc_with_spaces(tmp_path / "w.ifc", door_width_m=width)
+        outline = read_outline(tmp_path / "w.ifc")
         with pytest.raises(OutlineError, match="OverallWidth"):
-            read_outline(tmp_path / "w.ifc")
+            fit(outline)
+        assert fit(outline, door=DoorSpec.parse("0:1:1")).prompt.door is not None
+
+
+def test_door_given_by_hand_wins_over_a_file_with_several_door_candidates(tmp_path):
+    ring = placed(L_SHAPE)
+    lines = [{"type": "Feature", "properties": {"kind": "door"},
+              "geometry": {"type": "LineString", "coordinates": [list(ring[0]), [ring[0][0] + 1, ring[0][1]]]}}] * 2
+    (tmp_path / "two.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {"kind": "boundary"},
+         "geometry": {"type": "Polygon", "coordinates": [[list(p) for p in ring + ring[:1]]]}}, *lines]}))
+    outline = read_outline(tmp_path / "two.geojson")
+    with pytest.raises(OutlineError, match="2 LineString features could be the door"):
+        fit(outline)
+    fitted = fit(outline, door=DoorSpec.parse("0:3:1"))
+    door = [fitted.frame.point(p) for p in fitted.prompt.door.points]
+    assert all(Polygon(ring).exterior.distance(shape({"type": "Point", "coordinates": p})) < SNAP_M for p in door)
 
 
 def test_size_outside_rplans_range_is_a_warning():
