@@ -17,7 +17,9 @@ from .export import UNITS_M, ExportError, _need
 from .fitting import Outline, OutlineError, point
 
 BOUNDARY_NAMES = re.compile(r"boundary|outline|footprint|umriss|contour", re.I)
-DOOR_NAMES = re.compile(r"door|entr", re.I)
+# door and front door in English, German, French, Spanish, Italian and Dutch (a part of the name)
+DOOR_NAMES = re.compile(r"door|entr|t(ü|ue|u)r\b|porte|puerta|porta|deur|eingang|ingang|ingresso", re.I)
+FRONT_NAMES = re.compile(r"front|entr|main|haust(ü|ue|u)r|eingang|wohnungst|principal|ingresso|voordeur|ingang", re.I)
 # a door named like this is one between rooms (the project's exports write them): not the front door
 INTERIOR_NAMES = re.compile(r"interior|internal|inner", re.I)
 
@@ -25,6 +27,8 @@ INTERIOR_NAMES = re.compile(r"interior|internal|inner", re.I)
 def _front_door_name(text: str) -> bool:
     """A name that may be the front door's: like a door, not like an interior one."""
     return bool(DOOR_NAMES.search(text)) and not INTERIOR_NAMES.search(text)
+
+
 SUFFIXES = {".dxf": "dxf", ".geojson": "geojson", ".json": "geojson", ".svg": "svg", ".ifc": "ifc"}
 MAX_FILE_BYTES = 64 << 20        # an apartment outline is kB; a larger file is not one
 MAX_BLOCK_ENTITIES = 10_000      # a door block draws tens; nested inserts multiply without bound
@@ -492,18 +496,22 @@ def read_ifc(path, layer=None) -> Outline:
     ring, how = _ifc_read(lambda: _ifc_footprint(storey, placement), f"storey {storey.Name or ''!s}: the FootPrint")
     if ring is None:
         ring, how = _ifc_spaces(model, storey), "the union of its IfcSpaces"
-    door, problem = _door_or_problem(lambda: _ifc_door(model, ring, placement, unit_m))
+    door, problem = _door_or_problem(lambda: _ifc_door(model, storey, ring, placement, unit_m))
     unit = _unit_for(unit_m)
     return Outline(tuple(ring), door, unit, unit_m,
                    f"IFC storey {storey.Name or ''!s} ({how})".replace("  ", " "), door_problem=problem)
 
 
-def _ifc_door(model, ring, placement, unit_m: float):
-    """The front IfcDoor (interior ones aside; one named like front, entrance or main where
-    there are several) as two points along the ring's nearest edge; None: none."""
-    doors = [d for d in model.by_type("IfcDoor") if not INTERIOR_NAMES.search(f"{d.Name or ''} {d.ObjectType or ''}")]
-    front = [d for d in doors if re.search(r"front|entr|main", f"{d.Name or ''} {d.ObjectType or ''}", re.I)]
-    doors = front or doors
+def _ifc_door(model, storey, ring, placement, unit_m: float):
+    """The storey's front IfcDoor (the model's, where none is in a storey; interior ones aside;
+    one named like front door or entrance, `FRONT_NAMES`, where there are several) as two points
+    along the ring's nearest edge; None: none."""
+    import ifcopenshell.util.element as element
+    name = lambda d: f"{d.Name or ''} {d.ObjectType or ''}"          # noqa: E731
+    doors = [d for d in model.by_type("IfcDoor") if not INTERIOR_NAMES.search(name(d))]
+    here = [d for d in doors if _ifc_read(lambda: element.get_container(d), f"IfcDoor {d.GlobalId}: its storey") == storey]
+    doors = here or [d for d in doors if _ifc_read(lambda: element.get_container(d), "") is None]
+    doors = [d for d in doors if FRONT_NAMES.search(name(d))] or doors
     if len(doors) > 1:
         raise OutlineError(f"{len(doors)} IfcDoors: name the front door 'front door', or give --door EDGE:OFFSET")
     if not doors:

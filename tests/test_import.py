@@ -146,8 +146,11 @@ def test_svg_with_a_scale_and_a_transform(tmp_path):
                    ).hausdorff_distance(src) < SNAP_M
 
 
-def ifc_with_spaces(path, unit_prefix="MILLI", k=0.001, door_width_m=1.0):
-    """An IFC4 storey of IfcSpaces (no footprint) that tile the L, rotated and far away, in mm."""
+def ifc_with_spaces(path, unit_prefix="MILLI", k=0.001, door_width_m=1.0, door_name="front door", others=(),
+                    upstairs_door=False):
+    """An IFC4 storey of IfcSpaces (no footprint) that tile the L, rotated and far away, in mm;
+    its front door named `door_name`, more doors named `others` beside it, and with
+    `upstairs_door` a storey above with a door of its own."""
     import importlib
 
     import numpy as np
@@ -172,12 +175,18 @@ def ifc_with_spaces(path, unit_prefix="MILLI", k=0.001, door_width_m=1.0):
         api.geometry.assign_representation(m, product=space, representation=api.geometry.add_profile_representation(
             m, context=body, profile=profile, depth=2.6 / k))
         api.aggregate.assign_object(m, products=[space], relating_object=storey)
-    door = api.root.create_entity(m, ifc_class="IfcDoor", name="front door")
-    door.OverallWidth = door_width_m / k
-    matrix = np.eye(4)
-    matrix[:2, 3] = placed([(3.5, 0)], k=k)[0]
-    api.geometry.edit_object_placement(m, product=door, matrix=matrix, is_si=False)
-    api.spatial.assign_container(m, products=[door], relating_structure=storey)
+    upstairs = None
+    if upstairs_door:
+        upstairs = api.root.create_entity(m, ifc_class="IfcBuildingStorey", name="level 4")
+        api.aggregate.assign_object(m, products=[upstairs], relating_object=project)
+    for x, name, where in [(3.5, door_name, storey)] + [(8.0, n, storey) for n in others] + \
+            ([(9.0, "front door", upstairs)] if upstairs else []):
+        door = api.root.create_entity(m, ifc_class="IfcDoor", name=name)
+        door.OverallWidth = door_width_m / k
+        matrix = np.eye(4)
+        matrix[:2, 3] = placed([(x, 0)], k=k)[0]
+        api.geometry.edit_object_placement(m, product=door, matrix=matrix, is_si=False)
+        api.spatial.assign_container(m, products=[door], relating_structure=where)
     m.write(str(path))
 
 
@@ -196,6 +205,17 @@ def test_an_ifc_door_of_no_real_width_is_refused_in_one_line_unless_the_door_is_
         with pytest.raises(OutlineError, match="OverallWidth"):
             fit(outline)
         assert fit(outline, door=DoorSpec.parse("0:1:1")).prompt.door is not None
+
+
+def test_an_ifc_front_door_is_the_chosen_storeys_and_named_in_several_languages(tmp_path):
+    from ergoshort.importer import DOOR_NAMES, FRONT_NAMES
+    ifc_with_spaces(tmp_path / "de.ifc", door_name="Haustür", others=("Tür Bad",), upstairs_door=True)
+    outline = read_outline(tmp_path / "de.ifc", layer="level 3")
+    door = shape({"type": "LineString", "coordinates": [list(p) for p in outline.door]}).centroid
+    assert door.distance(shape({"type": "Point", "coordinates": placed([(3.5, 0)], k=0.001)[0]})) < 1
+    for name in ("Haustuer", "Eingang", "porte d'entrée", "puerta principal", "porta d'ingresso", "voordeur"):
+        assert FRONT_NAMES.search(name) and DOOR_NAMES.search(name), name
+    assert not DOOR_NAMES.search("furniture")
 
 
 def test_door_given_by_hand_wins_over_a_file_with_several_door_candidates(tmp_path):
