@@ -25,15 +25,18 @@ class UsageError(ValueError):
     """A request that cannot be carried out as given (the message names the item and the reason)."""
 
 
+# the project's error classes, by module: a command's refusal names its item and reason
+KNOWN_ERRORS = (("data_prep.readers", "SourceError"), ("ergoshort.export", "ExportError"),
+                ("ergoshort.fitting", "OutlineError"), ("ergoshort.model", "CheckpointError"),
+                ("ergoshort.plan", "PlanError"), ("ergoshort.tokens", "ParseError"))
+
+
 def known_errors() -> tuple[type[BaseException], ...]:
-    from data_prep.readers import SourceError
-    from .export import ExportError
-    from .fitting import OutlineError
-    from .model import CheckpointError
-    from .plan import PlanError
-    from .tokens import ParseError
-    return (UsageError, PlanError, ParseError, CheckpointError, ExportError, OutlineError, SourceError, OSError,
-            json.JSONDecodeError, zipfile.BadZipFile, UnicodeDecodeError, RecursionError)
+    """The errors a command reports in one line. Only modules already imported can have raised
+    theirs, so none is imported here: a refusal does not wait for torch to load."""
+    found = [getattr(sys.modules[m], name) for m, name in KNOWN_ERRORS if m in sys.modules]
+    return (UsageError, *found, OSError, json.JSONDecodeError, zipfile.BadZipFile, UnicodeDecodeError,
+            RecursionError)
 
 
 def message(e: BaseException) -> str:

@@ -438,3 +438,17 @@ def test_an_svg_rect_of_negative_width_is_refused(tmp_path, capsys):
                    "width='-10' height='8'/><line id='door' x1='-3' y1='0' x2='-4' y2='0'/></svg>")
     assert main(["design", str(src), "--out", str(tmp_path / "o")]) == 2
     assert "both must be positive" in capsys.readouterr().err
+
+
+def test_design_refuses_a_drawing_before_torch_loads(tmp_path):
+    """A refusal is said at once: neither the model nor torch is imported to say it."""
+    import subprocess
+    import sys
+    (tmp_path / "no_door.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg">'
+                                          '<polygon id="boundary" points="0,0 10,0 10,8 0,8"/></svg>')
+    code = ("import sys; from ergoshort.cli import main; "
+            f"rc = main(['design', {str(tmp_path / 'no_door.svg')!r}, '--out', {str(tmp_path / 'out')!r}, "
+            "'--scale', '1']); print(rc, 'torch' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.stdout.split() == ["2", "False"], done.stdout + done.stderr
+    assert "no front door" in done.stderr and len(done.stderr.strip().splitlines()) == 1
