@@ -310,6 +310,7 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
     front, door_step = place_door(boundary, [place(p) for p in door_m], s, tolerance_m)
     steps.append(door_step)
     prompt = FloorPlan(boundary, front, (), name)
+    refuse_furniture(prompt)
     warnings = size_warnings(prompt)
     width = prompt.door_segment().length * s
     if width < MIN_DOOR_M:
@@ -348,6 +349,18 @@ def place_door(boundary, pts, scale: float, tolerance_m: float) -> tuple[FrontDo
     ends = ((a, at), (b, at)) if kind == "h" else ((at, a), (at, b))
     return (FrontDoor(*ends).canonical(),
             f"door: {(b - a) * scale:.2f} m on the boundary, moved {d * scale * 100:.1f} cm onto it")
+
+
+def refuse_furniture(prompt: FloorPlan) -> None:
+    """An outline smaller than the smallest flat of the training split is no apartment (a piece
+    of furniture, one room): refused, saying so."""
+    from .plausible import PlausibleProgramme
+    smallest = PlausibleProgramme.load().smallest_m2
+    area = prompt.boundary_polygon().area * METRES_PER_UNIT ** 2
+    if smallest is not None and area < smallest:
+        raise OutlineError(f"the outline is {area:.1f} m2, smaller than any flat the model learned from (the "
+                           f"smallest training plan is {smallest:.0f} m2): a room or a piece of furniture? "
+                           "choose the flat's outline (--layer)")
 
 
 def size_warnings(prompt: FloorPlan) -> list[str]:

@@ -65,6 +65,7 @@ class PlausibleProgramme:
     area_range_m2: tuple[float, ...] = ()      # 1st and 99th percentile of boundary area
     usual: tuple[bool, ...] = ()
     bedrooms: tuple[int, ...] = ()             # per band; empty: not learned (an older file)
+    smallest_m2: float | None = None           # the smallest boundary (None: not learned)
 
     def __post_init__(self):
         if not self.usual:
@@ -112,7 +113,7 @@ class PlausibleProgramme:
                 "maximum": [dict(zip(names, m)) for m in self.maximum],
                 "always": pick(self.always), "outside": pick(self.outside), "rare": pick(self.rare),
                 "usual": pick(self.usual), "area_range_m2": list(self.area_range_m2),
-                "bedrooms": list(self.bedrooms)}
+                "bedrooms": list(self.bedrooms), "smallest_m2": self.smallest_m2}
 
     @classmethod
     def from_dict(cls, d: dict) -> "PlausibleProgramme":
@@ -122,7 +123,8 @@ class PlausibleProgramme:
                    tuple(tuple(int(m[n]) for n in names) for m in d["maximum"]),
                    flags("always"), flags("outside"), flags("rare"), str(d.get("source", "")),
                    tuple(float(v) for v in d.get("area_range_m2", ())),
-                   flags("usual") if "usual" in d else (), tuple(int(b) for b in d.get("bedrooms", ())))
+                   flags("usual") if "usual" in d else (), tuple(int(b) for b in d.get("bedrooms", ())),
+                   None if d.get("smallest_m2") is None else float(d["smallest_m2"]))
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> "PlausibleProgramme":
@@ -157,7 +159,8 @@ def learn_plausible(plans, bands: int = 5, percentile: float = 99.0, progress: b
                               f"{len(plans)} training plans: {bands} bands of area, percentile {percentile:g}",
                               tuple(round(float(v), 2) for v in np.percentile(areas, [1, 99])),
                               tuple(bool(s >= USUAL_SHARE) for s in share),
-                              tuple(int(np.median(counts[band == k][:, BEDROOM_TYPES].sum(1))) for k in range(bands)))
+                              tuple(int(np.median(counts[band == k][:, BEDROOM_TYPES].sum(1))) for k in range(bands)),
+                              round(float(areas.min()), 2))
 
 
 CHECKS = ("always", "outside", "counts")

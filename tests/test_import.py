@@ -44,8 +44,22 @@ def back_in_file(fitted):
 
 # --- round trips of the project's own exports ------------------------------------------------
 
+def flat_sized(plan) -> bool:
+    """At least as large as the smallest training flat (smaller outlines are refused)."""
+    return plan.boundary_polygon().area * METRES_PER_UNIT ** 2 >= 63
+
+
 def own_plans():
-    return [*demo_prompts(), *(guillotine_plan(random.Random(s), n_rooms=5, pid=f"g{s}") for s in range(3))]
+    synthetic = [guillotine_plan(random.Random(s), n_rooms=5, pid=f"g{s}") for s in range(40)]
+    return [*demo_prompts(), *[p for p in synthetic if flat_sized(p)][:3]]
+
+
+def test_an_outline_smaller_than_any_training_flat_is_refused(tmp_path):
+    small = next(p for p in (guillotine_plan(random.Random(s), n_rooms=3, pid="small") for s in range(40))
+                 if not flat_sized(p))
+    f = export_plans([small], tmp_path, "geojson")[0]
+    with pytest.raises(OutlineError, match="smaller than any flat the model learned from"):
+        fit(read_outline(f))
 
 
 def assert_round_trip(plans, tmp_path):
