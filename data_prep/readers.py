@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ergoshort.errors import UserError
+
 OUTSIDE, EXTERIOR_WALL, FRONT_DOOR, INTERIOR_WALL, INTERIOR_DOOR = 13, 14, 15, 16, 17
 
 # The Tell2Design rendering's colour for each RPLAN category (docs/formats.md lists the categories).
@@ -27,7 +29,7 @@ _ORDER = np.argsort(_LUT_KEYS)
 _LUT_KEYS, _LUT_VALS = _LUT_KEYS[_ORDER], _LUT_VALS[_ORDER]
 
 
-class SourceError(ValueError):
+class SourceError(UserError, ValueError):
     """A source file that is not what its format says; names the file, pixel and value."""
 
 

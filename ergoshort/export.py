@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 from .doors import interior_doors
+from .errors import UserError
 from .plan import GRID, METRES_PER_UNIT, FloorPlan, RoomType, atomic_write, read_generated
 from .safefile import refuse_link_folder, write_via
 
@@ -37,7 +38,7 @@ LOCAL_CRS = {"type": "name", "properties": {"name": "ergoshort:local-metres (x e
                                                    "the grid's lower-left corner)"}}
 
 
-class ExportError(RuntimeError):
+class ExportError(UserError, RuntimeError):
     """An export that cannot be done (a missing library, an existing file); the message says which."""
 
 

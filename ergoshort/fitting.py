@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from .errors import UserError
 from .export import Frame
 from .plan import GRID, METRES_PER_UNIT, FloorPlan, FrontDoor, canonical_polygon, without_collinear
 
@@ -31,7 +32,7 @@ MAX_UNITS = GRID - 1            # coordinates are 0..255
 PLACE_EPS = 1e-6                # "already on a grid point", in grid units
 
 
-class OutlineError(ValueError):
+class OutlineError(UserError, ValueError):
     """An outline the model cannot write; the message names the problem and the value."""
 
 

@@ -18,25 +18,18 @@ import sys
 import zipfile
 from pathlib import Path
 
+from .errors import UserError
 from .safefile import refuse_link_folder, special_kind  # noqa: F401  (special_kind: re-exported for the CLI's checks)
 
 
-class UsageError(ValueError):
+class UsageError(UserError, ValueError):
     """A request that cannot be carried out as given (the message names the item and the reason)."""
 
 
-# the project's error classes, by module: a command's refusal names its item and reason
-KNOWN_ERRORS = (("data_prep.readers", "SourceError"), ("ergoshort.export", "ExportError"),
-                ("ergoshort.fitting", "OutlineError"), ("ergoshort.model", "CheckpointError"),
-                ("ergoshort.plan", "PlanError"), ("ergoshort.tokens", "ParseError"))
-
-
 def known_errors() -> tuple[type[BaseException], ...]:
-    """The errors a command reports in one line. Only modules already imported can have raised
-    theirs, so none is imported here: a refusal does not wait for torch to load."""
-    found = [getattr(sys.modules[m], name) for m, name in KNOWN_ERRORS if m in sys.modules]
-    return (UsageError, *found, OSError, json.JSONDecodeError, zipfile.BadZipFile, UnicodeDecodeError,
-            RecursionError)
+    """The errors a command reports in one line: the project's own (`errors.UserError`: importing
+    it loads nothing heavy, so a refusal does not wait for torch) and those of files."""
+    return (UserError, OSError, json.JSONDecodeError, zipfile.BadZipFile, UnicodeDecodeError, RecursionError)
 
 
 def message(e: BaseException) -> str:

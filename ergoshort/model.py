@@ -20,6 +20,7 @@ from torch import nn
 from transformers import AutoConfig, AutoModelForCausalLM, GPT2Config, GPT2LMHeadModel
 
 from . import tokens as tk
+from .errors import UserError
 
 
 @dataclass
@@ -113,7 +114,7 @@ def save_model(model: PlanGPT, folder: str | Path, extra: dict | None = None, ha
     return folder
 
 
-class CheckpointError(RuntimeError):
+class CheckpointError(UserError, RuntimeError):
     pass
 
 

@@ -12,6 +12,7 @@ from enum import IntEnum
 from pathlib import Path
 from typing import Iterable, Iterator
 
+from .errors import UserError
 from .safefile import atomic_write  # noqa: F401  (the writer of every output; re-exported here)
 
 GRID = 256                      # coordinates are integers in 0..GRID-1
@@ -62,7 +63,7 @@ _COLORS = {
 }
 
 
-class PlanError(ValueError):
+class PlanError(UserError, ValueError):
     """A plan that breaks the format; the message names the plan, the file and the reason."""
 
 

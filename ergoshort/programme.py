@@ -9,13 +9,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import UserError
 from .plan import RoomType
 
 
 MAX_COUNT = 20       # rooms of one type: more than any apartment of the data holds in all
 
 
-class ProgrammeError(ValueError):
+class ProgrammeError(UserError, ValueError):
     """A programme string that does not parse; the message names the bad part."""
 
 

@@ -14,6 +14,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
+from .errors import UserError
 from .plan import GRID, FloorPlan, FrontDoor, Generated, PlanError, Room, RoomType
 
 PAD, BOS, EOS, BOUNDARY, DOOR = 0, 1, 2, 3, 4
@@ -97,7 +98,7 @@ class Encoded(NamedTuple):
     vertex: np.ndarray   # 0 on non-coordinates, k on the k-th vertex of its segment
 
 
-class ParseError(ValueError):
+class ParseError(UserError, ValueError):
     """A token sequence that is not a plan. `code` is a stable reason name, `position` the index."""
 
     def __init__(self, code: str, message: str, position: int | None = None):

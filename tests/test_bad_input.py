@@ -795,3 +795,27 @@ def test_sigterm_stops_every_stage_of_reproduce(splits, tmp_path):
     assert report["stopped"] == "SIGTERM" and report["stage"] == "training ce"
     assert not (out / "runs" / "ergo").exists()    # the next stage never started
     assert (out / "runs" / "ce" / "checkpoint" / "COMPLETE").exists()
+
+
+def test_every_error_the_project_raises_for_a_users_input_is_reported_in_one_line():
+    """Each error class of the package is a `UserError` (or an OSError): `guard.known_errors`
+    reports it as one line, and a new one that is neither would surface as a traceback."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    import ergoshort
+    from ergoshort.errors import UserError
+    from ergoshort.guard import known_errors
+    found = {}
+    for mod in [m.name for m in pkgutil.walk_packages(ergoshort.__path__, "ergoshort.")] + ["data_prep.readers"]:
+        if mod.endswith("__main__"):
+            continue
+        for name, cls in inspect.getmembers(importlib.import_module(mod), inspect.isclass):
+            if issubclass(cls, Exception) and cls.__module__ == mod:
+                found[f"{mod}.{name}"] = cls
+    signals = {"ergoshort.reproduce.Stopped"}        # SIGTERM reaching every stage: no error of the input
+    assert len(found) >= 9 and signals <= set(found)
+    errors = {n: c for n, c in found.items() if n not in signals}
+    assert [n for n, c in errors.items() if not issubclass(c, known_errors())] == []
+    assert all(issubclass(c, (UserError, OSError)) for c in errors.values())
