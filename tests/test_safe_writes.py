@@ -110,7 +110,9 @@ def test_a_name_too_long_for_the_file_system_is_refused_before_the_model_runs(tm
     `-fit.json`; refused, naming the limit, before any plan is decoded and with nothing written."""
     from ergoshort import design as design_module
     from ergoshort.cli import main
-    src = export_plans([l_shaped_plan("x" * 249)], tmp_path / "src", "svg")[0]
+    from ergoshort.demo import demo_prompts
+    flat = demo_prompts()[0].replace(id="x" * 249)          # flat-sized: smaller outlines are refused first
+    src = export_plans([flat], tmp_path / "src", "svg")[0]
     monkeypatch.setattr(design_module, "design", lambda *a, **k: pytest.fail("decoded before refusing"))
     assert main(["design", str(src), "--out", str(tmp_path / "o")]) == 2
     err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
