@@ -35,14 +35,15 @@ class Door:
         return shapely.LineString([self.a, self.b]).length * METRES_PER_UNIT
 
 
-def door_tree(plan: FloorPlan) -> list[tuple[int, int]]:
+def door_tree(plan: FloorPlan, walls: "_Walls | None" = None) -> list[tuple[int, int]]:
     """(from, to) room pairs, in the order they were joined: a tree over the access graph from
-    the front door's room (none where no room touches the front door)."""
+    the front door's room (none where no room touches the front door). `walls`: the plan's
+    shared walls, where the caller has them."""
     start = front_door_room(plan)
     if start is None:
         return []
     graph, types = access_graph(plan), [r.type for r in plan.rooms]
-    walls = _Walls(plan)
+    walls = walls or _Walls(plan)
     reached, edges = {start}, []
     circulation = lambda i: types[i] in CIRCULATION               # noqa: E731
     steps = ((circulation, circulation),                          # the circulation rooms, from each other
@@ -107,11 +108,11 @@ def door_on(a: tuple[float, float], b: tuple[float, float]) -> tuple[tuple[float
 def interior_doors(plan: FloorPlan) -> list[Door]:
     """A door on each edge of `door_tree`, on the longest straight piece of the wall between the
     two rooms. A plan whose rooms are not valid polygons gets none."""
+    walls = _Walls(plan)
     try:
-        edges = door_tree(plan)
+        edges = door_tree(plan, walls)
     except shapely.errors.GEOSException:
         return []
-    walls = _Walls(plan)
     out = []
     for i, j in edges:
         pieces = _pieces(walls.shared(i, j))

@@ -298,15 +298,7 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
     steps.append(f"snapped {len(grid_f)} corners to the 7.03 cm grid: the farthest moved {move:.1f} cm"
                  + (f", {len(grid_f) - len(boundary)} dropped" if len(boundary) < len(grid_f) else ""))
     frame = _frame(angle, pivot, tx, ty, s, k, outline.unit, kept)
-    door_pts = door.points(ring_file, k) if door is not None else outline.door
-    if door is None and outline.door_problem:
-        raise OutlineError(outline.door_problem)
-    if door_pts is None:
-        raise OutlineError("no front door: draw it as a LINE on a layer named DOOR (a LineString in GeoJSON, "
-                           "a <line id=\"door\"> in SVG, an IfcDoor), or give --door EDGE:OFFSET[:WIDTH]")
-    if len(door_pts) < 2:
-        raise OutlineError(f"the door has {len(door_pts)} point(s); a door is a line (two points) or a box")
-    door_m = [(x * k, y * k) for x, y in (point(p, "door") for p in door_pts)]
+    door_m = door_metres(outline, door, ring_file)
     door_m = rotate(door_m, -angle, pivot) if angle else door_m
     front, door_step = place_door(boundary, [place(p) for p in door_m], s, tolerance_m)
     steps.append(door_step)
@@ -321,6 +313,21 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
                         "this outline is on the project's grid already (RPLAN has a few such doors)")
     return Fit(prompt, frame, tuple(steps), tuple(warnings), move, angle,
                tuple((x * k, y * k) for x, y in ring_file))
+
+
+def door_metres(outline: Outline, door: DoorSpec | None, ring_file) -> list[tuple[float, float]]:
+    """The front door's points in metres, in the file's frame: `door` given by hand wins over
+    the file's own door, whose problem (`Outline.door_problem`) is said only without one."""
+    k = outline.unit_m
+    pts = door.points(ring_file, k) if door is not None else outline.door
+    if door is None and outline.door_problem:
+        raise OutlineError(outline.door_problem)
+    if pts is None:
+        raise OutlineError("no front door: draw it as a LINE on a layer named DOOR (a LineString in GeoJSON, "
+                           "a <line id=\"door\"> in SVG, an IfcDoor), or give --door EDGE:OFFSET[:WIDTH]")
+    if len(pts) < 2:
+        raise OutlineError(f"the door has {len(pts)} point(s); a door is a line (two points) or a box")
+    return [(x * k, y * k) for x, y in (point(p, "door") for p in pts)]
 
 
 def place_door(boundary, pts, scale: float, tolerance_m: float) -> tuple[FrontDoor, str]:

@@ -509,8 +509,8 @@ def _ifc_door(model, storey, ring, placement, unit_m: float):
     import ifcopenshell.util.element as element
     name = lambda d: f"{d.Name or ''} {d.ObjectType or ''}"          # noqa: E731
     doors = [d for d in model.by_type("IfcDoor") if not INTERIOR_NAMES.search(name(d))]
-    here = [d for d in doors if _ifc_read(lambda: element.get_container(d), f"IfcDoor {d.GlobalId}: its storey") == storey]
-    doors = here or [d for d in doors if _ifc_read(lambda: element.get_container(d), "") is None]
+    where = [_ifc_read(lambda: element.get_container(d), f"IfcDoor {d.GlobalId}: its storey") for d in doors]
+    doors = [d for d, w in zip(doors, where) if w == storey] or [d for d, w in zip(doors, where) if w is None]
     doors = [d for d in doors if FRONT_NAMES.search(name(d))] or doors
     if len(doors) > 1:
         raise OutlineError(f"{len(doors)} IfcDoors: name the front door 'front door', or give --door EDGE:OFFSET")
