@@ -69,7 +69,7 @@ figures: setup $(DATA)/manifest.json
 	$(PY) notebooks/warm_cache.py     # both models' plans decoded side by side, for notebooks 05 and 09
 	VENV=$(VENV) notebooks/run_all.sh full
 	$(PY) -m ergoshort demo --out figures/demo.png --force   # make figures owns figures/
-	$(PY) -m ergoshort.results    # the README's results block, from figures/table_results*.json
+	$(PY) -m ergoshort.evaluation.results    # the README's results block, from figures/table_results*.json
 
 data: $(DATA)/manifest.json
 

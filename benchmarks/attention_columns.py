@@ -12,9 +12,9 @@ import numpy as np
 import torch
 
 from ergoshort.decoding import cache
-from ergoshort.generate import generate
-from ergoshort.model import load_model
-from ergoshort.paths import read_split
+from ergoshort.generation.generate import generate
+from ergoshort.training.model import load_model
+from ergoshort.core.paths import read_split
 
 
 def grouped(widths: np.ndarray, n: int) -> int:

@@ -11,11 +11,11 @@ import time
 
 import torch
 
-from ergoshort.experiment import paired_summary
-from ergoshort.generate import generate
-from ergoshort.metrics import as_plans, evaluate
-from ergoshort.model import load_model, resolve
-from ergoshort.paths import read_split
+from ergoshort.apps.experiment import paired_summary
+from ergoshort.generation.generate import generate
+from ergoshort.evaluation.metrics import as_plans, evaluate
+from ergoshort.training.model import load_model, resolve
+from ergoshort.core.paths import read_split
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--pair", nargs=2, action="append", metavar=("CE", "ERGO"), required=True)

@@ -16,9 +16,9 @@ import time
 import torch
 
 from ergoshort.decoding.stages import STAGES
-from ergoshort.generate import generate
-from ergoshort.model import load_model
-from ergoshort.paths import read_split
+from ergoshort.generation.generate import generate
+from ergoshort.training.model import load_model
+from ergoshort.core.paths import read_split
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--model", default="ce")

@@ -6,9 +6,9 @@ import math
 import sys
 import time
 
-from ergoshort.ergonomics import ergonomic_costs
-from ergoshort.explain import explain
-from ergoshort.plan import METRES_PER_UNIT, read_jsonl
+from ergoshort.knowledge.ergonomics import ergonomic_costs
+from ergoshort.apps.explain import explain
+from ergoshort.core.plan import METRES_PER_UNIT, read_jsonl
 
 plans = read_jsonl(sys.argv[1] if len(sys.argv) > 1 else "data/rplan/test.jsonl")
 t = time.perf_counter()

@@ -11,7 +11,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from test_export import READERS, expected  # noqa: E402  (the tests' independent readers)
 
-from ergoshort.export import FORMATS, export_plans, read_plans_for_export  # noqa: E402
+from ergoshort.io.export import FORMATS, export_plans, read_plans_for_export  # noqa: E402
 
 path = sys.argv[1] if len(sys.argv) > 1 else "data/rplan/test.jsonl"
 n = int(sys.argv[2]) if len(sys.argv) > 2 else 200

@@ -10,7 +10,7 @@ python benchmarks/generate_speed.py [--before ../before] [--models ce,ergo] [--n
 asked for and --before, constrained decoding now is also timed against greedy decoding before,
 the two back to back in each round: per model, the median ratio and its range. --workers N
 decodes this code's runs in N processes of one thread each (`generate(workers=N)`), and the
-other checkout's too where it has them (`ergoshort/shards.py`); else the other runs as it is."""
+other checkout's too where it has them (`ergoshort/core/shards.py`); else the other runs as it is."""
 import argparse
 import hashlib
 import json
@@ -28,10 +28,10 @@ def worker(a) -> None:
     """One timing in this process, of the code on sys.path (PYTHONPATH chooses the checkout)."""
     import torch
     torch.set_num_threads(a.threads)
-    from ergoshort import tokens as tk
-    from ergoshort.generate import generate
-    from ergoshort.model import load_model
-    from ergoshort.plan import read_jsonl
+    from ergoshort.core import tokens as tk
+    from ergoshort.generation.generate import generate
+    from ergoshort.training.model import load_model
+    from ergoshort.core.plan import read_jsonl
     prompts = read_jsonl(f"{a.data}/test.jsonl", limit=a.n)
     model = load_model(a.model)
     kw = {"decoding": a.decoding} if a.decoding != "best_of" else {"samples": a.samples}

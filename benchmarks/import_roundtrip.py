@@ -15,10 +15,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from ergoshort.export import FORMATS, Frame, export_plans, read_plans_for_export
-from ergoshort.fitting import OutlineError, fit
-from ergoshort.importer import read_outline
-from ergoshort.plan import GRID, METRES_PER_UNIT
+from ergoshort.io.export import FORMATS, Frame, export_plans, read_plans_for_export
+from ergoshort.io.fitting import OutlineError, fit
+from ergoshort.io.importer import read_outline
+from ergoshort.core.plan import GRID, METRES_PER_UNIT
 
 path = sys.argv[1] if len(sys.argv) > 1 else "data/rplan/test.jsonl"
 n = int(sys.argv[2]) if len(sys.argv) > 2 else 500

@@ -9,11 +9,11 @@ import argparse
 import json
 import time
 
-from ergoshort.generate import generate
-from ergoshort.livability import bedrooms_against_real
-from ergoshort.metrics import evaluate
-from ergoshort.model import load_model
-from ergoshort.paths import read_split
+from ergoshort.generation.generate import generate
+from ergoshort.knowledge.livability import bedrooms_against_real
+from ergoshort.evaluation.metrics import evaluate
+from ergoshort.training.model import load_model
+from ergoshort.core.paths import read_split
 
 KEYS = ("plans", "validity", "fully_covered", "plausible_pct", "required_rooms_pct", "door_in_circulation_pct",
         "private_reached_pct", "private_reached_ensuite_pct", "all_reachable_pct", "habitable_outside_pct",

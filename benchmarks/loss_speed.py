@@ -9,10 +9,10 @@ import time
 
 import torch
 
-from ergoshort import loss as L
-from ergoshort.data import PlanBatches
-from ergoshort.model import MODEL_PRESETS, build_model
-from ergoshort.plan import read_jsonl
+from ergoshort.training import loss as L
+from ergoshort.training.data import PlanBatches
+from ergoshort.training.model import MODEL_PRESETS, build_model
+from ergoshort.core.plan import read_jsonl
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--data", default="data/rplan")

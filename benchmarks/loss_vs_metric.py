@@ -8,9 +8,9 @@ import json
 import numpy as np
 import torch
 
-from ergoshort.ergonomics import BATHROOM_USERS
-from ergoshort.loss import soft_distance
-from ergoshort.plan import RoomType as T, read_jsonl
+from ergoshort.knowledge.ergonomics import BATHROOM_USERS
+from ergoshort.training.loss import soft_distance
+from ergoshort.core.plan import RoomType as T, read_jsonl
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--data", default="data/rplan")

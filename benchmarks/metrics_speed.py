@@ -4,8 +4,8 @@ import json
 import sys
 import time
 
-from ergoshort.metrics import evaluate
-from ergoshort.plan import read_jsonl
+from ergoshort.evaluation.metrics import evaluate
+from ergoshort.core.plan import read_jsonl
 
 path = sys.argv[1] if len(sys.argv) > 1 else "data/rplan/test.jsonl"
 n = int(sys.argv[2]) if len(sys.argv) > 2 else 4000

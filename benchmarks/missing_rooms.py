@@ -9,8 +9,8 @@ import json
 import statistics
 import sys
 
-from ergoshort.metrics import REQUIRED, plan_geometry
-from ergoshort.plan import RoomType, read_generated
+from ergoshort.evaluation.metrics import REQUIRED, plan_geometry
+from ergoshort.core.plan import RoomType, read_generated
 
 GROUPS = ("kitchen", "bathroom", "sleeping")
 for path in sys.argv[1:]:

@@ -22,8 +22,8 @@ def median_areas(plans) -> dict:
     """Median area (m2) of each common room type's rooms in `plans` (None where there is none)."""
     import numpy as np
 
-    from ergoshort.plan import RoomType
-    from ergoshort.plausible import area_m2
+    from ergoshort.core.plan import RoomType
+    from ergoshort.knowledge.plausible import area_m2
     out = {}
     for name in COMMON:
         t = RoomType[name.upper()]
@@ -46,10 +46,10 @@ def main() -> None:
 
     import torch
     torch.set_num_threads(2)
-    from ergoshort.generate import generate
-    from ergoshort.metrics import as_plans, evaluate
-    from ergoshort.model import load_model
-    from ergoshort.plan import read_jsonl
+    from ergoshort.generation.generate import generate
+    from ergoshort.evaluation.metrics import as_plans, evaluate
+    from ergoshort.training.model import load_model
+    from ergoshort.core.plan import read_jsonl
     settings = {k: ast.literal_eval(v) for k, v in (s.split("=", 1) for s in a.set)}
     prompts = read_jsonl(f"{a.data}/{a.split}.jsonl", limit=a.n)
     pick = lambda t: {k: round(v, 3) if isinstance(v, float) else v for k, v in t.as_dict().items() if k in KEYS}

@@ -8,12 +8,12 @@ import json
 import sys
 import time
 
-from ergoshort.programme import Programme
-from ergoshort.experiment import as_plans
-from ergoshort.generate import generate
-from ergoshort.metrics import evaluate, plan_geometry
-from ergoshort.model import load_model
-from ergoshort.plan import read_jsonl
+from ergoshort.knowledge.programme import Programme
+from ergoshort.apps.experiment import as_plans
+from ergoshort.generation.generate import generate
+from ergoshort.evaluation.metrics import evaluate, plan_geometry
+from ergoshort.training.model import load_model
+from ergoshort.core.plan import read_jsonl
 
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 256
 models = sys.argv[2:] or ["ce", "ergo"]

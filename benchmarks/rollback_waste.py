@@ -19,10 +19,10 @@ import torch
 from ergoshort.decoding import loop, stages
 from ergoshort.decoding.grid import any_cell, holds_squares
 from ergoshort.decoding.rules import closing
-from ergoshort.generate import generate
-from ergoshort.model import load_model
-from ergoshort.paths import read_split
-from ergoshort.plan import RoomType
+from ergoshort.generation.generate import generate
+from ergoshort.training.model import load_model
+from ergoshort.core.paths import read_split
+from ergoshort.core.plan import RoomType
 
 
 def close_failure(state, r: int) -> str:

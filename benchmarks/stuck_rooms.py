@@ -15,10 +15,10 @@ Prints rooms given back per plan too."""
 import argparse
 import json
 
-from ergoshort.generate import decoder_settings, generate
-from ergoshort.metrics import as_plans, evaluate
-from ergoshort.model import load_model
-from ergoshort.paths import read_split
+from ergoshort.generation.generate import decoder_settings, generate
+from ergoshort.evaluation.metrics import as_plans, evaluate
+from ergoshort.training.model import load_model
+from ergoshort.core.paths import read_split
 
 ap = argparse.ArgumentParser()
 ap.add_argument("n", nargs="?", type=int, default=128)

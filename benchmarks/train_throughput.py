@@ -1,5 +1,5 @@
 """Training throughput: python benchmarks/train_throughput.py [--presets smoke,cpu,paper] [--steps N] [--set k=v ...]
-For each preset and objective (ce, ergo), runs the real training loop (`ergoshort.train.train`) for
+For each preset and objective (ce, ergo), runs the real training loop (`ergoshort.training.train.train`) for
 N steps on this machine's device and prints one JSON line: steps/s and tokens/s (real tokens;
 padding counted apart), the padding share, and the settings used. Data: the first 4,000 plans of
 data/rplan/train.jsonl when prepared, else the project's own tilings (then say so)."""
@@ -11,10 +11,10 @@ from pathlib import Path
 
 import torch
 
-from ergoshort import tokens as tk
-from ergoshort.data import PlanBatches
-from ergoshort.plan import read_jsonl, write_jsonl
-from ergoshort.train import make_config, train
+from ergoshort.core import tokens as tk
+from ergoshort.training.data import PlanBatches
+from ergoshort.core.plan import read_jsonl, write_jsonl
+from ergoshort.training.train import make_config, train
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--presets", default="smoke,cpu,paper")
@@ -27,7 +27,7 @@ data_file = Path("data/rplan/train.jsonl")
 plans = read_jsonl(data_file, limit=4000) if data_file.exists() else None
 source = f"{data_file} (first 4,000)" if plans else "project-made tilings (no prepared data)"
 if plans is None:
-    from ergoshort.samples import tiled_plans
+    from ergoshort.apps.samples import tiled_plans
     plans = tiled_plans(4000)
 tmp = Path(tempfile.mkdtemp())
 write_jsonl(tmp / "train.jsonl", plans)
@@ -61,5 +61,5 @@ for preset in a.presets.split(","):
                           "steps_per_s": round(steps / dt, 3), "tokens_per_s": round(real / dt),
                           "padded_tokens_per_s": round(padded / dt), "padding_share": round(1 - real / padded, 3),
                           "batch_size": cfg.batch_size, "bucket": cfg.bucket, "mixed_precision": cfg.mixed_precision,
-                          "params_m": round(sum(p.numel() for p in __import__("ergoshort.model", fromlist=["x"]).build_model(cfg.model).parameters()) / 1e6, 2),
+                          "params_m": round(sum(p.numel() for p in __import__("ergoshort.training.model", fromlist=["x"]).build_model(cfg.model).parameters()) / 1e6, 2),
                           "data": source, "settings": extra}), flush=True)

@@ -53,7 +53,7 @@ def kind_of(region, outside, counts, limit, tables) -> str:
 
 
 def worst_kind(plan, tables, learned) -> str | None:
-    from ergoshort.plausible import T, area_m2
+    from ergoshort.knowledge.plausible import T, area_m2
     labels, n, outside = free_regions(plan)
     if n == 0:
         return None
@@ -66,8 +66,8 @@ def worst_kind(plan, tables, learned) -> str | None:
 def main(paths) -> None:
     from ergoshort.decoding.config import CONSTRAINED
     from ergoshort.decoding.state import Tables
-    from ergoshort.plan import read_generated
-    from ergoshort.plausible import PlausibleProgramme
+    from ergoshort.core.plan import read_generated
+    from ergoshort.knowledge.plausible import PlausibleProgramme
     tables, learned = Tables.build(CONSTRAINED, "cpu"), PlausibleProgramme.load()
     out = {}
     for path in paths:

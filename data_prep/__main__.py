@@ -5,7 +5,8 @@ import json
 import os
 import sys
 
-from ergoshort.guard import Parser, UsageError, check_output, non_negative_int, positive_int, run_command, same_path
+from ergoshort.apps.guard import (Parser, UsageError, check_output, non_negative_int, positive_int,
+                                  run_command, same_path)
 
 
 def main(argv=None) -> int:
@@ -54,8 +55,8 @@ def _rplan(a) -> int:
 def _check(folder: str) -> int:
     from pathlib import Path
 
-    from ergoshort.metrics import plan_geometry
-    from ergoshort.plan import read_jsonl
+    from ergoshort.evaluation.metrics import plan_geometry
+    from ergoshort.core.plan import read_jsonl
     if not Path(folder).is_dir():
         raise UsageError(f"{folder}: not a folder (expected a prepared folder with train/valid/test.jsonl)")
     out = {}

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from ergoshort.plan import atomic_write
+from ergoshort.core.plan import atomic_write
 from .readers import Source, SourceError, open_source
 from .vectorize import Rejected, vectorise
 
@@ -130,7 +130,7 @@ def check_targets(out: Path) -> None:
 def swap_in(out: Path, files: dict) -> None:
     """Every file written in full in a private folder inside `out`, then each renamed into place,
     the manifest last: a failure while writing (a full disk) leaves the old splits whole."""
-    from ergoshort.safefile import private_folder
+    from ergoshort.core.safefile import private_folder
     out.mkdir(parents=True, exist_ok=True)
     stage = private_folder(out, "prepare")
     try:
@@ -170,7 +170,7 @@ def _convert_all(source, items: list, workers: int, chunk: int, progress: bool, 
     chunks = [items[i:i + chunk] for i in range(0, len(items), chunk)]
     results = []
     bar = tqdm(total=len(items), desc="vectorising", unit="plan", disable=not progress)
-    from ergoshort.shards import cores
+    from ergoshort.core.shards import cores
     workers = max(1, min(workers, cores(), len(chunks)))
     if workers > 1:
         with ProcessPoolExecutor(workers, initializer=_init, initargs=(source,)) as pool:
@@ -192,9 +192,9 @@ def convert_sample(split: str = "test", limit: int | None = None, workdir: str |
     for readers who have RPLAN but have not run `make data`: enough plans are converted that
     about `limit` fall in `split` (5% of plans are valid, 5% test), and only those are returned,
     so a test split is never mixed with training plans. Reading a prepared split is
-    `ergoshort.paths.read_split`."""
-    from ergoshort import paths
-    from ergoshort.plan import read_jsonl
+    `ergoshort.core.paths.read_split`."""
+    from ergoshort.core import paths
+    from ergoshort.core.plan import read_jsonl
     paths.check_split(split)
     source = paths.rplan_source()
     if source is None:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ergoshort.errors import UserError
+from ergoshort.core.errors import UserError
 
 OUTSIDE, EXTERIOR_WALL, FRONT_DOOR, INTERIOR_WALL, INTERIOR_DOOR = 13, 14, 15, 16, 17
 

@@ -18,8 +18,8 @@ from bisect import bisect_left, bisect_right
 import numpy as np
 from scipy import ndimage
 
-from ergoshort.plan import GRID, FloorPlan, FrontDoor, Room, RoomType, canonical_polygon
-from ergoshort.tokens import CONTEXT_LENGTH, sequence_length as tokens_in_plan
+from ergoshort.core.plan import GRID, FloorPlan, FrontDoor, Room, RoomType, canonical_polygon
+from ergoshort.core.tokens import CONTEXT_LENGTH, sequence_length as tokens_in_plan
 from .readers import EXTERIOR_WALL, FRONT_DOOR
 
 MIN_ROOM_AREA = 16   # pixels (0.08 m^2); smaller regions are rendering noise, not rooms

@@ -35,10 +35,10 @@ from PIL import Image
 
 from data_prep.pipeline import prepare
 from data_prep.readers import open_source
-from ergoshort import paths, tokens as tk
-from ergoshort.draw import draw_grid, draw_sources_and_plans, save_figure
-from ergoshort.plan import RoomType, read_jsonl
-from ergoshort.samples import NoPlans, tiled_plans
+from ergoshort.core import paths, tokens as tk
+from ergoshort.io.draw import draw_grid, draw_sources_and_plans, save_figure
+from ergoshort.core.plan import RoomType, read_jsonl
+from ergoshort.apps.samples import NoPlans, tiled_plans
 
 if smoke:
     n_convert, n_show = 48, 8

@@ -34,13 +34,13 @@ import random
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ergoshort import paths
-from ergoshort.draw import add_legend, save_figure
-from ergoshort.ergonomics import TERMS, ergonomic_costs
+from ergoshort.core import paths
+from ergoshort.io.draw import add_legend, save_figure
+from ergoshort.knowledge.ergonomics import TERMS, ergonomic_costs
 from matplotlib.lines import Line2D
 
-from ergoshort.explain import RULES, TERM_COLOURS, draw_explanation
-from ergoshort.samples import notebook_plans
+from ergoshort.apps.explain import RULES, TERM_COLOURS, draw_explanation
+from ergoshort.apps.samples import notebook_plans
 
 FIG = paths.figure_dir(smoke, publish)
 plans, source_note = notebook_plans(split, 120 if smoke else (limit or None), smoke, publish)

@@ -31,11 +31,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from ergoshort import paths, tokens as tk
-from ergoshort.draw import save_figure
-from ergoshort.explore import loss_explorer, plot_loss_state
-from ergoshort.loss import ergonomic_loss, expected_coordinate, soft_distance
-from ergoshort.samples import notebook_plans
+from ergoshort.core import paths, tokens as tk
+from ergoshort.io.draw import save_figure
+from ergoshort.apps.explore import loss_explorer, plot_loss_state
+from ergoshort.training.loss import ergonomic_loss, expected_coordinate, soft_distance
+from ergoshort.apps.samples import notebook_plans
 
 FIG = paths.figure_dir(smoke, publish)
 plans, source_note = notebook_plans("valid", 60 if smoke else 2000, smoke, publish)

@@ -26,12 +26,12 @@ import json
 
 import matplotlib.pyplot as plt
 
-from ergoshort import paths
-from ergoshort.draw import save_figure
-from ergoshort.explore import plot_curves
-from ergoshort.plan import write_jsonl
-from ergoshort.samples import notebook_plans
-from ergoshort.train import make_config, read_metrics, train as run_training
+from ergoshort.core import paths
+from ergoshort.io.draw import save_figure
+from ergoshort.apps.explore import plot_curves
+from ergoshort.core.plan import write_jsonl
+from ergoshort.apps.samples import notebook_plans
+from ergoshort.training.train import make_config, read_metrics, train as run_training
 
 FIG = paths.figure_dir(smoke, publish)
 shipped = {name: paths.PRETRAINED / name for name in ("ce", "ergo")}

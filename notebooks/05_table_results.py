@@ -42,12 +42,12 @@ import json
 
 from IPython.display import Markdown, display
 
-from ergoshort import paths
-from ergoshort.experiment import as_plans, generated, paired_summary
-from ergoshort.metrics import evaluate, format_table, write_table_json
-from ergoshort.plan import atomic_write
-from ergoshort.results import paired_line
-from ergoshort.samples import notebook_plans
+from ergoshort.core import paths
+from ergoshort.apps.experiment import as_plans, generated, paired_summary
+from ergoshort.evaluation.metrics import evaluate, format_table, write_table_json
+from ergoshort.core.plan import atomic_write
+from ergoshort.evaluation.results import paired_line
+from ergoshort.apps.samples import notebook_plans
 
 FIG = paths.figure_dir(smoke, publish)
 limit = 12 if smoke else (n_prompts or None)
@@ -91,7 +91,7 @@ atomic_write(FIG / "table_results_paired.json", [json.dumps(paired_all, indent=2
 # %% [markdown]
 # Valid is not yet plausible. The decoder's rules before the plausible programme (rule set 8,
 # `plausible=False, last_region=False`) and now, on the same prompts: the plans of rule set 8
-# that break the learned programme (`ergoshort.plausible`: no living room, a balcony inside the
+# that break the learned programme (`ergoshort.knowledge.plausible`: no living room, a balcony inside the
 # flat, too many rooms of a type for the plan's size), each beside the plan the decoder writes
 # now. The titles are each plan's plausibility check.
 
@@ -100,8 +100,8 @@ import textwrap
 
 import matplotlib.pyplot as plt
 
-from ergoshort.draw import add_legend, draw_plan, save_figure
-from ergoshort.plausible import PlausibleProgramme, describe, problems
+from ergoshort.io.draw import add_legend, draw_plan, save_figure
+from ergoshort.knowledge.plausible import PlausibleProgramme, describe, problems
 
 learned = PlausibleProgramme.load()
 head = test[:before_after_prompts] if before_after_prompts else test
@@ -130,7 +130,7 @@ plt.show()
 # take; the titles give each plan's covered share.
 
 # %%
-from ergoshort.metrics import plan_geometry
+from ergoshort.evaluation.metrics import plan_geometry
 
 untiled = as_plans(generated("ce", head, "constrained", progress=not smoke, tile=False), protocol)
 share = lambda p: plan_geometry([p])[0] if p is not None else None  # noqa: E731

@@ -25,10 +25,10 @@ min_coverage: float = 0.95  # both plans must cover this share of the boundary t
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ergoshort import paths
-from ergoshort.draw import add_legend, draw_plan, draw_rule_graph, save_figure
-from ergoshort.experiment import as_plans, generated, paired
-from ergoshort.samples import notebook_plans
+from ergoshort.core import paths
+from ergoshort.io.draw import add_legend, draw_plan, draw_rule_graph, save_figure
+from ergoshort.apps.experiment import as_plans, generated, paired
+from ergoshort.apps.samples import notebook_plans
 
 FIG = paths.figure_dir(smoke, publish)
 limit = 12 if smoke else (n_prompts or None)

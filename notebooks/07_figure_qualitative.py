@@ -10,7 +10,7 @@
 # # 07 · Qualitative comparison: ours / baseline / RPLAN
 #
 # The paper's Fig. 3 has three groups of rows. Here each row is chosen by a computed criterion
-# (`ergoshort.criteria`), never by hand, over the test prompts where both models give valid plans
+# (`ergoshort.knowledge.criteria`), never by hand, over the test prompts where both models give valid plans
 # that cover at least `min_coverage` of the boundary:
 #
 # * **inaccessible bathroom**: the baseline has more bathrooms that share under 0.8 m of wall
@@ -33,10 +33,10 @@ min_coverage: float = 0.95  # both plans must cover this share of the boundary
 
 import matplotlib.pyplot as plt
 
-from ergoshort import paths
-from ergoshort.draw import add_legend, draw_plan, save_figure
-from ergoshort.experiment import as_plans, costs_where_valid, generated, qualitative_groups
-from ergoshort.samples import notebook_plans
+from ergoshort.core import paths
+from ergoshort.io.draw import add_legend, draw_plan, save_figure
+from ergoshort.apps.experiment import as_plans, costs_where_valid, generated, qualitative_groups
+from ergoshort.apps.samples import notebook_plans
 
 FIG = paths.figure_dir(smoke, publish)
 limit = 12 if smoke else (n_prompts or None)

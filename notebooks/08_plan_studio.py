@@ -32,12 +32,12 @@ lock: str = "kitchen,bathroom"  # rooms kept when regenerating the rest, by type
 # %%
 import matplotlib.pyplot as plt
 
-from ergoshort import paths
-from ergoshort.demo import demo_prompts
-from ergoshort.draw import save_figure
-from ergoshort.generate import kept_rooms
-from ergoshort.samples import notebook_plans
-from ergoshort.studio import Studio, studio_widget
+from ergoshort.core import paths
+from ergoshort.apps.demo import demo_prompts
+from ergoshort.io.draw import save_figure
+from ergoshort.generation.generate import kept_rooms
+from ergoshort.apps.samples import notebook_plans
+from ergoshort.apps.studio import Studio, studio_widget
 
 FIG = paths.figure_dir(smoke, publish)
 outlines = {p.id: p for p in demo_prompts()}

@@ -46,14 +46,15 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from ergoshort import paths
-from ergoshort.diversity import draw_samples, summarise
-from ergoshort.draw import add_legend, draw_plan, save_figure
-from ergoshort.experiment import as_plans, generated
-from ergoshort.model import load_model
-from ergoshort.plan import atomic_write
-from ergoshort.realism import format_realism, realism, room_samples
-from ergoshort.samples import notebook_plans
+from ergoshort.core import paths
+from ergoshort.evaluation.diversity import summarise
+from ergoshort.generation.draws import draw_samples
+from ergoshort.io.draw import add_legend, draw_plan, save_figure
+from ergoshort.apps.experiment import as_plans, generated
+from ergoshort.training.model import load_model
+from ergoshort.core.plan import atomic_write
+from ergoshort.evaluation.realism import format_realism, realism, room_samples
+from ergoshort.apps.samples import notebook_plans
 
 if smoke:
     n_prompts, best_of, best_of_prompts, diversity_prompts, diversity_samples = 4, 2, 2, 2, 2

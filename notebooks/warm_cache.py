@@ -23,8 +23,8 @@ def decode_all(job: tuple[str, int, int]) -> str:
     torch.set_num_threads(1)
     from tqdm.auto import tqdm
 
-    from ergoshort import experiment
-    from ergoshort.samples import notebook_plans
+    from ergoshort.apps import experiment
+    from ergoshort.apps.samples import notebook_plans
     test, _ = notebook_plans("test", None, smoke=False, publish=True)
     runs = [(test, dict(decoding="greedy")), (test, dict(decoding="constrained"))]
     if best_of > 1:

@@ -19,7 +19,7 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
     import torch
     torch.set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
 
-from ergoshort import paths  # noqa: E402
+from ergoshort.core import paths  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -45,7 +45,7 @@ def real_plans(rplan_zip, tmp_path_factory):
     from data_prep.pipeline import prepare
     out = tmp_path_factory.mktemp("rplan")
     prepare(rplan_zip, out, limit=400, workers=1, progress=False)
-    from ergoshort.plan import read_jsonl
+    from ergoshort.core.plan import read_jsonl
     return [p for s in ("train", "valid", "test") for p in read_jsonl(out / f"{s}.jsonl")]
 
 
@@ -54,7 +54,7 @@ def smoke_data(tmp_path_factory):
     """A prepared folder of synthetic plans (train 64, valid 16) for training tests."""
     import random
 
-    from ergoshort.plan import write_jsonl
+    from ergoshort.core.plan import write_jsonl
     from synthetic import guillotine_plan
     d = tmp_path_factory.mktemp("syn")
     rng = random.Random(0)

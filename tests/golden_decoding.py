@@ -56,7 +56,7 @@ def digest(ids) -> str:
 
 
 def prompts_for(kind: str, n: int, real_plans=None):
-    from ergoshort.demo import demo_prompts
+    from ergoshort.apps.demo import demo_prompts
     if kind == "demo":
         return demo_prompts()[:n]
     if kind == "scratch":
@@ -66,8 +66,8 @@ def prompts_for(kind: str, n: int, real_plans=None):
 
 def run_case(model, name: str, real_plans=None) -> list[str]:
     """The digests of the sequences that case `name` writes (one per prompt, in prompt order)."""
-    from ergoshort.generate import generate, kept_rooms
-    from ergoshort import tokens as tk
+    from ergoshort.generation.generate import generate, kept_rooms
+    from ergoshort.core import tokens as tk
     kind, n, kw = CASES[name]
     kw = dict(kw)
     prompts = prompts_for(kind, n, real_plans)
@@ -80,7 +80,7 @@ def run_case(model, name: str, real_plans=None) -> list[str]:
 
 
 def record(real_plans=None, models=MODELS) -> dict:
-    from ergoshort.model import load_model
+    from ergoshort.training.model import load_model
     out = {}
     for m in models:
         model = load_model(m)
@@ -96,8 +96,8 @@ def _real_plans():
     import tempfile
 
     from data_prep.pipeline import prepare
-    from ergoshort import paths
-    from ergoshort.plan import read_jsonl
+    from ergoshort.core import paths
+    from ergoshort.core.plan import read_jsonl
     src = paths.rplan_source()
     if src is None or not src.exists():
         return None

@@ -5,9 +5,9 @@ import math
 
 import torch
 
-from ergoshort import tokens as tk
-from ergoshort.ergonomics import BALCONY_NEIGHBOURS, BATHROOM_USERS, KITCHEN_USERS
-from ergoshort.plan import RoomType as T
+from ergoshort.core import tokens as tk
+from ergoshort.knowledge.ergonomics import BALCONY_NEIGHBOURS, BATHROOM_USERS, KITCHEN_USERS
+from ergoshort.core.plan import RoomType as T
 
 
 def D(r, s, beta):

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import random
 
-from ergoshort.plan import FloorPlan, FrontDoor, Room, RoomType, canonical_polygon
+from ergoshort.core.plan import FloorPlan, FrontDoor, Room, RoomType, canonical_polygon
 
 
 def rect(x0, y0, x1, y1):

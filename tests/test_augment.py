@@ -4,8 +4,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from shapely.geometry import Polygon
 
-from ergoshort import augment
-from ergoshort.plan import canonical_polygon
+from ergoshort.training import augment
+from ergoshort.core.plan import canonical_polygon
 from synthetic import guillotine_plan, l_shaped_plan
 
 

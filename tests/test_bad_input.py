@@ -14,11 +14,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from data_prep.__main__ import main as data_prep_main
-from ergoshort import paths
-from ergoshort.cli import main as ergoshort_main
-from ergoshort.generate import generate, prompt_problem, written_ids
-from ergoshort.model import CheckpointError, load_model, save_model
-from ergoshort.plan import FloorPlan, FrontDoor, PlanError, canonical_polygon, write_jsonl
+from ergoshort.core import paths
+from ergoshort.apps.cli import main as ergoshort_main
+from ergoshort.generation.generate import generate, prompt_problem, written_ids
+from ergoshort.training.model import CheckpointError, load_model, save_model
+from ergoshort.core.plan import FloorPlan, FrontDoor, PlanError, canonical_polygon, write_jsonl
 from synthetic import guillotine_plan, l_shaped_plan
 
 
@@ -192,7 +192,7 @@ def test_evaluate_keeps_files_with_the_same_name_apart_and_refuses_to_overwrite_
 # --- training --------------------------------------------------------------------------
 
 def test_a_complete_checkpoint_tmp_is_recovered(smoke_data, tmp_path):
-    from ergoshort.train import make_config, train
+    from ergoshort.training.train import make_config, train
     run_dir = tmp_path / "run"
     cfg = make_config("smoke", {"max_steps": "6"}, data=str(smoke_data), out=str(run_dir))
     train(cfg, progress=False)
@@ -239,7 +239,7 @@ def test_strict_loading(tmp_path, capsys):
 def test_a_config_no_plan_model_can_have_is_refused_before_any_weight_is_allocated(tmp_path, monkeypatch):
     d = save_model(load_model("ce"), tmp_path / "m")
     cfg = json.loads((d / "config.json").read_text())
-    import ergoshort.model as m
+    import ergoshort.training.model as m
     monkeypatch.setattr(m.PlanGPT, "from_pretrained", lambda *a, **k: pytest.fail("weights were allocated"))
     for change, words in (({"vocab_size": 100}, "vocab_size is 100"), ({"n_xy": 1}, "n_xy 1"),
                           ({"n_layer": 4000}, "n_layer 4000"), ({"n_embd": 65536, "n_head": 1}, "million parameters"),
@@ -363,8 +363,8 @@ json_values = st.recursive(st.none() | st.booleans() | st.integers(-300, 300) | 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(values=st.lists(json_values, min_size=1, max_size=4))
 def test_fuzzed_lines_give_only_clean_errors(values, tmp_path_factory):
-    from ergoshort.metrics import evaluate, load_for_evaluation
-    from ergoshort.plan import read_jsonl
+    from ergoshort.evaluation.metrics import evaluate, load_for_evaluation
+    from ergoshort.core.plan import read_jsonl
     f = tmp_path_factory.mktemp("fz") / "f.jsonl"
     f.write_text("".join(json.dumps(v) + "\n" for v in values))
     problems: list[str] = []
@@ -441,7 +441,7 @@ def test_reproduce_refuses_an_empty_split_before_training(splits, tmp_path, caps
 
 
 def test_bad_fid_weights_are_refused_before_the_realism_work(prompts, tmp_path, capsys, monkeypatch):
-    from ergoshort import realism
+    from ergoshort.evaluation import realism
     monkeypatch.setattr(realism, "realism", lambda *a, **k: pytest.fail("realism ran before the weights were read"))
     bad = tmp_path / "net.pt"
     bad.write_bytes(b"not torchscript")
@@ -534,7 +534,7 @@ def test_special_files_and_endless_lines_are_refused_as_input(tmp_path, capsys, 
     import os
     import stat
 
-    from ergoshort import plan as plan_module
+    from ergoshort.core import plan as plan_module
     fifo = _node(tmp_path / "p.jsonl", "fifo")
     fails(ergoshort_main, ["generate", "ce", "--prompts", str(fifo), "--out", str(tmp_path / "g.jsonl")], capsys,
           fifo, "FIFO")
@@ -603,7 +603,7 @@ def test_settings_no_run_can_train_with_are_refused_before_it_starts(setting, wo
 def test_a_diverging_run_stops_naming_the_step_and_keeps_finite_weights(smoke_data, tmp_path, monkeypatch):
     import torch
 
-    from ergoshort import train as train_module
+    from ergoshort.training import train as train_module
     real = train_module.make_objective
     calls = {"n": 0}
 
@@ -630,7 +630,7 @@ def test_weights_that_turned_non_finite_are_not_saved(smoke_data, tmp_path, monk
     stops at the next step's loss, saves nothing after its last checkpoint, and says so."""
     import torch
 
-    from ergoshort import train as train_module
+    from ergoshort.training import train as train_module
     real_step = torch.optim.AdamW.step
     calls = {"n": 0}
 
@@ -737,7 +737,7 @@ def test_resume_refuses_a_file_decoded_under_other_room_sizes(prompts, tmp_path,
     rules, so the file is not continued."""
     from dataclasses import replace
 
-    from ergoshort.room_sizes import RoomSizes
+    from ergoshort.decoding.room_sizes import RoomSizes
     out = tmp_path / "g.jsonl"
     assert ergoshort_main(_gen(prompts, out, "--decoding", "constrained", "--limit", "2")) == 0
     shipped = RoomSizes.load()
@@ -805,8 +805,8 @@ def test_every_error_the_project_raises_for_a_users_input_is_reported_in_one_lin
     import pkgutil
 
     import ergoshort
-    from ergoshort.errors import UserError
-    from ergoshort.guard import known_errors
+    from ergoshort.core.errors import UserError
+    from ergoshort.apps.guard import known_errors
     found = {}
     for mod in [m.name for m in pkgutil.walk_packages(ergoshort.__path__, "ergoshort.")] + ["data_prep.readers"]:
         if mod.endswith("__main__"):
@@ -814,7 +814,7 @@ def test_every_error_the_project_raises_for_a_users_input_is_reported_in_one_lin
         for name, cls in inspect.getmembers(importlib.import_module(mod), inspect.isclass):
             if issubclass(cls, Exception) and cls.__module__ == mod:
                 found[f"{mod}.{name}"] = cls
-    signals = {"ergoshort.reproduce.Stopped"}        # SIGTERM reaching every stage: no error of the input
+    signals = {"ergoshort.apps.reproduce.Stopped"}        # SIGTERM reaching every stage: no error of the input
     assert len(found) >= 9 and signals <= set(found)
     errors = {n: c for n, c in found.items() if n not in signals}
     assert [n for n, c in errors.items() if not issubclass(c, known_errors())] == []

@@ -3,13 +3,13 @@ that all N draws would have given."""
 import pytest
 import torch
 
-from ergoshort import tokens as tk
+from ergoshort.core import tokens as tk
 from ergoshort.decoding import BEST_OF
 from ergoshort.decoding.best_of import Draws, select_best, unbeatable
-from ergoshort.decoding.loop import Decoder, Once, constrained_ids
+from ergoshort.decoding.loop import Decoder, Once, Prompts, constrained_ids
 from ergoshort.decoding.sampling import draw_keys
-from ergoshort.plan import FloorPlan, FrontDoor, Generated, Room, RoomType
-from ergoshort.programme import Programme
+from ergoshort.core.plan import FloorPlan, FrontDoor, Generated, Room, RoomType
+from ergoshort.knowledge.programme import Programme
 from synthetic import rect
 
 B, DOOR = rect(0, 0, 100, 100), FrontDoor((0, 10), (0, 20))
@@ -74,13 +74,13 @@ def test_the_first_unbeatable_draw_settles_its_prompt_and_later_ones_are_dropped
 
 @pytest.fixture(scope="module")
 def shipped():
-    from ergoshort.model import load_model
+    from ergoshort.training.model import load_model
     return load_model("ce")
 
 
 def test_best_of_keeps_what_all_draws_would_give_with_fewer_draws(shipped):
-    from ergoshort.demo import demo_prompts
-    from ergoshort.generate import generate
+    from ergoshort.apps.demo import demo_prompts
+    from ergoshort.generation.generate import generate
     prompts, S = demo_prompts()[:6], 4
     stats: dict = {}
     got = generate(shipped, prompts, samples=S, seed=2, batch_size=8, progress=False, stats=stats)
@@ -88,8 +88,8 @@ def test_best_of_keeps_what_all_draws_would_give_with_fewer_draws(shipped):
     ids = [tk.encode_ids(p, rooms=False, eos=False) for p in prompts for _ in range(S)]
     keys = draw_keys(2, torch.arange(len(ids)))
     with torch.no_grad():
-        seqs = constrained_ids(shipped, ids, [list(p.boundary) for p in prompts for _ in range(S)], BEST_OF,
-                               True, tk.CONTEXT_LENGTH, keys, width=8)
+        seqs = constrained_ids(shipped, Prompts(ids, [list(p.boundary) for p in prompts for _ in range(S)], keys=keys),
+                               BEST_OF, True, tk.CONTEXT_LENGTH, width=8)
     drawn = [[tk.try_decode(s, p.id) for s in seqs[j * S:(j + 1) * S]] for j, p in enumerate(prompts)]
     want = [select_best(d) for d in drawn]
     assert [g.plan for g in got] == [w.plan for w in want]
@@ -101,7 +101,7 @@ def test_best_of_keeps_what_all_draws_would_give_with_fewer_draws(shipped):
 
 
 def test_a_decoder_stops_the_rows_whose_items_the_queue_no_longer_wants(shipped):
-    from ergoshort.demo import demo_prompts
+    from ergoshort.apps.demo import demo_prompts
 
     class DropsOne(Once):
         asked = 0
@@ -123,7 +123,7 @@ def test_a_decoder_stops_the_rows_whose_items_the_queue_no_longer_wants(shipped)
 
 def test_a_decoder_starts_the_largest_boundaries_first_and_writes_the_plans_it_would_in_order(shipped):
     from ergoshort.decoding.config import CONSTRAINED
-    from ergoshort.demo import demo_prompts
+    from ergoshort.apps.demo import demo_prompts
     prompts = demo_prompts()[:4]
     ids = [tk.encode_ids(p, rooms=False, eos=False) for p in prompts]
     bounds = [list(p.boundary) for p in prompts]
@@ -139,9 +139,9 @@ def test_a_decoder_starts_the_largest_boundaries_first_and_writes_the_plans_it_w
 
 
 def test_a_prompt_with_no_plausible_draw_keeps_the_constrained_plan_where_that_one_is(shipped):
-    from ergoshort.demo import demo_prompts
-    from ergoshort.generate import _fall_back_to_constrained, generate
-    from ergoshort.plausible import PlausibleProgramme, problems
+    from ergoshort.apps.demo import demo_prompts
+    from ergoshort.generation.generate import GenerateConfig, _fall_back_to_constrained, generate
+    from ergoshort.knowledge.plausible import PlausibleProgramme, problems
     p = demo_prompts()[0]
     constrained = generate(shipped, [p], decoding="constrained", progress=False)[0]
     assert not any(problems(constrained.plan, PlausibleProgramme.load()).values())
@@ -150,6 +150,6 @@ def test_a_prompt_with_no_plausible_draw_keeps_the_constrained_plan_where_that_o
     good = Generated(p.id, FloorPlan(p.boundary, p.door, constrained.plan.rooms[::-1], p.id))
     item = (0, tk.encode_ids(p, rooms=False, eos=False), list(p.boundary), None)
     records = {0: no_living, 1: good}
-    _fall_back_to_constrained(shipped, records, {0: item, 1: item}, [(p.id, p)] * 2, "coverage-then-ergonomic",
-                              None, {}, PlausibleProgramme.load())
+    _fall_back_to_constrained(shipped, records, {0: item, 1: item}, [(p.id, p)] * 2, GenerateConfig.of(samples=8),
+                              PlausibleProgramme.load())
     assert records[0].plan == constrained.plan and records[1] is good      # a plausible draw stays

@@ -6,9 +6,9 @@ import sys
 
 import pytest
 
-from ergoshort.demo import demo_prompts
-from ergoshort.export import FORMATS
-from ergoshort.plan import read_generated, write_jsonl
+from ergoshort.apps.demo import demo_prompts
+from ergoshort.io.export import FORMATS
+from ergoshort.core.plan import read_generated, write_jsonl
 
 
 def run(*args, timeout=600):

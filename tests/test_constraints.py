@@ -5,16 +5,16 @@ import numpy as np
 import pytest
 import torch
 
-from ergoshort import tokens as tk
-from ergoshort.decoding import PlanState as _PlanState
+from ergoshort.core import tokens as tk
+from ergoshort.decoding import DecoderConfig, PlanState as _PlanState, Prompts
 from ergoshort.decoding.grid import boundary_cells, largest_square
-from ergoshort.programme import Programme
-from ergoshort.room_sizes import RoomSizes
-from ergoshort.experiment import as_plans
-from ergoshort.generate import generate, generate_ids, select_best
-from ergoshort.metrics import plan_geometry
-from ergoshort.model import MODEL_PRESETS, build_model
-from ergoshort.plan import FloorPlan, FrontDoor, Generated, Room, RoomType
+from ergoshort.knowledge.programme import Programme
+from ergoshort.decoding.room_sizes import RoomSizes
+from ergoshort.apps.experiment import as_plans
+from ergoshort.generation.generate import generate, generate_ids, select_best
+from ergoshort.evaluation.metrics import plan_geometry
+from ergoshort.training.model import MODEL_PRESETS, build_model
+from ergoshort.core.plan import FloorPlan, FrontDoor, Generated, Room, RoomType
 from synthetic import guillotine_plan, l_shaped_plan, rect
 
 LOOSE = RoomSizes([4] * 13, [2] * 13, "test")
@@ -140,15 +140,15 @@ def test_a_stuck_room_is_rolled_back_and_its_start_forbidden():
     m = build_model(MODEL_PRESETS["smoke"]).eval()
     prompt = l_shaped_plan()
     stats: dict = {}
-    seq = generate_ids(m, [tk.encode_ids(prompt, rooms=False, eos=False)], "constrained", boundaries=[prompt.boundary],
-                       sizes=LOOSE, stats=stats)[0]
+    seq = generate_ids(m, Prompts([tk.encode_ids(prompt, rooms=False, eos=False)], [prompt.boundary]), "constrained",
+                       DecoderConfig(sizes=LOOSE), stats=stats)[0]
     assert stats["rolled_back"][0] >= 1
     plan = tk.decode(seq)
     assert plan_geometry([plan])[0].valid and plan_geometry([plan])[0].no_overlap
 
 
 def test_an_edge_that_would_make_a_narrow_space_is_avoided():
-    from ergoshort.metrics import narrow_spaces
+    from ergoshort.evaluation.metrics import narrow_spaces
     s = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE)
     # (10, 10) -> (50, 10) -> (50, 15): a 5-unit jog after a 40-unit edge; turning left again and
     # running 9+ units would make the jog a 0.35 m passage between two left turns
@@ -165,7 +165,7 @@ def test_an_edge_that_would_make_a_narrow_space_is_avoided():
 
 
 def test_a_narrow_space_is_found_however_its_walls_were_written():
-    from ergoshort.metrics import narrow_spaces
+    from ergoshort.evaluation.metrics import narrow_spaces
     strip = [(0, 0), (10, 0), (10, 100), (0, 100)]            # 0.7 m x 7 m: both ends narrow
     assert len(narrow_spaces(strip)) == 2
     assert len(narrow_spaces([(0, 0), (10, 0), (10, 0), (10, 60), (10, 60), (10, 100), (0, 100)])) == 2
@@ -233,10 +233,10 @@ def _refilled_like_one_batch(prompts, width):
     ids = [tk.encode_ids(p, rooms=False, eos=False) for p in prompts]
     bounds = [list(p.boundary) for p in prompts]
     one, refilled = {}, {}
-    whole = generate_ids(m, ids, "constrained", boundaries=bounds, stats=one)
+    whole = generate_ids(m, Prompts(ids, bounds), "constrained", stats=one)
     calls = []
     m.register_forward_pre_hook(lambda mod, args, kw: calls.append(kw["input_ids"].shape), with_kwargs=True)
-    parts = generate_ids(m, ids, "constrained", boundaries=bounds, stats=refilled, width=width)
+    parts = generate_ids(m, Prompts(ids, bounds), "constrained", stats=refilled, width=width)
     assert sum(shape[1] > 1 for shape in calls) > 1           # prompts were started more than once
     assert max(shape[0] for shape in calls) <= width
     assert parts == whole and refilled["rolled_back"] == one["rolled_back"]
@@ -257,19 +257,19 @@ def test_a_batch_with_nothing_left_to_start_shrinks_to_the_rows_still_writing(mo
     """Once the queue is empty, finished rows leave the batch (half of it at a time): the model
     runs on fewer rows, and every prompt gets the sequence and rollbacks it gets without that."""
     from ergoshort.decoding import loop
-    from ergoshort.demo import demo_prompts
-    from ergoshort.model import load_model
+    from ergoshort.apps.demo import demo_prompts
+    from ergoshort.training.model import load_model
     prompts, m = demo_prompts(), load_model("ce")           # a trained model: its plans depend on its cache
     ids = [tk.encode_ids(p, rooms=False, eos=False) for p in prompts]
     bounds = [list(p.boundary) for p in prompts]
     shrunk, whole, rows = {}, {}, []
     step = loop.step
     monkeypatch.setattr(loop, "step", lambda model, tok, *a: rows.append(len(tok)) or step(model, tok, *a))
-    got = generate_ids(m, ids, "constrained", boundaries=bounds, stats=shrunk)
+    got = generate_ids(m, Prompts(ids, bounds), "constrained", stats=shrunk)
     steps = len(rows)
     with monkeypatch.context() as mp:
         mp.setattr(loop.Decoder, "shrink", lambda self, tok: tok)
-        want = generate_ids(m, ids, "constrained", boundaries=bounds, stats=whole)
+        want = generate_ids(m, Prompts(ids, bounds), "constrained", stats=whole)
     n = len(prompts)
     assert rows[0] == n and min(rows[:steps]) <= n // 2 and set(rows[steps:]) == {n}
     assert got == want and shrunk["rolled_back"] == whole["rolled_back"]
@@ -315,7 +315,7 @@ def test_boundary_cells():
 # --- room programmes -------------------------------------------------------------------------
 
 def test_programme_parsing_and_errors():
-    from ergoshort.programme import Programme, ProgrammeError
+    from ergoshort.knowledge.programme import Programme, ProgrammeError
     p = Programme.parse("bathroom=2,second>=2,balcony<=1")
     assert p.satisfied_by([RoomType.BATHROOM] * 2 + [RoomType.SECOND] * 3 + [RoomType.LIVING])
     assert not p.satisfied_by([RoomType.BATHROOM] * 3 + [RoomType.SECOND] * 2)
@@ -328,7 +328,7 @@ def test_programme_parsing_and_errors():
 
 
 def test_a_used_up_type_is_masked():
-    from ergoshort.programme import Programme
+    from ergoshort.knowledge.programme import Programme
     s = PlanState([rect(0, 0, 100, 100)], "cpu", LOOSE, programme=Programme.parse("bathroom<=1,balcony=0"))
     ok, _ = s.allowed(LEFT)
     assert not ok[0, tk.room_token(9)] and ok[0, tk.room_token(3)]        # no balcony at all
@@ -337,7 +337,7 @@ def test_a_used_up_type_is_masked():
 
 
 def test_a_room_may_not_take_the_space_a_missing_room_needs():
-    from ergoshort.programme import Programme
+    from ergoshort.knowledge.programme import Programme
     sizes = RoomSizes([100] * 13, [10] * 13)
     both = Programme.parse("kitchen>=1,bathroom>=1")
     s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=both, gap=1)
@@ -374,7 +374,7 @@ def test_a_room_leaves_space_for_the_required_rooms_the_plan_lacks():
 
 
 def test_required_rooms_come_first_while_they_fit():
-    from ergoshort.metrics import REQUIRED
+    from ergoshort.evaluation.metrics import REQUIRED
     sizes = RoomSizes([100] * 13, [10] * 13)
     sleeping = {int(t) for t in REQUIRED[2]}
     starts = lambda ok: set(ok[0, tk.ROOM_BASE:tk.COORD_BASE].nonzero().flatten().tolist())   # noqa: E731
@@ -403,7 +403,7 @@ def test_required_rooms_come_first_while_they_fit():
 
 
 def test_a_plan_that_would_end_lacking_a_required_room_gives_rooms_back():
-    from ergoshort.metrics import REQUIRED
+    from ergoshort.evaluation.metrics import REQUIRED
     sizes = RoomSizes([100] * 13, [10] * 13)
     sleeping = {int(t) for t in REQUIRED[2]}
     starts = lambda ok: set(ok[0, tk.ROOM_BASE:tk.COORD_BASE].nonzero().flatten().tolist())   # noqa: E731
@@ -558,8 +558,8 @@ def test_giving_rooms_back_never_leaves_a_plan_worse(monkeypatch):
     # before its first give-back a greedy plan is the one decoded without giving back (and
     # without the last try of a row that cannot give back): the plan it ends with must be at
     # least as good (required groups met, then cells covered)
-    from ergoshort.room_sizes import room_cells
-    from ergoshort.metrics import REQUIRED
+    from ergoshort.decoding.room_sizes import room_cells
+    from ergoshort.evaluation.metrics import REQUIRED
     torch.manual_seed(1)
     m = build_model(MODEL_PRESETS["smoke"]).eval()
     rng = random.Random(8)
@@ -594,7 +594,7 @@ def test_an_edge_beside_a_wall_leaves_no_sliver_when_it_can():
 
 
 def test_only_missing_types_start_while_a_minimum_is_unmet():
-    from ergoshort.programme import Programme
+    from ergoshort.knowledge.programme import Programme
     sizes = RoomSizes([400] * 13, [10] * 13)
     s = PlanState([rect(0, 0, 100, 100)], "cpu", sizes, programme=Programme.parse("kitchen>=1,bathroom>=1"))
     ok, _ = s.allowed(LEFT)
@@ -644,8 +644,8 @@ def test_a_programme_the_outline_cannot_hold_is_refused_before_decoding(monkeypa
     """Twenty bathrooms of at least their smallest plausible area do not fit in a 5.6 x 5.6 m flat:
     refused by area before any row is decoded; a programme that fits is decoded."""
     from ergoshort.decoding import loop
-    from ergoshort.generate import programme_problem
-    from ergoshort.room_sizes import RoomSizes
+    from ergoshort.generation.generate import programme_problem
+    from ergoshort.decoding.room_sizes import RoomSizes
     torch.manual_seed(0)
     m = build_model(MODEL_PRESETS["smoke"]).eval()
     side = 80                                         # grid units: 5.6 m
@@ -675,7 +675,7 @@ def test_kept_rooms_are_taken_before_decoding_starts():
 
 
 def test_completion_keeps_the_rooms_exactly_and_fills_around_them():
-    from ergoshort.generate import kept_rooms
+    from ergoshort.generation.generate import kept_rooms
     torch.manual_seed(0)
     m = build_model(MODEL_PRESETS["smoke"]).eval()
     rng = random.Random(8)
@@ -721,7 +721,7 @@ class Forced(torch.nn.Module):
 
 def roomy_plans(seed: int, n: int, rooms: int) -> list[FloorPlan]:
     """Synthetic tilings with no narrow space (which the decoder steers away from, rule 2d)."""
-    from ergoshort.metrics import narrow_spaces
+    from ergoshort.evaluation.metrics import narrow_spaces
     rng, out = random.Random(seed), []
     while len(out) < n:
         p = guillotine_plan(rng, rooms, f"t{len(out)}")

@@ -1,5 +1,6 @@
-from ergoshort.criteria import blind_corridor_area, inaccessible_bathrooms
-from ergoshort.plan import METRES_PER_UNIT as S, FloorPlan, FrontDoor, Room, RoomType as T, canonical_polygon
+from ergoshort.knowledge.criteria import blind_corridor_area, inaccessible_bathrooms
+from ergoshort.core.plan import (METRES_PER_UNIT as S, FloorPlan, FrontDoor, Room, RoomType as T,
+                                 canonical_polygon)
 from synthetic import rect
 
 

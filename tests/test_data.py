@@ -3,8 +3,8 @@ import random
 
 import numpy as np
 
-from ergoshort import tokens as tk
-from ergoshort.data import PlanBatches
+from ergoshort.core import tokens as tk
+from ergoshort.training.data import PlanBatches
 from synthetic import guillotine_plan
 
 

@@ -5,14 +5,14 @@ import dataclasses
 import pytest
 import torch
 
-from ergoshort import tokens as tk
-from ergoshort.decoding import DecoderConfig, PlanState as _PlanState, backtrack
+from ergoshort.core import tokens as tk
+from ergoshort.decoding import DecoderConfig, PlanState as _PlanState, Prompts, backtrack
 from ergoshort.decoding.masks import step_masks
 from ergoshort.decoding.rules import capacity, closing, path, preferences, programme, rectangle
 from ergoshort.decoding.rules.capacity import Memo
-from ergoshort.plan import RoomType
-from ergoshort.programme import Programme
-from ergoshort.room_sizes import RoomSizes
+from ergoshort.core.plan import RoomType
+from ergoshort.knowledge.programme import Programme
+from ergoshort.decoding.room_sizes import RoomSizes
 from synthetic import rect
 
 LOOSE = RoomSizes([4] * 13, [2] * 13, "test")
@@ -213,15 +213,15 @@ def test_the_transformers_adapter_writes_the_loops_plans_where_nothing_is_rolled
     from transformers import LogitsProcessorList
 
     from ergoshort.decoding.processor import ConstrainedProcessor
-    from ergoshort.demo import demo_prompts
-    from ergoshort.generate import generate_ids
-    from ergoshort.model import load_model
+    from ergoshort.apps.demo import demo_prompts
+    from ergoshort.generation.generate import generate_ids
+    from ergoshort.training.model import load_model
     model = load_model("ce")
     compared = 0
     for p in demo_prompts():
         ids = tk.encode_ids(p, rooms=False, eos=False)
         stats: dict = {}
-        ours = generate_ids(model, [ids], "constrained", boundaries=[list(p.boundary)], stats=stats)[0]
+        ours = generate_ids(model, Prompts([ids], [list(p.boundary)]), "constrained", stats=stats)[0]
         if stats["rolled_back"][0] or stats["given_back"][0]:
             continue
         proc = ConstrainedProcessor([list(p.boundary)], prompt_length=len(ids))

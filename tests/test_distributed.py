@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from ergoshort.model import load_model
+from ergoshort.training.model import load_model
 
 
 def free_port():

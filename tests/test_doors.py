@@ -6,8 +6,8 @@ import math
 import matplotlib
 import shapely
 
-from ergoshort.doors import CLEAR_M, WIDTH_M, door_on, door_tree, interior_doors
-from ergoshort.plan import METRES_PER_UNIT, RoomType
+from ergoshort.knowledge.doors import CLEAR_M, WIDTH_M, door_on, door_tree, interior_doors
+from ergoshort.core.plan import METRES_PER_UNIT, RoomType
 from synthetic import rect_plan
 
 matplotlib.use("Agg")
@@ -48,7 +48,7 @@ def test_each_door_lies_on_the_wall_its_rooms_share_clear_of_the_corners():
 
 
 def test_a_plan_is_drawn_with_its_doors_as_gaps_in_the_walls():
-    from ergoshort.draw import draw_plan
+    from ergoshort.io.draw import draw_plan
     plan = rect_plan(*FLAT, door=DOOR)
     with_doors, without = draw_plan(plan), draw_plan(plan, doors=False)
     # each door: the gap, the leaf and its arc
@@ -59,8 +59,8 @@ def test_every_export_carries_the_interior_doors_and_reads_back_with_its_front_d
     import json
 
     import pytest
-    from ergoshort.export import export_plans
-    from ergoshort.importer import read_outline
+    from ergoshort.io.export import export_plans
+    from ergoshort.io.importer import read_outline
     plan = rect_plan(*FLAT, door=DOOR)
     n = len(interior_doors(plan))
     svg = export_plans([plan], tmp_path / "svg", "svg")[0].read_text()

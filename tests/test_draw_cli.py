@@ -2,8 +2,8 @@ import random
 import subprocess
 import sys
 
-from ergoshort.draw import draw_grid, draw_plan, save_figure
-from ergoshort.plan import write_jsonl
+from ergoshort.io.draw import draw_grid, draw_plan, save_figure
+from ergoshort.core.plan import write_jsonl
 from synthetic import guillotine_plan, l_shaped_plan
 
 
@@ -33,7 +33,7 @@ def test_cli_help_lists_commands_and_draw_works(tmp_path):
 def test_the_legend_names_uncovered_space_only_where_a_plan_leaves_some():
     import matplotlib.pyplot as plt
 
-    from ergoshort.draw import add_legend
+    from ergoshort.io.draw import add_legend
     full = l_shaped_plan()
     gap = full.replace(rooms=full.rooms[:-1])          # the balcony's place left empty
     for plans, named in (([full], False), ([full, gap], True)):

@@ -6,9 +6,9 @@ import sys
 
 import pytest
 
-from ergoshort.ergonomics import ergonomic_cost, ergonomic_costs
-from ergoshort.metrics import evaluate, load_for_evaluation, plan_geometry
-from ergoshort.plan import METRES_PER_UNIT as S, Room, RoomType as T, write_jsonl
+from ergoshort.knowledge.ergonomics import ergonomic_cost, ergonomic_costs
+from ergoshort.evaluation.metrics import evaluate, load_for_evaluation, plan_geometry
+from ergoshort.core.plan import METRES_PER_UNIT as S, Room, RoomType as T, write_jsonl
 from synthetic import guillotine_plan, l_shaped_plan, rect, rect_plan as plan
 
 

@@ -1,7 +1,7 @@
 import math
 
-from ergoshort.experiment import paired_summary
-from ergoshort.plan import METRES_PER_UNIT as S, FloorPlan, FrontDoor, Room, RoomType as T
+from ergoshort.apps.experiment import paired_summary
+from ergoshort.core.plan import METRES_PER_UNIT as S, FloorPlan, FrontDoor, Room, RoomType as T
 from synthetic import rect
 
 
@@ -32,7 +32,7 @@ def test_no_common_valid_prompt_gives_only_the_count():
 def test_pairs_rank_by_cost_drop_and_keep_costless_pairs_apart():
     import numpy as np
 
-    from ergoshort.experiment import costs_where_valid, paired
+    from ergoshort.apps.experiment import costs_where_valid, paired
     base, ours = [FAR, NEAR, None, NO_RULE, FAR], [NEAR, FAR, NEAR, NEAR, FAR]
     pr = paired(base, ours)
     assert pr.prompts == [0, 1, 3, 4]                      # prompt 2: the baseline did not parse
@@ -45,7 +45,7 @@ def test_pairs_rank_by_cost_drop_and_keep_costless_pairs_apart():
 
 
 def test_qualitative_groups_pick_by_their_criteria():
-    from ergoshort.experiment import qualitative_groups
+    from ergoshort.apps.experiment import qualitative_groups
     # a bathroom reached only through the bedroom (baseline) vs one on the living room (ours)
     hidden = plan((T.LIVING, rect(0, 0, 100, 100)), (T.MASTER, rect(100, 0, 200, 100)), (T.BATHROOM, rect(160, 0, 200, 40)))
     open_ = plan((T.LIVING, rect(0, 0, 100, 100)), (T.MASTER, rect(140, 0, 200, 100)), (T.BATHROOM, rect(100, 0, 140, 40)),

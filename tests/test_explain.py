@@ -6,8 +6,8 @@ import sys
 
 import pytest
 
-from ergoshort.explain import explain
-from ergoshort.plan import METRES_PER_UNIT, FloorPlan, FrontDoor, Room, RoomType as T, write_jsonl
+from ergoshort.apps.explain import explain
+from ergoshort.core.plan import METRES_PER_UNIT, FloorPlan, FrontDoor, Room, RoomType as T, write_jsonl
 from synthetic import rect
 
 M = METRES_PER_UNIT
@@ -33,8 +33,8 @@ def test_distances_and_closest_points_per_rule():
     assert got[("kitchen", 2)].target == 3                        # the entrance: nearest kitchen too
     assert got[("balcony", 6)].target == 0 and math.isclose(got[("balcony", 6)].distance_m, 70 * M)
     assert math.isnan(explain(plan([(T.LIVING, rect(0, 0, 80, 80))])).total_m)
-    # the cost is the mean of the rooms' costs, as in ergoshort.ergonomics
-    from ergoshort.ergonomics import ergonomic_cost
+    # the cost is the mean of the rooms' costs, as in ergoshort.knowledge.ergonomics
+    from ergoshort.knowledge.ergonomics import ergonomic_cost
     assert math.isclose(e.total_m, ergonomic_cost(p).total)
     assert "bathroom: room 0 (living room) -> room 1 (bathroom): 1.41 m" in "\n".join(e.lines())
 
@@ -56,7 +56,7 @@ def test_json_has_no_nan_and_the_cli_draws_every_plan(tmp_path):
 
 @pytest.mark.rplan
 def test_real_plans_explanations_match_the_cost(real_plans):
-    from ergoshort.ergonomics import ergonomic_costs
+    from ergoshort.knowledge.ergonomics import ergonomic_costs
     for p, c in zip(real_plans[:100], ergonomic_costs(real_plans[:100])):
         e = explain(p)
         assert (math.isnan(e.total_m) and math.isnan(c.total)) or math.isclose(e.total_m, c.total)

@@ -5,7 +5,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from ergoshort.explore import auto_arrow_scale, moved, overlaps, plot_curves, plot_loss_state, vertex_gradients  # noqa: E402
+from ergoshort.apps.explore import (auto_arrow_scale, moved, overlaps, plot_curves, plot_loss_state,
+                                    vertex_gradients)  # noqa: E402
 from synthetic import l_shaped_plan  # noqa: E402
 
 

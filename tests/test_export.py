@@ -9,9 +9,9 @@ import xml.etree.ElementTree as ET
 import pytest
 from shapely.geometry import Polygon, shape
 
-from ergoshort.export import (FORMATS, ExportError, Frame, export_plans, layer_name, parse_scale, to_geojson,
-                              type_name)
-from ergoshort.plan import GRID, METRES_PER_UNIT, RoomType, write_jsonl
+from ergoshort.io.export import (FORMATS, ExportError, Frame, export_plans, layer_name, parse_scale,
+                                 to_geojson, type_name)
+from ergoshort.core.plan import GRID, METRES_PER_UNIT, RoomType, write_jsonl
 from synthetic import guillotine_plan, l_shaped_plan
 
 ezdxf = pytest.importorskip("ezdxf", reason="the export extra (ezdxf) is not installed")
@@ -166,7 +166,7 @@ def test_real_plans_round_trip(real_plans, tmp_path):
 def test_an_id_with_control_characters_still_makes_well_formed_svg():
     from dataclasses import replace
 
-    from ergoshort.export import to_svg
+    from ergoshort.io.export import to_svg
     plan = replace(l_shaped_plan("x"), id="flat\x00\x1b[31m 7")
     root = ET.fromstring(to_svg(plan, Frame(METRES_PER_UNIT)))
     assert root.find("{http://www.w3.org/2000/svg}title").text == "flat[31m 7"

@@ -8,11 +8,11 @@ import re
 
 import pytest
 
-from ergoshort.design import fit_file
-from ergoshort.export import export_plans
-from ergoshort.fitting import OutlineError
-from ergoshort.guard import message
-from ergoshort.outlines import demo_prompts
+from ergoshort.apps.design import fit_file
+from ergoshort.io.export import export_plans
+from ergoshort.io.fitting import OutlineError
+from ergoshort.apps.guard import message
+from ergoshort.apps.outlines import demo_prompts
 
 pytest.importorskip("ezdxf", reason="the export extra (ezdxf) is not installed")
 pytest.importorskip("ifcopenshell", reason="the export extra (ifcopenshell) is not installed")
@@ -95,8 +95,8 @@ def test_the_studio_upload_takes_mutants_into_its_status_line(seeds, tmp_path, m
     """The same mutants through the studio's upload callback: a refusal is a status line and
     leaves the prompt as it was; no mutant raises out of the callback."""
     pytest.importorskip("ipywidgets")
-    from ergoshort import paths
-    from ergoshort.studio import Studio, StudioPanel
+    from ergoshort.core import paths
+    from ergoshort.apps.studio import Studio, StudioPanel
     monkeypatch.setattr(paths, "BUILD", tmp_path)          # the uploads' folder
 
     class Handle:

@@ -15,7 +15,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.skipif(machine() not in CHECKED_ON, 
 
 @pytest.fixture(scope="module", params=MODELS)
 def model(request):
-    from ergoshort.model import load_model
+    from ergoshort.training.model import load_model
     return request.param, load_model(request.param)
 
 

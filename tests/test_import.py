@@ -12,12 +12,12 @@ import sys
 import pytest
 from shapely.geometry import Polygon, shape
 
-from ergoshort.cli import main
-from ergoshort.export import FORMATS, export_plans
-from ergoshort.fitting import DoorSpec, Outline, OutlineError, fit, rotate
-from ergoshort.importer import read_outline
-from ergoshort.outlines import demo_prompts
-from ergoshort.plan import METRES_PER_UNIT
+from ergoshort.apps.cli import main
+from ergoshort.io.export import FORMATS, export_plans
+from ergoshort.io.fitting import DoorSpec, Outline, OutlineError, fit, rotate
+from ergoshort.io.importer import read_outline
+from ergoshort.apps.outlines import demo_prompts
+from ergoshort.core.plan import METRES_PER_UNIT
 from synthetic import guillotine_plan
 
 ezdxf = pytest.importorskip("ezdxf", reason="the export extra (ezdxf) is not installed")
@@ -222,7 +222,7 @@ def test_an_ifc_door_of_no_real_width_is_refused_in_one_line_unless_the_door_is_
 
 
 def test_an_ifc_front_door_is_the_chosen_storeys_and_named_in_several_languages(tmp_path):
-    from ergoshort.importer import DOOR_NAMES, FRONT_NAMES
+    from ergoshort.io.importer import DOOR_NAMES, FRONT_NAMES
     ifc_with_spaces(tmp_path / "de.ifc", door_name="Haustür", others=("Tür Bad",), upstairs_door=True)
     outline = read_outline(tmp_path / "de.ifc", layer="level 3")
     door = shape({"type": "LineString", "coordinates": [list(p) for p in outline.door]}).centroid
@@ -368,7 +368,7 @@ def test_generate_from_a_boundary_file(tmp_path):
     src = dxf(tmp_path / "flat.dxf", placed(L_SHAPE), door=placed([(3, 0), (4, 0)]))
     assert main(["generate", "ce", "--boundary", str(src), "--decoding", "constrained",
                  "--out", str(tmp_path / "g.jsonl")]) == 0
-    from ergoshort.plan import read_generated
+    from ergoshort.core.plan import read_generated
     (rec,) = read_generated(tmp_path / "g.jsonl")
     assert rec.id == "flat" and rec.plan is not None and rec.plan.boundary == fit(read_outline(src)).prompt.boundary
 
@@ -394,7 +394,7 @@ def test_an_outline_of_thousands_of_vertices_labels_only_its_longest_edges(tmp_p
     its fit figure numbers at most MAX_EDGE_LABELS edges, the walls among them."""
     import matplotlib.pyplot as plt
 
-    from ergoshort.design import MAX_EDGE_LABELS, draw_fit, fit_file
+    from ergoshort.apps.design import MAX_EDGE_LABELS, draw_fit, fit_file
     n = 2000
     ring = ([(i * 10 / n, 0) for i in range(n)] + [(10, i * 8 / n) for i in range(n)]
             + [(10 - i * 10 / n, 8) for i in range(n)] + [(0, 8 - i * 8 / n) for i in range(n)])
@@ -460,7 +460,7 @@ def test_design_refuses_a_drawing_before_torch_loads(tmp_path):
     import sys
     (tmp_path / "no_door.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg">'
                                           '<polygon id="boundary" points="0,0 10,0 10,8 0,8"/></svg>')
-    code = ("import sys; from ergoshort.cli import main; "
+    code = ("import sys; from ergoshort.apps.cli import main; "
             f"rc = main(['design', {str(tmp_path / 'no_door.svg')!r}, '--out', {str(tmp_path / 'out')!r}, "
             "'--scale', '1']); print(rc, 'torch' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

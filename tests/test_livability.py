@@ -4,12 +4,13 @@ import math
 
 import torch
 
-from ergoshort import tokens as tk
+from ergoshort.core import tokens as tk
 from ergoshort.decoding import PlanState
 from ergoshort.decoding.rules.front_door import door_rooms
 from ergoshort.decoding.state import CLOSE
-from ergoshort.livability import access, access_graph, bedrooms_against_real, front_door_room, livability
-from ergoshort.plan import RoomType
+from ergoshort.knowledge.livability import (access, access_graph, bedrooms_against_real,
+                                            front_door_room, livability)
+from ergoshort.core.plan import RoomType
 from synthetic import rect, rect_plan
 
 L, M, K, B, S = RoomType.LIVING, RoomType.MASTER, RoomType.KITCHEN, RoomType.BATHROOM, RoomType.STORAGE
@@ -92,9 +93,9 @@ def test_the_demo_outlines_front_doors_open_into_circulation_under_both_models()
     """`make demo`'s first pictures: constrained plans of the project's own outlines."""
     import pytest
     pytest.importorskip("transformers")
-    from ergoshort.demo import demo_prompts
-    from ergoshort.generate import generate
-    from ergoshort.model import load_model
+    from ergoshort.apps.demo import demo_prompts
+    from ergoshort.generation.generate import generate
+    from ergoshort.training.model import load_model
     for name in ("ce", "ergo"):
         recs = generate(load_model(name), demo_prompts(), decoding="constrained", progress=False)
         assert all(r.plan is not None and access(r.plan).door_in_circulation for r in recs), name

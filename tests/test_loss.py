@@ -3,10 +3,10 @@ import random
 import pytest
 import torch
 
-from ergoshort import tokens as tk
-from ergoshort.loss import (ErgonomicObjective, ergonomic_loss, expected_coordinate, soft_distance,
-                            unpack)
-from ergoshort.plan import FloorPlan, FrontDoor, Room, RoomType as T
+from ergoshort.core import tokens as tk
+from ergoshort.training.loss import (ErgonomicObjective, ergonomic_loss, expected_coordinate,
+                                     soft_distance, unpack)
+from ergoshort.core.plan import FloorPlan, FrontDoor, Room, RoomType as T
 from reference_loss import objective as ref_objective, parse, plan_loss, v_bar
 from synthetic import guillotine_plan, l_shaped_plan, rect
 

@@ -6,11 +6,11 @@ import pytest
 import torch
 from transformers import GPT2LMHeadModel
 
-from ergoshort import tokens as tk
-from ergoshort.generate import generate, generate_ids
-from ergoshort.model import MODEL_PRESETS, CheckpointError, build_model, load_model, save_model
-from ergoshort.plan import Generated
-from ergoshort.train import lr_at, make_config, read_metrics, train
+from ergoshort.core import tokens as tk
+from ergoshort.generation.generate import generate, generate_ids
+from ergoshort.training.model import MODEL_PRESETS, CheckpointError, build_model, load_model, save_model
+from ergoshort.core.plan import Generated
+from ergoshort.training.train import lr_at, make_config, read_metrics, train
 from synthetic import guillotine_plan, l_shaped_plan
 
 
@@ -182,12 +182,12 @@ def test_worker_processes_write_the_plans_one_process_writes(decoding):
     prompts = [guillotine_plan(rng, 4, c) for c in "abcde"]
     draw = lambda **kw: [r.to_dict() for r in generate(tiny(), prompts, decoding=decoding, seed=2, batch_size=2,  # noqa: E731
                                                         progress=False, max_len=80, **kw)]
-    assert draw(workers=2) == draw()                   # two processes (ergoshort.shards) take turns
+    assert draw(workers=2) == draw()                   # two processes (ergoshort.core.shards) take turns
 
 
 def test_worker_processes_are_no_more_than_the_cores(monkeypatch):
     """`workers=8` on a machine of 2 cores starts 2 processes (and the same plans)."""
-    from ergoshort import shards
+    from ergoshort.core import shards
     real = shards.mp.get_context("fork")
 
     class Counting:
@@ -226,7 +226,7 @@ def test_lr_schedules():
 
 
 def test_unknown_settings_are_errors():
-    from ergoshort.guard import UsageError
+    from ergoshort.apps.guard import UsageError
     with pytest.raises(UsageError, match="unknown setting 'bogus'"):
         make_config("smoke", {"bogus": "1"})
     with pytest.raises(UsageError, match="model.n_experts"):
@@ -312,7 +312,7 @@ def test_foreign_and_truncated_checkpoints_are_clear_errors(tmp_path):
 def test_checkpoints_carry_their_own_config_class(tmp_path):
     from transformers import AutoModelForCausalLM
 
-    from ergoshort.model import PlanGPTConfig
+    from ergoshort.training.model import PlanGPTConfig
     d = save_model(tiny(), tmp_path / "m")
     cfg = json.loads((d / "config.json").read_text())
     assert cfg["model_type"] == "plangpt" and cfg["n_xy"] == 3 and cfg["n_vertex"] == tk.CONTEXT_LENGTH // 2 + 2
@@ -335,7 +335,7 @@ def test_checkpoints_carry_their_own_config_class(tmp_path):
 def test_train_config_defaults_are_the_cpu_preset():
     import dataclasses
 
-    from ergoshort.train import TrainConfig
+    from ergoshort.training.train import TrainConfig
     assert make_config("cpu") == TrainConfig()
     shipped = json.loads((Path(__file__).parents[1] / "ergoshort" / "pretrained" / "ce" / "ergoshort.json").read_text())
     used = shipped["train_config"]
@@ -346,7 +346,7 @@ def test_train_config_defaults_are_the_cpu_preset():
 
 
 def test_workers_left_out_take_every_core_for_a_long_cpu_run_only(monkeypatch):
-    from ergoshort import cli
+    from ergoshort.apps import cli
     monkeypatch.setattr(cli.os, "sched_getaffinity", lambda pid: {0, 1, 2}, raising=False)
     assert cli.auto_workers(4007, 8, True) == 3          # best of 8 on the test split: one per core
     assert cli.auto_workers(cli.AUTO_WORKERS_ROWS, 1, True) == 3

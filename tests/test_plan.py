@@ -3,8 +3,8 @@ import random
 
 import pytest
 
-from ergoshort.plan import (METRES_PER_UNIT, PlanError, RoomType, canonical_polygon,
-                            read_jsonl, signed_area2, write_jsonl)
+from ergoshort.core.plan import (METRES_PER_UNIT, PlanError, RoomType, canonical_polygon, read_jsonl,
+                                 signed_area2, write_jsonl)
 from synthetic import guillotine_plan, l_shaped_plan
 
 

@@ -6,14 +6,14 @@ import dataclasses
 import numpy as np
 import torch
 
-from ergoshort import tokens as tk
+from ergoshort.core import tokens as tk
 from ergoshort.decoding import backtrack
 from ergoshort.decoding.rules import closing, last_room, plausible as rules
 from ergoshort.decoding.rules.capacity import Memo
-from ergoshort.metrics import evaluate, format_table
-from ergoshort.plan import FloorPlan, FrontDoor, Room, RoomType
-from ergoshort.plausible import PlausibleProgramme, describe, learn_plausible, problems
-from ergoshort.room_sizes import RoomSizes
+from ergoshort.evaluation.metrics import evaluate, format_table
+from ergoshort.core.plan import FloorPlan, FrontDoor, Room, RoomType
+from ergoshort.knowledge.plausible import PlausibleProgramme, describe, learn_plausible, problems
+from ergoshort.decoding.room_sizes import RoomSizes
 from synthetic import rect
 from test_decoding_rules import room, written as rule_set_8_written
 
@@ -178,7 +178,7 @@ def test_region_outlines_are_written_as_the_grammar_writes_rooms():
 
 def test_best_of_n_keeps_a_plausible_draw_over_an_implausible_one_that_covers_more():
     from ergoshort.decoding.best_of import select_best
-    from ergoshort.plan import Generated
+    from ergoshort.core.plan import Generated
     covers_all = plan_of((RoomType.KITCHEN, rect(0, 0, 100, 50)), (RoomType.BATHROOM, rect(0, 50, 100, 100)))
     with_living = plan_of((RoomType.LIVING, rect(0, 0, 100, 50)), (RoomType.BATHROOM, rect(0, 50, 100, 90)))
     draws = [Generated("p", covers_all), Generated("p", with_living)]

@@ -6,10 +6,10 @@ import sys
 
 import pytest
 
-from ergoshort import tokens as tk
-from ergoshort.ergonomics import ergonomic_cost
-from ergoshort.metrics import as_plans, evaluate, load_for_evaluation
-from ergoshort.plan import METRES_PER_UNIT as S, FloorPlan, Generated, RoomType as T, write_jsonl
+from ergoshort.core import tokens as tk
+from ergoshort.knowledge.ergonomics import ergonomic_cost
+from ergoshort.evaluation.metrics import as_plans, evaluate, load_for_evaluation
+from ergoshort.core.plan import METRES_PER_UNIT as S, FloorPlan, Generated, RoomType as T, write_jsonl
 from synthetic import l_shaped_plan, rect_plan as plan
 
 

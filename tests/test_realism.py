@@ -11,11 +11,11 @@ import math
 import networkx as nx
 import pytest
 
-from ergoshort.cli import main as ergoshort_main
-from ergoshort.diversity import per_prompt, summarise
-from ergoshort.plan import FloorPlan, FrontDoor, Room, RoomType, write_jsonl
-from ergoshort.realism import (ged_lower_bound, ged_upper_bound, graph_distance, raster_iou, realism, room_graph,
-                               type_raster)
+from ergoshort.apps.cli import main as ergoshort_main
+from ergoshort.evaluation.diversity import per_prompt, summarise
+from ergoshort.core.plan import FloorPlan, FrontDoor, Room, RoomType, write_jsonl
+from ergoshort.evaluation.realism import (ged_lower_bound, ged_upper_bound, graph_distance, raster_iou,
+                                          realism, room_graph, type_raster)
 
 L, K, B = RoomType.LIVING, RoomType.KITCHEN, RoomType.BATHROOM
 
@@ -132,7 +132,7 @@ def _stand_in(path):
 
 
 def test_fid_with_a_supplied_network(tmp_path, capsys):
-    from ergoshort.fid import fid, render
+    from ergoshort.evaluation.fid import fid, render
     net = _stand_in(tmp_path / "net.pt")
     img = render([A], 32)
     assert img.shape == (1, 3, 32, 32) and img.min() >= 0 and img.max() <= 1
@@ -158,6 +158,6 @@ def test_real_plans_against_themselves(real_plans):
 
 
 def test_distances_over_worker_processes_equal_one_process():
-    from ergoshort.realism import distances
+    from ergoshort.evaluation.realism import distances
     pairs = [(room_graph(A), room_graph(C)), (room_graph(A), room_graph(B_))] * 120
     assert distances(pairs, workers=2) == distances(pairs, workers=1) == [(3.0, False), (1.0, False)] * 120

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from ergoshort.plan import write_jsonl
+from ergoshort.core.plan import write_jsonl
 from synthetic import guillotine_plan
 
 

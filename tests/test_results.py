@@ -3,14 +3,14 @@ from pathlib import Path
 
 import pytest
 
-from ergoshort import results
+from ergoshort.evaluation import results
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_readme_results_match_the_figures():
     diff = results.check(ROOT / "README.md", ROOT / "figures")
-    assert diff is None, f"{diff}; run `python -m ergoshort.results` (make figures does)"
+    assert diff is None, f"{diff}; run `python -m ergoshort.evaluation.results` (make figures does)"
 
 
 def test_a_number_changed_by_hand_is_caught(tmp_path):

@@ -6,8 +6,8 @@ from shapely.geometry import Polygon
 
 from data_prep.readers import open_source, raw_to_categories
 from data_prep.vectorize import vectorise
-from ergoshort import tokens as tk
-from ergoshort.metrics import plan_geometry
+from ergoshort.core import tokens as tk
+from ergoshort.evaluation.metrics import plan_geometry
 
 pytestmark = pytest.mark.rplan
 

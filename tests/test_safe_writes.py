@@ -6,9 +6,9 @@ import sys
 
 import pytest
 
-from ergoshort.export import FORMATS, SUFFIX, export_plans, file_stems
-from ergoshort.plan import write_jsonl
-from ergoshort.safefile import LinkError, atomic_write, copy_regular, open_append
+from ergoshort.io.export import FORMATS, SUFFIX, export_plans, file_stems
+from ergoshort.core.plan import write_jsonl
+from ergoshort.core.safefile import LinkError, atomic_write, copy_regular, open_append
 from synthetic import l_shaped_plan
 
 
@@ -86,7 +86,7 @@ def test_a_failed_write_names_the_file_and_leaves_no_temp(tmp_path):
     the error names the target, not a temp file, and the folder holds only what was there."""
     import errno
 
-    from ergoshort.safefile import write_via
+    from ergoshort.core.safefile import write_via
     (tmp_path / "keep.txt").write_text("mine")
 
     def full_disk():
@@ -108,9 +108,9 @@ def test_a_failed_write_names_the_file_and_leaves_no_temp(tmp_path):
 def test_a_name_too_long_for_the_file_system_is_refused_before_the_model_runs(tmp_path, capsys, monkeypatch):
     """`design` names its outputs after the drawing: a 249-character name makes a 259-byte
     `-fit.json`; refused, naming the limit, before any plan is decoded and with nothing written."""
-    from ergoshort import design as design_module
-    from ergoshort.cli import main
-    from ergoshort.demo import demo_prompts
+    from ergoshort.apps import design as design_module
+    from ergoshort.apps.cli import main
+    from ergoshort.apps.demo import demo_prompts
     flat = demo_prompts()[0].replace(id="x" * 249)          # flat-sized: smaller outlines are refused first
     src = export_plans([flat], tmp_path / "src", "svg")[0]
     monkeypatch.setattr(design_module, "design", lambda *a, **k: pytest.fail("decoded before refusing"))
@@ -120,7 +120,7 @@ def test_a_name_too_long_for_the_file_system_is_refused_before_the_model_runs(tm
 
 
 def test_an_output_file_option_never_takes_a_folder(tmp_path, capsys):
-    from ergoshort.cli import main
+    from ergoshort.apps.cli import main
     prompts = write_jsonl(tmp_path / "p.jsonl", [l_shaped_plan("a")])
     (tmp_path / "d").mkdir()
     (tmp_path / "d" / "f").write_text("mine")

@@ -1,9 +1,9 @@
 """Plans the project makes itself, and where each notebook's plans come from."""
 import pytest
 
-from ergoshort import paths
-from ergoshort.metrics import evaluate
-from ergoshort.samples import NoPlans, notebook_plans, tiled_plans
+from ergoshort.core import paths
+from ergoshort.evaluation.metrics import evaluate
+from ergoshort.apps.samples import NoPlans, notebook_plans, tiled_plans
 
 
 def test_tiled_plans_are_valid_full_tilings_with_the_required_rooms():
@@ -25,7 +25,7 @@ def test_without_rplan_notebooks_get_labelled_project_plans(monkeypatch, tmp_pat
 
 
 def test_a_prepared_split_is_used_as_it_is(monkeypatch, tmp_path):
-    from ergoshort.plan import write_jsonl
+    from ergoshort.core.plan import write_jsonl
     write_jsonl(tmp_path / "test.jsonl", tiled_plans(7))
     monkeypatch.setattr(paths, "prepared_data", lambda: tmp_path)
     plans, note = notebook_plans("test", None, smoke=False, publish=True)

@@ -5,10 +5,10 @@ import random
 import pytest
 import torch
 
-from ergoshort import tokens as tk
+from ergoshort.core import tokens as tk
 from ergoshort.decoding import PlanState, stages
 from ergoshort.decoding.loop import Decoder
-from ergoshort.plan import RoomType
+from ergoshort.core.plan import RoomType
 from synthetic import rect
 
 LEFT = 300
@@ -109,9 +109,9 @@ def test_the_loop_runs_the_declared_stages_in_order(monkeypatch):
     nothing else is left), added after the masks' stages, holds at every draw: an observer
     right after the sampler sees no bathroom chosen; and each iteration calls the stages in
     the list's order."""
-    from ergoshort.demo import demo_prompts
-    from ergoshort.generate import generate
-    from ergoshort.model import load_model
+    from ergoshort.apps.demo import demo_prompts
+    from ergoshort.generation.generate import generate
+    from ergoshort.training.model import load_model
     bathroom = tk.room_token(RoomType.BATHROOM)
     calls, drawn = [], []
 

@@ -1,8 +1,8 @@
 """The plan studio's logic (the widgets are driven in the browser test)."""
 import pytest
 
-from ergoshort.demo import demo_prompts
-from ergoshort.studio import Studio, checks, door_on_edge, parse_vertices, rooms_html
+from ergoshort.apps.demo import demo_prompts
+from ergoshort.apps.studio import Studio, checks, door_on_edge, parse_vertices, rooms_html
 
 
 def test_vertices_and_doors():
@@ -72,7 +72,7 @@ def test_an_outline_from_a_drawing_is_fitted_and_exported_in_its_frame(tmp_path)
 
 def test_the_programme_field_stays_visible_when_the_vertices_box_is_hidden():
     pytest.importorskip("ipywidgets")
-    from ergoshort.studio import _controls
+    from ergoshort.apps.studio import _controls
     prompts = {p.id: p for p in demo_prompts()}
     ui = _controls(Studio(demo_prompts()[0]), prompts, "ergo", "constrained", 1, "", 0)
     ui["vertices"].layout.display = "none"          # what a chosen outline does to the vertices box
@@ -99,8 +99,8 @@ BAD_UPLOADS = {
 
 def _panel(tmp_path, monkeypatch):
     pytest.importorskip("ipywidgets")
-    from ergoshort import paths
-    from ergoshort.studio import TYPED, StudioPanel
+    from ergoshort.core import paths
+    from ergoshort.apps.studio import TYPED, StudioPanel
     monkeypatch.setattr(paths, "BUILD", tmp_path)          # the uploads' folder
     prompts = {p.id: p for p in demo_prompts()}
     panel = StudioPanel(Studio(demo_prompts()[0]), prompts, tmp_path / "exports", "ce", "constrained", 1, "", 0)
@@ -146,7 +146,7 @@ def test_a_bad_typed_outline_clears_the_plan_and_names_the_reason(tmp_path, monk
 
 
 def test_the_figure_names_each_room_with_its_area():
-    from ergoshort.plan import METRES_PER_UNIT
+    from ergoshort.core.plan import METRES_PER_UNIT
     studio = Studio(demo_prompts()[1])
     plan = studio.generate("ce", "constrained")
     texts = {t.get_text() for t in studio.figure().axes[0].texts}

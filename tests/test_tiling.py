@@ -4,11 +4,11 @@ becomes one before the plan ends."""
 import numpy as np
 import torch
 
-from ergoshort import tokens as tk
+from ergoshort.core import tokens as tk
 from ergoshort.decoding.rules import tiling
 from ergoshort.decoding.state import CLOSE, CLOSE_LAST
-from ergoshort.plan import RoomType
-from ergoshort.room_sizes import RoomSizes
+from ergoshort.core.plan import RoomType
+from ergoshort.decoding.room_sizes import RoomSizes
 from test_decoding_rules import room, written as rule_set_8_written
 from test_plausible import BOX, LEFT, limits, written
 
@@ -132,8 +132,8 @@ def test_a_strip_is_not_a_room_however_long():
 def test_a_plan_the_decoder_could_not_tile_says_so_beside_the_plan():
     import pytest
 
-    from ergoshort.generate import flag_flaws
-    from ergoshort.plan import Generated
+    from ergoshort.generation.generate import flag_flaws
+    from ergoshort.core.plan import Generated
     from test_plausible import plan_of
     from synthetic import rect
     strip_left = plan_of((RoomType.LIVING, rect(0, 0, 96, 50)), (RoomType.BATHROOM, rect(0, 50, 96, 100))).replace(id="a")
@@ -148,9 +148,9 @@ def test_a_plan_the_decoder_could_not_tile_says_so_beside_the_plan():
 
 
 def test_an_implausible_plan_says_why_beside_the_plan_unless_the_users_programme_asked_for_it():
-    from ergoshort.generate import flag_flaws
-    from ergoshort.plan import Generated
-    from ergoshort.programme import Programme
+    from ergoshort.generation.generate import flag_flaws
+    from ergoshort.core.plan import Generated
+    from ergoshort.knowledge.programme import Programme
     from test_plausible import plan_of
     from synthetic import rect
     inside = plan_of((RoomType.SECOND, rect(0, 0, 100, 40)), (RoomType.BATHROOM, rect(0, 40, 40, 60)),
@@ -172,10 +172,10 @@ def test_an_implausible_plan_says_why_beside_the_plan_unless_the_users_programme
 
 
 def test_constrained_records_say_uncovered_exactly_where_the_plan_does_not_tile():
-    from ergoshort.demo import demo_prompts
-    from ergoshort.generate import generate
-    from ergoshort.metrics import plan_geometry
-    from ergoshort.model import load_model
+    from ergoshort.apps.demo import demo_prompts
+    from ergoshort.generation.generate import generate
+    from ergoshort.evaluation.metrics import plan_geometry
+    from ergoshort.training.model import load_model
     recs = generate(load_model("ce"), demo_prompts(), decoding="constrained", progress=False, tile=False,
                     last_region=False)
     covered = [g.fully_covered for g in plan_geometry([r.plan for r in recs])]
@@ -184,7 +184,7 @@ def test_constrained_records_say_uncovered_exactly_where_the_plan_does_not_tile(
 
 
 def test_a_last_region_two_lacking_rooms_need_gives_one_a_corner_rectangle_and_the_rest_to_the_other():
-    from ergoshort.room_sizes import RoomSizes
+    from ergoshort.decoding.room_sizes import RoomSizes
     from test_decoding_rules import written as stepped
     from test_plausible import BOX, limits
     n = len(RoomType)
@@ -207,7 +207,7 @@ def test_a_last_region_two_lacking_rooms_need_gives_one_a_corner_rectangle_and_t
 
 
 def test_a_last_region_is_not_forced_on_a_room_whose_close_would_take_a_kept_place():
-    from ergoshort.room_sizes import RoomSizes
+    from ergoshort.decoding.room_sizes import RoomSizes
     from test_decoding_rules import written as stepped
     from test_plausible import BOX, limits
     n = len(RoomType)

@@ -4,9 +4,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from ergoshort import augment, tokens as tk
-from ergoshort.tokens import (BOS, BOUNDARY, COORD_BASE, DOOR, EOS, PAD, PARSE_ERRORS, VOCAB_SIZE, ParseError,
-                              coord_token, decode, encode, encode_ids, indices, room_token, try_decode)
+from ergoshort.training import augment
+from ergoshort.core import tokens as tk
+from ergoshort.core.tokens import (BOS, BOUNDARY, COORD_BASE, DOOR, EOS, PAD, PARSE_ERRORS, VOCAB_SIZE,
+                                   ParseError, coord_token, decode, encode, encode_ids, indices,
+                                   room_token, try_decode)
 from synthetic import guillotine_plan, l_shaped_plan
 
 plans = st.builds(lambda seed, n: guillotine_plan(random.Random(seed), n),

@@ -6,7 +6,7 @@ from shapely.ops import unary_union
 from data_prep.readers import (EXTERIOR_WALL, FRONT_DOOR, INTERIOR_WALL, OUTSIDE, SourceError,
                                colour_to_categories, open_source, raw_to_categories)
 from data_prep.vectorize import Rejected, outline, vectorise
-from ergoshort.plan import RoomType
+from ergoshort.core.plan import RoomType
 
 
 def apartment(x0=40, y0=40, x1=200, y1=180, wall=3):

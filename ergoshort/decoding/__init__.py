@@ -14,4 +14,5 @@ processor   a transformers `LogitsProcessor` for plain constrained greedy / samp
 stepper     `PlanState`: the decoder stepped by hand
 """
 from .config import BEST_OF, CONSTRAINED, RULESET_VERSION, DecoderConfig  # noqa: F401
+from .loop import Prompts  # noqa: F401
 from .stepper import PlanState  # noqa: F401

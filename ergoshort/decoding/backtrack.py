@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import torch
 
-from .. import tokens as tk
+from ..core import tokens as tk
 from .grid import N
 from .masks import StepMasks
 from .rules import tiling

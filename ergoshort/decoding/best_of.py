@@ -6,8 +6,8 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
-from ..plan import FloorPlan, Generated
-from ..programme import Programme
+from ..core.plan import FloorPlan, Generated
+from ..knowledge.programme import Programme
 
 SELECTIONS = ("coverage-then-ergonomic",)
 
@@ -15,8 +15,8 @@ SELECTIONS = ("coverage-then-ergonomic",)
 def bedrooms_off(plan: FloorPlan, learned) -> int:
     """How many bedrooms `plan` has more or fewer than training plans of its size (their median,
     `PlausibleProgramme.bedrooms_for`; 0 where not learned)."""
-    from ..livability import BEDROOMS
-    from ..plausible import area_m2
+    from ..knowledge.livability import BEDROOMS
+    from ..knowledge.plausible import area_m2
     expected = learned.bedrooms_for(area_m2(plan.boundary))
     return 0 if expected is None else abs(sum(r.type in BEDROOMS for r in plan.rooms) - expected)
 
@@ -34,7 +34,7 @@ def select_best(records: Sequence[Generated], rule: str = "coverage-then-ergonom
 def ranked(records: Sequence[Generated], rule: str = "coverage-then-ergonomic",
            programme: Programme | None = None) -> list[Generated]:
     """The records best first. Valid plans come first: with a programme, those that meet it
-    before those that do not; then the plausible ones (`ergoshort.plausible`) before the others;
+    before those that do not; then the plausible ones (`ergoshort.knowledge.plausible`) before the others;
     then those failing the fewest livability checks (`livability.Access.failures`: a front door
     into a private room, a private room with no way in, a room no one reaches); within that,
     the largest covered share of the boundary, ties (within 1e-9) broken by the bedrooms
@@ -74,10 +74,10 @@ def _keys(records: Sequence[Generated], rule: str, programme: Programme | None,
     aside); `learned`: the plausible programme (default: the shipped one, read here)."""
     if rule not in SELECTIONS:
         raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {rule!r}")
-    from ..ergonomics import ergonomic_costs
-    from ..livability import access
-    from ..metrics import plan_geometry
-    from ..plausible import PlausibleProgramme, problems
+    from ..knowledge.ergonomics import ergonomic_costs
+    from ..knowledge.livability import access
+    from ..evaluation.metrics import plan_geometry
+    from ..knowledge.plausible import PlausibleProgramme, problems
     parsed = [i for i, r in enumerate(records) if r.plan is not None]
     geo = dict(zip(parsed, plan_geometry([records[i].plan for i in parsed])))
     valid = [i for i in parsed if geo[i].valid]
@@ -113,7 +113,7 @@ class Draws:
 
     def __init__(self, n: int, samples: int, rule: str = "coverage-then-ergonomic",
                  programme: Programme | None = None):
-        from ..plausible import PlausibleProgramme
+        from ..knowledge.plausible import PlausibleProgramme
         self.n, self.S, self.rule, self.programme = n, samples, rule, programme
         self.learned = PlausibleProgramme.load()     # read once, not at every draw
         self.started, self.checked = [0] * n, [0] * n

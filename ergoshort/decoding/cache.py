@@ -10,7 +10,7 @@ import math
 import torch
 import torch.nn.functional as F
 
-from .. import tokens as tk
+from ..core import tokens as tk
 
 
 def left_padded(prompts: list[list[int]], dev):

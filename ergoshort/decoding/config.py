@@ -19,10 +19,10 @@ import hashlib
 import json
 from dataclasses import dataclass, field
 
-from ..plan import RoomType
-from ..plausible import PlausibleProgramme
-from ..programme import Programme
-from ..room_sizes import RoomSizes
+from ..core.plan import RoomType
+from ..knowledge.plausible import PlausibleProgramme
+from ..knowledge.programme import Programme
+from .room_sizes import RoomSizes
 
 # The rule set's version: raised whenever a rule changes which plans a configuration writes, so
 # that cached generations (`experiment.generated`) made by other rules are not reused.

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..plan import GRID
+from ..core.plan import GRID
 
 N = GRID
 

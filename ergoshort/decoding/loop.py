@@ -12,13 +12,13 @@ from typing import Iterator
 
 import torch
 
-from .. import tokens as tk
+from ..core import tokens as tk
 from . import backtrack
 from .cache import RowCache, left_padded, step
 from .config import DecoderConfig
 from .masks import between_rooms
 from .rules.capacity import Memo
-from .sampling import choose, uniform
+from .sampling import choose, draw_keys, uniform
 from .stages import STAGES, Draw, Rewind, View, apply_to_state
 from .state import CLOSE_LAST, DecodeState, Tables, rows_kept
 
@@ -299,14 +299,30 @@ class Decoder:
         logits[take] = out.logits[:, -1].float()
 
 
-def constrained_ids(model, prompts, boundaries, config: DecoderConfig, sampled: bool, max_len: int,
-                    keys: torch.Tensor, kept=None, width: int | None = None,
+@dataclass(frozen=True)
+class Prompts:
+    """What a decoding starts from, a row each: the token ids (ending with the door, or with kept
+    rooms) and, for constrained decoding, the boundary (grid vertices), the kept rooms (lock and
+    complete; None: none kept) and the key to the row's randomness (`sampling.draw_keys`;
+    default: seed 0 and the row's place)."""
+    ids: list
+    boundaries: list | None = None
+    kept: list | None = None
+    keys: torch.Tensor | None = None
+
+    def row_keys(self) -> torch.Tensor:
+        return self.keys if self.keys is not None else draw_keys(0, torch.arange(len(self.ids)))
+
+
+def constrained_ids(model, prompts: Prompts, config: DecoderConfig, sampled: bool = False,
+                    max_len: int = tk.CONTEXT_LENGTH, width: int | None = None,
                     stats: dict | None = None) -> list[list[int]]:
-    """Constrained decoding of all `prompts`, at most `width` rows in flight."""
-    out: list = [None] * len(prompts)
-    rolled, given = [0] * len(prompts), [0] * len(prompts)
-    for i, seq, rolled[i], given[i] in Decoder(model, prompts, boundaries, config, sampled, max_len, keys, kept,
-                                               width).run():
+    """Constrained decoding of all `prompts`, at most `width` rows in flight; `stats`, if given,
+    receives each row's `rolled_back` and `given_back` counts."""
+    out: list = [None] * len(prompts.ids)
+    rolled, given = [0] * len(out), [0] * len(out)
+    for i, seq, rolled[i], given[i] in Decoder(model, prompts.ids, prompts.boundaries, config, sampled, max_len,
+                                               prompts.row_keys(), prompts.kept, width).run():
         out[i] = seq
     if stats is not None:
         stats["rolled_back"], stats["given_back"] = rolled, given

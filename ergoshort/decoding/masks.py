@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import torch
 
-from .. import tokens as tk
+from ..core import tokens as tk
 from .grid import N, any_cell, both, bounds
 from .rules import capacity, closing, path, plausible, preferences, programme, rectangle
 from .state import DecodeState

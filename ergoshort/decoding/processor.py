@@ -15,7 +15,7 @@ from __future__ import annotations
 import torch
 from transformers import LogitsProcessor
 
-from .. import tokens as tk
+from ..core import tokens as tk
 from .config import DecoderConfig
 from .masks import step_masks
 from .rules.capacity import Memo

@@ -26,7 +26,7 @@ from typing import Callable, Protocol
 
 import torch
 
-from .. import tokens as tk
+from ..core import tokens as tk
 from . import backtrack
 from .masks import StepMasks, step_masks
 from .rules import access as access_rule

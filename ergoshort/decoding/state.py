@@ -16,11 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from .. import tokens as tk
-from ..livability import CIRCULATION
-from ..metrics import REQUIRED
-from ..plan import METRES_PER_UNIT, RoomType
-from ..plausible import SMALL_ROOM_M2
+from ..core import tokens as tk
+from ..knowledge.livability import CIRCULATION
+from ..evaluation.metrics import REQUIRED
+from ..core.plan import METRES_PER_UNIT, RoomType
+from ..knowledge.plausible import SMALL_ROOM_M2
 from .config import DecoderConfig
 from .grid import N, between, boundary_cells, door_cells
 

@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import torch
 
-from .. import tokens as tk
+from ..core import tokens as tk
 from . import backtrack, stages
 from .config import DecoderConfig
 from .masks import StepMasks, between_rooms, step_masks

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import torch
 
-from ... import tokens as tk
-from ...livability import BEDROOMS, PRIVATE
-from ...plan import RoomType
+from ...core import tokens as tk
+from ...knowledge.livability import BEDROOMS, PRIVATE
+from ...core.plan import RoomType
 from ..state import CLOSE, CLOSE_LAST, DecodeState
 from .circulation import DOOR_CELLS, Openings, box, circulation_type, near, wall
 

@@ -10,8 +10,8 @@ import weakref
 import numpy as np
 import torch
 
-from ...livability import DOOR_M
-from ...plan import METRES_PER_UNIT, RoomType
+from ...knowledge.livability import DOOR_M
+from ...core.plan import METRES_PER_UNIT, RoomType
 from ..grid import holds_square, holds_squares, regions
 from ..state import DecodeState
 from .plausible import below_counts

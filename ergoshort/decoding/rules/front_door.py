@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import torch
 
-from ... import tokens as tk
-from ...plan import RoomType
+from ...core import tokens as tk
+from ...core.plan import RoomType
 from ..state import CLOSE, CLOSE_LAST, DecodeState
 from .circulation import Openings, circulation_type
 

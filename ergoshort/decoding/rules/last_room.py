@@ -20,8 +20,8 @@ import math
 import numpy as np
 import torch
 
-from ... import tokens as tk
-from ...metrics import narrow_spaces
+from ...core import tokens as tk
+from ...evaluation.metrics import narrow_spaces
 from ..grid import holds_rectangles, largest_region, largest_square
 from ..state import CLOSE_LAST, DecodeState, always_groups
 from . import access, front_door

@@ -1,4 +1,4 @@
-"""Plausible-programme rules (`ergoshort.plausible`, learned from the training split).
+"""Plausible-programme rules (`ergoshort.knowledge.plausible`, learned from the training split).
 
 - Counts: a type at the count that real plans of the row's boundary area reach is used up.
 - On the outline: a room of a type that lies on the outline (the balcony) closes only where it
@@ -19,8 +19,8 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from ... import tokens as tk
-from ...plan import METRES_PER_UNIT
+from ...core import tokens as tk
+from ...core.plan import METRES_PER_UNIT
 from ..grid import any_cell
 from ..state import DecodeState
 from .capacity import lacking_types

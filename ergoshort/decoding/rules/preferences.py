@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import torch
 
-from ...metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M
-from ...plan import METRES_PER_UNIT
+from ...evaluation.metrics import NARROW_DEPTH_M, NARROW_PASSAGE_M
+from ...core.plan import METRES_PER_UNIT
 from ..grid import N, prefix_count, same_count, short_runs_before
 from ..state import STEER_VERTICES, DecodeState
 from .path import VERTICAL, along, cells_line, end_points

@@ -1,4 +1,4 @@
-"""Programme rules (`ergoshort.programme.Programme`: per type at least / at most / exactly N).
+"""Programme rules (`ergoshort.knowledge.programme.Programme`: per type at least / at most / exactly N).
 
 A type that is used up is masked; while a minimum is unmet and its type fits, only the missing
 types may start. (That a closing room leaves a place for the missing ones is the closing rule's

@@ -26,9 +26,9 @@ import math
 import numpy as np
 import torch
 
-from ... import tokens as tk
-from ...metrics import NARROW_PASSAGE_M, narrow_spaces
-from ...plan import METRES_PER_UNIT
+from ...core import tokens as tk
+from ...evaluation.metrics import NARROW_PASSAGE_M, narrow_spaces
+from ...core.plan import METRES_PER_UNIT
 from ..grid import largest_square, regions
 from ..state import CLOSE, DecodeState
 from .last_room import needed_types, region_outline
