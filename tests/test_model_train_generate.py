@@ -346,9 +346,10 @@ def test_train_config_defaults_are_the_cpu_preset():
 
 
 def test_workers_left_out_take_every_core_for_a_long_cpu_run_only(monkeypatch):
-    from ergoshort.apps import cli
-    monkeypatch.setattr(cli.os, "sched_getaffinity", lambda pid: {0, 1, 2}, raising=False)
-    assert cli.auto_workers(4007, 8, True) == 3          # best of 8 on the test split: one per core
-    assert cli.auto_workers(cli.AUTO_WORKERS_ROWS, 1, True) == 3
-    assert cli.auto_workers(cli.AUTO_WORKERS_ROWS - 1, 1, True) == 1   # too short to repay the processes' start
-    assert cli.auto_workers(4007, 8, False) == 1         # worker processes run on the CPU only
+    from ergoshort.apps.cli import common
+    import os
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2}, raising=False)
+    assert common.auto_workers(4007, 8, True) == 3          # best of 8 on the test split: one per core
+    assert common.auto_workers(common.AUTO_WORKERS_ROWS, 1, True) == 3
+    assert common.auto_workers(common.AUTO_WORKERS_ROWS - 1, 1, True) == 1   # too short to repay the processes' start
+    assert common.auto_workers(4007, 8, False) == 1         # worker processes run on the CPU only

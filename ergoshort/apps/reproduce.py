@@ -24,7 +24,7 @@ import math
 import signal
 import time
 from contextlib import contextmanager
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from ..core.paths import read_split, split_file
@@ -71,17 +71,29 @@ def _timed_steps(cfg, steps: int) -> float:
     return (times[steps + 1] - times[1]) / steps
 
 
-def reproduce(preset: str, budget_minutes: float, out: str | Path, data: str | Path = "data/rplan",
-              device: str = "auto", eval_limit: int | None = None, batch_size: int = 256,
-              calibration_steps: int = 10, overrides: dict | None = None, progress: bool = True) -> Path:
+@dataclass(frozen=True)
+class ReproduceConfig:
+    """One `reproduce` run: the training preset, the wall budget for everything, where the data is
+    and what to run on; `eval_limit` test prompts (None: all), generated `batch_size` at a time;
+    `overrides`: training settings over the preset's (as `train --set`)."""
+    preset: str = "paper"
+    budget_minutes: float = 10.0
+    data: str | Path = "data/rplan"
+    device: str = "auto"
+    eval_limit: int | None = None
+    batch_size: int = 256
+    calibration_steps: int = 10
+    overrides: dict | None = None
+
+
+def reproduce(config: ReproduceConfig, out: str | Path, progress: bool = True) -> Path:
     from ..core.plan import atomic_write
     out = Path(out)
-    report = {"preset": preset, "budget_minutes": budget_minutes, "device": device, "data": str(data),
-              "models": {}, "stopped": None}
+    report = {"preset": config.preset, "budget_minutes": config.budget_minutes, "device": config.device,
+              "data": str(config.data), "models": {}, "stopped": None}
     with _stop_on_sigterm():
         try:
-            _run(report, preset, budget_minutes * 60, out, data, device, eval_limit, batch_size,
-                 calibration_steps, overrides, progress)
+            _run(report, config, out, progress)
         except (Stopped, KeyboardInterrupt) as e:
             report["stopped"] = str(e) if isinstance(e, Stopped) else "SIGINT"
             out.mkdir(parents=True, exist_ok=True)
@@ -91,28 +103,53 @@ def reproduce(preset: str, budget_minutes: float, out: str | Path, data: str | P
     return out
 
 
-def _run(report: dict, preset, budget: float, out: Path, data, device, eval_limit, batch_size,
-         calibration_steps, overrides, progress) -> None:
+def _run(report: dict, config: ReproduceConfig, out: Path, progress: bool) -> None:
     """The stages, filling `report` as each ends (so that a stop keeps what was done)."""
-    from ..evaluation.metrics import format_table, write_table_json
     from ..core.plan import atomic_write
-    from ..training.train import check_config, make_config, train
+    from ..evaluation.metrics import format_table, write_table_json
     t_start = time.monotonic()
-    runs = out / "runs"
-    cfgs = {}
-    for objective in OBJECTIVES:
-        cfg = make_config(preset, dict(overrides or {}), objective=objective, data=str(data), out=str(runs / objective))
-        cfg.device = device
-        check_config(cfg)
-        cfgs[objective] = cfg
-    # calibration: steps/s of each objective, in scratch folders
-    report["stage"] = "calibration"
-    per_step = {o: _timed_steps(_scratch(c, out / "calibration" / o), calibration_steps) for o, c in cfgs.items()}
+    data, budget = config.data, config.budget_minutes * 60
+    cfgs = _training_configs(config, out / "runs")
+    report["stage"] = "calibration"     # steps/s of each objective, in scratch folders
+    per_step = {o: _timed_steps(_scratch(c, out / "calibration" / o), config.calibration_steps)
+                for o, c in cfgs.items()}
     left = budget - (time.monotonic() - t_start)
     train_seconds = max(left * TRAIN_SHARE, 0.0)
     steps = max(int(train_seconds / sum(per_step.values())), 1)      # the expected steps per model
-    n_train = sum(1 for _ in open(split_file("train", data), encoding="utf-8"))
     report.update(calibration_s_per_step=per_step, expected_steps=steps)
+    _train_both(report, cfgs, per_step, train_seconds, steps, out / "runs", data, progress)
+    report["stage"] = "evaluation"
+    test = read_split("test", data, limit=config.eval_limit)
+    t = time.perf_counter()
+    tables = _evaluate_both(out / "runs", test, config.device, config.batch_size, progress)
+    report["evaluation"] = {"prompts": len(test), "seconds": round(time.perf_counter() - t, 1),
+                            "batch_size": config.batch_size}
+    report["total_minutes"] = round((time.monotonic() - t_start) / 60, 2)
+    report["stage"] = "done"
+    write_table_json(out / "table1.json", tables)
+    reached = ", ".join(f"{o} {m['steps']} steps ({m['epochs']:g} epochs)" for o, m in report["models"].items())
+    atomic_write(out / "table1.md", [format_table(tables, "markdown") +
+                                     f"\n\n{len(test)} test prompts; preset {config.preset}, {reached}, in a "
+                                     f"{budget / 60:g}-minute budget on {config.device}.\n"])
+
+
+def _training_configs(config: ReproduceConfig, runs: Path) -> dict:
+    """Each objective's training configuration, checked before anything runs."""
+    from ..training.train import check_config, make_config
+    cfgs = {}
+    for objective in OBJECTIVES:
+        cfg = make_config(config.preset, dict(config.overrides or {}), objective=objective, data=str(config.data),
+                          out=str(runs / objective))
+        cfg.device = config.device
+        check_config(cfg)
+        cfgs[objective] = cfg
+    return cfgs
+
+
+def _train_both(report, cfgs, per_step, train_seconds, steps, runs, data, progress) -> None:
+    """Each model for its share of the training time, the schedule spread over that time."""
+    from ..training.train import train
+    n_train = sum(1 for _ in open(split_file("train", data), encoding="utf-8"))
     for objective, cfg in cfgs.items():
         cfg.budget_minutes = max(train_seconds * per_step[objective] / sum(per_step.values()), MIN_TRAIN_S) / 60
         cfg.max_steps = 10 ** 9                                    # the budget ends the run
@@ -123,18 +160,6 @@ def _run(report: dict, preset, budget: float, out: Path, data, device, eval_limi
         report["stage"] = f"training {objective}"
         train(cfg, progress=progress)
         report["models"][objective] = _model_report(cfg, runs / objective, time.perf_counter() - t, data, n_train)
-    report["stage"] = "evaluation"
-    test = read_split("test", data, limit=eval_limit)
-    t = time.perf_counter()
-    tables = _evaluate_both(runs, test, device, batch_size, progress)
-    report["evaluation"] = {"prompts": len(test), "seconds": round(time.perf_counter() - t, 1), "batch_size": batch_size}
-    report["total_minutes"] = round((time.monotonic() - t_start) / 60, 2)
-    report["stage"] = "done"
-    write_table_json(out / "table1.json", tables)
-    reached = ", ".join(f"{o} {m['steps']} steps ({m['epochs']:g} epochs)" for o, m in report["models"].items())
-    atomic_write(out / "table1.md", [format_table(tables, "markdown") +
-                                     f"\n\n{len(test)} test prompts; preset {preset}, {reached}, in a "
-                                     f"{budget / 60:g}-minute budget on {device}.\n"])
 
 
 def _model_report(cfg, run: Path, seconds: float, data, n_train: int) -> dict:

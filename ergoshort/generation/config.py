@@ -6,9 +6,13 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ..core import tokens as tk
-from ..decoding import BEST_OF, CONSTRAINED, DecoderConfig
+
+# the decoder (and torch) load on first use: the command line reads its options without them
+if TYPE_CHECKING:
+    from ..decoding import DecoderConfig
 
 DECODINGS = ("greedy", "sample", "constrained", "constrained-sample")
 
@@ -16,6 +20,7 @@ DECODINGS = ("greedy", "sample", "constrained", "constrained-sample")
 def decoder_config(decoding: str, samples: int = 1, **settings) -> DecoderConfig:
     """The configuration a decoding draws with: best of N's preset, every other constrained
     decoding's, with `settings` over it."""
+    from ..decoding import BEST_OF, CONSTRAINED, DecoderConfig
     preset = BEST_OF if samples > 1 else CONSTRAINED if decoding.startswith("constrained") else DecoderConfig()
     return preset.replace(**settings)
 
@@ -33,6 +38,7 @@ class GenerateConfig:
 
     >>> GenerateConfig.of(decoding="constrained", samples=8, temperature=1.0).decoder.temperature
     1.0
+    >>> from ergoshort.decoding import CONSTRAINED
     >>> GenerateConfig.of(decoding="constrained").resolved() == CONSTRAINED
     True
     >>> GenerateConfig.of(temprature=0.5)
@@ -57,6 +63,7 @@ class GenerateConfig:
         """`config` with `settings` over it. A setting named like a field of this class sets it;
         any other must be a `DecoderConfig` field (temperature, programme, reserve, ...) and is
         laid over the decoding's preset, as is a `DecoderConfig` given as `config`."""
+        from ..decoding import DecoderConfig
         if config is not None and not isinstance(config, (GenerateConfig, DecoderConfig)):
             raise TypeError(f"config must be a GenerateConfig or a DecoderConfig, got {type(config).__name__}")
         own = {f.name for f in dataclasses.fields(cls)} - {"decoder"}

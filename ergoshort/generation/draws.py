@@ -11,7 +11,6 @@ from .generate import generate
 def draw_samples(model, prompts: Sequence[FloorPlan], samples: int = 8, seed: int = 0, temperature: float = 1.0,
                  batch_size: int = 64, progress: bool = True) -> list[list[FloorPlan | None]]:
     """`samples` constrained samples per prompt (plans, None where a draw did not parse)."""
-    from ..generation.generate import generate
     copies = [p.replace(id=f"{p.id}#{k}") for p in prompts for k in range(samples)]
     recs = generate(model, copies, decoding="constrained-sample", seed=seed, temperature=temperature,
                     batch_size=batch_size, progress=progress)

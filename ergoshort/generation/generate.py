@@ -27,7 +27,7 @@ from ..core.plan import FloorPlan, Generated
 from ..knowledge.programme import Programme
 from ..decoding.room_sizes import RoomSizes
 from ..core.shards import sharded
-from .config import DECODINGS, GenerateConfig, decoder_config, decoder_settings  # noqa: F401  (public here too)
+from .config import DECODINGS, GenerateConfig, decoder_config, decoder_settings  # noqa: F401  (decoder_settings: public here too)
 
 # the programme's redraws take their randomness from keys apart from the first draws'
 REDRAW_SEED = 104_729
