@@ -28,10 +28,16 @@ def worker(a) -> None:
     """One timing in this process, of the code on sys.path (PYTHONPATH chooses the checkout)."""
     import torch
     torch.set_num_threads(a.threads)
-    from ergoshort.core import tokens as tk
-    from ergoshort.generation.generate import generate
-    from ergoshort.training.model import load_model
-    from ergoshort.core.plan import read_jsonl
+    try:
+        from ergoshort.core import tokens as tk
+        from ergoshort.core.plan import read_jsonl
+        from ergoshort.generation.generate import generate
+        from ergoshort.training.model import load_model
+    except ImportError:         # a checkout from before the layer folders
+        from ergoshort import tokens as tk
+        from ergoshort.generate import generate
+        from ergoshort.model import load_model
+        from ergoshort.plan import read_jsonl
     prompts = read_jsonl(f"{a.data}/test.jsonl", limit=a.n)
     model = load_model(a.model)
     kw = {"decoding": a.decoding} if a.decoding != "best_of" else {"samples": a.samples}
@@ -53,7 +59,7 @@ def worker(a) -> None:
 
 def workers(tree: Path, a) -> int:
     """The processes a checkout's runs use: --workers where it has them."""
-    return a.workers if (tree / "ergoshort" / "shards.py").exists() else 1
+    return a.workers if any((tree / "ergoshort" / f).exists() for f in ("shards.py", "core/shards.py")) else 1
 
 
 def timed(tree: Path, a, model: str, decoding: str) -> dict:

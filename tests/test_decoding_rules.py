@@ -253,3 +253,12 @@ def test_the_decoders_reference_stays_a_reference():
     text = (Path(__file__).resolve().parents[1] / "docs" / "decoding.md").read_text()
     assert len(text.split()) <= 5479 // 3, "trim docs/decoding.md: what changed belongs in docs/changelog.md and git history"
     assert "version 2" not in text.lower() and "v2" not in text.split()
+
+
+def test_the_release_notes_stay_release_notes():
+    """docs/changelog.md says what changed for a user, per version; the measurements' history is
+    in git."""
+    from pathlib import Path
+    text = (Path(__file__).resolve().parent.parent / "docs" / "changelog.md").read_text()
+    assert len(text.split()) <= 1500, "trim docs/changelog.md to what changed for a user"
+    assert text.count("\n## ") >= 5

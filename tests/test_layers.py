@@ -89,3 +89,26 @@ def test_no_public_function_takes_more_than_8_parameters():
     wide = [f"{p}:{n.lineno} {n.name} ({count(n.args)})" for p, n in functions()
             if not n.name.startswith("_") and count(n.args) > 8]
     assert not wide, "\n".join(wide)
+
+
+def test_the_public_api_is_at_the_top_and_calls_the_layers():
+    import ergoshort
+    from ergoshort.apps.outlines import demo_prompts
+    from ergoshort.evaluation.metrics import evaluate
+    from ergoshort.generation.generate import GenerateConfig, generate
+    model = ergoshort.load_pretrained("ce")
+    prompts = demo_prompts()[:2]
+    top = ergoshort.generate(model, prompts, decoding="constrained", progress=False)
+    typed = generate(model, prompts, GenerateConfig(decoding="constrained", progress=False))
+    assert [r.plan for r in top] == [r.plan for r in typed] and all(r.plan is not None for r in top)
+    assert ergoshort.evaluate([r.plan for r in top]).as_dict() == evaluate([r.plan for r in typed]).as_dict()
+    assert ergoshort.FloorPlan is top[0].plan.__class__
+
+
+def test_the_command_line_is_a_module_per_command():
+    from ergoshort.apps.cli import COMMANDS
+    folder = PACKAGE / "apps" / "cli"
+    sizes = {p.name: len(p.read_text().splitlines()) for p in folder.glob("*.py")}
+    assert max(sizes.values()) <= 200, sizes
+    modules = {p.stem for p in folder.glob("*.py")} - {"__init__", "common", "options"}
+    assert {name.replace("-", "_") for name in COMMANDS} == modules
