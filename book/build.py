@@ -1,6 +1,6 @@
 """Build the companion book: python book/build.py [--notebooks DIR] [--out DIR]
 
-Gathers book/conf.py and book/index.md, the README, docs/*.md, figures/ and the executed
+Gathers book/conf.py, book/index.md and book/_static, the README, docs/*.md, figures/ and the executed
 notebooks (notebooks/executed/, written by `make figures`) into build/book-src, laid out as in
 the repository so that their relative links hold, and runs Sphinx (myst-nb) on it into
 build/book. Nothing is executed and nothing is fetched: the site opens from disk.
@@ -22,6 +22,7 @@ def gather(notebooks: Path, src: Path) -> list[str]:
     src.mkdir(parents=True)
     for name in ("conf.py", "index.md"):
         shutil.copy(ROOT / "book" / name, src / name)
+    shutil.copytree(ROOT / "book" / "_static", src / "_static")
     shutil.copy(ROOT / "README.md", src / "README.md")
     shutil.copytree(ROOT / "docs", src / "docs")
     shutil.copytree(ROOT / "figures", src / "figures")

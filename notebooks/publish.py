@@ -8,7 +8,9 @@ as 256-colour PNGs (the plots use a few flat colours, so they look the same at a
 size). Interactive widgets cannot run on a static page: their saved state goes, and each widget
 output keeps a line saying so; the figure every widget cell draws first is a plain image and
 stays, as the widget's static picture. Progress bars, run times and papermill's bookkeeping go
-too, so a re-run differs where its outputs differ.
+too, so a re-run differs where its outputs differ, and so do papermill's injected parameters
+cell (the run's parameters stay in the notebook's metadata) and this machine's paths (the
+checkout's folder is written as a path relative to it, the home folder as ~).
 """
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ import json
 import sys
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]
 WIDGET = "application/vnd.jupyter.widget-view+json"
 WIDGET_NOTE = "(interactive controls: open this notebook in JupyterLab, `make lab`, to use them)"
 
@@ -32,12 +35,30 @@ def small_png(data: str) -> str:
     return base64.b64encode(out.getvalue()).decode("ascii") if out.tell() < len(raw) else data
 
 
+def without_paths(text):
+    """`text` (a string or a notebook's list of lines) with the checkout and the home folder
+    written as a reader's paths.
+
+    >>> without_paths(f"read {ROOT}/data/rplan and {Path.home()}/x")
+    'read data/rplan and ~/x'
+    """
+    if isinstance(text, list):
+        return [without_paths(t) for t in text]
+    if not isinstance(text, str):
+        return text
+    return text.replace(f"{ROOT}/", "").replace(str(ROOT), ".").replace(str(Path.home()), "~")
+
+
 def light_output(out: dict) -> dict:
+    if "text" in out:
+        out = {**out, "text": without_paths(out["text"])}
     data = out.get("data")
     if isinstance(data, dict):
         if WIDGET in data:
             data = {"text/plain": WIDGET_NOTE}
-        elif "image/png" in data:
+        elif "image/png" not in data:
+            data = {k: without_paths(v) if k.startswith("text/") else v for k, v in data.items()}
+        else:
             png = data["image/png"]
             data = {**data, "image/png": small_png("".join(png) if isinstance(png, list) else png)}
         out = {**out, "data": data}
@@ -55,6 +76,7 @@ def publish(src: Path, folder: Path) -> Path:
     nb = json.loads(Path(src).read_text(encoding="utf-8"))
     nb["metadata"].pop("widgets", None)
     nb["metadata"].get("papermill", {}).update({k: None for k in ("start_time", "end_time", "duration")})
+    nb["cells"] = [c for c in nb["cells"] if "injected-parameters" not in c.get("metadata", {}).get("tags", [])]
     for cell in nb["cells"]:
         cell.get("metadata", {}).pop("papermill", None)
         cell.get("metadata", {}).pop("execution", None)

@@ -96,3 +96,36 @@ def test_the_executed_notebook_is_of_its_source(path):
     assert cells_of(ran) == cells_of(jupytext.read(path)), f"{executed.name} is older than {path.name}: make figures"
     assert "widgets" not in ran.metadata and executed.stat().st_size < 3_000_000
     assert ran.metadata.get("papermill", {}).get("parameters", {}).get("publish") is True, "not a full-settings run"
+
+
+def test_publishing_drops_the_parameters_cell_and_this_machines_paths(tmp_path):
+    import json
+    import sys
+    sys.path.insert(0, str(NOTEBOOKS[0].parent))
+    from publish import ROOT, publish
+    nb = {"cells": [{"cell_type": "code", "metadata": {"tags": ["injected-parameters"]}, "source": "publish = True",
+                     "outputs": [], "execution_count": 1},
+                    {"cell_type": "code", "metadata": {}, "source": "print(paths.DATA)", "execution_count": 2,
+                     "outputs": [{"output_type": "stream", "name": "stdout", "text": [f"read {ROOT}/data/rplan\n"]},
+                                 {"output_type": "display_data", "metadata": {},
+                                  "data": {"text/markdown": f"| a | {Path.home()}/x |", "text/plain": "t"}}]}],
+          "metadata": {"papermill": {"parameters": {"publish": True}}}, "nbformat": 4, "nbformat_minor": 5}
+    src = tmp_path / "in" / "05_x.ipynb"
+    src.parent.mkdir()
+    src.write_text(json.dumps(nb))
+    out = json.loads(publish(src, tmp_path / "out").read_text())
+    assert [c["source"] for c in out["cells"]] == ["print(paths.DATA)"]
+    assert out["cells"][0]["outputs"][0]["text"] == ["read data/rplan\n"]
+    assert out["cells"][0]["outputs"][1]["data"]["text/markdown"] == "| a | ~/x |"
+    assert out["metadata"]["papermill"]["parameters"] == {"publish": True}
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_the_executed_notebooks_show_no_machines_paths(path):
+    import json
+    nb = json.loads((EXECUTED / f"{path.stem}.ipynb").read_text())
+    texts = ["".join(o.get("text", "")) + "".join("".join(v) for k, v in o.get("data", {}).items() if k.startswith("text/"))
+             for c in nb["cells"] for o in c.get("outputs", [])]
+    absolute = [m.group(0) for t in texts for m in re.finditer(r"(/[\w.-]+)+/(data/rplan|ergoshort|build|notebooks)\b", t)]
+    assert not absolute, f"{path.stem}: {absolute[:3]}: publish it again (python notebooks/publish.py)"
+    assert not any("injected-parameters" in c.get("metadata", {}).get("tags", []) for c in nb["cells"])

@@ -1,7 +1,9 @@
 """The book as a reader opens it: build/book (made by `make book`) served on 127.0.0.1 with the
 network unused, headless Chromium. Opens the index and notebook 03's page, and checks that the
 table of contents lists every notebook, that every figure on the pages loaded (naturalWidth > 0)
-and that MathJax typeset the math, from the book's own copy. Screenshots go to build/browser/.
+and opens at full size, that MathJax typeset the math from the book's own copy, that Table 1 is
+an HTML table, that no output runs off the page sideways, and that no page shows the building
+machine's paths. Screenshots go to build/browser/.
 
 Run: `make test-browser` (after `make book`). Exit 0 on success; a one-line reason otherwise.
 """
@@ -48,6 +50,36 @@ def table_of_contents(driver, url: str, By) -> list[str]:
                 return [a.get_attribute("href") for a in links]
             time.sleep(0.25)
     return []
+
+
+def reader_checks(driver, page: str, By) -> str:
+    """What a reader sees on a page: outputs that fit it, figures that open at full size, a footer,
+    no machine paths; on the results page, Table 1 as a table."""
+    import re
+    wide = driver.execute_script(
+        "return [...document.querySelectorAll('div.cell_output, div.cell_output pre, div.cell_output table')]"
+        ".filter(e => e.scrollWidth > e.clientWidth + 1).map(e => e.tagName + ' ' + e.scrollWidth + '>' + e.clientWidth)")
+    if wide:
+        fail(f"{page}: {len(wide)} outputs run off the page sideways ({wide[:3]})", driver)
+    text = driver.execute_script("return document.body.innerText")
+    paths = re.findall(r"(?:/[\w.-]+)+/(?:data/rplan|ergoshort|build|notebooks)\b", text)
+    if paths or "# Parameters" in text:
+        fail(f"{page}: shows the building machine's paths or papermill's parameters ({paths[:2]})", driver)
+    footer = driver.execute_script("var f = document.querySelector('div.footer'); return f ? f.innerText : ''")
+    if "ergoshort authors" not in footer:
+        fail(f"{page}: footer reads {footer.strip()!r}", driver)
+    figures = driver.find_elements(By.CSS_SELECTOR, "div.cell_output img")
+    unlinked = [i for i in figures if not driver.execute_script("return arguments[0].closest('a') !== null", i)]
+    if unlinked:
+        fail(f"{page}: {len(unlinked)} of {len(figures)} figures do not open at full size", driver)
+    note = f", outputs fit the page, {len(figures)} figures open at full size"
+    if "05_" in page:
+        rows = [r.text for t in driver.find_elements(By.CSS_SELECTOR, "div.cell_output table")
+                for r in t.find_elements(By.TAG_NAME, "tr")]
+        if not any(r.startswith("Parsability") for r in rows):
+            fail(f"{page}: Table 1 is not an HTML table with a Parsability row ({len(rows)} table rows)", driver)
+        note += f", Table 1 as an HTML table ({len(rows)} rows)"
+    return note
 
 
 def main() -> int:
@@ -100,6 +132,7 @@ def main() -> int:
                 if raw:
                     fail(f"{page}: {raw} formulas left as TeX source", driver)
                 note += f", {len(maths)} formulas typeset by MathJax"
+            note += reader_checks(driver, page, By)
             driver.save_screenshot(str(SHOTS / f"book-{Path(page).stem}.png"))
             print(note)
         print("book check passed")
