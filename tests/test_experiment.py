@@ -30,6 +30,8 @@ def test_no_common_valid_prompt_gives_only_the_count():
 
 
 def test_pairs_rank_by_cost_drop_and_keep_costless_pairs_apart():
+    import dataclasses
+
     import numpy as np
 
     from ergoshort.apps.experiment import costs_where_valid, paired
@@ -37,20 +39,44 @@ def test_pairs_rank_by_cost_drop_and_keep_costless_pairs_apart():
     pr = paired(base, ours)
     assert pr.prompts == [0, 1, 3, 4]                      # prompt 2: the baseline did not parse
     assert np.allclose(pr.gain[[0, 1, 3]], [60 * S, -60 * S, 0.0]) and np.isnan(pr.gain[2])
-    assert pr.largest_gains(2) == [0, 4] and pr.largest_gains(9) == [0, 4, 1]
+    assert pr.shown == [False] * 4                          # no kitchen, no living room: not fit to show
+    assert pr.largest_gains(2) == []
+    ranked = dataclasses.replace(pr, shown=None)
+    assert ranked.largest_gains(2) == [0, 4] and ranked.largest_gains(9) == [0, 4, 1]
     c = costs_where_valid(base)
     assert np.isnan(c[2]) and np.isnan(c[3]) and c[1] == 0.0
     half = plan((T.MASTER, rect(0, 0, 100, 100)))          # covers half the boundary
     assert np.isnan(costs_where_valid([half], min_coverage=0.9)[0])
 
 
+# whole flats on a 200 x 100 outline, the front door into the living room: the bathroom on the
+# living room (OPEN) or reached only through the master bedroom (HIDDEN, an en-suite)
+OPEN = plan((T.LIVING, rect(0, 0, 100, 60)), (T.KITCHEN, rect(0, 60, 60, 100)), (T.BATHROOM, rect(60, 60, 100, 100)),
+            (T.MASTER, rect(100, 0, 200, 100)))
+HIDDEN = plan((T.LIVING, rect(0, 0, 80, 50)), (T.KITCHEN, rect(0, 50, 80, 100)), (T.MASTER, rect(80, 0, 160, 100)),
+              (T.BATHROOM, rect(160, 0, 200, 100)))
+NO_KITCHEN = plan((T.LIVING, rect(0, 0, 100, 100)), (T.BATHROOM, rect(100, 60, 140, 100)),
+                  (T.MASTER, rect(100, 0, 200, 60)), (T.STORAGE, rect(140, 60, 200, 100)))
+
+
+def test_only_whole_livable_plans_are_fit_to_show():
+    from ergoshort.apps.experiment import fit_to_show
+    overlapping = plan(*[(r.type, r.polygon) for r in OPEN.rooms], (T.BALCONY, rect(150, 0, 200, 30)))
+    assert fit_to_show([OPEN, HIDDEN, NO_KITCHEN, None, overlapping, FAR]) == [True, True, False, False, False, False]
+
+
+def test_the_teaser_shows_the_largest_gains_among_plans_fit_to_show():
+    from ergoshort.apps.experiment import paired
+    pr = paired([HIDDEN, HIDDEN, HIDDEN], [OPEN, NO_KITCHEN, HIDDEN])
+    assert pr.shown == [True, False, True]
+    assert pr.gain[1] > 0 and pr.largest_gains(3) == [0, 2]     # prompt 1 gains too, but lacks a kitchen
+
+
 def test_qualitative_groups_pick_by_their_criteria():
     from ergoshort.apps.experiment import qualitative_groups
-    # a bathroom reached only through the bedroom (baseline) vs one on the living room (ours)
-    hidden = plan((T.LIVING, rect(0, 0, 100, 100)), (T.MASTER, rect(100, 0, 200, 100)), (T.BATHROOM, rect(160, 0, 200, 40)))
-    open_ = plan((T.LIVING, rect(0, 0, 100, 100)), (T.MASTER, rect(140, 0, 200, 100)), (T.BATHROOM, rect(100, 0, 140, 40)),
-                 (T.STORAGE, rect(100, 40, 140, 100)))
-    g = qualitative_groups([hidden, open_], [hidden, hidden], [open_, hidden], rows=3, min_coverage=0.0)
-    assert g["inaccessible bathroom"] == [0]
-    assert g["better room arrangement"] == [0]             # hidden: the living room 60 units from the bathroom
+    args = ([HIDDEN, OPEN, OPEN], [HIDDEN, HIDDEN, HIDDEN], [OPEN, HIDDEN, NO_KITCHEN])
+    g = qualitative_groups(*args, rows=3, min_coverage=0.0, teaser=0)
+    assert g["inaccessible bathroom"] == [0]                # ours' bathroom on the living room, the baseline's not
+    assert g["better room arrangement"] == []               # prompt 0 is shown once; prompt 2's plan lacks a kitchen
     assert list(g) == ["inaccessible bathroom", "blind corridor", "better room arrangement"]
+    assert qualitative_groups(*args, rows=3, min_coverage=0.0, teaser=1)["inaccessible bathroom"] == []

@@ -11,7 +11,7 @@ from synthetic import guillotine_plan, l_shaped_plan
 def test_room_types_follow_rplan_order_and_paper_colours():
     assert [t.value for t in RoomType] == list(range(13))
     assert RoomType(3).label == "bathroom" and RoomType.ENTRANCE == 10
-    assert RoomType.LIVING.color == "#A6C8E0" and RoomType.WALL_IN.color == "#CFEBC7"
+    assert all(len(t.color) == 7 and t.color.startswith("#") for t in RoomType)
     assert len({t.color for t in RoomType}) == 13
 
 
@@ -72,3 +72,12 @@ def test_generated_error_lines_are_skippable(tmp_path):
     errs = []
     assert len(read_jsonl(f, skip_errors=True, errors=errs)) == 1
     assert "did not parse" in errs[0]
+
+
+def test_every_room_type_is_told_apart_with_and_without_colour_blindness():
+    from ergoshort.evaluation.fid import RASTER_COLORS
+    from ergoshort.io.cvd import hex_rgb, min_distance, srgb_to_lab
+    palette = hex_rgb([t.color for t in RoomType])
+    assert min_distance(palette) >= 15          # CIELAB ΔE, typical vision and three simulated deficiencies
+    assert min_distance(hex_rgb(RASTER_COLORS)) < 5      # the palette before: master and bathroom alike
+    assert srgb_to_lab(palette)[:, 0].min() >= 55        # black labels stay readable

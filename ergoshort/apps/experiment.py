@@ -26,16 +26,19 @@ def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "gr
               samples: int = 1, **settings) -> list[Generated]:
     """Generated records for the prompts, from `build/generated` when the same model file and
     prompts were already decoded. `samples` > 1: best of N constrained samples. `settings`:
-    decoder settings (`DecoderConfig` fields) over the decoding's own."""
+    decoder settings (`DecoderConfig` fields) over the decoding's own, sorted into one
+    `GenerateConfig` here."""
+    from ..generation.config import GenerateConfig
     from ..generation.generate import generate, write_generated
     from ..training.model import load_model, resolve
+    config = GenerateConfig.of(decoding=decoding, batch_size=batch_size, progress=progress, samples=samples,
+                               **settings)
     folder = resolve(model_name)
     weights = (folder / "model.safetensors").stat()
-    from ..generation.generate import decoder_config
     how = f"best{samples}" if samples > 1 else decoding
     if samples > 1 or decoding.startswith("constrained"):
         # the decoder's settings and rule set: a changed decoder does not reuse older files
-        how += "-" + decoder_config(decoding, samples, **settings).cache_key()
+        how += "-" + config.resolved().cache_key()
     if samples > 1 or decoding.endswith("sample"):
         from ..decoding.sampling import SAMPLER_VERSION
         how += f"-s{SAMPLER_VERSION}"          # nor does a changed sampler
@@ -48,14 +51,12 @@ def generated(model_name: str, prompts: Sequence[FloorPlan], decoding: str = "gr
         # again (deterministic decodings only) so that the paper protocol can read them.
         stale = [i for i, r in enumerate(recs) if r.code == "missing_eos" and not r.ids]
         if stale and samples == 1 and decoding in ("greedy", "constrained"):
-            again = generate(load_model(model_name), [prompts[i] for i in stale], decoding=decoding,
-                             batch_size=batch_size, progress=progress, **settings)
+            again = generate(load_model(model_name), [prompts[i] for i in stale], config)
             for i, r in zip(stale, again):
                 recs[i] = r
             write_generated(path, recs)
         return recs
-    recs = generate(load_model(model_name), prompts, decoding=decoding, batch_size=batch_size, progress=progress,
-                    samples=samples, **settings)
+    recs = generate(load_model(model_name), prompts, config)
     write_generated(path, recs)
     return recs
 
@@ -92,13 +93,32 @@ def costs_where_valid(plans: Sequence[FloorPlan | None], min_coverage: float = 0
     return np.array([c.total if c is not None else np.nan for c in _costs(plans, min_coverage, protocol)])
 
 
+def fit_to_show(plans: Sequence[FloorPlan | None], livable: bool = True) -> list[bool]:
+    """Per plan: one a figure may hold up as an example of a model's plans: parsed, valid and
+    overlap-free, fully covered, with a kitchen, a bathroom and a sleeping room, and (`livable`)
+    its front door into circulation with every room reached and every private room reached from
+    circulation (an en-suite through its bedroom)."""
+    from ..evaluation.metrics import missing_required, plan_geometry
+    from ..knowledge.livability import access
+    parsed = [p for p in plans if p is not None]
+    geo = iter(plan_geometry(parsed))
+    out = []
+    for p in plans:
+        g = next(geo) if p is not None else None
+        ok = g is not None and g.valid and g.no_overlap and g.fully_covered and not missing_required(p)
+        out.append(bool(ok and (not livable or access(p).failures == 0)))
+    return out
+
+
 @dataclass
 class Paired:
     """The two models on the same prompts: `prompts` are the indices where both plans are valid
     (and cover `min_coverage`); `costs` the two models' `ErgonomicCost` there; `baseline` /
-    `ours` their totals (NaN: no cost)."""
+    `ours` their totals (NaN: no cost); `shown` (where known) whether both plans of a pair are
+    fit to show (`fit_to_show`)."""
     prompts: list[int]
     costs: tuple[list, list]
+    shown: list[bool] | None = None
 
     @property
     def baseline(self) -> np.ndarray:
@@ -114,10 +134,11 @@ class Paired:
         return self.baseline - self.ours
 
     def largest_gains(self, n: int) -> list[int]:
-        """Prompt indices of the `n` pairs whose cost fell most from baseline to ours (pairs where
-        either plan has no cost left out)."""
+        """Prompt indices of the `n` pairs whose cost fell most from baseline to ours, among the
+        pairs fit to show where that is known (pairs where either plan has no cost left out)."""
         g = self.gain
-        order = [k for k in np.argsort(-np.nan_to_num(g, nan=-np.inf)) if not np.isnan(g[k])]
+        order = [k for k in np.argsort(-np.nan_to_num(g, nan=-np.inf)) if not np.isnan(g[k])
+                 and (self.shown is None or self.shown[k])]
         return [self.prompts[k] for k in order[:n]]
 
 
@@ -125,7 +146,8 @@ def paired(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPlan | None
            protocol: str = DEFAULT_PROTOCOL) -> Paired:
     cb, co = _costs(baseline, min_coverage, protocol), _costs(ours, min_coverage, protocol)
     both = [i for i, (a, b) in enumerate(zip(cb, co)) if a is not None and b is not None]
-    return Paired(both, ([cb[i] for i in both], [co[i] for i in both]))
+    fit_b, fit_o = fit_to_show([baseline[i] for i in both]), fit_to_show([ours[i] for i in both])
+    return Paired(both, ([cb[i] for i in both], [co[i] for i in both]), [a and b for a, b in zip(fit_b, fit_o)])
 
 
 def paired_summary(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPlan | None],
@@ -151,20 +173,34 @@ def paired_summary(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPla
     return out
 
 
+TEASER_PAIRS = 3      # the teaser's plan pairs (notebook 06), which figure 3 does not show again
+
+
 def qualitative_groups(test: Sequence[FloorPlan], baseline: Sequence[FloorPlan | None],
                        ours: Sequence[FloorPlan | None], rows: int = 3, min_coverage: float = 0.95,
-                       protocol: str = DEFAULT_PROTOCOL) -> dict[str, list[int]]:
+                       protocol: str = DEFAULT_PROTOCOL, teaser: int = TEASER_PAIRS) -> dict[str, list[int]]:
     """The three qualitative criteria of `criteria` (the paper's Fig. 3 rows) as prompt indices,
-    best first, among the prompts where both plans are valid and cover `min_coverage`:
+    best first, among the prompts where both plans are valid and cover `min_coverage`, ours is fit
+    to show (`fit_to_show`), the baseline's holds the required rooms and is fully covered (its
+    flaw is the example's point), and the prompt is not among the teaser's `teaser` pairs:
     inaccessible bathroom (ours has fewer bathrooms reachable only through a bedroom; ties by the
     cost gain), blind corridor (ours has less corridor-like area under 1.2 m wide), better room
-    arrangement (the largest cost drops)."""
+    arrangement (the largest cost drops). No prompt appears in two groups."""
     from ..knowledge.criteria import blind_corridor_area, inaccessible_bathrooms
     pr = paired(baseline, ours, min_coverage, protocol)
+    shown = set(pr.largest_gains(teaser))
+    fit = np.array(fit_to_show([ours[i] for i in pr.prompts])) & \
+        np.array(fit_to_show([baseline[i] for i in pr.prompts], livable=False)) & \
+        np.array([i not in shown for i in pr.prompts], dtype=bool)
     bath = np.array([inaccessible_bathrooms(baseline[i]) - inaccessible_bathrooms(ours[i]) for i in pr.prompts])
     blind = np.array([blind_corridor_area(baseline[i]) - blind_corridor_area(ours[i]) for i in pr.prompts])
     gain = np.nan_to_num(pr.gain, nan=-np.inf)
-    pick = lambda order, keep: [pr.prompts[k] for k in order if keep[k]][:rows]   # noqa: E731
+    used: set[int] = set()
+
+    def pick(order, keep) -> list[int]:
+        got = [pr.prompts[k] for k in order if keep[k] and fit[k] and pr.prompts[k] not in used][:rows]
+        used.update(got)
+        return got
     return {"inaccessible bathroom": pick(np.lexsort((-gain, -bath)), bath > 0),
             "blind corridor": pick(np.argsort(-blind), blind > 0),
             "better room arrangement": pick(np.argsort(-gain), gain > 0)}

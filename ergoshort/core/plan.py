@@ -54,12 +54,15 @@ _LABELS = {
     RoomType.WALL_IN: "wall-in",
 }
 # The paper's room colours (its LaTeX \definecolor lines).
+# Fills of the figures and exports: every pair of types at least 15 CIELAB ΔE apart for typical
+# vision and for simulated protanopia, deuteranopia and tritanopia (`io.cvd`; a test holds it),
+# light enough for black labels, each near its earlier hue
 _COLORS = {
-    RoomType.LIVING: "#A6C8E0", RoomType.MASTER: "#F4B6A6", RoomType.KITCHEN: "#B8D8BA",
-    RoomType.BATHROOM: "#F2C1C1", RoomType.DINING: "#C6B7E2", RoomType.CHILD: "#D3B8AE",
-    RoomType.STUDY: "#F0CDE3", RoomType.SECOND: "#CFCFCF", RoomType.GUEST: "#D8E2A8",
-    RoomType.BALCONY: "#BFE4E8", RoomType.ENTRANCE: "#E1ECF7", RoomType.STORAGE: "#FFE0B5",
-    RoomType.WALL_IN: "#CFEBC7",
+    RoomType.LIVING: "#87A5FF", RoomType.MASTER: "#D27869", RoomType.KITCHEN: "#C3F0D2",
+    RoomType.BATHROOM: "#FF96C3", RoomType.DINING: "#C3C3FF", RoomType.CHILD: "#E1B478",
+    RoomType.STUDY: "#C378C3", RoomType.SECOND: "#B4B496", RoomType.GUEST: "#A5963C",
+    RoomType.BALCONY: "#78FFFF", RoomType.ENTRANCE: "#879696", RoomType.STORAGE: "#FFE187",
+    RoomType.WALL_IN: "#E1F0B4",
 }
 
 

@@ -13,15 +13,21 @@ from typing import Sequence
 
 import numpy as np
 
-from ..core.plan import _COLORS, FloorPlan, RoomType
+from ..core.plan import FloorPlan, RoomType
 from .realism import type_raster
+
+
+# The rasters' colours, one per type: kept apart from the figures' palette so that a figure's
+# restyling never moves an FID
+RASTER_COLORS = ("#A6C8E0", "#F4B6A6", "#B8D8BA", "#F2C1C1", "#C6B7E2", "#D3B8AE", "#F0CDE3", "#CFCFCF", "#D8E2A8",
+                 "#BFE4E8", "#E1ECF7", "#FFE0B5", "#CFEBC7")
 
 
 def _palette() -> np.ndarray:
     """(14, 3) float: white for "no room", then each type's colour."""
     out = np.ones((len(RoomType) + 1, 3))
     for t in RoomType:
-        h = _COLORS[t].lstrip("#")
+        h = RASTER_COLORS[int(t)].lstrip("#")
         out[int(t) + 1] = [int(h[i:i + 2], 16) / 255 for i in (0, 2, 4)]
     return out
 
