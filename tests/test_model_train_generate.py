@@ -353,3 +353,18 @@ def test_workers_left_out_take_every_core_for_a_long_cpu_run_only(monkeypatch):
     assert common.auto_workers(common.AUTO_WORKERS_ROWS, 1, True) == 3
     assert common.auto_workers(common.AUTO_WORKERS_ROWS - 1, 1, True) == 1   # too short to repay the processes' start
     assert common.auto_workers(4007, 8, False) == 1         # worker processes run on the CPU only
+
+
+def test_plans_written_into_a_file_from_the_library_resume_where_they_stopped(tmp_path):
+    from ergoshort.core.plan import read_generated, read_settings
+    from ergoshort.generation.config import GenerateConfig
+    from ergoshort.generation.tofile import write_plans
+    m = build_model(MODEL_PRESETS["smoke"]).eval()
+    prompts = [guillotine_plan(random.Random(i)).replace(id=f"p{i}", rooms=()) for i in range(3)]
+    out, config = tmp_path / "plans.jsonl", GenerateConfig(decoding="constrained", progress=False)
+    first = write_plans(m, prompts[:2], out, config, {"command": "test", "decoding": "constrained"})
+    assert (first.plans, first.kept) == (2, 0) and len(first.stats["rolled_back"]) == 2
+    assert read_settings(out)["prompts"] == 2 and [r.id for r in read_generated(out)] == ["p0", "p1"]
+    again = write_plans(m, prompts, out, config, {"command": "test", "decoding": "constrained"}, resume=True)
+    assert (again.plans, again.kept) == (1, 2) and [r.id for r in read_generated(out)] == ["p0", "p1", "p2"]
+    assert "1 plans" in again.summary(out) and "2 kept from before" in again.summary(out)
