@@ -170,3 +170,37 @@ def test_export_links_carry_the_files_themselves(tmp_path, monkeypatch):
     for name, data in links:
         (path,) = [p for p in exported if p.name == name]
         assert base64.b64decode(data) == path.read_bytes()
+
+
+def test_long_work_shows_its_draws_and_stop_keeps_the_plan_before(tmp_path, monkeypatch):
+    """Best of 8 says which draw it is on; Stop (asked between draws) ends the run, keeps the plan
+    shown before and frees the buttons; the next Generate works."""
+    import threading
+    panel, _ = _panel(tmp_path, monkeypatch)
+    panel.run()
+    before = panel.studio.plan
+    panel.ui["samples"].value = 8
+    seen = []
+    real = panel.progress
+
+    def watching(what, draws):
+        ask = real(what, draws)
+
+        def keep_going(done):
+            going = ask(done)
+            seen.append((done, panel.status.value, panel.stop.disabled, panel.buttons[0].disabled))
+            if done == 2:
+                panel.ask_to_stop()
+            return going
+        return keep_going
+    panel.progress = watching
+    worker = threading.Thread(target=panel.run)         # as the Generate button starts it
+    worker.start()
+    worker.join(120)
+    assert [d for d, *_ in seen] == [1, 2, 3] and "draw 1 of 8" in seen[0][1]        # stopped at the next draw
+    assert all(not stop_off and generate_off for _, _, stop_off, generate_off in seen)   # Stop works, Generate waits
+    assert panel.status.value.startswith("<b>stopped</b>") and panel.studio.plan is before
+    assert panel.stop.disabled and not panel.buttons[0].disabled
+    panel.progress = real
+    panel.run()
+    assert panel.studio.plan is not None and "stopped" not in panel.status.value

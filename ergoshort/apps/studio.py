@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..core.plan import FloorPlan, FrontDoor, canonical_polygon
+from ..generation.config import Stopped
 
 DOOR_WIDTH = 14          # grid units (about 1 m), or the whole edge when it is shorter
 
@@ -133,9 +134,11 @@ class Studio:
         return self._models[name]
 
     def generate(self, model: str = "ergo", decoding: str = "constrained", samples: int = 1,
-                 programme: str | None = None, seed: int = 0, keep: list[int] | None = None) -> FloorPlan | None:
+                 programme: str | None = None, seed: int = 0, keep: list[int] | None = None,
+                 keep_going=None) -> FloorPlan | None:
         """A new plan for the prompt; with `keep`, the current plan's rooms of those indices are
-        locked and the rest is written around them."""
+        locked and the rest is written around them. `keep_going(draws)` is asked between draws
+        (`GenerateConfig.keep_going`): False stops the run, and the plan before stays."""
         from ..generation.generate import generate
         prompt, keep_rooms = self.prompt, False
         if keep:
@@ -144,7 +147,8 @@ class Studio:
             prompt = self.prompt.replace(rooms=tuple(self.plan.rooms[i].canonical() for i in sorted(set(keep))))
             keep_rooms = True
         rec = generate(self.model(model), [prompt], decoding=decoding, samples=samples, seed=seed,
-                       progress=False, keep_rooms=keep_rooms, programme=programme or None)[0]
+                       progress=False, keep_rooms=keep_rooms, programme=programme or None,
+                       keep_going=keep_going)[0]
         previous = self.plan
         self.error, self.plan = rec.error, rec.plan
         self.locked = len(set(keep)) if keep and self.plan is not None else 0
@@ -316,6 +320,9 @@ class StudioPanel:
         self.status = w.HTML()
         self.buttons = [w.Button(description=d, button_style=s, layout=w.Layout(width="200px")) for d, s in
                         (("Generate", "primary"), ("Regenerate the rest", "info"), ("Export", ""))]
+        self.stop = w.Button(description="Stop", button_style="warning", layout=w.Layout(width="200px"),
+                             disabled=True)
+        self.stopping = False
         self.handle = None
 
     def show(self):
@@ -323,12 +330,13 @@ class StudioPanel:
         from IPython.display import display
         self.upload.observe(self.on_upload, names="value")
         self.ui["outline"].observe(self.show_vertices, names="value")
-        self.buttons[0].on_click(lambda _: self.run())
-        self.buttons[1].on_click(lambda _: self.run(list(self.lock.value)))
+        self.buttons[0].on_click(lambda _: self.start())
+        self.buttons[1].on_click(lambda _: self.start(list(self.lock.value)))
         self.buttons[2].on_click(self.export)
+        self.stop.on_click(self.ask_to_stop)
         self.show_vertices()
         self.refresh_lock()
-        display(w.VBox([w.HBox([w.VBox(list(self.ui.values())), w.VBox([self.lock, *self.buttons])]),
+        display(w.VBox([w.HBox([w.VBox(list(self.ui.values())), w.VBox([self.lock, *self.buttons, self.stop])]),
                         w.HBox([self.upload, w.VBox(list(self.fit_ui.values()))]), self.status]))
         self.handle = display(self.render(), display_id=True)
 
@@ -355,11 +363,35 @@ class StudioPanel:
         self.lock.options = [(f"{i}: {r.type.label}", i) for i, r in enumerate(rooms)]
 
     def busy(self, on: bool, what: str = ""):
-        """While the model writes (seconds to tens of seconds), the buttons wait and say so."""
+        """While the model writes (seconds to tens of seconds), the buttons wait and say so, and
+        Stop is the one that works."""
         for b in (*self.buttons, self.upload):
             b.disabled = on
+        self.stop.disabled = not on
+        self.stopping = False
         if on:
             self.status.value = f"<i>{what}...</i>"
+
+    def start(self, keep=None):
+        """`run` in a thread of its own, so that the kernel hears Stop while the model writes."""
+        import threading
+        threading.Thread(target=self.run, args=(keep,), daemon=True).start()
+
+    def ask_to_stop(self, _=None):
+        self.stopping = True
+        self.status.value = "<i>stopping after the draw being written...</i>"
+
+    def progress(self, what: str, draws: int):
+        """`keep_going` for the decoder: the draws so far and the seconds, on the status line."""
+        import time
+        start = time.perf_counter()
+
+        def keep_going(done: int) -> bool:
+            if not self.stopping:
+                self.status.value = (f"<i>{what}: draw {done} of {draws}, {time.perf_counter() - start:.0f} s "
+                                     "(Stop gives up and keeps the plan before)</i>")
+            return not self.stopping
+        return keep_going
 
     def show_vertices(self, change=None):
         """The vertices box for typed vertices only; a new outline starts from its own door (an
@@ -370,15 +402,19 @@ class StudioPanel:
 
     def run(self, keep=None):
         ui, studio = self.ui, self.studio
-        self.busy(True, "writing the rest around the locked rooms" if keep else "generating")
+        what = "writing the rest around the locked rooms" if keep else "generating"
+        self.busy(True, what)
         try:
             if keep is None:
                 self.set_prompt()
             studio.generate(ui["model"].value, ui["decoding"].value, ui["samples"].value,
-                            ui["programme"].value.strip() or None, ui["seed"].value, keep)
+                            ui["programme"].value.strip() or None, ui["seed"].value, keep,
+                            keep_going=self.progress(what, max(ui["samples"].value, 1)))
             self.status.value = (f"<b>unparsable</b>: {studio.error}" if studio.plan is None
                                  else rooms_html(studio.plan, keep)
                                  + (f"<br><b>{studio.error}</b>" if studio.error else ""))
+        except Stopped as e:
+            self.status.value = f"<b>stopped</b> ({e}): the plan before stays"
         except Exception as e:    # a callback's error belongs in the status line, not in the log
             self.status.value = f"<b>error</b>: {_one_line(e)}"
             if keep is None:      # the figure shows no plan that is not the prompt's

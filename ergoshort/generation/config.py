@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 from ..core import tokens as tk
 
@@ -15,6 +15,10 @@ if TYPE_CHECKING:
     from ..decoding import DecoderConfig
 
 DECODINGS = ("greedy", "sample", "constrained", "constrained-sample")
+
+
+class Stopped(Exception):
+    """A run its `keep_going` stopped; nothing of it is returned."""
 
 
 def decoder_config(decoding: str, samples: int = 1, **settings) -> DecoderConfig:
@@ -44,7 +48,7 @@ class GenerateConfig:
     >>> GenerateConfig.of(temprature=0.5)
     Traceback (most recent call last):
     ...
-    ValueError: unknown decoder setting 'temprature'; settings: access, backtrack, batch_size, decoding, front_door, gap, keep_always, keep_rooms, largest, last_region, last_try, max_len, max_retries, max_vertices, plausible, plausible_fallback, plausible_programme, programme, programme_draws, progress, required_first, reserve, samples, seed, select, sizes, temperature, tile, top_p, workers
+    ValueError: unknown decoder setting 'temprature'; settings: access, backtrack, batch_size, decoding, front_door, gap, keep_always, keep_going, keep_rooms, largest, last_region, last_try, max_len, max_retries, max_vertices, plausible, plausible_fallback, plausible_programme, programme, programme_draws, progress, required_first, reserve, samples, seed, select, sizes, temperature, tile, top_p, workers
     """
     decoding: str = "greedy"
     samples: int = 1                        # best of N: N constrained draws a prompt, one kept
@@ -57,6 +61,9 @@ class GenerateConfig:
     programme_draws: int = 8                # redraws of a plan that ended short of its programme
     max_len: int = tk.CONTEXT_LENGTH
     decoder: DecoderConfig | None = None
+    # called with the draws finished so far, between draws of constrained decodings; False stops
+    # the run (`Stopped`): a person waiting sees the progress and can give up (the studio)
+    keep_going: Callable[[int], bool] | None = None
 
     @classmethod
     def of(cls, config: GenerateConfig | DecoderConfig | None = None, **settings) -> GenerateConfig:

@@ -27,7 +27,7 @@ from ..core.plan import FloorPlan, Generated
 from ..knowledge.programme import Programme
 from ..decoding.room_sizes import RoomSizes
 from ..core.shards import sharded
-from .config import DECODINGS, GenerateConfig, decoder_config, decoder_settings  # noqa: F401  (decoder_settings: public here too)
+from .config import DECODINGS, GenerateConfig, Stopped, decoder_config, decoder_settings  # noqa: F401  (decoder_settings: public here too)
 
 # the programme's redraws take their randomness from keys apart from the first draws'
 REDRAW_SEED = 104_729
@@ -218,6 +218,7 @@ class _Run:
         for i, seq, rolled, given in _without_grad(dec.run() if items else iter(())):
             self.counts["rolled_back"].append(rolled)
             self.counts["given_back"].append(given)
+            self._check_going()
             j = items[i][0]
             got = tk.try_decode(seq, todo[j][1])
             kept = best_of.add(i, got) if best_of else got
@@ -230,6 +231,12 @@ class _Run:
             yield self._batch(records, todo, emitted)
             emitted = min(emitted + self.per_batch, len(todo))
 
+    def _check_going(self) -> None:
+        """`Stopped` where the run's `keep_going` says so (asked with the draws made so far)."""
+        done = len(self.counts["rolled_back"])
+        if self.cfg.keep_going is not None and not self.cfg.keep_going(done):
+            raise Stopped(f"after {done} draws")
+
     def _ready(self, records, at, n) -> bool:
         return all(j in records for j in range(at, min(at + self.per_batch, n)))
 
@@ -238,6 +245,7 @@ class _Run:
         chunk = [(todo[j][1], todo[j][2]) for j in idx]
         got = {k: records[j] for k, j in enumerate(idx)}
         item_of = {k: self.item_of[j] for k, j in enumerate(idx) if j in self.item_of}
+        self._check_going()
         if self.samples > 1 and self.decoder.plausible_fallback:
             _fall_back_to_constrained(self.model, got, item_of, chunk, self.cfg, self.learned)
         if self.programme:
