@@ -814,7 +814,8 @@ def test_every_error_the_project_raises_for_a_users_input_is_reported_in_one_lin
         for name, cls in inspect.getmembers(importlib.import_module(mod), inspect.isclass):
             if issubclass(cls, Exception) and cls.__module__ == mod:
                 found[f"{mod}.{name}"] = cls
-    signals = {"ergoshort.apps.reproduce.Stopped"}        # SIGTERM reaching every stage: no error of the input
+    # SIGTERM reaching every stage, and a person's Stop in the studio: no error of the input
+    signals = {"ergoshort.apps.reproduce.Stopped", "ergoshort.generation.config.Stopped"}
     assert len(found) >= 9 and signals <= set(found)
     errors = {n: c for n, c in found.items() if n not in signals}
     assert [n for n, c in errors.items() if not issubclass(c, known_errors())] == []
