@@ -48,7 +48,7 @@ class GenerateConfig:
     >>> GenerateConfig.of(temprature=0.5)
     Traceback (most recent call last):
     ...
-    ValueError: unknown decoder setting 'temprature'; settings: access, backtrack, batch_size, decoding, front_door, gap, keep_always, keep_going, keep_rooms, largest, last_region, last_try, max_len, max_retries, max_vertices, plausible, plausible_fallback, plausible_programme, programme, programme_draws, progress, required_first, reserve, samples, seed, select, sizes, temperature, tile, top_p, workers
+    ValueError: unknown setting 'temprature'; settings: access, backtrack, batch_size, decoding, front_door, gap, keep_always, keep_going, keep_rooms, largest, last_region, last_try, max_len, max_retries, max_vertices, plausible, plausible_fallback, plausible_programme, programme, programme_draws, progress, required_first, reserve, samples, seed, select, sizes, temperature, tile, top_p, workers
     """
     decoding: str = "greedy"
     samples: int = 1                        # best of N: N constrained draws a prompt, one kept
@@ -79,7 +79,7 @@ class GenerateConfig:
         unknown = [k for k in settings if k not in decoder_fields]
         if unknown:
             known = ", ".join(sorted((decoder_fields | own) - {"avoid_slivers"}))
-            raise ValueError(f"unknown decoder setting {unknown[0]!r}; settings: {known}")
+            raise ValueError(f"unknown setting {unknown[0]!r}; settings: {known}")
         base = config if isinstance(config, GenerateConfig) else cls()
         out = dataclasses.replace(base, **run)
         decoder = config if isinstance(config, DecoderConfig) else base.decoder
