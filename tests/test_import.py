@@ -466,3 +466,20 @@ def test_design_refuses_a_drawing_before_torch_loads(tmp_path):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.stdout.split() == ["2", "False"], done.stdout + done.stderr
     assert "no front door" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_the_plans_go_back_in_the_geojsons_own_crs(tmp_path):
+    """A GeoJSON in a projected CRS (ETRS89 / UTM 32N, a kilometre from its origin) is written back
+    naming the same CRS, its plan in place."""
+    ring = [(x + 691000.0, y + 5334000.0) for x, y in placed(L_SHAPE)]
+    crs = {"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::25832"}}
+    (tmp_path / "utm.geojson").write_text(json.dumps({"type": "FeatureCollection", "crs": crs, "features": [
+        {"type": "Feature", "properties": {"name": "boundary"},
+         "geometry": {"type": "Polygon", "coordinates": [[list(p) for p in ring + ring[:1]]]}}]}))
+    fitted = fit(read_outline(tmp_path / "utm.geojson"), door=DoorSpec.parse("0:3:1"))
+    out = json.loads(export_plans([fitted.prompt], tmp_path / "out", "geojson", frame=fitted.frame)[0].read_text())
+    assert out["crs"] == crs
+    boundary = next(shape(f["geometry"]) for f in out["features"] if f["id"] == "boundary")
+    assert boundary.hausdorff_distance(Polygon(ring)) < SNAP_M
+    plain = json.loads(export_plans([fitted.prompt], tmp_path / "own", "geojson")[0].read_text())
+    assert plain["crs"] != crs          # the project's own frame says it is a local one

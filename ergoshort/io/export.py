@@ -83,6 +83,7 @@ class Frame:
     matrix: tuple | None = None
     unit: str = "m"
     unit_m: float = 1.0         # metres per file unit (an SVG's user unit may be any length)
+    crs: str | None = None      # the source drawing's coordinate reference system (GeoJSON's member, as JSON)
 
     @property
     def affine(self) -> tuple:
@@ -111,7 +112,7 @@ IFC_PREFIX = {"m": None, "cm": "CENTI", "mm": "MILLI"}
 
 def metric(frame: Frame) -> Frame:
     """The same placement in metres."""
-    return Frame(frame.scale, tuple(v * frame.unit_m for v in frame.affine), "m", 1.0)
+    return Frame(frame.scale, tuple(v * frame.unit_m for v in frame.affine), "m", 1.0, frame.crs)
 
 
 def _signed_area(ring) -> float:
@@ -212,7 +213,8 @@ def to_geojson(plan: FloorPlan, frame: Frame = Frame()) -> dict:
         feats.append({"type": "Feature", "id": f"interior-door-{k}",
                       "geometry": {"type": "LineString", "coordinates": [list(f.point(p)) for p in (d.a, d.b)]},
                       "properties": {"kind": "interior door", "rooms": list(d.rooms), "width_m": d.width_m}})
-    crs = LOCAL_CRS if frame.matrix is None else {"type": "name", "properties": {"name": "the source drawing's frame"}}
+    crs = LOCAL_CRS if frame.matrix is None else json.loads(frame.crs) if frame.crs else \
+        {"type": "name", "properties": {"name": "the source drawing's frame"}}
     return {"type": "FeatureCollection", "name": plan.id, "crs": crs, "units": frame.unit, "features": feats}
 
 

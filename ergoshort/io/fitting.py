@@ -19,6 +19,7 @@ source drawing (docs/import.md):
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -41,7 +42,9 @@ class Outline:
     """A ring (file units, y up, no repeated closing vertex) and the door's two points if the file
     has one. `unit` names the file's unit and `unit_m` is its length in metres; `source` says
     where the ring came from. `door_problem`: why the file's door could not be read (several
-    candidates, say), said only where no door is given by hand: `--door` wins."""
+    candidates, say), said only where no door is given by hand: `--door` wins. `crs`: the source's
+    coordinate reference system as it names it (a GeoJSON's `crs` member, as JSON), written back
+    with the plans."""
     ring: tuple
     door: tuple | None = None
     unit: str = "m"
@@ -49,6 +52,7 @@ class Outline:
     source: str = ""
     notes: tuple = ()
     door_problem: str | None = None
+    crs: str | None = None
 
 
 @dataclass(frozen=True)
@@ -298,6 +302,8 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
     steps.append(f"snapped {len(grid_f)} corners to the 7.03 cm grid: the farthest moved {move:.1f} cm"
                  + (f", {len(grid_f) - len(boundary)} dropped" if len(boundary) < len(grid_f) else ""))
     frame = _frame(angle, pivot, tx, ty, s, k, outline.unit, kept)
+    if outline.crs and frame.matrix is not None:
+        frame = dataclasses.replace(frame, crs=outline.crs)
     door_m = door_metres(outline, door, ring_file)
     door_m = rotate(door_m, -angle, pivot) if angle else door_m
     front, door_step = place_door(boundary, [place(p) for p in door_m], s, tolerance_m)

@@ -224,8 +224,9 @@ def read_geojson(path, layer=None) -> Outline:
     unit = data.get("units", "m") if isinstance(data, dict) else "m"
     if not isinstance(unit, str) or unit not in UNITS_M:
         raise OutlineError(f"units {str(unit)[:40]!r}: use m, cm, mm, in or ft")
+    source_crs = json.dumps(data["crs"]) if isinstance(data, dict) and isinstance(data.get("crs"), dict) else None
     return Outline(tuple(ring), door, unit, UNITS_M[unit], f"GeoJSON feature {feat.get('id', '')!s}".rstrip(),
-                   door_problem=problem)
+                   door_problem=problem, crs=source_crs)
 
 
 def _geojson_door(feats):
