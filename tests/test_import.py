@@ -483,3 +483,14 @@ def test_the_plans_go_back_in_the_geojsons_own_crs(tmp_path):
     assert boundary.hausdorff_distance(Polygon(ring)) < SNAP_M
     plain = json.loads(export_plans([fitted.prompt], tmp_path / "own", "geojson")[0].read_text())
     assert plain["crs"] != crs          # the project's own frame says it is a local one
+
+
+def test_two_outlines_of_one_file_get_plans_of_their_own_names(tmp_path):
+    from ergoshort.apps.design import fit_file
+    ring = placed(L_SHAPE)
+    feature = lambda fid, dx: {"type": "Feature", "id": fid, "geometry": {"type": "Polygon", "coordinates": [  # noqa: E731
+        [[x + dx, y] for x, y in ring + ring[:1]]]}}
+    (tmp_path / "block.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": [
+        feature("flat A", 0), feature("../flat B", 40)]}))
+    names = [fit_file(tmp_path / "block.geojson", layer, "0:3:1").prompt.id for layer in ("flat A", "../flat B")]
+    assert names == ["block-flat_A", "block-.._flat_B"]          # file names: no path separator survives

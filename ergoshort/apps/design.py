@@ -15,11 +15,15 @@ from ..core.plan import FloorPlan, atomic_write
 
 def fit_file(path, layer: str | None = None, door: str | DoorSpec | None = None, scale: float | None = None,
              tolerance_m: float = DEFAULT_TOLERANCE_M) -> Fit:
-    """Read and fit one outline; the prompt is named after the file."""
+    """Read and fit one outline; the prompt is named after the file, and after the layer (storey,
+    feature, element) chosen from it, so that two outlines of one file do not write over each
+    other's plans in one folder."""
     spec = DoorSpec.parse(door) if isinstance(door, str) else door
     outline = read_outline(path, layer, scale)
+    from ..io.export import safe_name
+    name = Path(path).stem if layer is None else safe_name(f"{Path(path).stem}-{layer}", Path(path).stem)
     try:
-        return fit(outline, tolerance_m, spec, name=Path(path).stem)
+        return fit(outline, tolerance_m, spec, name=name)
     except OutlineError as e:
         raise OutlineError(f"{path}: {e}") from None
 
