@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..io.export import FORMATS, ExportError, export_plans, refuse_existing, targets
+from ..io.export import FORMATS, ExportError, export_plans, refuse_existing, safe_name, targets
 from ..io.fitting import DEFAULT_TOLERANCE_M, DoorSpec, Fit, OutlineError, fit
 from ..io.importer import read_outline
 from ..core.plan import FloorPlan, atomic_write
@@ -20,7 +20,6 @@ def fit_file(path, layer: str | None = None, door: str | DoorSpec | None = None,
     other's plans in one folder."""
     spec = DoorSpec.parse(door) if isinstance(door, str) else door
     outline = read_outline(path, layer, scale)
-    from ..io.export import safe_name
     name = Path(path).stem if layer is None else safe_name(f"{Path(path).stem}-{layer}", Path(path).stem)
     try:
         return fit(outline, tolerance_m, spec, name=name)

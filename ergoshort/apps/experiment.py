@@ -93,21 +93,28 @@ def costs_where_valid(plans: Sequence[FloorPlan | None], min_coverage: float = 0
     return np.array([c.total if c is not None else np.nan for c in _costs(plans, min_coverage, protocol)])
 
 
-def fit_to_show(plans: Sequence[FloorPlan | None], livable: bool = True) -> list[bool]:
-    """Per plan: one a figure may hold up as an example of a model's plans: parsed, valid and
-    overlap-free, fully covered, with a kitchen, a bathroom and a sleeping room, and (`livable`)
-    its front door into circulation with every room reached and every private room reached from
-    circulation (an en-suite through its bedroom)."""
+WHOLE, LIVABLE = 1, 2      # `fitness`: a whole plan; a whole plan that is livable too
+
+
+def fitness(plans: Sequence[FloorPlan | None]) -> np.ndarray:
+    """Per plan, how far a figure may hold it up as an example of a model's plans: 0; `WHOLE`
+    (parsed, valid and overlap-free, fully covered, with a kitchen, a bathroom and a sleeping
+    room); `LIVABLE` (whole, its front door into circulation, every room reached and every private
+    room reached from circulation, an en-suite through its bedroom)."""
     from ..evaluation.metrics import missing_required, plan_geometry
     from ..knowledge.livability import access
-    parsed = [p for p in plans if p is not None]
-    geo = iter(plan_geometry(parsed))
-    out = []
-    for p in plans:
+    geo = iter(plan_geometry([p for p in plans if p is not None]))
+    out = np.zeros(len(plans), dtype=int)
+    for k, p in enumerate(plans):
         g = next(geo) if p is not None else None
-        ok = g is not None and g.valid and g.no_overlap and g.fully_covered and not missing_required(p)
-        out.append(bool(ok and (not livable or access(p).failures == 0)))
+        if g is not None and g.valid and g.no_overlap and g.fully_covered and not missing_required(p):
+            out[k] = LIVABLE if access(p).failures == 0 else WHOLE
     return out
+
+
+def fit_to_show(plans: Sequence[FloorPlan | None], livable: bool = True) -> list[bool]:
+    """Per plan: whole, and (`livable`) livable too (`fitness`)."""
+    return (fitness(plans) >= (LIVABLE if livable else WHOLE)).tolist()
 
 
 @dataclass
@@ -115,10 +122,11 @@ class Paired:
     """The two models on the same prompts: `prompts` are the indices where both plans are valid
     (and cover `min_coverage`); `costs` the two models' `ErgonomicCost` there; `baseline` /
     `ours` their totals (NaN: no cost); `shown` (where known) whether both plans of a pair are
-    fit to show (`fit_to_show`)."""
+    fit to show (`fit_to_show`), from the two sides' `fitness`."""
     prompts: list[int]
     costs: tuple[list, list]
     shown: list[bool] | None = None
+    fitness: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def baseline(self) -> np.ndarray:
@@ -146,8 +154,9 @@ def paired(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPlan | None
            protocol: str = DEFAULT_PROTOCOL) -> Paired:
     cb, co = _costs(baseline, min_coverage, protocol), _costs(ours, min_coverage, protocol)
     both = [i for i, (a, b) in enumerate(zip(cb, co)) if a is not None and b is not None]
-    fit_b, fit_o = fit_to_show([baseline[i] for i in both]), fit_to_show([ours[i] for i in both])
-    return Paired(both, ([cb[i] for i in both], [co[i] for i in both]), [a and b for a, b in zip(fit_b, fit_o)])
+    fit = fitness([baseline[i] for i in both]), fitness([ours[i] for i in both])
+    return Paired(both, ([cb[i] for i in both], [co[i] for i in both]),
+                  ((fit[0] == LIVABLE) & (fit[1] == LIVABLE)).tolist(), fit)
 
 
 def paired_summary(baseline: Sequence[FloorPlan | None], ours: Sequence[FloorPlan | None],
@@ -189,9 +198,7 @@ def qualitative_groups(test: Sequence[FloorPlan], baseline: Sequence[FloorPlan |
     from ..knowledge.criteria import blind_corridor_area, inaccessible_bathrooms
     pr = paired(baseline, ours, min_coverage, protocol)
     shown = set(pr.largest_gains(teaser))
-    fit = np.array(fit_to_show([ours[i] for i in pr.prompts])) & \
-        np.array(fit_to_show([baseline[i] for i in pr.prompts], livable=False)) & \
-        np.array([i not in shown for i in pr.prompts], dtype=bool)
+    fit = (pr.fitness[1] == LIVABLE) & (pr.fitness[0] >= WHOLE) & np.array([i not in shown for i in pr.prompts], dtype=bool)
     bath = np.array([inaccessible_bathrooms(baseline[i]) - inaccessible_bathrooms(ours[i]) for i in pr.prompts])
     blind = np.array([blind_corridor_area(baseline[i]) - blind_corridor_area(ours[i]) for i in pr.prompts])
     gain = np.nan_to_num(pr.gain, nan=-np.inf)

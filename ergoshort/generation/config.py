@@ -82,12 +82,12 @@ class GenerateConfig:
             raise ValueError(f"unknown setting {unknown[0]!r}; settings: {known}")
         base = config if isinstance(config, GenerateConfig) else cls()
         out = dataclasses.replace(base, **run)
-        decoder = config if isinstance(config, DecoderConfig) else base.decoder
-        if settings or isinstance(config, DecoderConfig):
-            preset = {} if decoder is not None and isinstance(config, GenerateConfig) else \
-                decoder_settings(out.decoding, out.samples)
-            decoder = (decoder or DecoderConfig()).replace(**{**preset, **settings})
-        return dataclasses.replace(out, decoder=decoder)
+        if isinstance(config, DecoderConfig):       # a base of the decoder's: the preset goes over it
+            return dataclasses.replace(out, decoder=config.replace(
+                **{**decoder_settings(out.decoding, out.samples), **settings}))
+        if settings:
+            return dataclasses.replace(out, decoder=out.resolved().replace(**settings))
+        return out
 
     def resolved(self) -> DecoderConfig:
         """The decoder's configuration this run draws with."""

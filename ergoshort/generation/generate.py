@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-
 from pathlib import Path
 from typing import Iterator, Sequence
 
@@ -18,15 +17,15 @@ import torch
 from tqdm.auto import tqdm
 
 from ..core import tokens as tk
+from ..core.plan import FloorPlan, Generated
+from ..core.shards import sharded
 from ..decoding import DecoderConfig
-from ..decoding.best_of import (SELECTIONS, Draws, meets, select_best)  # noqa: F401  (select_best: public here too)
+from ..decoding.best_of import SELECTIONS, Draws, meets, select_best  # noqa: F401  (select_best: public here too)
 from ..decoding.cache import RowCache, left_padded, step
 from ..decoding.loop import Decoder, Prompts, constrained_ids
-from ..decoding.sampling import draw_keys, sample, uniform
-from ..core.plan import FloorPlan, Generated
-from ..knowledge.programme import Programme
 from ..decoding.room_sizes import RoomSizes
-from ..core.shards import sharded
+from ..decoding.sampling import draw_keys, sample, uniform
+from ..knowledge.programme import Programme
 from .config import DECODINGS, GenerateConfig, Stopped, decoder_config, decoder_settings  # noqa: F401  (decoder_settings: public here too)
 
 # the programme's redraws take their randomness from keys apart from the first draws'
@@ -153,6 +152,7 @@ def iter_generate(model, prompts: Sequence[FloorPlan] | None = None, config: Gen
     programme."""
     cfg = GenerateConfig.of(config, **settings)         # a bad setting fails here, not in a worker
     cfg = dataclasses.replace(cfg, decoding=_checked_decoding(prompts, cfg))
+    cfg = dataclasses.replace(cfg, decoder=cfg.resolved())      # worked out once for the whole run
     work = [(p.id, p) for p in prompts] if prompts is not None else [(f"scratch-{i}", None) for i in range(n)]
     todo = [(pos, pid, p) for pos, (pid, p) in enumerate(work) if pid not in skip]
     counts: dict = {"rolled_back": [], "given_back": []}
