@@ -222,7 +222,7 @@ def test_an_ifc_door_of_no_real_width_is_refused_in_one_line_unless_the_door_is_
 
 
 def test_an_ifc_front_door_is_the_chosen_storeys_and_named_in_several_languages(tmp_path):
-    from ergoshort.io.importer import DOOR_NAMES, FRONT_NAMES
+    from ergoshort.io.reading import DOOR_NAMES, FRONT_NAMES, INTERIOR_NAMES
     ifc_with_spaces(tmp_path / "de.ifc", door_name="Haustür", others=("Tür Bad",), upstairs_door=True)
     outline = read_outline(tmp_path / "de.ifc", layer="level 3")
     door = shape({"type": "LineString", "coordinates": [list(p) for p in outline.door]}).centroid
@@ -230,6 +230,8 @@ def test_an_ifc_front_door_is_the_chosen_storeys_and_named_in_several_languages(
     for name in ("Haustuer", "Eingang", "porte d'entrée", "puerta principal", "porta d'ingresso", "voordeur"):
         assert FRONT_NAMES.search(name) and DOOR_NAMES.search(name), name
     assert not DOOR_NAMES.search("furniture")
+    for name in ("Innentuer-1", "porte intérieure", "porta interna", "binnendeur"):
+        assert INTERIOR_NAMES.search(name), name
 
 
 def test_door_given_by_hand_wins_over_a_file_with_several_door_candidates(tmp_path):
@@ -290,7 +292,7 @@ REFUSALS = {
     "diagonal edge": (lambda t: dxf(t / "a.dxf", [(0, 0), (10, 0), (10, 8), (3, 8), (0, 5)]), "not axis-aligned"),
     "hole": (lambda t: geojson_with_hole(t / "h.geojson"), "hole"),
     "two polygons": (lambda t: dxf(t / "two.dxf", [(0, 0), (5, 0), (5, 5), (0, 5)],
-                                   extra=[[(8, 0), (12, 0), (12, 4), (8, 4)]]), "2 closed polylines"),
+                                   extra=[[(8, 0), (12, 0), (12, 4), (8, 4)]]), "none of the 2 outlines"),
     "25 m outline": (lambda t: dxf(t / "big.dxf", [(0, 0), (25, 0), (25, 8), (0, 8)]), "25.00 x 8.00 m"),
     "door off the boundary": (lambda t: dxf(t / "d.dxf", [(0, 0), (10, 0), (10, 8), (0, 8)], door=((4, 3), (5, 3))),
                               "from the outline"),
@@ -299,13 +301,9 @@ REFUSALS = {
     "self-intersecting": (lambda t: dxf(t / "s.dxf", [(0, 0), (10, 0), (10, 8), (5, 8), (5, -2), (0, -2)]),
                           "not a simple polygon"),
     "three vertices": (lambda t: dxf(t / "3.dxf", [(0, 0), (10, 0), (10, 8)]), "3 vertices"),
-    "no door": (lambda t: dxf(t / "nd.dxf", [(0, 0), (10, 0), (10, 8), (0, 8)], door=None), "no front door"),
     "curved path": (lambda t: (t / "c.svg").write_text(
         '<svg xmlns="http://www.w3.org/2000/svg" data-units="m"><path d="M0 0 L10 0 C10 5 5 8 0 8 Z"/></svg>')
         and t / "c.svg", "curve"),
-    "degrees": (lambda t: (t / "deg.geojson").write_text(json.dumps({"type": "Polygon", "coordinates": [[
-        [11.5, 48.1], [11.5001, 48.1], [11.5001, 48.1001], [11.5, 48.1001], [11.5, 48.1]]]})) and t / "deg.geojson",
-        "longitude and latitude"),
 }
 
 
@@ -459,13 +457,13 @@ def test_design_refuses_a_drawing_before_torch_loads(tmp_path):
     import subprocess
     import sys
     (tmp_path / "no_door.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg">'
-                                          '<polygon id="boundary" points="0,0 10,0 10,8 0,8"/></svg>')
+                                          '<polygon id="boundary" points="0,0 4,0 4,3 0,3"/></svg>')
     code = ("import sys; from ergoshort.apps.cli import main; "
             f"rc = main(['design', {str(tmp_path / 'no_door.svg')!r}, '--out', {str(tmp_path / 'out')!r}, "
             "'--scale', '1']); print(rc, 'torch' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.stdout.split() == ["2", "False"], done.stdout + done.stderr
-    assert "no front door" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert "a room or a piece of furniture" in done.stderr, done.stderr
 
 
 def test_the_plans_go_back_in_the_geojsons_own_crs(tmp_path):
@@ -494,3 +492,47 @@ def test_two_outlines_of_one_file_get_plans_of_their_own_names(tmp_path):
         feature("flat A", 0), feature("../flat B", 40)]}))
     names = [fit_file(tmp_path / "block.geojson", layer, "0:3:1").prompt.id for layer in ("flat A", "../flat B")]
     assert names == ["block-flat_A", "block-.._flat_B"]          # file names: no path separator survives
+
+
+def test_a_longitude_latitude_outline_is_fitted_in_metres_and_written_back_in_degrees(tmp_path):
+    """GeoJSON's default coordinates (WGS 84 degrees, no crs member) are projected onto the plane
+    tangent at the outline; the plan goes back to degrees and lands on the source within 2 cm."""
+    from ergoshort.io.export import to_geojson
+    from ergoshort.io.geodesy import local_frame, metres_per_degree, to_metres
+    mx, my = metres_per_degree(48.1)
+    local = placed(L_SHAPE, offset=(0.0, 0.0))
+    (ax, ay), (bx, by) = local[0], local[1]
+    deg = lambda x, y: [11.5 + x / mx, 48.1 + y / my]  # noqa: E731
+    ring = [tuple(deg(x, y)) for x, y in local]
+    door = [deg(ax + (bx - ax) * t, ay + (by - ay) * t) for t in (0.2, 0.3)]
+    (tmp_path / "deg.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {}, "geometry": {"type": "Polygon", "coordinates": [[list(p) for p in ring + ring[:1]]]}},
+        {"type": "Feature", "properties": {"kind": "door"}, "geometry": {"type": "LineString", "coordinates": door}}]}))
+    outline = read_outline(tmp_path / "deg.geojson")
+    assert outline.geo is not None and outline.unit == "m"
+    fitted = fit(outline)
+    out = to_geojson(fitted.prompt, fitted.frame)
+    back = next(f for f in out["features"] if f["id"] == "boundary")["geometry"]["coordinates"][0]
+    assert all(-180 <= x <= 180 and -90 <= y <= 90 for x, y in back) and "units" not in out
+    frame = local_frame(ring)
+    metres = lambda pts: Polygon([to_metres(frame, p) for p in pts])  # noqa: E731
+    assert metres(back).hausdorff_distance(metres(ring)) < SNAP_M + 0.02
+
+
+def test_design_proposes_the_front_door_where_the_drawing_has_none(tmp_path, capsys):
+    """No door drawn and none given: design tries a door in the middle of each of the longest
+    edges, keeps the one whose constrained plan ranks best, and says where it put it."""
+    src = dxf(tmp_path / "nd.dxf", [(0, 0), (11, 0), (11, 9), (0, 9)], door=None)
+    code = main(["design", str(src), "--out", str(tmp_path / "out"), "--samples", "2", "--plans", "1"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    line = next(x for x in err.splitlines() if "the front door is proposed on edge" in x)
+    edge = int(line.split("proposed on edge ")[1].split(",")[0])
+    assert edge in (0, 1, 2, 3) and "--door EDGE:OFFSET overrides" in line
+    record = json.loads((tmp_path / "out" / "nd-fit.json").read_text())
+    a, b, c, d, e, f = record["frame"]["matrix"]
+    (x0, y0), (x1, y1) = record["prompt"]["door"]
+    mid = (a * (x0 + x1) / 2 + b * (y0 + y1) / 2 + c, d * (x0 + x1) / 2 + e * (y0 + y1) / 2 + f)
+    ring = [(0, 0), (11, 0), (11, 9), (0, 9)]
+    want = ((ring[edge][0] + ring[(edge + 1) % 4][0]) / 2, (ring[edge][1] + ring[(edge + 1) % 4][1]) / 2)
+    assert math.dist(mid, want) < 0.1, (mid, want)      # the door is where the note says

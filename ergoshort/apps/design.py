@@ -4,27 +4,83 @@ every export format in the source file's own frame, with a PNG and the JSON Line
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
 from ..io.export import FORMATS, ExportError, export_plans, refuse_existing, safe_name, targets
-from ..io.fitting import DEFAULT_TOLERANCE_M, DoorSpec, Fit, OutlineError, fit
+from dataclasses import dataclass
+
+from ..io.fitting import DEFAULT_TOLERANCE_M, DoorSpec, Fit, Outline, OutlineError, clean_ring, fit
 from ..io.importer import read_outline
 from ..core.plan import FloorPlan, atomic_write
 
+DOOR_WIDTH_M = 0.9      # a proposed front door's width
+DOOR_PROPOSALS = 4      # candidate doors tried where the drawing has none: the middle of the longest edges
+MIN_DOOR_EDGE_M = 1.5   # an edge shorter than this is a jamb or a corner, not a front door's wall
+
+
+@dataclass(frozen=True)
+class Proposals:
+    """An outline whose drawing gives no front door (`why`), fitted once per candidate door."""
+    fits: tuple
+    specs: tuple
+    why: str
+
 
 def fit_file(path, layer: str | None = None, door: str | DoorSpec | None = None, scale: float | None = None,
-             tolerance_m: float = DEFAULT_TOLERANCE_M) -> Fit:
-    """Read and fit one outline; the prompt is named after the file, and after the layer (storey,
-    feature, element) chosen from it, so that two outlines of one file do not write over each
-    other's plans in one folder."""
+             tolerance_m: float = DEFAULT_TOLERANCE_M, pick: int | None = None, propose: bool = False):
+    """Read and fit one outline; the prompt is named after the file, and after the candidate
+    (layer, storey, feature, element, or number) chosen from it, so that two outlines of one file
+    do not write over each other's plans in one folder. With `propose`, an outline whose drawing
+    has no usable front door and no `door` by hand gives `Proposals` (the model chooses)."""
     spec = DoorSpec.parse(door) if isinstance(door, str) else door
-    outline = read_outline(path, layer, scale)
-    name = Path(path).stem if layer is None else safe_name(f"{Path(path).stem}-{layer}", Path(path).stem)
+    outline = read_outline(path, layer, scale, pick)
+    stem = Path(path).stem
+    chosen = layer if layer is not None else None if pick is None else str(pick)
+    name = stem if chosen is None else safe_name(f"{stem}-{chosen}", stem)
     try:
+        if propose and spec is None and outline.door is None and (outline.door_unsure or not outline.door_problem):
+            return door_proposals(outline, tolerance_m, name)
         return fit(outline, tolerance_m, spec, name=name)
     except OutlineError as e:
         raise OutlineError(f"{path}: {e}") from None
+
+
+def door_proposals(outline: Outline, tolerance_m: float, name: str) -> Proposals:
+    """A door in the middle of each of the longest edges (at least MIN_DOOR_EDGE_M long) that
+    fits on the grid, up to DOOR_PROPOSALS of them."""
+    ring, k = clean_ring(outline.ring), outline.unit_m
+    length = [math.dist(a, b) * k for a, b in zip(ring, ring[1:] + ring[:1])]
+    fits, specs, last = [], [], None
+    for i in sorted(range(len(ring)), key=lambda i: -length[i]):
+        if length[i] < MIN_DOOR_EDGE_M or len(fits) == DOOR_PROPOSALS:
+            break
+        spec = DoorSpec(i, round((length[i] - DOOR_WIDTH_M) / 2, 3), DOOR_WIDTH_M)
+        try:
+            fits.append(fit(outline, tolerance_m, spec, name=name))
+            specs.append(spec)
+        except OutlineError as e:
+            last = e
+    if not fits:
+        raise last or OutlineError(f"no front door drawn and no edge of {MIN_DOOR_EDGE_M:g} m or more to put one on")
+    why = outline.door_problem or "the drawing has no front door"
+    return Proposals(tuple(fits), tuple(specs), why)
+
+
+def choose_door(model, proposals: Proposals) -> tuple[Fit, str]:
+    """The candidate door whose one constrained greedy plan ranks best (`best_of.ranked`: valid,
+    livable, covered, then cost), and a line saying where it went and why."""
+    from ..decoding.best_of import ranked
+    from ..generation.generate import generate
+    recs = generate(model, [f.prompt for f in proposals.fits], decoding="constrained", progress=False)
+    best = ranked(recs)[0]
+    i = next(j for j, r in enumerate(recs) if r is best)
+    s = proposals.specs[i]
+    tried = ", ".join(str(sp.edge) for sp in proposals.specs)
+    return proposals.fits[i], (f"note: {proposals.why}: the front door is proposed on edge {s.edge}, {s.offset_m:g} m "
+                               f"from its first vertex, {s.width_m:g} m wide (the best constrained plan of "
+                               f"{len(proposals.specs)} doors, on edges {tried}); --door EDGE:OFFSET overrides")
 
 
 def alternatives(fitted: Fit, plans: int) -> list[FloorPlan]:
@@ -148,3 +204,52 @@ def draw_fit(fitted: Fit, ax):
                  fontsize=8)
     return ax
 
+
+
+MAX_DRAWN = 12      # candidates drawn in the --list figure (flat-sized ones first)
+
+
+def list_file(path, scale: float | None, out) -> tuple[list[str], Path]:
+    """`design --list`: one line per candidate outline the file offers (numbered as --pick
+    counts them) and a PNG of them, each with its edges numbered as --door counts them."""
+    from ..io.candidates import flat_sized
+    from ..io.draw import save_figure
+    from ..io.importer import list_candidates
+    from ..core.plan import GRID, METRES_PER_UNIT
+    from ..knowledge.plausible import PlausibleProgramme
+    cands, unit_m = list_candidates(path, scale)
+    smallest = PlausibleProgramme.load().smallest_m2
+    fits = [bool(c.ring) and flat_sized(c, unit_m, smallest, (GRID - 1) * METRES_PER_UNIT) for c in cands]
+    lines = [c.describe(i, unit_m) + ("" if ok else "  (not of a flat's size)") for i, (c, ok) in enumerate(zip(cands, fits))]
+    shown = sorted((i for i, c in enumerate(cands) if c.ring), key=lambda i: (not fits[i], -cands[i].area()))[:MAX_DRAWN]
+    target = Path(out) / f"{Path(path).stem}-candidates.png"
+    save_figure(candidates_figure([(i, cands[i]) for i in shown], unit_m or 1.0), target)
+    return lines, target
+
+
+def candidates_figure(indexed, unit_m: float):
+    """Each candidate outline in metres (file units where the drawing has no scale), numbered,
+    its edges numbered."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon as MplPolygon
+    n = max(len(indexed), 1)
+    cols = min(n, 4)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.4 * rows), squeeze=False)
+    for ax in axes.flat:
+        ax.axis("off")
+    for ax, (i, c) in zip(axes.flat, indexed):
+        ring = [(x * unit_m, y * unit_m) for x, y in c.ring]
+        ax.axis("on")
+        ax.add_patch(MplPolygon(ring, closed=True, facecolor="#e8e8e8", edgecolor="black", linewidth=1))
+        edges = list(zip(ring, ring[1:] + ring[:1]))
+        for e in labelled_edges(edges):
+            (x0, y0), (x1, y1) = edges[e]
+            ax.text((x0 + x1) / 2, (y0 + y1) / 2, str(e), fontsize=6, ha="center", va="center",
+                    bbox={"boxstyle": "circle,pad=0.1", "fc": "white", "ec": "#888888", "lw": 0.4})
+        ax.autoscale_view()
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=6)
+        ax.set_title(f"--pick {i}: {c.kind}\n{c.name[:30]!r} {c.area(unit_m):.1f} m2", fontsize=7)
+    fig.tight_layout()
+    return fig

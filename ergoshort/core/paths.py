@@ -11,6 +11,14 @@ DATA = ROOT / "data" / "rplan"          # default output of `make data` (gitigno
 RUNS = ROOT / "runs"                    # training runs (gitignored)
 PRETRAINED = ROOT / "ergoshort" / "pretrained"
 SHARED_RPLAN = ROOT.parent / "shared" / "rplan" / "rplan_tell2design.zip"
+SHARED_DRAWINGS = ROOT.parent / "shared" / "drawings"    # real drawings for the corpus test (not in git)
+
+
+def drawings_folder() -> Path:
+    """Where the corpus of real drawings is: $ERGOSHORT_DRAWINGS, else beside the checkout
+    (tests/corpus/README.md; `python tests/corpus/fetch.py` fills it)."""
+    env = os.environ.get("ERGOSHORT_DRAWINGS")
+    return Path(env) if env else SHARED_DRAWINGS
 
 
 def rplan_source() -> Path | None:

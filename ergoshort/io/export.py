@@ -84,6 +84,7 @@ class Frame:
     unit: str = "m"
     unit_m: float = 1.0         # metres per file unit (an SVG's user unit may be any length)
     crs: str | None = None      # the source drawing's coordinate reference system (GeoJSON's member, as JSON)
+    geo: tuple | None = None    # file units are metres on the plane tangent at (lon0, lat0, m/deg E, m/deg N)
 
     @property
     def affine(self) -> tuple:
@@ -112,7 +113,18 @@ IFC_PREFIX = {"m": None, "cm": "CENTI", "mm": "MILLI"}
 
 def metric(frame: Frame) -> Frame:
     """The same placement in metres."""
-    return Frame(frame.scale, tuple(v * frame.unit_m for v in frame.affine), "m", 1.0, frame.crs)
+    return Frame(frame.scale, tuple(v * frame.unit_m for v in frame.affine), "m", 1.0, frame.crs, frame.geo)
+
+
+def geographic(frame: Frame) -> Frame:
+    """A frame on a source in longitude and latitude (`Frame.geo`) as longitude and latitude:
+    the tangent plane's metres back to degrees, one more affine map (`io.geodesy`)."""
+    if frame.geo is None:
+        return frame
+    lon0, lat0, mx, my = frame.geo
+    a, b, c, d, e, f = metric(frame).affine
+    return Frame(frame.scale, (a / mx, b / mx, lon0 + c / mx, d / my, e / my, lat0 + f / my), "deg", 1.0,
+                 frame.crs)
 
 
 def _signed_area(ring) -> float:
@@ -194,7 +206,7 @@ def to_svg(plan: FloorPlan, frame: Frame = Frame()) -> str:
 def to_geojson(plan: FloorPlan, frame: Frame = Frame()) -> dict:
     """A FeatureCollection: one Polygon per room, the boundary (Polygon), the door (LineString)
     and each interior door's opening (LineString, kind 'interior door', `doors.interior_doors`)."""
-    f, scale = frame, frame.scale
+    f, scale = geographic(frame), frame.scale
     closed = lambda ring: [list(p) for p in ring] + [list(ring[0])]  # noqa: E731
     feats = []
     for i, (room, poly) in enumerate(zip(plan.rooms, plan.room_polygons())):
@@ -213,6 +225,9 @@ def to_geojson(plan: FloorPlan, frame: Frame = Frame()) -> dict:
         feats.append({"type": "Feature", "id": f"interior-door-{k}",
                       "geometry": {"type": "LineString", "coordinates": [list(f.point(p)) for p in (d.a, d.b)]},
                       "properties": {"kind": "interior door", "rooms": list(d.rooms), "width_m": d.width_m}})
+    if frame.geo is not None:       # RFC 7946: longitude and latitude on WGS 84 need no crs member
+        return {"type": "FeatureCollection", "name": plan.id, **({"crs": json.loads(frame.crs)} if frame.crs else {}),
+                "features": feats}
     crs = LOCAL_CRS if frame.matrix is None else json.loads(frame.crs) if frame.crs else \
         {"type": "name", "properties": {"name": "the source drawing's frame"}}
     return {"type": "FeatureCollection", "name": plan.id, "crs": crs, "units": frame.unit, "features": feats}

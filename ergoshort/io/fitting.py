@@ -37,6 +37,10 @@ class OutlineError(UserError, ValueError):
     """An outline the model cannot write; the message names the problem and the value."""
 
 
+class SeveralDoors(OutlineError):
+    """The drawing has several doors that could be the front door (design proposes one)."""
+
+
 @dataclass(frozen=True)
 class Outline:
     """A ring (file units, y up, no repeated closing vertex) and the door's two points if the file
@@ -44,7 +48,8 @@ class Outline:
     where the ring came from. `door_problem`: why the file's door could not be read (several
     candidates, say), said only where no door is given by hand: `--door` wins. `crs`: the source's
     coordinate reference system as it names it (a GeoJSON's `crs` member, as JSON), written back
-    with the plans."""
+    with the plans. `geo`: (lon0, lat0, east m/deg, north m/deg) where the file is in longitude and
+    latitude and `ring` has been projected to metres on the plane tangent there (`geodesy`)."""
     ring: tuple
     door: tuple | None = None
     unit: str = "m"
@@ -52,7 +57,9 @@ class Outline:
     source: str = ""
     notes: tuple = ()
     door_problem: str | None = None
+    door_unsure: bool = False       # the problem is a choice among several drawn doors, not a broken one
     crs: str | None = None
+    geo: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -298,18 +305,18 @@ def fit(outline: Outline, tolerance_m: float = DEFAULT_TOLERANCE_M, door: DoorSp
     if len(boundary) < 4:
         raise OutlineError("outline: snapping to the 7.03 cm grid collapses it (an edge shorter than a grid step?)")
     check_simple(boundary, "snapped outline")
+    refuse_furniture(boundary)
     move = _max_move_cm(grid_f, boundary, s)
     steps.append(f"snapped {len(grid_f)} corners to the 7.03 cm grid: the farthest moved {move:.1f} cm"
                  + (f", {len(grid_f) - len(boundary)} dropped" if len(boundary) < len(grid_f) else ""))
     frame = _frame(angle, pivot, tx, ty, s, k, outline.unit, kept)
-    if outline.crs and frame.matrix is not None:
-        frame = dataclasses.replace(frame, crs=outline.crs)
+    if (outline.crs or outline.geo) and frame.matrix is not None:
+        frame = dataclasses.replace(frame, crs=outline.crs, geo=outline.geo)
     door_m = door_metres(outline, door, ring_file)
     door_m = rotate(door_m, -angle, pivot) if angle else door_m
     front, door_step = place_door(boundary, [place(p) for p in door_m], s, tolerance_m)
     steps.append(door_step)
     prompt = FloorPlan(boundary, front, (), name)
-    refuse_furniture(prompt)
     warnings = size_warnings(prompt)
     width = prompt.door_segment().length * s
     if width < MIN_DOOR_M:
@@ -365,12 +372,14 @@ def place_door(boundary, pts, scale: float, tolerance_m: float) -> tuple[FrontDo
             f"door: {(b - a) * scale:.2f} m on the boundary, moved {d * scale * 100:.1f} cm onto it")
 
 
-def refuse_furniture(prompt: FloorPlan) -> None:
-    """An outline smaller than the smallest flat of the training split is no apartment (a piece
-    of furniture, one room): refused, saying so."""
+def refuse_furniture(boundary) -> None:
+    """An outline (grid points) smaller than the smallest flat of the training split is no
+    apartment (a piece of furniture, one room): refused, saying so, before the door is looked at."""
+    from shapely.geometry import Polygon
+
     from ..knowledge.plausible import PlausibleProgramme
     smallest = PlausibleProgramme.load().smallest_m2
-    area = prompt.boundary_polygon().area * METRES_PER_UNIT ** 2
+    area = Polygon(boundary).area * METRES_PER_UNIT ** 2
     if smallest is not None and area < smallest:
         raise OutlineError(f"the outline is {area:.1f} m2, smaller than any flat the model learned from (the "
                            f"smallest training plan is {smallest:.0f} m2): a room or a piece of furniture? "

@@ -68,6 +68,8 @@ def outline_args(p):
     g.add_argument("--layer", default=None,
                    help="where the boundary is: a DXF layer, a GeoJSON feature id or name, an SVG element id, an "
                         "IFC storey name (default: the one named like BOUNDARY, else the only one)")
+    g.add_argument("--pick", type=bounded(int, 0, 100_000), default=None, metavar="N",
+                   help="the outline numbered N among those the file offers (design --list numbers and draws them)")
     g.add_argument("--door", default=None, metavar="EDGE:OFFSET[:WIDTH]",
                    help="the front door on the outline's edge EDGE (as the file lists its vertices, from 0), "
                         "starting OFFSET metres from the edge's first vertex, WIDTH metres wide (default 0.9); "
@@ -79,11 +81,13 @@ def outline_args(p):
                         f"default {DEFAULT_TOLERANCE_M:g})")
 
 
-def fit_outline(a, path):
-    """The outline of `path` on the grid; the fitting report goes to stderr."""
-    from ..design import fit_file
-    fitted = fit_file(path, a.layer, a.door, a.scale, a.tolerance)
-    print(fitted.report(), file=sys.stderr)
+def fit_outline(a, path, propose: bool = False):
+    """The outline of `path` on the grid (or, with `propose` and no door in the drawing, its
+    candidate doors: `design.Proposals`); the fitting report goes to stderr."""
+    from ..design import Proposals, fit_file
+    fitted = fit_file(path, a.layer, a.door, a.scale, a.tolerance, a.pick, propose)
+    first = fitted.fits[0] if isinstance(fitted, Proposals) else fitted
+    print(first.report().rsplit("\n", 1)[0] if isinstance(fitted, Proposals) else first.report(), file=sys.stderr)
     return fitted
 
 

@@ -17,14 +17,17 @@ def _design_args(p):
     p.add_argument("--seed", type=seed, default=0, help="0 to 2^32 - 1")
     p.add_argument("--device", type=device, default=None, help="cpu, cuda, cuda:N (default: cuda if present)")
     p.add_argument("--force", action="store_true", help="replace files in --out that already exist")
+    p.add_argument("--list", action="store_true", help="list the outlines the file offers, numbered for --pick, "
+                                                       "and draw them (edges numbered for --door) to --out; plan none")
     outline_args(p)
 
 
 def _design(a) -> int:
     """Outline file -> fitted prompt -> best plans -> the same formats, in the file's frame."""
+    import sys
     from pathlib import Path
 
-    from ..design import alternatives, design, outputs, write
+    from ..design import Proposals, alternatives, choose_door, design, outputs, write
     from ...io.export import refuse_existing
     if a.samples == 1 and a.plans > 1:
         raise UsageError(f"--plans {a.plans} needs --samples 2 or more: constrained greedy decoding writes one "
@@ -32,10 +35,22 @@ def _design(a) -> int:
     out = Path(a.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"{out}: exists and is not a folder")
-    fitted = fit_outline(a, a.outline)
-    refuse_existing([p for ps in outputs(fitted.prompt.id, out, alternatives(fitted, a.plans)).values() for p in ps],
+    if a.list:
+        from ..design import list_file
+        lines, png = list_file(a.outline, a.scale, out.mkdir(parents=True, exist_ok=True) or out)
+        print("\n".join(lines))
+        print(f"wrote {png}")
+        return 0
+    fitted = fit_outline(a, a.outline, propose=True)
+    first = fitted.fits[0] if isinstance(fitted, Proposals) else fitted
+    refuse_existing([p for ps in outputs(first.prompt.id, out, alternatives(first, a.plans)).values() for p in ps],
                     a.force)        # before the model loads
-    records = design(model_on_device(a.model, a.device), fitted, a.plans, a.samples, a.seed)
+    model = model_on_device(a.model, a.device)
+    if isinstance(fitted, Proposals):
+        fitted, note = choose_door(model, fitted)
+        print(fitted.report().rsplit("\n", 1)[-1], file=sys.stderr)
+        print(note, file=sys.stderr)
+    records = design(model, fitted, a.plans, a.samples, a.seed)
     for p in write(fitted, records, out, force=a.force):
         print(f"wrote {p}")
     return 0
