@@ -197,7 +197,9 @@ def ifc_with_spaces(path, unit_prefix="MILLI", k=0.001, door_width_m=1.0, door_n
             ([(9.0, "front door", upstairs)] if upstairs else []):
         door = api.root.create_entity(m, ifc_class="IfcDoor", name=name)
         door.OverallWidth = door_width_m / k
-        matrix = np.eye(4)
+        matrix = np.eye(4)              # at its lining's corner, its width along the wall (x), as IFC places doors
+        c, s_ = math.cos(math.radians(30)), math.sin(math.radians(30))
+        matrix[:2, :2] = [[c, -s_], [s_, c]]
         matrix[:2, 3] = placed([(x, 0)], k=k)[0]
         api.geometry.edit_object_placement(m, product=door, matrix=matrix, is_si=False)
         api.spatial.assign_container(m, products=[door], relating_structure=where)
@@ -226,7 +228,8 @@ def test_an_ifc_front_door_is_the_chosen_storeys_and_named_in_several_languages(
     ifc_with_spaces(tmp_path / "de.ifc", door_name="Haustür", others=("Tür Bad",), upstairs_door=True)
     outline = read_outline(tmp_path / "de.ifc", layer="level 3")
     door = shape({"type": "LineString", "coordinates": [list(p) for p in outline.door]}).centroid
-    assert door.distance(shape({"type": "Point", "coordinates": placed([(3.5, 0)], k=0.001)[0]})) < 1
+    centre = placed([(3.5 + 1.0 / 2, 0)], k=0.001)[0]        # the door's middle, half its width from its corner
+    assert door.distance(shape({"type": "Point", "coordinates": centre})) < 1
     for name in ("Haustuer", "Eingang", "porte d'entrée", "puerta principal", "porta d'ingresso", "voordeur"):
         assert FRONT_NAMES.search(name) and DOOR_NAMES.search(name), name
     assert not DOOR_NAMES.search("furniture")

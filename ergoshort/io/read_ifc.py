@@ -99,28 +99,49 @@ def _ifc_door(model, storey, ring, placement, unit_m: float):
     doors = [d for d in model.by_type("IfcDoor") if not INTERIOR_NAMES.search(name(d))]
     where = [_ifc_read(lambda: element.get_container(d), f"IfcDoor {d.GlobalId}: its storey") for d in doors]
     doors = [d for d, w in zip(doors, where) if w == storey] or [d for d, w in zip(doors, where) if w is None]
-    at = {d: _ifc_read(lambda: placement.get_local_placement(d.ObjectPlacement)[:2, 3],
-                       f"IfcDoor {d.Name or d.GlobalId!s}: the placement") for d in doors}
-    outer = [d for d in doors if _distance(ring, at[d]) * unit_m <= DOOR_REACH_M]
+    place = {d: _ifc_read(lambda: placement.get_local_placement(d.ObjectPlacement),
+                          f"IfcDoor {d.Name or d.GlobalId!s}: the placement") for d in doors}
+    at = {d: place[d][:2, 3] for d in doors}
+    outer = [d for d in doors if _in_wall(ring, at[d], place[d][:2, 0], unit_m)]
     doors = outer or doors
     doors = [d for d in doors if FRONT_NAMES.search(name(d))] or doors
     if len(doors) > 1:
         raise SeveralDoors(f"{len(doors)} IfcDoors: name the front door 'front door', or give --door EDGE:OFFSET")
     if not doors:
         return None
-    label = doors[0].Name or doors[0].GlobalId
-    width = doors[0].OverallWidth
+    door = doors[0]
+    label = door.Name or door.GlobalId
+    width = door.OverallWidth
     if width is None:
         width = MIN_WIDTH_FALLBACK_M / unit_m
     elif not (isinstance(width, (int, float)) and math.isfinite(width) and width > 0):
         raise OutlineError(f"IfcDoor {label!s}: OverallWidth {width!r} is not a door's width (a positive "
                           "length); give --door EDGE:OFFSET:WIDTH")
-    return _door_along(list(ring), (float(at[doors[0]][0]), float(at[doors[0]][1])), float(width))
+    # IFC places a door at a corner of its lining, its width along the placement's x axis
+    x, y, (ux, uy) = float(at[door][0]), float(at[door][1]), place[door][:2, 0]
+    norm = math.hypot(ux, uy) or 1.0
+    centre = (x + ux / norm * width / 2, y + uy / norm * width / 2)
+    return _door_along(list(ring), centre, float(width))
 
 
-def _distance(ring, p) -> float:
-    from shapely.geometry import Point, Polygon
-    return Polygon(ring).exterior.distance(Point(float(p[0]), float(p[1])))
+def _in_wall(ring, p, axis, unit_m: float) -> bool:
+    """A door placed within DOOR_REACH_M of the outline, its width along the nearest edge (a
+    door across the outline, into a void or a stair, is not in its wall)."""
+    best = None
+    for (x0, y0), (x1, y1) in zip(ring, ring[1:] + ring[:1]):
+        dx, dy = x1 - x0, y1 - y0
+        n2 = dx * dx + dy * dy
+        if n2 == 0:
+            continue
+        t = max(0.0, min(1.0, ((p[0] - x0) * dx + (p[1] - y0) * dy) / n2))
+        d = math.hypot(p[0] - x0 - t * dx, p[1] - y0 - t * dy)
+        if best is None or d < best[0]:
+            best = (d, dx, dy)
+    if best is None or best[0] * unit_m > DOOR_REACH_M:
+        return False
+    _, dx, dy = best
+    cos = abs(dx * axis[0] + dy * axis[1]) / (math.hypot(dx, dy) * (math.hypot(*axis) or 1.0))
+    return cos >= math.cos(math.radians(10))
 
 
 MIN_WIDTH_FALLBACK_M = 0.9      # an IfcDoor without OverallWidth: a common front-door width

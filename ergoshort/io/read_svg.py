@@ -13,7 +13,7 @@ from . import shapes as geometry
 SVG_NS = "{http://www.w3.org/2000/svg}"
 SHAPES = ("polygon", "rect", "path")
 SPACE = re.compile(r"^Space\b")              # CubiCasa5k: <g class="Space Bedroom"><polygon .../></g>
-WALL = re.compile(r"\bwall\b|IfcWall", re.I)   # where walls are marked, the outline is theirs (not the legend's)
+WALL = re.compile(r"\bwall\b|IfcWall|\bwindow\b|IfcWindow|IfcDoor", re.I)   # walls and what fills their openings
 OUTDOOR = re.compile(r"\bOutdoor\b")        # its gardens and yards are not the flat
 DIMENSION = re.compile(r"(\d+(?:[.,]\d+)?)\s*m\s*[x×]\s*(\d+(?:[.,]\d+)?)\s*m")   # "2.99 m x 4.00 m"
 PAPER_SCALE = re.compile(r"^\s*1\s*:\s*(\d+(?:\.\d+)?)\s*$")                       # data-scale="1:100"
@@ -78,11 +78,43 @@ def _drawing_candidates(root, parents, elements, unit_m) -> list[Candidate]:
     for group in geometry.joined(_polygons(spaces, unit_m)):
         out.append(Candidate("Space polygons joined across walls", "Space", back(geometry.filled(group)),
                              marked=True, note=f"{len(spaces)} spaces"))
-    walls = [c for c, el in zip(elements, _shape_elements(root)) if c.ring and WALL.search(_lineage(el, parents))]
-    face = geometry.outer_face(_polygons(walls or [c for c in elements if c.ring], unit_m))
+    pieces = [(p, el) for c, el in zip(elements, _shape_elements(root)) for p in _pieces(c, el, parents)]
+    walls = [p for p, el in pieces if WALL.search(_lineage(el, parents))]
+    filled = _polygons(walls or [p for p, _ in pieces], unit_m)
+    strokes = [[(x * unit_m, y * unit_m) for x, y in line] for line, el in _strokes(root, parents)
+               if not walls or WALL.search(_lineage(el, parents))]
+    face = geometry.outer_face(filled + geometry.faces(strokes))
     if face is not None:
         out.append(Candidate("outer face of the walls" if walls else "outer face of the drawing", "", back(face)))
     return out
+
+
+def _strokes(root, parents):
+    """Line work: each <line>, and each path drawn as separate segments (a window's or a wall's
+    outline in an IfcOpenShell drawing), with the element it belongs to."""
+    for el in root.iter():
+        tag = _tag(el)
+        if tag not in ("line", "path"):
+            continue
+        m = _transform_of(el, parents)
+        if tag == "line":
+            try:
+                yield [_apply(m, (_num(el, "x1"), _num(el, "y1"))), _apply(m, (_num(el, "x2"), _num(el, "y2")))], el
+            except OutlineError:
+                continue
+        else:
+            for sub in _walk(el.get("d", ""))[0]:
+                if len(sub) >= 2:
+                    yield [_apply(m, p) for p in sub], el
+
+
+def _pieces(c: Candidate, el, parents) -> list[Candidate]:
+    """What an element fills: its ring, or a path's closed subpaths (curves as chords)."""
+    if c.ring or _tag(el) != "path":
+        return [c] if c.ring else []
+    m = _transform_of(el, parents)
+    return [Candidate(c.kind, c.name, tuple(_apply(m, p) for p in sub)) for sub in _walk(el.get("d", ""))[0]
+            if len(sub) >= 3]
 
 
 def _shape_elements(root):
@@ -162,10 +194,40 @@ def _svg_unit(root, parents, scale):
     paper = _paper_scale(root)
     if paper is not None:
         return _unit_for(paper[0]), paper[0], paper[1]
-    labels = _label_scale(root, parents)
-    if labels is not None:
-        return _unit_for(labels[0]), labels[0], labels[1]
+    for found in (_label_scale(root, parents), _swing_scale(root, parents)):
+        if found is not None:
+            return _unit_for(found[0]), found[0], found[1]
     return "user unit", None, ""
+
+
+DOOR_LEAF_M = 0.85      # doors are 0.8-1.0 m wide; a swing's radius is the leaf
+SWING_CHORD = (0.7, 1.5)    # chord / radius of a door's swing as drawn: an arc of 40 to 100 degrees
+SWING_SPREAD = 1.3      # door swings of one drawing agree within this factor
+
+
+def _swing_scale(root, parents):
+    """Metres per user unit from the door swings drawn: paths of one or two circular arcs of a
+    quarter turn or so, the largest group of them of about one radius (at least three), taken as
+    0.85 m leaves."""
+    radii = []
+    for el in root.iter():
+        if _tag(el) != "path":
+            continue
+        a, b, c, d, _, _ = _transform_of(el, parents)
+        k = math.sqrt(abs(a * d - b * c))
+        arcs = _walk(el.get("d", ""))[1]          # a swing is drawn with an arc or two; more is a rounded shape
+        swing = [rx for rx, ry, chord in arcs if rx > 0 and math.isclose(rx, ry, rel_tol=0.05)
+                 and SWING_CHORD[0] <= chord / rx <= SWING_CHORD[1]]
+        if 1 <= len(arcs) <= 2 and len(swing) == len(arcs):
+            radii.append(swing[0] * k)
+    radii.sort()
+    groups = [[r for r in radii if lo <= r <= lo * SWING_SPREAD] for lo in radii]
+    best = max(groups, key=lambda g: (len(g), g[0]), default=[])
+    if len(best) < 3:
+        return None
+    mid = best[len(best) // 2]
+    return (DOOR_LEAF_M / mid, f"scale {DOOR_LEAF_M / mid:.4g} m per user unit from {len(best)} door swings of radius "
+            f"{best[0]:.4g}-{best[-1]:.4g} units, taken as {DOOR_LEAF_M:g} m leaves (--scale overrides)")
 
 
 def _paper_scale(root):
@@ -282,6 +344,48 @@ def _path_points(d):
             cmd = {"M": "L", "m": "l"}.get(cmd, cmd)
         pts.append((x, y))
     return pts
+
+
+ARGS = {"M": 2, "L": 2, "H": 1, "V": 1, "C": 6, "S": 4, "Q": 4, "T": 2, "A": 7, "Z": 0}
+
+
+def _walk(d):
+    """Any path read tolerantly: (subpaths as point lists, each curve replaced by its chord;
+    arcs as (rx, ry, chord length)). For the outer face and the scale, not for an outline."""
+    tokens = re.findall(r"[A-Za-z]|" + SVG_NUMBER.pattern, d)
+    subpaths, arcs, cur, x, y, i, cmd = [], [], [], 0.0, 0.0, 0, None
+    while i < len(tokens):
+        if tokens[i].isalpha():
+            cmd, i = tokens[i], i + 1
+            if cmd.upper() not in ARGS:
+                return subpaths, arcs
+            if cmd in "Zz":
+                if cur:
+                    subpaths.append(cur)
+                    x, y = cur[0]
+                cur = []
+            continue
+        n = ARGS.get((cmd or "").upper(), 0)
+        if not n or i + n > len(tokens) or any(t.isalpha() for t in tokens[i:i + n]):
+            return subpaths, arcs
+        v, i, rel = [float(t) for t in tokens[i:i + n]], i + n, cmd.islower()
+        if cmd in "Mm" and cur:
+            subpaths.append(cur)
+            cur = []
+        if cmd in "Hh":
+            x = (x if rel else 0) + v[0]
+        elif cmd in "Vv":
+            y = (y if rel else 0) + v[0]
+        else:
+            nx, ny = (x + v[-2], y + v[-1]) if rel else (v[-2], v[-1])
+            if cmd in "Aa":
+                arcs.append((abs(v[0]), abs(v[1]), math.hypot(nx - x, ny - y)))
+            x, y = nx, ny
+            cmd = {"M": "L", "m": "l"}.get(cmd, cmd)
+        cur.append((x, y))
+    if cur:
+        subpaths.append(cur)
+    return subpaths, arcs
 
 
 def _transform_of(el, parents):
