@@ -161,10 +161,10 @@ def test_svg_with_a_scale_and_a_transform(tmp_path):
 
 
 def ifc_with_spaces(path, unit_prefix="MILLI", k=0.001, door_width_m=1.0, door_name="front door", others=(),
-                    upstairs_door=False):
+                    upstairs_door=False, wall_m=0.0):
     """An IFC4 storey of IfcSpaces (no footprint) that tile the L, rotated and far away, in mm;
     its front door named `door_name`, more doors named `others` beside it, and with
-    `upstairs_door` a storey above with a door of its own."""
+    `upstairs_door` a storey above with a door of its own; `wall_m` apart (a wall between them)."""
     import importlib
 
     import numpy as np
@@ -180,7 +180,7 @@ def ifc_with_spaces(path, unit_prefix="MILLI", k=0.001, door_width_m=1.0, door_n
     storey = api.root.create_entity(m, ifc_class="IfcBuildingStorey", name="level 3")
     api.aggregate.assign_object(m, products=[storey], relating_object=project)
     api.geometry.edit_object_placement(m, product=storey)
-    parts = [[(0, 0), (6, 0), (6, 9), (0, 9)], [(6, 0), (11, 0), (11, 4), (6, 4)]]
+    parts = [[(0, 0), (6, 0), (6, 9), (0, 9)], [(6 + wall_m, 0), (11, 0), (11, 4), (6 + wall_m, 4)]]
     for i, part in enumerate(parts):
         space = api.root.create_entity(m, ifc_class="IfcSpace", name=f"space {i}")
         api.geometry.edit_object_placement(m, product=space)
