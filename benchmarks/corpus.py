@@ -41,6 +41,36 @@ def run_entry(entry: dict, folder: Path, model) -> dict:
             "total_s": round(time.perf_counter() - t, 2)}
 
 
+def refusal_wall_s(path: Path) -> float:
+    """A refusal as a user meets it: a whole `design` process, start to exit."""
+    import subprocess
+    import sys
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "ergoshort", "design", str(path), "--out", "/tmp/ergoshort-corpus-refusal"],
+                   capture_output=True, check=False)
+    return round(time.perf_counter() - t, 2)
+
+
+def big_dxf_read_s() -> dict:
+    """A 10 MB DXF of wall lines read and its candidates listed, in seconds."""
+    import tempfile
+
+    import ezdxf
+
+    from ergoshort.io.importer import list_candidates
+    doc = ezdxf.new("R2010")
+    msp = doc.modelspace()
+    for i in range(70_000):
+        x, y = (i % 300) * 0.05, (i // 300) * 0.05
+        msp.add_line((x, y), (x + 0.04, y), dxfattribs={"layer": f"L{i % 7}"})
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "big.dxf"
+        doc.saveas(path)
+        t = time.perf_counter()
+        list_candidates(path)
+        return {"mb": round(path.stat().st_size / 1e6, 1), "list_s": round(time.perf_counter() - t, 2)}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--model", default="ergo")
@@ -59,6 +89,9 @@ def main() -> None:
                       "planned_share": round(len(planned) / max(len(apartments), 1), 3),
                       "slowest_refusal_s": round(max((r["read_s"] for r in rows if r["result"] == "refused"), default=0), 2),
                       "slowest_read_s": round(max((r["read_s"] for r in rows), default=0), 2),
+                      "refusal_wall_s": {e["file"]: refusal_wall_s(folder / e["file"]) for e in entries
+                                         if e["expect"] == "refused" and e["layer"] is None and e["pick"] is None},
+                      "big_dxf": big_dxf_read_s(),
                       "rows": rows}, indent=1))
 
 

@@ -195,3 +195,45 @@ def test_design_plans_a_line_drawing_with_a_door_proposed(tmp_path, capsys):
     assert main(["design", str(src), "--out", str(tmp_path / "o"), "--samples", "2", "--plans", "1"]) == 0
     assert "the front door is proposed on edge" in capsys.readouterr().err
     assert (tmp_path / "o" / "walls-1.dxf").exists()
+
+
+def two_flats_ifc(path):
+    """A storey of two 9 x 8 m flats of two rooms each, a 0.3 m party wall between them (closer
+    than rooms of one flat may be apart), each flat an IfcZone."""
+    import importlib
+    api = pytest.importorskip("ifcopenshell.api")
+    import ifcopenshell
+    for sub in ("root", "unit", "context", "aggregate", "profile", "geometry", "group"):
+        importlib.import_module(f"ifcopenshell.api.{sub}")
+    m = ifcopenshell.file(schema="IFC4")
+    project = api.root.create_entity(m, ifc_class="IfcProject", name="duplex")
+    api.unit.assign_unit(m, units=[api.unit.add_si_unit(m, unit_type="LENGTHUNIT")])
+    body = api.context.add_context(m, context_type="Model")
+    body = api.context.add_context(m, context_type="Model", context_identifier="Body", target_view="MODEL_VIEW", parent=body)
+    storey = api.root.create_entity(m, ifc_class="IfcBuildingStorey", name="level 1")
+    api.aggregate.assign_object(m, products=[storey], relating_object=project)
+    api.geometry.edit_object_placement(m, product=storey)
+    for unit, x0 in (("flat A", 0.0), ("flat B", 9.3)):
+        zone = api.root.create_entity(m, ifc_class="IfcZone", name=unit)
+        rooms = []
+        for k, (a, b) in enumerate(((0, 4.9), (5.1, 9.0))):
+            space = api.root.create_entity(m, ifc_class="IfcSpace", name=f"{unit} room {k}")
+            api.geometry.edit_object_placement(m, product=space)
+            ring = [(x0 + a, 0.0), (x0 + b, 0.0), (x0 + b, 8.0), (x0 + a, 8.0)]
+            profile = api.profile.add_arbitrary_profile(m, profile=ring + ring[:1])
+            api.geometry.assign_representation(m, product=space, representation=api.geometry.add_profile_representation(
+                m, context=body, profile=profile, depth=2.6))
+            api.aggregate.assign_object(m, products=[space], relating_object=storey)
+            rooms.append(space)
+        api.group.assign_group(m, products=rooms, group=zone)
+    m.write(str(path))
+    return path
+
+
+def test_one_flat_of_a_storey_by_its_ifczone(tmp_path):
+    src = two_flats_ifc(tmp_path / "duplex.ifc")
+    with pytest.raises(OutlineError, match="2 storey outlines could be the flat.*flat A.*flat B"):
+        read_outline(src)
+    outline = read_outline(src, layer="flat B")
+    assert "IfcZone" in outline.source
+    assert Polygon(outline.ring).symmetric_difference(Polygon([(9.3, 0), (18.3, 0), (18.3, 8), (9.3, 8)])).area < 0.01

@@ -353,8 +353,8 @@ def _ifc_spaces(m, api, plan: FloorPlan, f: Frame, body, storey, storey_height: 
 
 
 def _ifc_door(m, api, plan: FloorPlan, f: Frame, storey) -> None:
-    """The front door and the interior doors: each an IfcDoor of its width, placed at its
-    middle, in the storey."""
+    """The front door and the interior doors: each an IfcDoor of its width, placed at its first
+    end with its x axis along it (IFC's door placement), in the storey."""
     import numpy as np
     openings = [("front door", plan.door.points)]
     for d in interior_doors(plan):
@@ -366,8 +366,11 @@ def _ifc_door(m, api, plan: FloorPlan, f: Frame, storey) -> None:
         (ax, ay), (bx, by) = [f.point(p) for p in points]
         door.OverallWidth = f.length(float(np.hypot(points[1][0] - points[0][0], points[1][1] - points[0][1])) * f.scale)
         door.OverallHeight = f.length(DOOR_HEIGHT_M)
-        matrix = np.eye(4)
-        matrix[:3, 3] = [(ax + bx) / 2, (ay + by) / 2, 0.0]
+        length = float(np.hypot(bx - ax, by - ay)) or 1.0
+        matrix = np.eye(4)          # as IFC places a door: at a corner of its lining, its width along x
+        matrix[:2, 0] = [(bx - ax) / length, (by - ay) / length]
+        matrix[:2, 1] = [-(by - ay) / length, (bx - ax) / length]
+        matrix[:3, 3] = [ax, ay, 0.0]
         api.geometry.edit_object_placement(m, product=door, matrix=matrix, is_si=False)   # file units
         doors.append(door)
     api.spatial.assign_container(m, products=doors, relating_structure=storey)

@@ -81,10 +81,11 @@ def _drawing_candidates(root, parents, elements, unit_m) -> list[Candidate]:
     pieces = [(p, el) for c, el in zip(elements, _shape_elements(root)) for p in _pieces(c, el, parents)]
     walls = [p for p, el in pieces if WALL.search(_lineage(el, parents))]
     filled = _polygons(walls or [p for p, _ in pieces], unit_m)
-    strokes = [[(x * unit_m, y * unit_m) for x, y in line] for line, el in _strokes(root, parents)
-               if not walls or WALL.search(_lineage(el, parents))]
-    face = geometry.outer_face(filled + geometry.faces(strokes))
-    if face is not None:
+    drawn = [(line, el) for line, el in _strokes(root, parents) if not walls or WALL.search(_lineage(el, parents))]
+    strokes = [[(x * unit_m, y * unit_m) for x, y in line] for line, _ in drawn]
+    several = len({id(el) for _, el in pieces} | {id(el) for _, el in drawn}) > 1
+    face = geometry.outer_face(filled + geometry.faces(strokes)) if several else None
+    if face is not None:                # one shape's outer face is that shape: nothing to add
         out.append(Candidate("outer face of the walls" if walls else "outer face of the drawing", "", back(face)))
     return out
 
