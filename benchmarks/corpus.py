@@ -60,7 +60,7 @@ def big_dxf_read_s() -> dict:
     from ergoshort.io.importer import list_candidates
     doc = ezdxf.new("R2010")
     msp = doc.modelspace()
-    for i in range(70_000):
+    for i in range(80_000):
         x, y = (i % 300) * 0.05, (i // 300) * 0.05
         msp.add_line((x, y), (x + 0.04, y), dxfattribs={"layer": f"L{i % 7}"})
     with tempfile.TemporaryDirectory() as tmp:
