@@ -237,3 +237,19 @@ def test_one_flat_of_a_storey_by_its_ifczone(tmp_path):
     outline = read_outline(src, layer="flat B")
     assert "IfcZone" in outline.source
     assert Polygon(outline.ring).symmetric_difference(Polygon([(9.3, 0), (18.3, 0), (18.3, 8), (9.3, 8)])).area < 0.01
+
+
+def test_a_dxf_written_from_an_svg_looks_as_the_svg_does(tmp_path):
+    """SVG's y runs down, DXF's up: the plans of an L drawn with its notch at the top right of
+    the SVG have it at the top right in the DXF too (y flipped, not mirrored)."""
+    from ergoshort.io.export import export_plans
+    notch_top_right = "0,0 6,0 6,4 11,4 11,9 0,9"        # y down: the notch (x 6-11, y 0-4) at the top
+    (tmp_path / "l.svg").write_text(f'<svg xmlns="http://www.w3.org/2000/svg" data-units="m"><polygon id="boundary" '
+                                    f'points="{notch_top_right}"/><line id="door" x1="2" y1="9" x2="3" y2="9"/></svg>')
+    fitted = fit(read_outline(tmp_path / "l.svg"))
+    f = export_plans([fitted.prompt], tmp_path / "out", "dxf", frame=fitted.frame)[0]
+    ring = next(e for e in ezdxf.readfile(f).modelspace().query("LWPOLYLINE") if e.dxf.layer.upper() == "BOUNDARY")
+    poly = Polygon(list(ring.get_points("xy")))
+    x0, y0, x1, y1 = poly.bounds
+    top_right = Polygon([(x0 + 6.5, y1 - 3.5), (x1, y1 - 3.5), (x1, y1), (x0 + 6.5, y1)])
+    assert poly.intersection(top_right).area < 0.1 and poly.area == pytest.approx(79, abs=1)
