@@ -204,3 +204,24 @@ def test_long_work_shows_its_draws_and_stop_keeps_the_plan_before(tmp_path, monk
     panel.progress = real
     panel.run()
     assert panel.studio.plan is not None and "stopped" not in panel.status.value
+
+
+def test_an_upload_offering_two_flats_is_fitted_once_one_is_named(tmp_path, monkeypatch):
+    """A drawing of two flat-sized outlines: refused with both listed, then fitted to the one
+    the "which outline" field names by its number."""
+    ezdxf = pytest.importorskip("ezdxf")
+    panel, _ = _panel(tmp_path, monkeypatch)
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.M
+    for x0 in (0, 20):
+        doc.modelspace().add_lwpolyline([(x0, 0), (x0 + 10, 0), (x0 + 10, 8), (x0, 8)], close=True)
+    doc.modelspace().add_line((23, 0), (24, 0), dxfattribs={"layer": "DOOR"})
+    doc.saveas(tmp_path / "two.dxf")
+    content = (tmp_path / "two.dxf").read_bytes()
+    panel.on_upload({"new": [{"name": "two.dxf", "content": content}]})
+    assert "2 outlines could be the flat" in panel.status.value and "--pick" in panel.status.value
+    panel.fit_ui["which outline"].value = "1"
+    panel.on_upload({"new": [{"name": "two.dxf", "content": content}]})
+    assert panel.ui["outline"].value == "uploaded: two.dxf"
+    xs = [panel.studio.fit.frame.point(p)[0] for p in panel.studio.prompt.boundary]
+    assert min(xs) == pytest.approx(20, abs=0.1)          # the second flat, where the door is

@@ -293,13 +293,28 @@ def _controls(studio: Studio, outlines: dict, model, decoding, samples, programm
     }
 
 
+def outline_choice(text: str) -> dict:
+    """The studio's "outline" field as `design.fit_file`'s keywords: a number is --pick, other
+    text --layer, blank neither.
+
+    >>> outline_choice("3"), outline_choice("Erdgeschoss"), outline_choice("")
+    ({'pick': 3}, {'layer': 'Erdgeschoss'}, {})
+    """
+    if not text:
+        return {}
+    return {"pick": int(text)} if text.isdigit() else {"layer": text}
+
+
 def _upload_controls() -> tuple:
-    """The file upload and the two fields its fitting reads."""
+    """The file upload and the three fields its fitting reads."""
     import ipywidgets as w
     style, wide = {"description_width": "120px"}, lambda: w.Layout(width="420px")
     upload = w.FileUpload(accept=".dxf,.geojson,.json,.svg,.ifc", multiple=False, description="your outline",
                           layout=w.Layout(width="200px"))
-    fields = {"door spec": w.Text(value="", placeholder="EDGE:OFFSET[:WIDTH] m, blank: the file's door",
+    fields = {"which outline": w.Text(value="", placeholder="a layer, storey or zone name, or the number the "
+                                      "refusal lists; blank: the file's", description="which outline",
+                                      style=style, layout=wide()),
+              "door spec": w.Text(value="", placeholder="EDGE:OFFSET[:WIDTH] m, blank: the file's door",
                                   description="door (drawing)", style=style, layout=wide()),
               "svg scale": w.Text(value="", placeholder="metres per SVG user unit", description="SVG scale",
                                   style=style, layout=wide())}
@@ -436,8 +451,9 @@ class StudioPanel:
     def fit_upload(self, src):
         scale = self.fit_ui["svg scale"].value.strip()
         name, content = self.uploaded[src]
+        chosen = self.fit_ui["which outline"].value.strip()
         self.studio.use_upload(name, content, door=self.fit_ui["door spec"].value.strip() or None,
-                               scale=float(scale) if scale else None)
+                               scale=float(scale) if scale else None, **outline_choice(chosen))
 
     def on_upload(self, change):
         if not change["new"]:
