@@ -10,6 +10,7 @@ from . import shapes
 DXF_UNIT_CODES = {6: "m", 5: "cm", 4: "mm", 1: "in", 2: "ft"}     # $INSUNITS (AutoCAD DXF reference)
 MIN_FACE_M2 = 4.0       # line work enclosing less than this is furniture or a symbol, not an outline
 LINE_WORK = "LINE ARC LWPOLYLINE POLYLINE"
+MAX_ROOMS = 2000        # closed polylines joined into flats at most (each is tested against each)
 
 
 def _open(path):
@@ -43,10 +44,12 @@ def _candidates(msp, unit_m: float) -> list[Candidate]:
     found = _polylines(msp)
     found += _rooms_joined(found, unit_m)
     by_layer: dict[str, list] = {}
-    for e in msp.query(LINE_WORK):       # a straight closed polyline is an outline above, not line work
-        if not DOOR_NAMES.search(e.dxf.layer) and not (e.dxftype() != "LINE" and e.dxftype() != "ARC"
-                                                       and _dxf_ring(e) is not None):
-            by_layer.setdefault(e.dxf.layer, []).extend(_lines(e, unit_m))
+    for e in msp.query(LINE_WORK):
+        if DOOR_NAMES.search(e.dxf.layer):
+            continue            # a door's swing is not a wall
+        if e.dxftype() in ("LWPOLYLINE", "POLYLINE") and _dxf_ring(e) is not None:
+            continue            # a straight closed polyline is an outline of its own (above)
+        by_layer.setdefault(e.dxf.layer, []).extend(_lines(e, unit_m))
     groups = [(name, lines) for name, lines in sorted(by_layer.items())]
     if len(groups) > 1:
         groups.append(("", [line for _, lines in groups for line in lines]))
@@ -63,6 +66,8 @@ def _rooms_joined(polylines: list[Candidate], unit_m: float) -> list[Candidate]:
     """Rooms drawn as closed polylines (those enclosing no other polyline: not a site or a
     frame), joined across the walls between them: each group of two or more is a flat."""
     from shapely.geometry import Polygon
+    if not 2 <= len(polylines) <= MAX_ROOMS:
+        return []
     polys = [Polygon([(x * unit_m, y * unit_m) for x, y in c.ring]).buffer(0) for c in polylines]
     rooms = [p for p in polys if p.area > 0 and not any(q is not p and p.contains(q.representative_point())
                                                         for q in polys)]
