@@ -94,13 +94,17 @@ def has_uncovered(plan: FloorPlan | None) -> bool:
         return False
 
 
+LEGEND_ROW_IN = 0.3     # a legend row at font size 7, in inches: the axes stay above the legend
+
+
 def add_legend(fig, plans: Sequence[FloorPlan | None], bottom: float = 0.06, ncol: int = 7):
     """A room-type legend (the types these plans use, the front door, and white for what no room
     covers where a plan leaves some) under the figure's axes."""
     types = sorted({r.type for p in plans if p is not None for r in p.rooms})
     handles = legend_handles(types) + ([UNCOVERED] if any(map(has_uncovered, plans)) else [])
     fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), ncol), fontsize=7, frameon=False)
-    fig.tight_layout(rect=(0, bottom, 1, 1))
+    rows = math.ceil(len(handles) / max(min(len(handles), ncol), 1))
+    fig.tight_layout(rect=(0, max(bottom, rows * LEGEND_ROW_IN / fig.get_figheight()), 1, 1))
 
 
 def draw_grid(plans: Sequence[FloorPlan | None], ncols: int = 4, titles: Sequence[str] | None = None,
