@@ -225,3 +225,18 @@ def test_an_upload_offering_two_flats_is_fitted_once_one_is_named(tmp_path, monk
     assert panel.ui["outline"].value == "uploaded: two.dxf"
     xs = [panel.studio.fit.frame.point(p)[0] for p in panel.studio.prompt.boundary]
     assert min(xs) == pytest.approx(20, abs=0.1)          # the second flat, where the door is
+
+
+def test_an_upload_with_no_door_gets_one_proposed_and_said(tmp_path, monkeypatch):
+    """A drawing with no front door: the studio proposes one as design does and says where in
+    the fitting report, rather than refusing the upload."""
+    ezdxf = pytest.importorskip("ezdxf")
+    panel, _ = _panel(tmp_path, monkeypatch)
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.M
+    doc.modelspace().add_lwpolyline([(0, 0), (11, 0), (11, 9), (0, 9)], close=True)
+    doc.saveas(tmp_path / "nodoor.dxf")
+    panel.on_upload({"new": [{"name": "nodoor.dxf", "content": (tmp_path / "nodoor.dxf").read_bytes()}]})
+    assert panel.ui["outline"].value == "uploaded: nodoor.dxf", panel.status.value
+    assert "the front door is proposed on edge" in panel.studio.fit.report()
+    assert panel.studio.prompt.door is not None

@@ -98,10 +98,17 @@ class Studio:
         studio.use_file(path, **fit_kw)
         return studio
 
-    def use_file(self, path, **fit_kw):
-        """Fit the outline of `path` and make it the prompt (the plan is cleared)."""
-        from .design import fit_file
-        fitted = fit_file(path, **fit_kw)
+    def use_file(self, path, propose_with: str | None = None, **fit_kw):
+        """Fit the outline of `path` and make it the prompt (the plan is cleared). With
+        `propose_with` (a model's name), a drawing with no front door (or several) gets one
+        proposed as `design` proposes it, said in the fitting report."""
+        import dataclasses
+
+        from .design import Proposals, choose_door, fit_file
+        fitted = fit_file(path, propose=propose_with is not None, **fit_kw)
+        if isinstance(fitted, Proposals):
+            fitted, note = choose_door(self.model(propose_with), fitted)
+            fitted = dataclasses.replace(fitted, steps=fitted.steps + (note.removeprefix("note: "),))
         self.use_prompt(fitted.prompt, fitted)
         return fitted
 
@@ -453,7 +460,8 @@ class StudioPanel:
         name, content = self.uploaded[src]
         chosen = self.fit_ui["which outline"].value.strip()
         self.studio.use_upload(name, content, door=self.fit_ui["door spec"].value.strip() or None,
-                               scale=float(scale) if scale else None, **outline_choice(chosen))
+                               scale=float(scale) if scale else None, propose_with=self.ui["model"].value,
+                               **outline_choice(chosen))
 
     def on_upload(self, change):
         if not change["new"]:
