@@ -44,14 +44,13 @@ def _storey_candidates(model, storey, unit_m: float) -> list[Candidate]:
         for g in shapes.joined(_footprints(members, unit_m))[:1] if members else []:
             out.append(Candidate("IfcZone's spaces joined across walls", zone.Name or "", back(g),
                                  note=f"storey {name}, {len(members)} spaces"))
-    if not out:
-        slabs = shapes.joined(_footprints(_contained(model, storey, "IfcSlab"), unit_m), 0.05)
-        face = shapes.outer_face(_footprints(_contained(model, storey, "IfcWall"), unit_m))
-        if slabs:
-            out.append(Candidate("storey's slab", name, back(slabs[0])))
-        elif face is not None:
-            out.append(Candidate("outer face of the storey's walls", name, back(face)))
-    return out
+    if out:
+        return out
+    slabs = shapes.joined(_footprints(_contained(model, storey, "IfcSlab"), unit_m), 0.05)
+    if slabs:
+        return [Candidate("storey's slab", name, back(slabs[0]))]
+    face = shapes.outer_face(_footprints(_contained(model, storey, "IfcWall"), unit_m))
+    return [Candidate("outer face of the storey's walls", name, back(face))] if face is not None else []
 
 
 def _contained(model, storey, ifc_class: str) -> list:
@@ -178,6 +177,7 @@ def _footprints(elements, unit_m: float) -> list:
     from shapely.ops import unary_union
     settings = ifcopenshell.geom.settings()
     settings.set("use-world-coords", True)
+    settings.set("disable-opening-subtractions", True)   # seen from above, a wall's door is still wall: faster, too
     out = []
     for s in elements:
         try:
