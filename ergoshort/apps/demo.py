@@ -53,7 +53,8 @@ def run_demo(a) -> int:
     real = real_split("test", a.eval_limit)
     if real is not None:
         test, where = real
-        print(f"\nmetrics with {len(test)} real test prompts, ground truth beside ({where}):")
+        print(f"\nmetrics with {len(test)} real test prompts, ground truth beside ({where}): "
+              f"{estimate(len(test), len(models))}")
         tables = {}
         for name, m in models.items():
             for dec in ("greedy", "constrained"):
@@ -69,6 +70,22 @@ def run_demo(a) -> int:
     print(format_table(tables))
     print("(Table 1 as the paper's evaluation code computes it: docs/evaluation.md)")
     return 0
+
+
+# plans a second, whole `generate` runs of `ce` on the first 1,024 test prompts, a quiet 2-core
+# machine (measured at 43-46 greedy and 22-24 constrained; docs/usage.md has the benchmarks)
+GREEDY_PER_S, CONSTRAINED_PER_S = 44, 23
+
+
+def estimate(prompts: int, models: int) -> str:
+    """How long the real-prompt metrics take: a greedy and a constrained run per model.
+
+    >>> estimate(256, 2)
+    'about 34 s on two free cores (longer on a busy machine)'
+    """
+    seconds = prompts * models * (1 / GREEDY_PER_S + 1 / CONSTRAINED_PER_S)
+    took = f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.0f} min"
+    return f"about {took} on two free cores (longer on a busy machine)"
 
 
 def export_demo_plans(gen: dict, out) -> None:
