@@ -40,15 +40,23 @@ def joined(polygons, gap_m: float = WALL_GAP_M) -> list:
 
 def faces(lines, snap_m: float = SNAP_M) -> list:
     """The closed faces that line work (walls drawn as LINEs, ARC chords, open polylines) makes,
-    ends within `snap_m` of each other joined; largest first."""
-    from shapely.geometry import LineString
-    from shapely.ops import polygonize, unary_union
-    q = lambda p: (round(p[0] / snap_m) * snap_m, round(p[1] / snap_m) * snap_m)  # noqa: E731
-    segments = [LineString([q(a), q(b)]) for line in lines for a, b in zip(line, line[1:])
-                if q(a) != q(b) and _sane((*map(min, zip(a, b)), *map(max, zip(a, b))))][:MAX_SHAPES]
-    if not segments:
+    ends within `snap_m` of each other joined; largest first. At most MAX_SHAPES segments."""
+    import itertools
+
+    import numpy as np
+    import shapely
+    from shapely.ops import polygonize
+    pairs = itertools.islice(((a, b) for line in lines for a, b in zip(line, line[1:])), 4 * MAX_SHAPES)
+    seg = np.asarray([(a[0], a[1], b[0], b[1]) for a, b in pairs], dtype=float).reshape(-1, 4)
+    seg = np.round(seg / snap_m) * snap_m
+    lo, hi = np.minimum(seg[:, :2], seg[:, 2:]), np.maximum(seg[:, :2], seg[:, 2:])
+    keep = (np.isfinite(seg).all(1) & (np.abs(seg) <= MAX_FAR_M).all(1) & ((hi - lo) <= MAX_EXTENT_M).all(1)
+            & (seg[:, :2] != seg[:, 2:]).any(1))
+    seg = seg[keep][:MAX_SHAPES]
+    if not len(seg):
         return []
-    return sorted(polygonize(unary_union(segments)), key=lambda p: -p.area)
+    segments = shapely.linestrings(seg.reshape(-1, 2, 2))
+    return sorted(polygonize(shapely.union_all(segments)), key=lambda p: -p.area)
 
 
 def outer_face(shapes, gap_m: float = DOOR_GAP_M):
