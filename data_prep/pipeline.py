@@ -4,6 +4,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
@@ -187,11 +188,17 @@ def _convert_all(source, items: list, workers: int, chunk: int, progress: bool, 
     return results, workers
 
 
+PREPARE_ALL_FROM = 4000     # plans: a conversion this large costs more than preparing every split once
+
+
 def convert_sample(split: str = "test", limit: int | None = None, workdir: str | Path | None = None):
-    """About `limit` plans of one split converted now from RPLAN into `workdir` (build/sample),
-    for readers who have RPLAN but have not run `make data`: enough plans are converted that
-    about `limit` fall in `split` (5% of plans are valid, 5% test), and only those are returned,
-    so a test split is never mixed with training plans. Reading a prepared split is
+    """About `limit` plans of one split, for readers who have RPLAN but have not run `make data`.
+    A small sample is converted now into `workdir` (build/sample/<size>, one folder per size, so
+    notebooks keep their own): enough plans that about `limit` fall in `split` (5% of plans are
+    valid, 5% test), and only those are returned, so a test split is never mixed with training
+    plans. The whole split (`limit` None) or a sample of PREPARE_ALL_FROM plans or more prepares
+    every split once instead, as `make data` does (two workers, a progress bar, an estimate first),
+    where every notebook finds it afterwards. Reading a prepared split is
     `ergoshort.core.paths.read_split`."""
     from ergoshort.core import paths
     from ergoshort.core.plan import read_jsonl
@@ -199,10 +206,24 @@ def convert_sample(split: str = "test", limit: int | None = None, workdir: str |
     source = paths.rplan_source()
     if source is None:
         raise SourceError("RPLAN not found: set ERGOSHORT_RPLAN to the Tell2Design zip (see README)")
-    work = Path(workdir or paths.BUILD / "sample")
-    n = (20 * limit if split != "train" else limit) if limit else 200
+    n = (20 * limit if split != "train" else limit) if limit else None
+    if n is None or n >= PREPARE_ALL_FROM:
+        return _from_all_prepared(source, split, limit)
+    work = Path(workdir or paths.BUILD / "sample" / str(n))
     manifest = work / "manifest.json"
     if not manifest.exists() or json.loads(manifest.read_text()).get("total") != n:
         prepare(source, work, limit=n, workers=1, progress=n >= 1000)   # a bar when it takes a while
     plans = read_jsonl(work / f"{split}.jsonl")
     return plans[:limit] if limit else plans
+
+
+def _from_all_prepared(source, split: str, limit: int | None):
+    """`split` from every split prepared once into the data folder (what `make data` writes)."""
+    from ergoshort.core import paths
+    out = paths.data_folder()
+    if paths.prepared_data() is None:
+        workers = min(2, os.cpu_count() or 1)
+        print(f"preparing every RPLAN plan once into {out} with {workers} workers (about 5 minutes on two cores; "
+              "`make data` does the same, and every notebook reads it from then on)", file=sys.stderr, flush=True)
+        prepare(source, out, workers=workers, progress=True)
+    return paths.read_split(split, out, limit=limit)

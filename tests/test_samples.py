@@ -1,4 +1,7 @@
 """Plans the project makes itself, and where each notebook's plans come from."""
+import json
+from pathlib import Path
+
 import pytest
 
 from ergoshort.core import paths
@@ -37,3 +40,34 @@ def test_only_publishing_runs_write_figures():
     assert paths.figure_dir(smoke=True) != paths.FIGURES and paths.figure_dir(smoke=False) != paths.FIGURES
     with pytest.raises(ValueError):
         paths.figure_dir(smoke=True, publish=True)
+
+
+def test_a_large_or_whole_split_prepares_every_split_once_and_a_small_sample_keeps_its_own(monkeypatch, tmp_path):
+    """Without `make data`: the whole split, or a sample as costly as preparing everything, is
+    prepared once into the data folder with two workers (where every notebook finds it); a small
+    sample is converted into a folder of its own size, so two notebooks do not share one."""
+    import data_prep.pipeline as pipeline
+    from ergoshort.core.plan import write_jsonl
+    calls = []
+
+    def fake_prepare(source, out, limit=None, workers=1, progress=True, **_):
+        calls.append((Path(out), limit, workers))
+        Path(out).mkdir(parents=True, exist_ok=True)
+        for split in paths.SPLITS:
+            write_jsonl(Path(out) / f"{split}.jsonl", tiled_plans(9))
+        (Path(out) / "manifest.json").write_text(json.dumps({"total": limit}))
+
+    data = tmp_path / "data"
+    monkeypatch.setattr(pipeline, "prepare", fake_prepare)
+    (tmp_path / "rplan.zip").write_bytes(b"")           # stands for RPLAN: prepare is faked
+    monkeypatch.setattr(paths, "rplan_source", lambda: tmp_path / "rplan.zip")
+    monkeypatch.setattr(paths, "data_folder", lambda: data)
+    monkeypatch.setattr(paths, "prepared_data", lambda: data if (data / "test.jsonl").exists() else None)
+    monkeypatch.setattr(paths, "BUILD", tmp_path / "build")
+    assert len(pipeline.convert_sample("test", 3)) == 3
+    assert len(pipeline.convert_sample("test", 4)) == 4
+    assert calls == [(tmp_path / "build" / "sample" / "60", 60, 1), (tmp_path / "build" / "sample" / "80", 80, 1)]
+    plans, note = notebook_plans("test", None, smoke=False)
+    assert len(plans) == 9 and calls[-1] == (data, None, 2) and "prepared now" in note
+    pipeline.convert_sample("valid", 2000)
+    assert len(calls) == 3          # prepared once: every later large request reads it

@@ -90,6 +90,9 @@ def real_split(split: str, limit: int | None, publish: bool = False) -> tuple[li
     if source is not None and source.exists():
         from data_prep.pipeline import convert_sample
         plans = convert_sample(split, limit=limit)
+        full = paths.prepared_data()
+        if full is not None:        # a large sample prepares every split once instead
+            return plans, f"real RPLAN plans: {len(plans):,} of the {split} split, prepared now in {full}"
         return plans, (f"real RPLAN plans: {len(plans)} {split} plans converted live from {source.name} "
                        f"(`make data` prepares the whole split)")
     return None
