@@ -188,7 +188,7 @@ def _convert_all(source, items: list, workers: int, chunk: int, progress: bool, 
     return results, workers
 
 
-PREPARE_ALL_FROM = 4000     # plans: a conversion this large costs more than preparing every split once
+PREPARE_ALL_FROM = 20_000   # plans: converting this many on one worker takes as long as preparing all on two
 
 
 def convert_sample(split: str = "test", limit: int | None = None, workdir: str | Path | None = None):
