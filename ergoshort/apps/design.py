@@ -27,6 +27,15 @@ class Proposals:
     specs: tuple
     why: str
 
+    @property
+    def first(self) -> Fit:
+        return self.fits[0]
+
+    def report(self) -> str:
+        """The fitting steps every candidate door shares (each fit's last step is its door)."""
+        f = self.first
+        return "\n".join([*f.steps[:-1], *(f"warning: {w}" for w in f.warnings)])
+
 
 def fit_file(path, layer: str | None = None, door: str | DoorSpec | None = None, scale: float | None = None,
              tolerance_m: float = DEFAULT_TOLERANCE_M, pick: int | None = None, propose: bool = False):
@@ -212,14 +221,12 @@ MAX_DRAWN = 12      # candidates drawn in the --list figure (flat-sized ones fir
 def list_file(path, scale: float | None, out) -> tuple[list[str], Path]:
     """`design --list`: one line per candidate outline the file offers (numbered as --pick
     counts them) and a PNG of them, each with its edges numbered as --door counts them."""
-    from ..io.candidates import flat_sized
+    from ..io.candidates import flat_limits, flat_sized
     from ..io.draw import save_figure
     from ..io.importer import list_candidates
-    from ..core.plan import GRID, METRES_PER_UNIT
-    from ..knowledge.plausible import PlausibleProgramme
     cands, unit_m = list_candidates(path, scale)
-    smallest = PlausibleProgramme.load().smallest_m2
-    fits = [bool(c.ring) and flat_sized(c, unit_m, smallest, (GRID - 1) * METRES_PER_UNIT) for c in cands]
+    limits = flat_limits()
+    fits = [bool(c.ring) and flat_sized(c, unit_m, limits) for c in cands]
     lines = [c.describe(i, unit_m) + ("" if ok else "  (not of a flat's size)") for i, (c, ok) in enumerate(zip(cands, fits))]
     shown = sorted((i for i, c in enumerate(cands) if c.ring), key=lambda i: (not fits[i], -cands[i].area()))[:MAX_DRAWN]
     target = Path(out) / f"{Path(path).stem}-candidates.png"

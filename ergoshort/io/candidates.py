@@ -42,11 +42,44 @@ class Candidate:
         return f"[{index}] {self.kind}{name}: {size}, {len(self.ring)} vertices" + (f" ({self.note})" if self.note else "")
 
 
-def flat_sized(c: Candidate, unit_m: float | None, smallest_m2: float | None, span_m: float) -> bool:
-    """Of a flat's size: no smaller than the smallest training flat, no wider than the grid."""
+def flat_limits() -> tuple[float | None, float]:
+    """(smallest training flat in m2 or None where not learned, the grid's span in m): a flat's size."""
+    from ..core.plan import METRES_PER_UNIT
+    from ..knowledge.plausible import PlausibleProgramme
+    from .fitting import MAX_UNITS
+    return PlausibleProgramme.load().smallest_m2, MAX_UNITS * METRES_PER_UNIT
+
+
+def flat_sized(c: Candidate, unit_m: float | None, limits: tuple | None = None) -> bool:
+    """Of a flat's size (`flat_limits`): no smaller than the smallest training flat, no wider than the grid."""
     if unit_m is None:
         return True
+    smallest_m2, span_m = limits or flat_limits()
     return (smallest_m2 is None or c.area(unit_m) >= smallest_m2) and c.extent_m(unit_m) <= span_m
+
+
+def polygon_m(c: Candidate, unit_m: float):
+    """The candidate's ring as a shapely polygon in metres (made valid)."""
+    from shapely.geometry import Polygon
+    return Polygon([(x * unit_m, y * unit_m) for x, y in c.ring]).buffer(0)
+
+
+def ring_in(polygon_m_, unit_m: float) -> tuple:
+    """A polygon in metres as a ring in file units, its holes filled."""
+    from .shapes import filled, ring_of
+    return tuple((x / unit_m, y / unit_m) for x, y in ring_of(filled(polygon_m_)))
+
+
+def joined_rooms(rooms_m: list, unit_m: float, kind: str, noun: str) -> list[Candidate]:
+    """Rooms (polygons in metres) joined across the walls between them: each group of two or
+    more is a candidate flat, its note counting them."""
+    from .shapes import joined
+    out = []
+    for group in joined(rooms_m):
+        members = sum(1 for r in rooms_m if group.contains(r.representative_point()))
+        if members >= 2:
+            out.append(Candidate(kind, "", ring_in(group, unit_m), note=f"{members} {noun}"))
+    return out
 
 
 def choose(cands: list[Candidate], what: str, unit_m: float | None, layer: str | None = None,
@@ -77,21 +110,17 @@ def choose(cands: list[Candidate], what: str, unit_m: float | None, layer: str |
 
 
 def _none_flat_sized(indexed, what: str, unit_m):
-    from ..core.plan import GRID, METRES_PER_UNIT
-    from ..knowledge.plausible import PlausibleProgramme
-    smallest = PlausibleProgramme.load().smallest_m2 or 0
+    smallest, span = flat_limits()
     largest = max(indexed, key=lambda ic: ic[1].area(unit_m or 1.0))
-    raise OutlineError(f"none of the {len(indexed)} {what}s is of a flat's size (at least {smallest:.0f} m2, the "
-                       f"smallest training flat, and at most {(GRID - 1) * METRES_PER_UNIT:.1f} m across); the "
+    raise OutlineError(f"none of the {len(indexed)} {what}s is of a flat's size (at least {smallest or 0:.0f} m2, the "
+                       f"smallest training flat, and at most {span:.1f} m across); the "
                        f"largest is {largest[1].describe(largest[0], unit_m)}"
                        + (f", {largest[1].extent_m(unit_m):.1f} m across" if unit_m else "") + " (design --list draws them all)")
 
 
 def _flat_sized(indexed, unit_m):
-    from ..core.plan import GRID, METRES_PER_UNIT
-    from ..knowledge.plausible import PlausibleProgramme
-    smallest = PlausibleProgramme.load().smallest_m2
-    return [(i, c) for i, c in indexed if flat_sized(c, unit_m, smallest, (GRID - 1) * METRES_PER_UNIT)]
+    limits = flat_limits()
+    return [(i, c) for i, c in indexed if flat_sized(c, unit_m, limits)]
 
 
 def distinct(cands: list[Candidate], tolerance: float) -> list[Candidate]:

@@ -1,7 +1,7 @@
 """DXF outlines: a closed polyline, or the outer face of walls drawn as LINEs and ARCs; the door as a LINE or block on a DOOR layer."""
 from __future__ import annotations
 
-from .candidates import Candidate, choose, distinct
+from .candidates import Candidate, choose, distinct, joined_rooms, polygon_m, ring_in
 from .export import UNITS_M, _need
 from .fitting import Outline, OutlineError, SeveralDoors
 from .reading import BOUNDARY_NAMES, DOOR_NAMES, MALFORMED, MAX_BLOCK_ENTITIES, _door_or_problem, _front_door_name
@@ -38,11 +38,10 @@ def _polylines(msp) -> list[Candidate]:
             for e in msp.query("LWPOLYLINE POLYLINE") if (ring := _dxf_ring(e)) is not None]
 
 
-def _candidates(msp, unit_m: float) -> list[Candidate]:
+def _candidates(msp, unit_m: float, polylines: list[Candidate]) -> list[Candidate]:
     """The closed straight polylines, rooms drawn so joined, then the outer face of each layer's
     line work and of all of it (door layers aside: a door's swing is not a wall), repeats dropped."""
-    found = _polylines(msp)
-    found += _rooms_joined(found, unit_m)
+    found = polylines + _rooms_joined(polylines, unit_m)
     by_layer: dict[str, list] = {}
     for e in msp.query(LINE_WORK):
         if DOOR_NAMES.search(e.dxf.layer):
@@ -56,7 +55,7 @@ def _candidates(msp, unit_m: float) -> list[Candidate]:
     for name, lines in groups:
         face = shapes.outer_face([f for f in shapes.faces(lines) if f.area >= 0.01])
         if face is not None and face.area >= MIN_FACE_M2:
-            ring = tuple((x / unit_m, y / unit_m) for x, y in shapes.ring_of(face.simplify(shapes.SNAP_M)))
+            ring = ring_in(face.simplify(shapes.SNAP_M), unit_m)
             kind = "outer face of the line work on layer" if name else "outer face of all line work"
             found.append(Candidate(kind, name, ring, marked=bool(name and BOUNDARY_NAMES.search(name))))
     return distinct(found, 0.05 / unit_m)
@@ -65,19 +64,12 @@ def _candidates(msp, unit_m: float) -> list[Candidate]:
 def _rooms_joined(polylines: list[Candidate], unit_m: float) -> list[Candidate]:
     """Rooms drawn as closed polylines (those enclosing no other polyline: not a site or a
     frame), joined across the walls between them: each group of two or more is a flat."""
-    from shapely.geometry import Polygon
     if not 2 <= len(polylines) <= MAX_ROOMS:
         return []
-    polys = [Polygon([(x * unit_m, y * unit_m) for x, y in c.ring]).buffer(0) for c in polylines]
+    polys = [polygon_m(c, unit_m) for c in polylines]
     rooms = [p for p in polys if p.area > 0 and not any(q is not p and p.contains(q.representative_point())
                                                         for q in polys)]
-    out = []
-    for group in shapes.joined(rooms):
-        members = sum(1 for r in rooms if group.contains(r.representative_point()))
-        if members >= 2:
-            ring = tuple((x / unit_m, y / unit_m) for x, y in shapes.ring_of(shapes.filled(group)))
-            out.append(Candidate("closed polylines joined across walls", "", ring, note=f"{members} rooms"))
-    return out
+    return joined_rooms(rooms, unit_m, "closed polylines joined across walls", "rooms")
 
 
 def _lines(e, unit_m: float) -> list[list[tuple[float, float]]]:
@@ -106,7 +98,7 @@ def _lines(e, unit_m: float) -> list[list[tuple[float, float]]]:
 def candidates(path, scale=None):
     """Every outline the DXF offers, and metres per drawing unit."""
     msp, _, unit_m, _ = _open(path)
-    return _candidates(msp, unit_m), unit_m
+    return _candidates(msp, unit_m, _polylines(msp)), unit_m
 
 
 def read(path, layer=None, scale=None, pick=None) -> Outline:
@@ -116,7 +108,7 @@ def read(path, layer=None, scale=None, pick=None) -> Outline:
     msp, unit, unit_m, notes = _open(path)
     cands = _polylines(msp)         # a file that marks its boundary needs nothing derived
     if pick is not None or layer is not None or sum(c.marked for c in cands) != 1:
-        cands = _candidates(msp, unit_m)
+        cands = _candidates(msp, unit_m, cands)
     if not cands:
         raise OutlineError("no closed polyline and no line work that closes into an outline (layers: "
                            f"{', '.join(sorted({e.dxf.layer for e in msp})) or 'none'})")

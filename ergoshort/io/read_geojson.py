@@ -4,12 +4,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .candidates import Candidate, choose, distinct
+from .candidates import Candidate, choose, distinct, joined_rooms, polygon_m
 from .export import UNITS_M
 from .fitting import Outline, OutlineError, SeveralDoors, point
 from .geodesy import local_frame, looks_geographic, to_metres
 from .reading import BOUNDARY_NAMES, DOOR_NAMES, INTERIOR_NAMES, _door_or_problem
-from . import shapes
 
 MAX_JOINED = 500        # polygons joined into flats at most (a unit file); a district's buildings are not joined
 GEOGRAPHIC_CRS = ("CRS84", "4326", "4979")      # OGC CRS84 and EPSG:4326 / 4979: longitude and latitude
@@ -71,13 +70,9 @@ def _all_candidates(data, feats):
     geo = _geo_frame(data, raw)
     cands = _projected(raw, geo)
     unit, unit_m = _unit(data, geo)
-    from shapely.geometry import Polygon
-    rooms = [Polygon([(x * unit_m, y * unit_m) for x, y in c.ring]) for c in cands if len(c.ring) >= 3]
-    for group in shapes.joined(rooms) if 1 < len(rooms) <= MAX_JOINED else []:
-        members = sum(1 for r in rooms if group.contains(r.representative_point()))
-        if members >= 2:
-            ring = tuple((x / unit_m, y / unit_m) for x, y in shapes.ring_of(shapes.filled(group)))
-            cands.append(Candidate("features joined across walls", "", ring, note=f"{members} polygons"))
+    rooms = [polygon_m(c, unit_m) for c in cands if len(c.ring) >= 3]
+    if 1 < len(rooms) <= MAX_JOINED:
+        cands += joined_rooms(rooms, unit_m, "features joined across walls", "polygons")
     return distinct(cands, 0.05 / unit_m), geo, unit, unit_m, raw
 
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from .candidates import Candidate, choose
+from .candidates import Candidate, choose, ring_in
 from .export import _need
 from .fitting import Outline, OutlineError, SeveralDoors, point
 from .reading import FRONT_NAMES, INTERIOR_NAMES, MALFORMED, _door_along, _door_or_problem, _unit_for
@@ -32,7 +32,7 @@ def _storey_candidates(model, storey, unit_m: float) -> list[Candidate]:
     ring, _ = _ifc_read(lambda: _ifc_footprint(storey, placement), f"storey {name}: the FootPrint")
     if ring is not None:
         return [Candidate("storey FootPrint", name, tuple(ring), marked=True)]
-    back = lambda poly: tuple((x / unit_m, y / unit_m) for x, y in shapes.ring_of(shapes.filled(poly)))  # noqa: E731
+    back = lambda poly: ring_in(poly, unit_m)  # noqa: E731
     out = []
     spaces = _contained(model, storey, "IfcSpace")
     groups = shapes.joined(_footprints(spaces, unit_m))

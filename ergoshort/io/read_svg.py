@@ -40,11 +40,9 @@ def _lineage(el, parents) -> str:
     return " ".join(out)
 
 
-def _element_candidates(root, parents) -> list[Candidate]:
+def _element_candidates(shown, parents) -> list[Candidate]:
     out = []
-    for el in root.iter():
-        if _tag(el) not in SHAPES or el.get("class") == "room":
-            continue
+    for el in shown:
         label = f"{el.get('id', '')} {el.get('class', '')}"
         try:
             ring, note = tuple(_apply(_transform_of(el, parents), p) for p in _svg_points(el)), ""
@@ -61,17 +59,17 @@ def _polygons(cands, unit_m):
     return [p for p in polys if p.area > 0]
 
 
-def _drawing_candidates(root, parents, elements, unit_m) -> list[Candidate]:
+def _drawing_candidates(root, parents, shown, elements, unit_m) -> list[Candidate]:
     """CubiCasa5k's Space polygons (outdoor ones aside) joined across the walls, marked as the
     flat; and the outer face of the walls (classed so), else of everything drawn straight."""
     back = lambda poly: tuple((x / unit_m, y / unit_m) for x, y in geometry.ring_of(poly))  # noqa: E731
     out = []
-    spaces = [c for c, el in zip(elements, _shape_elements(root)) if c.ring and SPACE.match(_classes(el, parents))
+    spaces = [c for c, el in zip(elements, shown) if c.ring and SPACE.match(_classes(el, parents))
               and not OUTDOOR.search(_classes(el, parents))]
     for group in geometry.joined(_polygons(spaces, unit_m)):
         out.append(Candidate("Space polygons joined across walls", "Space", back(geometry.filled(group)),
                              marked=True, note=f"{len(spaces)} spaces"))
-    pieces = [(p, el) for c, el in zip(elements, _shape_elements(root)) for p in _pieces(c, el, parents)]
+    pieces = [(p, el) for c, el in zip(elements, shown) for p in _pieces(c, el, parents)]
     walls = [p for p, el in pieces if WALL.search(_lineage(el, parents))]
     filled = _polygons(walls or [p for p, _ in pieces], unit_m)
     drawn = [(line, el) for line, el in _strokes(root, parents) if not walls or WALL.search(_lineage(el, parents))]
@@ -115,18 +113,24 @@ def _shape_elements(root):
     return [el for el in root.iter() if _tag(el) in SHAPES and el.get("class") != "room"]
 
 
-def _all(path, scale, derived: bool = True):
-    """The SVG's candidates; without `derived`, its own elements only (enough where one is marked)."""
+def _own(path, scale):
+    """(root, parents, its shape elements, their candidates, unit, metres per unit, evidence)."""
     root, parents = _parse(path)
-    elements = _element_candidates(root, parents)
+    shown = _shape_elements(root)
     unit, unit_m, evidence = _svg_unit(root, parents, scale)
-    cands = elements + (_drawing_candidates(root, parents, elements, unit_m) if unit_m and derived else [])
-    return root, parents, distinct(cands, 0.05 / (unit_m or 1.0)), unit, unit_m, evidence
+    return root, parents, shown, _element_candidates(shown, parents), unit, unit_m, evidence
+
+
+def _with_derived(own) -> list[Candidate]:
+    """The elements' candidates and, where the scale is known, the outlines derived from them."""
+    root, parents, shown, elements, _, unit_m, _ = own
+    derived = _drawing_candidates(root, parents, shown, elements, unit_m) if unit_m else []
+    return distinct(elements + derived, 0.05 / (unit_m or 1.0))
 
 
 def candidates(path, scale=None):
-    _, _, cands, _, unit_m, _ = _all(path, scale)
-    return [_flipped(c) for c in cands], unit_m
+    own = _own(path, scale)
+    return [_flipped(c) for c in _with_derived(own)], own[5]
 
 
 def _flipped(c: Candidate) -> Candidate:
@@ -140,9 +144,10 @@ def read(path, layer=None, scale=None, pick=None) -> Outline:
     one marked (id or class 'boundary', the Space polygons), else the only one of a flat's size;
     the door as a <line> with id or class 'door'. The scale: --scale, else the project's own
     data-units, a drawing scale on paper units (data-scale 1:100), or room dimension labels."""
-    root, parents, cands, unit, unit_m, evidence = _all(path, scale, derived=False)
+    own = _own(path, scale)
+    root, parents, _, cands, unit, unit_m, evidence = own
     if pick is not None or layer is not None or sum(c.marked for c in cands) != 1:
-        root, parents, cands, unit, unit_m, evidence = _all(path, scale)
+        cands = _with_derived(own)       # a file that marks its boundary needs nothing derived
     if unit_m is None:
         raise OutlineError("an SVG's user units have no size of their own and this drawing states none (no "
                            "data-units, no paper scale, no room dimension labels): give --scale, the metres per "

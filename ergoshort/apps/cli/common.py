@@ -84,10 +84,9 @@ def outline_args(p):
 def fit_outline(a, path, propose: bool = False):
     """The outline of `path` on the grid (or, with `propose` and no door in the drawing, its
     candidate doors: `design.Proposals`); the fitting report goes to stderr."""
-    from ..design import Proposals, fit_file
+    from ..design import fit_file
     fitted = fit_file(path, a.layer, a.door, a.scale, a.tolerance, a.pick, propose)
-    first = fitted.fits[0] if isinstance(fitted, Proposals) else fitted
-    print(first.report().rsplit("\n", 1)[0] if isinstance(fitted, Proposals) else first.report(), file=sys.stderr)
+    print(fitted.report(), file=sys.stderr)
     return fitted
 
 

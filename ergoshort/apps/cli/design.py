@@ -42,14 +42,13 @@ def _design(a) -> int:
         print(f"wrote {png}")
         return 0
     fitted = fit_outline(a, a.outline, propose=True)
-    first = fitted.fits[0] if isinstance(fitted, Proposals) else fitted
+    first = fitted.first if isinstance(fitted, Proposals) else fitted
     refuse_existing([p for ps in outputs(first.prompt.id, out, alternatives(first, a.plans)).values() for p in ps],
                     a.force)        # before the model loads
     model = model_on_device(a.model, a.device)
     if isinstance(fitted, Proposals):
         fitted, note = choose_door(model, fitted)
-        print(fitted.report().rsplit("\n", 1)[-1], file=sys.stderr)
-        print(note, file=sys.stderr)
+        print(f"{fitted.steps[-1]}\n{note}", file=sys.stderr)        # the chosen door's step
     records = design(model, fitted, a.plans, a.samples, a.seed)
     for p in write(fitted, records, out, force=a.force):
         print(f"wrote {p}")
